@@ -1,0 +1,5 @@
+#include "commands.hpp"
+
+namespace freefloat::app {
+void register_policy_commands(CLI::App&, CLI::App&) {}
+}  // namespace freefloat::app

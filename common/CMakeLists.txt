@@ -1,0 +1,10 @@
+add_library(freefloat_common
+  src/config.cpp
+  src/random.cpp
+  src/atomic_file.cpp
+)
+add_library(freefloat::common ALIAS freefloat_common)
+target_include_directories(freefloat_common PUBLIC include)
+target_link_libraries(freefloat_common
+  PUBLIC Eigen3::Eigen
+  PRIVATE freefloat_flags yaml-cpp)

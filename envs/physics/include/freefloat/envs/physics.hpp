@@ -1,0 +1,98 @@
+// The free-floating multibody simulation on ODE.
+//
+// Physics owns an ODE world built from a ModelDescription: a free (or
+// welded) base, one body per link, hinge joints driven by torques, zero
+// gravity, no contacts (collisions are evaluated by the task, not simulated).
+// One control step of length dt is integrated in `substeps` ODE steps with
+// the torques held constant. The state is read out in ArmState.
+#pragma once
+
+#include "freefloat/envs/model.hpp"
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include <memory>
+#include <string>
+
+namespace freefloat::envs {
+
+struct PhysicsOptions {
+  double control_dt = 0.025;  // s, spec §3 (Table 5.2/5.4)
+  int substeps = 25;          // ODE steps per control step; default chosen in docs/physics.md
+  // Named presets: "default" (accuracy of docs/physics.md) and "fast" (training).
+  static PhysicsOptions preset(const std::string& name);
+};
+
+struct Pose {
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();
+  Eigen::Quaterniond orientation = Eigen::Quaterniond::Identity();  // (w, x, y, z), unit
+};
+
+struct Twist {
+  Eigen::Vector3d linear = Eigen::Vector3d::Zero();   // m/s, inertial frame
+  Eigen::Vector3d angular = Eigen::Vector3d::Zero();  // rad/s, inertial frame
+};
+
+// Full state readout after a step. Fixed capacity: reading allocates nothing.
+struct ArmState {
+  double time = 0.0;
+  Pose base;
+  Twist base_twist;
+  JointVector q;   // joint angles, rad (revolute joints only)
+  JointVector dq;  // joint rates, rad/s
+  Pose ee;         // distal end of the last link
+  Twist ee_twist;
+  int link_count = 0;
+  Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, kMaxLinks> link_com;  // CoM of each link
+  Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, kMaxLinks>
+      link_proximal;                                                      // joint end of each link
+  Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, kMaxLinks> link_distal;  // far end of each link
+  Eigen::Vector3d linear_momentum = Eigen::Vector3d::Zero();              // kg·m/s
+  Eigen::Vector3d angular_momentum = Eigen::Vector3d::Zero();  // kg·m²/s about the inertial origin
+  double kinetic_energy = 0.0;                                 // J
+};
+
+// Initial condition for reset(): joint angles, and optionally joint rates and
+// a base twist (for conservation tests). The base starts with its CoM at the
+// origin and identity attitude (spec §1).
+struct InitialState {
+  JointVector q;
+  JointVector dq;  // empty = zero
+  Twist base_twist;
+};
+
+class Physics {
+ public:
+  Physics(const ModelDescription& model, const PhysicsOptions& options = {});
+  ~Physics();
+  Physics(const Physics&) = delete;
+  Physics& operator=(const Physics&) = delete;
+  Physics(Physics&&) noexcept;
+  Physics& operator=(Physics&&) noexcept;
+
+  const ModelDescription& model() const;
+  const PhysicsOptions& options() const;
+  int joint_count() const;
+
+  // Puts the system in the given configuration at rest (or with the given
+  // rates), time 0. Throws std::invalid_argument on a wrong joint count.
+  void reset(const InitialState& initial);
+  // Integrates one control step with the torques (N·m) held constant.
+  // Torques are applied as given: limits are the caller's business.
+  void step(const JointVector& torques);
+  // Writes the current state; allocates nothing.
+  void read_state(ArmState& out) const;
+  ArmState state() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// Forward kinematics without simulation: link frames for a given base pose
+// and joint angles (used for scenario draws and collision-free resets).
+void forward_kinematics(const ModelDescription& model, const Pose& base, const JointVector& q,
+                        ArmState& out);
+
+}  // namespace freefloat::envs

@@ -1,0 +1,5 @@
+file(GLOB FREEFLOAT_LEARNER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+add_library(freefloat_learner ${FREEFLOAT_LEARNER_SOURCES})
+add_library(freefloat::learner ALIAS freefloat_learner)
+target_include_directories(freefloat_learner PUBLIC include PRIVATE src)
+target_link_libraries(freefloat_learner PUBLIC freefloat::common freefloat::policy freefloat::envs Eigen3::Eigen Threads::Threads PRIVATE freefloat_flags)

@@ -1,0 +1,5 @@
+file(GLOB FREEFLOAT_POLICY_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+add_library(freefloat_policy ${FREEFLOAT_POLICY_SOURCES})
+add_library(freefloat::policy ALIAS freefloat_policy)
+target_include_directories(freefloat_policy PUBLIC include PRIVATE src)
+target_link_libraries(freefloat_policy PUBLIC freefloat::common freefloat::proto Eigen3::Eigen PRIVATE freefloat_flags)

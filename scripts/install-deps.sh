@@ -1,0 +1,39 @@
+#!/usr/bin/env bash
+# Installs every build and test dependency of freefloat from Debian 12 packages.
+# Idempotent: packages already present are left alone, and apt-get is only
+# called when something is missing. Run as root (or with sudo available).
+set -euo pipefail
+
+packages=(
+  build-essential cmake pkg-config ninja-build
+  libeigen3-dev            # linear algebra (envs, policy, learner, bridge)
+  libzmq3-dev cppzmq-dev   # transport
+  libprotobuf-dev protobuf-compiler  # messages and snapshots
+  libode-dev               # rigid-body physics
+  libceres-dev             # IK and payload identification (bridge)
+  libgtest-dev libgmock-dev  # tests
+  libcli11-dev             # command line
+  libyaml-cpp-dev          # configs
+  nlohmann-json3-dev       # JSON output (benchmarks, metrics)
+  clang-format
+  python3-onnx python3-opencv python3-numpy  # policy export tests (ONNX checker, OpenCV evaluator)
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "install-deps: all ${#packages[@]} packages already installed"
+  exit 0
+fi
+
+SUDO=""
+if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+echo "install-deps: installing ${missing[*]}"
+$SUDO apt-get update
+DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y --no-install-recommends "${missing[@]}"
+echo "install-deps: done"

@@ -1,0 +1,36 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# freefloat_add_tests(MODULE LIBS...)
+# tests/<module>/*_test.cpp     -> freefloat_<module>_tests       (ctest label "fast")
+# tests/<module>/*_slowtest.cpp -> freefloat_<module>_slow_tests  (ctest label "slow")
+# The fast set runs in a few minutes and also under ASan/UBSan in CI; the
+# slow set (learning runs, long convergence studies) runs in the full suite.
+function(freefloat_add_tests module)
+  set(libs ${ARGN})
+  foreach(kind fast slow)
+    if(kind STREQUAL fast)
+      file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/*_test.cpp)
+      set(exe freefloat_${module}_tests)
+    else()
+      file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/*_slowtest.cpp)
+      set(exe freefloat_${module}_slow_tests)
+    endif()
+    if(srcs)
+      add_executable(${exe} ${srcs})
+      target_link_libraries(${exe} PRIVATE ${libs} GTest::gtest GTest::gmock GTest::gtest_main freefloat_flags)
+      target_compile_definitions(${exe} PRIVATE
+        FREEFLOAT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+        FREEFLOAT_BINARY="$<TARGET_FILE:freefloat>")
+      add_dependencies(${exe} freefloat)
+      gtest_discover_tests(${exe} PROPERTIES LABELS ${kind} DISCOVERY_TIMEOUT 60)
+    endif()
+  endforeach()
+endfunction()
+
+freefloat_add_tests(common freefloat::common)
+# tests/physics and tests/task both test envs/ (its two layers).
+freefloat_add_tests(physics freefloat::physics freefloat::common)
+freefloat_add_tests(task freefloat::envs freefloat::physics freefloat::common)
+freefloat_add_tests(policy freefloat::policy freefloat::common)
+freefloat_add_tests(learner freefloat::learner freefloat::policy freefloat::envs freefloat::common)

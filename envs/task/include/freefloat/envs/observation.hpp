@@ -1,0 +1,34 @@
+// The observation vector (spec §3, dissertation eq. 4.24), index by index.
+//
+// The layout depends only on the joint count and on whether the scenario has
+// an obstacle; docs/observation.md lists it. In order:
+//   q[n] (rad), dq[n] (rad/s), EE position (m), EE quaternion (w,x,y,z; w >= 0),
+//   EE linear (m/s) and angular (rad/s) velocity, target position (m, noisy),
+//   target quaternion (noisy, renormalised, w >= 0), target linear and angular
+//   velocity (noisy), [obstacle position (m, noisy)], target - EE (m, from the
+//   noisy target), d (m, noisy), ϑ (rad, noisy).
+// Sizes: 6 joints: 43, 46 with obstacle; 3 joints: 37, 40 with obstacle.
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace freefloat::envs {
+
+struct ObservationEntry {
+  std::string name;    // e.g. "q1", "ee_qw", "target_x", "d"
+  std::string units;   // "rad", "rad/s", "m", "m/s", "1"
+  bool noisy = false;  // multiplied by (1 + n) when the scenario has noise
+};
+
+struct ObservationLayout {
+  std::vector<ObservationEntry> entries;
+  int size() const { return static_cast<int>(entries.size()); }
+  // Index of a named entry; throws std::out_of_range naming it if absent.
+  int index(const std::string& name) const;
+  std::vector<std::string> names() const;
+};
+
+ObservationLayout make_observation_layout(int joint_count, bool has_obstacle);
+
+}  // namespace freefloat::envs

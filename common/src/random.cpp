@@ -13,6 +13,9 @@ std::uint64_t splitmix64(std::uint64_t& state) {
   return z ^ (z >> 31);
 }
 
+// 128-bit product for Lemire's method; __extension__ keeps -Wpedantic quiet.
+__extension__ using Uint128 = unsigned __int128;
+
 std::uint64_t rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
 
 }  // namespace
@@ -54,12 +57,12 @@ double Rng::uniform(double lo, double hi) { return lo + (hi - lo) * uniform(); }
 
 std::uint64_t Rng::below(std::uint64_t bound) {
   // Lemire's nearly divisionless method with rejection: exactly uniform.
-  unsigned __int128 product = static_cast<unsigned __int128>(next_u64()) * bound;
+  Uint128 product = static_cast<Uint128>(next_u64()) * bound;
   auto low = static_cast<std::uint64_t>(product);
   if (low < bound) {
     const std::uint64_t threshold = -bound % bound;
     while (low < threshold) {
-      product = static_cast<unsigned __int128>(next_u64()) * bound;
+      product = static_cast<Uint128>(next_u64()) * bound;
       low = static_cast<std::uint64_t>(product);
     }
   }

@@ -49,7 +49,7 @@ TEST(ConfigMap, UnknownKeysAreRejected) {
 }
 
 TEST(ConfigMap, WrongTypesAreClearErrors) {
-  const ConfigMap map = ConfigMap::parse("a: abc\nb: 1.5\nc: [1, 2]\nd: maybe\ne: nan\n", "x.yaml");
+  const ConfigMap map = ConfigMap::parse("a: abc\nb: 1.5\nc: [1, 2]\nd: maybe\ne: .nan\n", "x.yaml");
   EXPECT_THAT(error_of([&] { map.number("a", 0); }), HasSubstr("expected a number, got 'abc'"));
   EXPECT_THAT(error_of([&] { map.integer("b", 0); }), HasSubstr("whole number"));
   EXPECT_THAT(error_of([&] { map.vector("c", 3, Eigen::VectorXd::Zero(3)); }),

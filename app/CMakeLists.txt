@@ -6,3 +6,6 @@ target_link_libraries(freefloat PRIVATE
   freefloat_flags freefloat::common freefloat::physics freefloat::envs freefloat::policy freefloat::learner
   CLI11::CLI11 nlohmann_json::nlohmann_json)
 install(TARGETS freefloat RUNTIME DESTINATION bin)
+if(TARGET freefloat::transport)
+  target_link_libraries(freefloat PRIVATE freefloat::transport)
+endif()

@@ -7,11 +7,15 @@
 
 namespace freefloat::app {
 
-void register_physics_commands(CLI::App& app);  // rollout            (cmd_physics.cpp)
-void register_envs_commands(CLI::App& app, CLI::App& bench);  // bench env (cmd_envs.cpp)
-void register_policy_commands(CLI::App& app,
-                              CLI::App& bench);  // export, bench policy (cmd_policy.cpp)
-void register_learner_commands(CLI::App& app,
-                               CLI::App& bench);  // train, bench learner (cmd_learner.cpp)
+// rollout (cmd_physics.cpp)
+void register_physics_commands(CLI::App& app);
+// bench env (cmd_envs.cpp)
+void register_envs_commands(CLI::App& app, CLI::App& bench);
+// export, policy-info, bench policy (cmd_policy.cpp)
+void register_policy_commands(CLI::App& app, CLI::App& bench);
+// train, bench learner (cmd_learner.cpp)
+void register_learner_commands(CLI::App& app, CLI::App& bench);
+// evaluate (cmd_evaluator.cpp)
+void register_evaluator_commands(CLI::App& app);
 
 }  // namespace freefloat::app

@@ -18,6 +18,7 @@ int main(int argc, char** argv) {
   freefloat::app::register_envs_commands(app, *bench);
   freefloat::app::register_policy_commands(app, *bench);
   freefloat::app::register_learner_commands(app, *bench);
+  freefloat::app::register_evaluator_commands(app);
 
   try {
     app.parse(argc, argv);

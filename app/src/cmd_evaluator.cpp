@@ -1,0 +1,84 @@
+// `freefloat evaluate`: scores a policy snapshot on a seeded suite (spec §6).
+#include "commands.hpp"
+
+#include "freefloat/envs/scenario.hpp"
+#include "freefloat/evaluator/evaluate.hpp"
+#include "freefloat/policy/snapshot.hpp"
+
+#include <iostream>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace freefloat::app {
+
+namespace {
+
+struct EvaluateArgs {
+  std::string policy_path;
+  std::string scenario;  // empty: the snapshot's own scenario
+  std::vector<std::string> overrides;
+  int episodes = 100;
+  std::uint64_t seed = 0;
+  bool json = false;
+  bool per_episode = false;
+};
+
+void run_evaluate(const EvaluateArgs& args) {
+  const policy::PolicySnapshot snapshot = policy::load_snapshot(args.policy_path);
+  const std::string scenario_name =
+      args.scenario.empty() ? snapshot.metadata.scenario_name : args.scenario;
+  if (scenario_name.empty()) {
+    throw std::invalid_argument("the snapshot '" + args.policy_path +
+                                "' names no scenario: pass --scenario NAME");
+  }
+  envs::ScenarioConfig scenario = envs::load_scenario(scenario_name);
+  if (!args.overrides.empty()) {
+    envs::apply_scenario_overrides(scenario, envs::overrides_from_assignments(args.overrides),
+                                   "--set");
+  }
+  const policy::Policy policy(snapshot);
+  evaluator::SuiteOptions suite;
+  suite.episodes = args.episodes;
+  suite.seed = args.seed;
+  const bool interactive = !args.json;
+  const auto summary = evaluator::evaluate(policy, scenario, suite, [&](int done, int total) {
+    if (interactive && (done % 10 == 0 || done == total)) {
+      std::cerr << "\revaluating " << scenario.name << ": " << done << "/" << total << " episodes"
+                << std::flush;
+      if (done == total) std::cerr << "\n";
+    }
+  });
+  if (args.json) {
+    std::cout << evaluator::to_json(summary, args.per_episode) << "\n";
+  } else {
+    std::cout << evaluator::to_text(summary);
+  }
+}
+
+}  // namespace
+
+void register_evaluator_commands(CLI::App& app) {
+  auto args = std::make_shared<EvaluateArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "evaluate", "Score a policy snapshot on a seeded evaluation suite (spec §6), no exploration");
+  cmd->add_option("--policy", args->policy_path, "Policy snapshot file")
+      ->required()
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--scenario", args->scenario,
+                  "Scenario name (spec §5) or file; default: the one the snapshot was trained on");
+  cmd->add_option("--set", args->overrides,
+                  "Scenario override KEY=VALUE, e.g. noise.kind=gaussian (repeatable)");
+  cmd->add_option("--episodes", args->episodes, "Episodes in the suite")
+      ->check(CLI::Range(1, 1000000))
+      ->capture_default_str();
+  cmd->add_option("--seed", args->seed, "Suite seed (episode i uses derive_seed(seed, i))")
+      ->capture_default_str();
+  cmd->add_flag("--json", args->json,
+                "Print one JSON object: episodes, success_rate, capture_avoid_rate, min_d_mean, "
+                "min_theta_deg_mean, ...");
+  cmd->add_flag("--per-episode", args->per_episode, "With --json: include every episode's result");
+  cmd->callback([args] { run_evaluate(*args); });
+}
+
+}  // namespace freefloat::app

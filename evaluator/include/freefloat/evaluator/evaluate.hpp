@@ -1,0 +1,79 @@
+// Scores a policy on a fixed, seeded evaluation suite (spec §6).
+//
+//   SuiteOptions suite;  suite.episodes = 100;  suite.seed = 7;
+//   EvalSummary s = evaluate(policy, envs::load_scenario("reach"), suite);
+//
+// Episode i of a suite starts from envs seed derive_seed(suite.seed, i), so a
+// suite is the same set of initial conditions for every snapshot, in every
+// process. The policy acts deterministically (no exploration noise).
+// Definitions (spec §6):
+//   success         d < d0 and ϑ < ϑ0 at the end of the episode (the scenario's
+//                   d0/ϑ0; position only for the 3-DOF cases);
+//   capture_avoid   success and no obstacle contact during the episode;
+//   min_d, min_theta  the smallest pose errors reached during the episode;
+//   joint_rate_sq   Σ over the episode's control steps of Σ_i φ̇_i² (rad²/s²),
+//                   the quantity the velocity penalty p_j weighs (Fig. 5.23);
+//   time_to_capture the first time (s) from which the success condition held
+//                   to the end of the episode; only for successful episodes.
+#pragma once
+
+#include "freefloat/envs/scenario.hpp"
+#include "freefloat/policy/policy.hpp"
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace freefloat::evaluator {
+
+struct SuiteOptions {
+  int episodes = 100;      // episodes in the suite
+  std::uint64_t seed = 0;  // the suite's seed: episode i uses derive_seed(seed, i)
+};
+
+struct EpisodeResult {
+  std::uint64_t seed = 0;
+  int steps = 0;
+  double episode_return = 0.0;
+  bool success = false;
+  bool capture_avoid = false;
+  bool obstacle_contact = false;
+  bool self_collision = false;
+  double final_d = 0.0;      // m
+  double final_theta = 0.0;  // rad
+  double min_d = 0.0;        // m
+  double min_theta = 0.0;    // rad
+  double joint_rate_sq = 0.0;
+  double time_to_capture = -1.0;  // s; -1 when the episode did not succeed
+};
+
+struct EvalSummary {
+  std::string scenario;
+  int episodes = 0;
+  double success_rate = 0.0;        // 0-1
+  double capture_avoid_rate = 0.0;  // 0-1
+  double min_d_mean = 0.0;          // m
+  double min_theta_deg_mean = 0.0;  // degrees
+  double final_d_mean = 0.0;        // m
+  double return_mean = 0.0;
+  double joint_rate_sq_mean = 0.0;
+  double time_to_capture_mean = -1.0;  // s, over successful episodes; -1 if none
+  std::vector<EpisodeResult> results;
+};
+
+// Called after each episode with (episodes done, suite size).
+using Progress = std::function<void(int, int)>;
+
+// Throws std::invalid_argument when the policy does not fit the scenario
+// (observation or action size), naming both sizes.
+EvalSummary evaluate(const policy::Policy& policy, const envs::ScenarioConfig& scenario,
+                     const SuiteOptions& suite, const Progress& progress = {});
+
+// One JSON object (keys as the fields above; `per_episode` lists results when
+// with_episodes), e.g. for `freefloat evaluate --json`.
+std::string to_json(const EvalSummary& summary, bool with_episodes = false);
+// A short human-readable table.
+std::string to_text(const EvalSummary& summary);
+
+}  // namespace freefloat::evaluator

@@ -1,0 +1,32 @@
+// Export of a snapshot for use outside freefloat (docs/policy.md, "Export").
+// Both exports compute the same thing as Policy::torques(): normaliser,
+// MLP, tanh, torque scaling, all inside the exported artefact.
+//
+//   ONNX (opset 13): input "obs" [batch, obs_dim] float, output "torques"
+//   [batch, act_dim]. Nodes: Sub(mean), Div(stddev), the clamp to
+//   [-clip, clip] as Relu(z + c) - Relu(z - c) - c (Add/Relu/Sub; OpenCV 4.6
+//   cannot read the opset-13 Clip), then per layer Gemm(transB = 1) +
+//   Relu/Tanh, then Mul(torque limits). Without a normaliser the graph
+//   starts at the first Gemm.
+//
+//   C (C99 header, no dependencies beyond <math.h>): weights as
+//   `static const float` arrays and
+//     static inline void <prefix>_forward(const float* obs, float* torques);
+//   which uses two stack buffers of the widest layer and allocates nothing.
+#pragma once
+
+#include "freefloat/policy/snapshot.hpp"
+
+#include <string>
+
+namespace freefloat::policy {
+
+// A serialised ONNX ModelProto. Validates the snapshot first.
+std::string export_onnx(const PolicySnapshot& snapshot);
+
+// Header text. `prefix` names the macros, arrays and function; it must be a
+// C identifier (letters, digits, '_', not starting with a digit), else
+// std::invalid_argument.
+std::string export_c_header(const PolicySnapshot& snapshot, const std::string& prefix = "ffpolicy");
+
+}  // namespace freefloat::policy

@@ -1,0 +1,175 @@
+// C header export: everything a flight computer needs to run the policy,
+// in one C99 header with no allocation and no library beyond <math.h>.
+#include "freefloat/policy/export.hpp"
+
+#include <algorithm>
+#include <cctype>
+#include <cstdio>
+#include <sstream>
+#include <stdexcept>
+
+namespace freefloat::policy {
+namespace {
+
+// A C float literal that reads back as exactly `v` (9 significant digits
+// round-trip any float); "1" would not be a float literal, so add ".0".
+std::string c_float(float v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.9g", static_cast<double>(v));
+  std::string s = buf;
+  if (s.find_first_of(".e") == std::string::npos) s += ".0";
+  return s + "f";
+}
+
+void emit_array(std::ostringstream& os, const std::string& name, const std::string& size_expr,
+                const float* data, Eigen::Index count, const std::string& comment) {
+  os << "/* " << comment << " */\n";
+  os << "static const float " << name << "[" << size_expr << "] = {";
+  for (Eigen::Index i = 0; i < count; ++i) {
+    os << (i % 8 == 0 ? "\n    " : " ") << c_float(data[i]) << (i + 1 < count ? "," : "");
+  }
+  os << "\n};\n\n";
+}
+
+// Text safe inside a /* */ comment.
+std::string comment_safe(std::string s) {
+  for (std::size_t p = s.find("*/"); p != std::string::npos; p = s.find("*/"))
+    s.replace(p, 2, "* /");
+  std::replace(s.begin(), s.end(), '\n', ' ');
+  return s;
+}
+
+}  // namespace
+
+std::string export_c_header(const PolicySnapshot& snapshot, const std::string& prefix) {
+  const bool ident = !prefix.empty() && !std::isdigit(static_cast<unsigned char>(prefix[0])) &&
+                     std::all_of(prefix.begin(), prefix.end(), [](char c) {
+                       return std::isalnum(static_cast<unsigned char>(c)) || c == '_';
+                     });
+  if (!ident) {
+    throw std::invalid_argument("C export prefix \"" + prefix +
+                                "\" is not a C identifier (letters, digits and '_', not starting "
+                                "with a digit)");
+  }
+  validate_snapshot(snapshot, "snapshot to export");
+  const NetworkWeights& net = snapshot.network;
+  const SnapshotMetadata& meta = snapshot.metadata;
+  std::string upper = prefix;
+  std::transform(upper.begin(), upper.end(), upper.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::toupper(c)); });
+  Eigen::Index width = net.input_size();
+  for (const DenseLayer& l : net.layers) width = std::max(width, l.weight.rows());
+  const bool norm = snapshot.normalizer.mean.size() > 0;
+
+  std::ostringstream os;
+  os << "/* " << prefix << ".h: a freefloat policy, exported by `freefloat export --format c`.\n"
+     << " * C99, no dependencies beyond <math.h> (link with -lm), no allocation.\n"
+     << " *\n"
+     << " *   float torques[" << upper << "_ACTION_SIZE];\n"
+     << " *   if (" << prefix << "_forward(obs, torques) != 0) { ...non-finite observation... }\n"
+     << " *\n"
+     << " * Computes torque = limit * tanh(MLP(clamp((obs - mean) / stddev, -clip, clip))),\n"
+     << " * as freefloat's Policy::torques() does (to float rounding). Thread-safe and\n"
+     << " * reentrant; uses 2 * " << upper << "_MAX_WIDTH floats of stack.\n"
+     << " *\n"
+     << " * model: " << comment_safe(meta.model_name)
+     << ", scenario: " << comment_safe(meta.scenario_name) << "\n"
+     << " * policy version " << meta.policy_version << ", training step " << meta.training_step
+     << ", env steps " << meta.env_steps << "\n"
+     << " * run id: " << comment_safe(meta.run_id)
+     << ", config hash: " << comment_safe(meta.config_hash) << "\n"
+     << " * observation layout (obs[i]):\n";
+  for (std::size_t i = 0; i < meta.observation_names.size(); ++i) {
+    os << " *   " << i << " " << comment_safe(meta.observation_names[i]) << "\n";
+  }
+  os << " * action layout (torques[i], N*m):\n";
+  for (std::size_t i = 0; i < meta.action_names.size(); ++i) {
+    os << " *   " << i << " " << comment_safe(meta.action_names[i]) << "  (limit "
+       << c_float(snapshot.torque_limits(static_cast<Eigen::Index>(i))) << ")\n";
+  }
+  os << " */\n"
+     << "#ifndef " << upper << "_H_\n#define " << upper << "_H_\n\n#include <math.h>\n\n"
+     << "#define " << upper << "_OBSERVATION_SIZE " << net.input_size() << "\n"
+     << "#define " << upper << "_ACTION_SIZE " << net.output_size() << "\n"
+     << "#define " << upper << "_MAX_WIDTH " << width << "\n\n";
+
+  if (norm) {
+    const NormalizerState& n = snapshot.normalizer;
+    emit_array(os, prefix + "_norm_mean", upper + "_OBSERVATION_SIZE", n.mean.data(), n.mean.size(),
+               "observation normaliser: mean");
+    emit_array(os, prefix + "_norm_stddev", upper + "_OBSERVATION_SIZE", n.stddev.data(),
+               n.stddev.size(), "observation normaliser: standard deviation");
+    os << "static const float " << prefix << "_norm_clip = " << c_float(n.clip) << ";\n\n";
+  }
+  for (std::size_t i = 0; i < net.layers.size(); ++i) {
+    const DenseLayer& l = net.layers[i];
+    const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> w = l.weight;
+    const std::string p = prefix + "_layer" + std::to_string(i);
+    std::ostringstream dims;
+    dims << w.rows() << " * " << w.cols();
+    emit_array(
+        os, p + "_weight", dims.str(), w.data(), w.size(),
+        "layer " + std::to_string(i) + " weight, row-major " + dims.str() + " (outputs x inputs)");
+    emit_array(os, p + "_bias", std::to_string(l.bias.size()), l.bias.data(), l.bias.size(),
+               "layer " + std::to_string(i) + " bias");
+  }
+  emit_array(os, prefix + "_torque_limits", upper + "_ACTION_SIZE", snapshot.torque_limits.data(),
+             snapshot.torque_limits.size(), "torque limits, N*m");
+
+  os << "/* out = W in + b, W row-major (outputs x inputs). */\n"
+     << "static inline void " << prefix
+     << "_dense(const float* w, const float* b, int outputs, int inputs,\n"
+     << "    const float* in, float* out) {\n"
+     << "  int r, c;\n"
+     << "  for (r = 0; r < outputs; ++r) {\n"
+     << "    const float* row = w + (long)r * inputs;\n"
+     << "    float acc = b[r];\n"
+     << "    for (c = 0; c < inputs; ++c) acc += row[c] * in[c];\n"
+     << "    out[r] = acc;\n"
+     << "  }\n"
+     << "}\n\n"
+     << "/* Returns 0, or -1 (torques all 0) if an observation is NaN or infinite. */\n"
+     << "static inline int " << prefix << "_forward(const float* obs, float* torques) {\n"
+     << "  float a[" << upper << "_MAX_WIDTH];\n"
+     << "  float b[" << upper << "_MAX_WIDTH];\n"
+     << "  int i;\n"
+     << "  for (i = 0; i < " << upper << "_OBSERVATION_SIZE; ++i) {\n"
+     << "    if (!isfinite(obs[i])) {\n"
+     << "      for (i = 0; i < " << upper << "_ACTION_SIZE; ++i) torques[i] = 0.0f;\n"
+     << "      return -1;\n"
+     << "    }\n";
+  if (norm) {
+    os << "    a[i] = (obs[i] - " << prefix << "_norm_mean[i]) / " << prefix << "_norm_stddev[i];\n"
+       << "    if (a[i] < -" << prefix << "_norm_clip) a[i] = -" << prefix << "_norm_clip;\n"
+       << "    if (a[i] > " << prefix << "_norm_clip) a[i] = " << prefix << "_norm_clip;\n";
+  } else {
+    os << "    a[i] = obs[i];\n";
+  }
+  os << "  }\n";
+  // Ping-pong between a and b; the last layer's output lands in `cur`.
+  const char* cur = "a";
+  for (std::size_t i = 0; i < net.layers.size(); ++i) {
+    const DenseLayer& l = net.layers[i];
+    const char* next = cur[0] == 'a' ? "b" : "a";
+    const std::string p = prefix + "_layer" + std::to_string(i);
+    os << "  " << prefix << "_dense(" << p << "_weight, " << p << "_bias, " << l.weight.rows()
+       << ", " << l.weight.cols() << ", " << cur << ", " << next << ");\n";
+    const bool last = i + 1 == net.layers.size();
+    if (l.activation == Activation::kRelu) {
+      os << "  for (i = 0; i < " << l.weight.rows() << "; ++i) if (" << next << "[i] < 0.0f) "
+         << next << "[i] = 0.0f;\n";
+    } else if (l.activation == Activation::kTanh && !last) {
+      os << "  for (i = 0; i < " << l.weight.rows() << "; ++i) " << next << "[i] = tanhf(" << next
+         << "[i]);\n";
+    }
+    cur = next;
+  }
+  os << "  for (i = 0; i < " << upper << "_ACTION_SIZE; ++i) torques[i] = " << prefix
+     << "_torque_limits[i] * tanhf(" << cur << "[i]);\n"
+     << "  return 0;\n"
+     << "}\n\n"
+     << "#endif /* " << upper << "_H_ */\n";
+  return os.str();
+}
+
+}  // namespace freefloat::policy

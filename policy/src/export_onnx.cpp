@@ -1,0 +1,152 @@
+// ONNX export (opset 13, IR version 7). The graph mirrors Policy::torques():
+// Sub/Div and a clamp for the normaliser (kept explicit rather than folded
+// into the first Gemm: the clamp sits between them, and explicit nodes
+// reproduce the C++ rounding), Gemm(transB = 1) per layer so the weights keep their
+// (outputs x inputs) layout, Relu/Tanh, and a final Mul by the torque limits
+// (tanh is nonlinear, so the scaling cannot be folded into the last Gemm).
+#include "freefloat/policy/export.hpp"
+
+#include "freefloat/proto/onnx_subset.pb.h"
+
+#include <string>
+#include <vector>
+
+namespace freefloat::policy {
+namespace {
+
+namespace onnx = freefloat::onnx_subset;
+
+constexpr std::int64_t kIrVersion = 7;  // the IR version of ONNX 1.8, which introduced opset 13
+constexpr std::int64_t kOpset = 13;
+
+void add_tensor(onnx::GraphProto& graph, const std::string& name, std::vector<std::int64_t> dims,
+                const float* data, std::size_t count) {
+  onnx::TensorProto* t = graph.add_initializer();
+  t->set_name(name);
+  t->set_data_type(onnx::TensorProto::FLOAT);
+  for (const std::int64_t d : dims) t->add_dims(d);
+  t->mutable_float_data()->Reserve(static_cast<int>(count));
+  for (std::size_t i = 0; i < count; ++i) t->add_float_data(data[i]);
+}
+
+onnx::NodeProto* add_node(onnx::GraphProto& graph, const std::string& op,
+                          std::vector<std::string> inputs, const std::string& output) {
+  onnx::NodeProto* n = graph.add_node();
+  n->set_op_type(op);
+  n->set_name(output);
+  for (std::string& in : inputs) n->add_input(std::move(in));
+  n->add_output(output);
+  return n;
+}
+
+void set_io(onnx::ValueInfoProto* v, const std::string& name, std::int64_t features,
+            const std::string& doc) {
+  v->set_name(name);
+  v->set_doc_string(doc);
+  onnx::TypeProto::Tensor* t = v->mutable_type()->mutable_tensor_type();
+  t->set_elem_type(onnx::TensorProto::FLOAT);
+  t->mutable_shape()->add_dim()->set_dim_param("batch");
+  t->mutable_shape()->add_dim()->set_dim_value(features);
+}
+
+std::string join(const std::vector<std::string>& names) {
+  std::string out;
+  for (std::size_t i = 0; i < names.size(); ++i) out += (i ? "," : "") + names[i];
+  return out;
+}
+
+void add_meta(onnx::ModelProto& model, const std::string& key, const std::string& value) {
+  onnx::StringStringEntryProto* e = model.add_metadata_props();
+  e->set_key(key);
+  e->set_value(value);
+}
+
+}  // namespace
+
+std::string export_onnx(const PolicySnapshot& snapshot) {
+  validate_snapshot(snapshot, "snapshot to export");
+  const NetworkWeights& net = snapshot.network;
+  const SnapshotMetadata& meta = snapshot.metadata;
+
+  onnx::ModelProto model;
+  model.set_ir_version(kIrVersion);
+  onnx::OperatorSetIdProto* opset = model.add_opset_import();
+  opset->set_domain("");
+  opset->set_version(kOpset);
+  model.set_producer_name("freefloat");
+  model.set_producer_version("0.1.0");
+  model.set_domain("freefloat.policy");
+  model.set_model_version(static_cast<std::int64_t>(meta.policy_version));
+  model.set_doc_string(
+      "freefloat policy: torques (N*m) = limits * tanh(MLP(normalise(obs))). "
+      "Model " +
+      meta.model_name + ", scenario " + meta.scenario_name + ".");
+  add_meta(model, "model_name", meta.model_name);
+  add_meta(model, "scenario_name", meta.scenario_name);
+  add_meta(model, "policy_version", std::to_string(meta.policy_version));
+  add_meta(model, "training_step", std::to_string(meta.training_step));
+  add_meta(model, "env_steps", std::to_string(meta.env_steps));
+  add_meta(model, "run_id", meta.run_id);
+  add_meta(model, "config_hash", meta.config_hash);
+  add_meta(model, "observation_names", join(meta.observation_names));
+  add_meta(model, "action_names", join(meta.action_names));
+
+  onnx::GraphProto& g = *model.mutable_graph();
+  g.set_name("freefloat_policy");
+  set_io(g.add_input(), "obs", net.input_size(),
+         "observations, one row each, layout: " + join(meta.observation_names));
+  set_io(g.add_output(), "torques", net.output_size(),
+         "joint torques in N*m: " + join(meta.action_names));
+
+  std::string x = "obs";
+  const NormalizerState& norm = snapshot.normalizer;
+  if (norm.mean.size() > 0) {
+    const auto d = static_cast<std::int64_t>(norm.mean.size());
+    add_tensor(g, "norm_mean", {d}, norm.mean.data(), norm.mean.size());
+    add_tensor(g, "norm_stddev", {d}, norm.stddev.data(), norm.stddev.size());
+    // clamp(z, -c, c) = Relu(z + c) - Relu(z - c) - c: the same values as
+    // Clip (to float rounding), but readable by runtimes that only know the
+    // pre-opset-11 Clip with attributes (OpenCV 4.6 among them).
+    const Eigen::VectorXf clip = Eigen::VectorXf::Constant(d, norm.clip);
+    add_tensor(g, "norm_clip", {d}, clip.data(), static_cast<std::size_t>(d));
+    add_node(g, "Sub", {x, "norm_mean"}, "obs_centred");
+    add_node(g, "Div", {"obs_centred", "norm_stddev"}, "obs_scaled");
+    add_node(g, "Add", {"obs_scaled", "norm_clip"}, "clip_shift_up");
+    add_node(g, "Relu", {"clip_shift_up"}, "clip_above_low");
+    add_node(g, "Sub", {"obs_scaled", "norm_clip"}, "clip_shift_down");
+    add_node(g, "Relu", {"clip_shift_down"}, "clip_excess_high");
+    add_node(g, "Sub", {"clip_above_low", "clip_excess_high"}, "clip_shifted");
+    add_node(g, "Sub", {"clip_shifted", "norm_clip"}, "obs_normalised");
+    x = "obs_normalised";
+  }
+
+  for (std::size_t i = 0; i < net.layers.size(); ++i) {
+    const DenseLayer& layer = net.layers[i];
+    const std::string p = "layer" + std::to_string(i);
+    // TensorProto data is row-major; the Eigen matrix is column-major.
+    const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> w = layer.weight;
+    add_tensor(g, p + "_weight", {w.rows(), w.cols()}, w.data(),
+               static_cast<std::size_t>(w.size()));
+    add_tensor(g, p + "_bias", {layer.bias.size()}, layer.bias.data(),
+               static_cast<std::size_t>(layer.bias.size()));
+    onnx::NodeProto* gemm = add_node(g, "Gemm", {x, p + "_weight", p + "_bias"}, p + "_linear");
+    onnx::AttributeProto* trans_b = gemm->add_attribute();
+    trans_b->set_name("transB");
+    trans_b->set_type(onnx::AttributeProto::INT);
+    trans_b->set_i(1);
+    x = p + "_linear";
+    if (layer.activation == Activation::kRelu) {
+      add_node(g, "Relu", {x}, p + "_relu");
+      x = p + "_relu";
+    } else if (layer.activation == Activation::kTanh) {
+      add_node(g, "Tanh", {x}, p + "_tanh");
+      x = p + "_tanh";
+    }
+  }
+  add_tensor(g, "torque_limits", {snapshot.torque_limits.size()}, snapshot.torque_limits.data(),
+             static_cast<std::size_t>(snapshot.torque_limits.size()));
+  add_node(g, "Mul", {x, "torque_limits"}, "torques");
+  return model.SerializeAsString();
+}
+
+}  // namespace freefloat::policy

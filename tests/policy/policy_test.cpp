@@ -1,0 +1,222 @@
+#include "freefloat/policy/policy.hpp"
+#include "freefloat/policy/random_policy.hpp"
+#include "freefloat/policy/snapshot.hpp"
+
+#include "freefloat/common/random.hpp"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <thread>
+#include <vector>
+
+namespace freefloat::policy {
+namespace {
+
+using ::testing::HasSubstr;
+
+// 2 inputs -> 2 ReLU -> 2 tanh, with a normaliser that clips one input.
+PolicySnapshot tiny_snapshot() {
+  PolicySnapshot s;
+  DenseLayer l1;
+  l1.weight.resize(2, 2);
+  l1.weight << 1.0f, -1.0f, 0.5f, 0.5f;
+  l1.bias.resize(2);
+  l1.bias << 0.5f, -1.0f;
+  l1.activation = Activation::kRelu;
+  DenseLayer l2;
+  l2.weight.resize(2, 2);
+  l2.weight << 0.25f, -0.5f, 1.0f, 2.0f;
+  l2.bias.resize(2);
+  l2.bias << 0.1f, -1.0f;
+  l2.activation = Activation::kTanh;
+  s.network.layers = {l1, l2};
+  s.normalizer.mean.resize(2);
+  s.normalizer.mean << 1.0f, -1.0f;
+  s.normalizer.stddev.resize(2);
+  s.normalizer.stddev << 2.0f, 0.5f;
+  s.normalizer.clip = 3.0f;
+  s.torque_limits.resize(2);
+  s.torque_limits << 6.0f, 3.0f;
+  s.metadata.observation_names = {"a", "b"};
+  s.metadata.action_names = {"u1", "u2"};
+  return s;
+}
+
+TEST(Policy, MatchesHandComputedTinyNetwork) {
+  const Policy policy(tiny_snapshot());
+  auto ws = policy.make_workspace();
+  Eigen::VectorXf obs(2);
+  obs << 3.0f, 1.0f;
+  // x = ((3-1)/2, (1+1)/0.5) = (1, 4) -> clipped to (1, 3)
+  // h = relu((1-3+0.5, 0.5+1.5-1)) = (0, 1)
+  // a = tanh((0 - 0.5 + 0.1, 0 + 2 - 1)) = tanh(-0.4, 1)
+  Eigen::VectorXf a(2), tau(2);
+  policy.act(obs, a, ws);
+  EXPECT_NEAR(a(0), std::tanh(-0.4), 1e-6);
+  EXPECT_NEAR(a(1), std::tanh(1.0), 1e-6);
+  policy.torques(obs, tau, ws);
+  EXPECT_NEAR(tau(0), 6.0 * std::tanh(-0.4), 1e-5);
+  EXPECT_NEAR(tau(1), 3.0 * std::tanh(1.0), 1e-5);
+}
+
+TEST(Policy, NormaliserIsAppliedAndClipped) {
+  PolicySnapshot s = tiny_snapshot();
+  const Policy with(s);
+  s.normalizer = {};
+  const Policy without(s);
+  auto ws1 = with.make_workspace();
+  auto ws2 = without.make_workspace();
+  // Feeding the normalised (and clipped) observation to the policy without
+  // a normaliser must give the same actions.
+  Eigen::VectorXf raw(2), normalised(2), a1(2), a2(2);
+  raw << 9.0f, 0.0f;
+  normalised << 3.0f, 2.0f;  // (8/2 = 4 -> clip 3, 1/0.5 = 2)
+  with.act(raw, a1, ws1);
+  without.act(normalised, a2, ws2);
+  EXPECT_FLOAT_EQ(a1(0), a2(0));
+  EXPECT_FLOAT_EQ(a1(1), a2(1));
+  // And differ from feeding the raw observation unnormalised.
+  without.act(raw, a2, ws2);
+  EXPECT_GT((a1 - a2).cwiseAbs().maxCoeff(), 1e-3f);
+}
+
+TEST(Policy, BatchEqualsSingle) {
+  RandomPolicyOptions o;
+  o.hidden = {400, 300};
+  const PolicySnapshot s = make_random_snapshot(o);
+  const Policy policy(s);
+  auto ws = policy.make_workspace(64);  // 150 observations run in 3 chunks
+  common::Rng rng(7);
+  Eigen::MatrixXf obs(32, 150);
+  for (Eigen::Index i = 0; i < obs.size(); ++i)
+    obs.data()[i] = static_cast<float>(rng.normal(0, 3));
+  Eigen::MatrixXf batch(6, 150), tau_batch(6, 150);
+  policy.act_batch(obs, batch, ws);
+  policy.torques_batch(obs, tau_batch, ws);
+  Eigen::VectorXf single(6), tau(6);
+  for (Eigen::Index c = 0; c < obs.cols(); ++c) {
+    policy.act(obs.col(c), single, ws);
+    policy.torques(Eigen::VectorXf(obs.col(c)), tau, ws);
+    ASSERT_LT((batch.col(c) - single).cwiseAbs().maxCoeff(), 1e-5f) << "column " << c;
+    ASSERT_LT((tau_batch.col(c) - tau).cwiseAbs().maxCoeff(), 6e-5f) << "column " << c;
+    ASSERT_LE(single.cwiseAbs().maxCoeff(), 1.0f);
+  }
+}
+
+TEST(Policy, DoubleObservationsGiveTheSameActions) {
+  const Policy policy(make_random_snapshot({}));
+  auto ws = policy.make_workspace(1);
+  common::Rng rng(3);
+  Eigen::VectorXd obs(32);
+  for (Eigen::Index i = 0; i < obs.size(); ++i) obs(i) = rng.normal();
+  Eigen::VectorXf a_d(6), a_f(6);
+  policy.act(obs, a_d, ws);
+  policy.act(Eigen::VectorXf(obs.cast<float>()), a_f, ws);
+  EXPECT_EQ(a_d, a_f);
+}
+
+TEST(Policy, RejectsWrongSizesAndNonFiniteInputs) {
+  const Policy policy(tiny_snapshot());
+  auto ws = policy.make_workspace();
+  Eigen::VectorXf out(2);
+  Eigen::VectorXf three(3);
+  three.setZero();
+  EXPECT_THAT([&] { policy.act(three, out, ws); },
+              ::testing::ThrowsMessage<std::invalid_argument>(
+                  HasSubstr("observation has 3 values; the policy needs 2")));
+  Eigen::VectorXf obs(2);
+  obs << 0.0f, std::numeric_limits<float>::quiet_NaN();
+  EXPECT_THAT([&] { policy.act(obs, out, ws); }, ::testing::ThrowsMessage<std::invalid_argument>(
+                                                     HasSubstr("observation element 1 is nan")));
+  Eigen::VectorXd big(2);
+  big << 1e300, 0.0;  // finite double, infinite float
+  EXPECT_THAT([&] { policy.act(big, out, ws); },
+              ::testing::ThrowsMessage<std::invalid_argument>(HasSubstr("element 0 is inf")));
+  Eigen::MatrixXf batch = Eigen::MatrixXf::Zero(2, 5);
+  batch(0, 4) = -std::numeric_limits<float>::infinity();
+  Eigen::MatrixXf bout(2, 5);
+  EXPECT_THAT([&] { policy.act_batch(batch, bout, ws); },
+              ::testing::ThrowsMessage<std::invalid_argument>(
+                  HasSubstr("element 0 of batch column 4 is -inf")));
+  Eigen::MatrixXf wrong(2, 4);
+  EXPECT_THAT([&] { policy.act_batch(Eigen::MatrixXf::Zero(2, 5), wrong, ws); },
+              ::testing::ThrowsMessage<std::invalid_argument>(HasSubstr("must be 2 x 5")));
+  Eigen::VectorXf short_out(1);
+  EXPECT_THROW(policy.act(Eigen::VectorXf::Zero(2), short_out, ws), std::invalid_argument);
+}
+
+TEST(Policy, RejectsAWorkspaceOfAnotherPolicy) {
+  const Policy tiny(tiny_snapshot());
+  RandomPolicyOptions o;
+  o.observation_size = 2;
+  o.action_size = 2;
+  o.hidden = {3};
+  const Policy other(make_random_snapshot(o));
+  auto ws = other.make_workspace();
+  Eigen::VectorXf out(2);
+  EXPECT_THAT([&] { tiny.act(Eigen::VectorXf::Zero(2), out, ws); },
+              ::testing::ThrowsMessage<std::invalid_argument>(HasSubstr("make_workspace")));
+  EXPECT_THROW(tiny.make_workspace(0), std::invalid_argument);
+}
+
+TEST(Policy, ConstructorRejectsInconsistentParts) {
+  PolicySnapshot s = tiny_snapshot();
+  s.network.layers[1].activation = Activation::kRelu;
+  EXPECT_THAT([&] { Policy p(s); },
+              ::testing::ThrowsMessage<std::invalid_argument>(HasSubstr("must be tanh")));
+  s = tiny_snapshot();
+  s.normalizer.stddev(1) = 0.0f;
+  EXPECT_THAT([&] { Policy p(s); },
+              ::testing::ThrowsMessage<std::invalid_argument>(HasSubstr("stddev element 1 is 0")));
+  s = tiny_snapshot();
+  s.torque_limits.resize(1);
+  s.torque_limits << 1.0f;
+  EXPECT_THAT([&] { Policy p(s); }, ::testing::ThrowsMessage<std::invalid_argument>(
+                                        HasSubstr("1 torque limits for 2 network outputs")));
+}
+
+TEST(Policy, ConcurrentCallsWithOwnWorkspacesAgree) {
+  const Policy policy(make_random_snapshot({}));
+  Eigen::VectorXf obs = Eigen::VectorXf::LinSpaced(32, -2.0f, 2.0f);
+  Eigen::VectorXf expected(6);
+  auto ws0 = policy.make_workspace(1);
+  policy.act(obs, expected, ws0);
+  std::vector<int> mismatches(4, 0);
+  std::vector<std::thread> threads;
+  for (int t = 0; t < 4; ++t) {
+    threads.emplace_back([&, t] {
+      auto ws = policy.make_workspace(1);
+      Eigen::VectorXf a(6);
+      for (int k = 0; k < 200; ++k) {
+        policy.act(obs, a, ws);
+        if (a != expected) ++mismatches[t];
+      }
+    });
+  }
+  for (auto& th : threads) th.join();
+  for (int t = 0; t < 4; ++t) EXPECT_EQ(mismatches[t], 0) << "thread " << t;
+}
+
+TEST(RandomPolicy, IsSeededAndValid) {
+  RandomPolicyOptions o;
+  o.hidden = {8, 5};
+  const PolicySnapshot a = make_random_snapshot(o);
+  const PolicySnapshot b = make_random_snapshot(o);
+  o.seed = 2;
+  const PolicySnapshot c = make_random_snapshot(o);
+  EXPECT_NO_THROW(validate_snapshot(a));
+  ASSERT_EQ(a.network.layers.size(), 3u);
+  EXPECT_EQ(a.network.layers[0].weight, b.network.layers[0].weight);
+  EXPECT_NE(a.network.layers[0].weight, c.network.layers[0].weight);
+  EXPECT_EQ(a.network.layers[1].weight.rows(), 5);
+  EXPECT_EQ(a.network.output_size(), 6);
+  o.hidden = {0};
+  EXPECT_THROW(make_random_snapshot(o), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace freefloat::policy

@@ -17,5 +17,9 @@ void register_policy_commands(CLI::App& app, CLI::App& bench);
 void register_learner_commands(CLI::App& app, CLI::App& bench);
 // evaluate (cmd_evaluator.cpp)
 void register_evaluator_commands(CLI::App& app);
+// train (cmd_training.cpp)
+void register_training_commands(CLI::App& app);
+// keygen, bench ingest (cmd_transport.cpp)
+void register_transport_commands(CLI::App& app, CLI::App& bench);
 
 }  // namespace freefloat::app

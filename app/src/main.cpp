@@ -19,6 +19,8 @@ int main(int argc, char** argv) {
   freefloat::app::register_policy_commands(app, *bench);
   freefloat::app::register_learner_commands(app, *bench);
   freefloat::app::register_evaluator_commands(app);
+  freefloat::app::register_training_commands(app);
+  freefloat::app::register_transport_commands(app, *bench);
 
   try {
     app.parse(argc, argv);

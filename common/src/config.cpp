@@ -276,6 +276,15 @@ std::vector<ConfigMap> ConfigMap::list(std::string_view key) const {
   return out;
 }
 
+std::string ConfigMap::yaml_text(std::string_view key) const {
+  impl_->read_keys.insert(std::string(key));
+  const YAML::Node value = impl_->node[std::string(key)];
+  if (!value || value.IsNull()) return "";
+  YAML::Emitter out;
+  out << value;
+  return out.c_str();
+}
+
 void ConfigMap::finish() const {
   std::string unknown;
   for (const auto& kv : impl_->node) {

@@ -70,6 +70,9 @@ class ConfigMap {
   ConfigMap child(std::string_view key) const;              // required nested mapping
   ConfigMap child_or_empty(std::string_view key) const;     // an empty mapping if absent
   std::vector<ConfigMap> list(std::string_view key) const;  // required list of mappings
+  // The value of `key` re-emitted as YAML text ("" if absent), for blocks
+  // that another loader interprets (e.g. scenario overrides).
+  std::string yaml_text(std::string_view key) const;
 
   // Throws ConfigError listing every key of this mapping that was never read.
   // Call it once all keys were read; nested maps check themselves.

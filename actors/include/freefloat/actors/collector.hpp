@@ -1,0 +1,92 @@
+// Experience collection: N environments of one scenario (an EnvPool) stepped
+// with a policy's actions plus exploration noise, turned into replay
+// transitions (one-step, or n-step returns).
+//
+//   Collector collector(envs::load_scenario("reach"), options);
+//   collector.step(act, sink);   // one control step of every env
+//
+// `act` maps the current observations (envs x obs, one row per env) to
+// deterministic actions in [-1, 1]; the collector adds noise (Gaussian or
+// Ornstein-Uhlenbeck, one seeded stream per env), clips to [-1, 1], steps the
+// pool and hands each finished transition, and each finished episode's
+// summary, to the sink. During the first `random_steps` env steps actions are
+// uniform in [-1, 1] instead (a common DDPG warm-up that fills the replay
+// with varied data before the first update).
+// Everything is seeded from options.seed: env i uses derive_seed(seed, i)
+// (EnvPool), its noise derive_seed(seed ^ kNoiseStream, i). step() allocates
+// nothing in steady state.
+#pragma once
+
+#include "freefloat/envs/env_pool.hpp"
+#include "freefloat/learner/nstep.hpp"
+#include "freefloat/learner/options.hpp"
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+
+namespace freefloat::actors {
+
+struct CollectorOptions {
+  int envs = 8;                                              // environments stepped together
+  int threads = 1;                                           // EnvPool worker threads
+  std::uint64_t seed = 0;                                    // base seed of envs and noise
+  learner::NoiseKind noise = learner::NoiseKind::kGaussian;  // spec §6 "noise on actions"
+  double noise_sigma = 0.1;       // Gaussian std, or OU sigma (actions in [-1, 1])
+  double ou_theta = 0.15;         // OU mean reversion (Lillicrap et al.)
+  double ou_dt = 1.0;             // OU step, in control steps
+  int n_step = 1;                 // n-step returns; 1 = Table 4.1's one-step transitions
+  double gamma = 0.99;            // discount used inside n-step sums (spec §6)
+  std::int64_t random_steps = 0;  // env steps (all envs together) with uniform random actions
+};
+
+struct EpisodeSummary {
+  int env = 0;
+  std::int64_t episode = 0;  // index of the episode within its env
+  double episode_return = 0.0;
+  int length = 0;
+  bool success = false;        // spec §6, at the end of the episode
+  bool capture_avoid = false;  // success and no obstacle contact
+  double min_d = 0.0;          // m
+  double min_theta = 0.0;      // rad
+  double final_d = 0.0;        // m
+};
+
+class TransitionSink {
+ public:
+  virtual ~TransitionSink() = default;
+  // Pointers are valid only during the call.
+  virtual void add(const learner::NStepTransition& transition) = 0;
+  virtual void episode_end(const EpisodeSummary& /*summary*/) {}
+};
+
+using ActFunction =
+    std::function<void(const envs::RowMatrixXf& observations, envs::RowMatrixXf& actions)>;
+
+class Collector {
+ public:
+  // Throws std::invalid_argument naming a bad option.
+  Collector(const envs::ScenarioConfig& scenario, const CollectorOptions& options);
+  ~Collector();
+  Collector(const Collector&) = delete;
+  Collector& operator=(const Collector&) = delete;
+
+  int envs() const;
+  int observation_size() const;
+  int action_size() const;
+  const envs::EnvPool& pool() const;
+
+  // One control step of every env (see the file comment).
+  void step(const ActFunction& act, TransitionSink& sink);
+
+  std::int64_t env_steps() const;  // all envs together
+  std::int64_t episodes() const;   // finished episodes, all envs together
+  // The observations the next step() acts on (envs x obs).
+  const envs::RowMatrixXf& observations() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace freefloat::actors

@@ -1,0 +1,136 @@
+#include "freefloat/actors/collector.hpp"
+
+#include "freefloat/common/random.hpp"
+#include "freefloat/learner/noise.hpp"
+
+#include <algorithm>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace freefloat::actors {
+
+namespace {
+
+// Separates the noise seeds from the env seeds derived from the same base.
+constexpr std::uint64_t kNoiseStream = 0x6E6F697365ULL;       // "noise"
+constexpr std::uint64_t kRandomActionStream = 0x72616E64ULL;  // "rand"
+
+void check(bool ok, const std::string& what) {
+  if (!ok) throw std::invalid_argument("collector: " + what);
+}
+
+}  // namespace
+
+struct Collector::Impl {
+  Impl(const envs::ScenarioConfig& scenario, const CollectorOptions& o)
+      : options(o),
+        pool(scenario, envs::EnvPoolOptions{o.envs, o.threads, o.seed}),
+        random_rng(common::derive_seed(o.seed ^ kRandomActionStream, 0)) {
+    const int act = pool.action_size();
+    const int obs = pool.observation_size();
+    for (int i = 0; i < o.envs; ++i) {
+      const std::uint64_t seed =
+          common::derive_seed(o.seed ^ kNoiseStream, static_cast<std::uint64_t>(i));
+      if (o.noise == learner::NoiseKind::kGaussian) {
+        noise.push_back(std::make_unique<learner::GaussianNoise>(act, o.noise_sigma, seed));
+      } else {
+        noise.push_back(std::make_unique<learner::OrnsteinUhlenbeckNoise>(
+            act, o.ou_theta, o.noise_sigma, o.ou_dt, seed));
+      }
+      nstep.emplace_back(obs, act, o.n_step, o.gamma);
+    }
+    actions.resize(o.envs, act);
+    obs_before.resize(o.envs, obs);
+    noise_sample.resize(act);
+    returns.assign(static_cast<std::size_t>(o.envs), 0.0);
+    pool.reset();
+  }
+
+  CollectorOptions options;
+  envs::EnvPool pool;
+  std::vector<std::unique_ptr<learner::ExplorationNoise>> noise;
+  std::vector<learner::NStepAccumulator> nstep;
+  envs::RowMatrixXf actions;
+  envs::RowMatrixXf obs_before;
+  std::vector<float> noise_sample;
+  std::vector<double> returns;
+  common::Rng random_rng;
+  std::int64_t env_steps = 0;
+  std::int64_t episodes = 0;
+};
+
+Collector::Collector(const envs::ScenarioConfig& scenario, const CollectorOptions& options) {
+  check(options.envs >= 1, "envs must be >= 1, got " + std::to_string(options.envs));
+  check(options.threads >= 1, "threads must be >= 1, got " + std::to_string(options.threads));
+  check(options.noise_sigma >= 0.0, "noise_sigma must be >= 0");
+  check(options.n_step >= 1, "n_step must be >= 1, got " + std::to_string(options.n_step));
+  check(options.gamma >= 0.0 && options.gamma <= 1.0, "gamma must be in [0, 1]");
+  check(options.random_steps >= 0, "random_steps must be >= 0");
+  impl_ = std::make_unique<Impl>(scenario, options);
+}
+
+Collector::~Collector() = default;
+
+int Collector::envs() const { return impl_->pool.size(); }
+int Collector::observation_size() const { return impl_->pool.observation_size(); }
+int Collector::action_size() const { return impl_->pool.action_size(); }
+const envs::EnvPool& Collector::pool() const { return impl_->pool; }
+std::int64_t Collector::env_steps() const { return impl_->env_steps; }
+std::int64_t Collector::episodes() const { return impl_->episodes; }
+const envs::RowMatrixXf& Collector::observations() const { return impl_->pool.observations(); }
+
+void Collector::step(const ActFunction& act, TransitionSink& sink) {
+  Impl& s = *impl_;
+  const int n = s.pool.size();
+  const int act_dim = s.pool.action_size();
+  s.obs_before = s.pool.observations();
+  if (s.env_steps < s.options.random_steps) {
+    for (int i = 0; i < n; ++i) {
+      for (int k = 0; k < act_dim; ++k)
+        s.actions(i, k) = static_cast<float>(s.random_rng.uniform(-1.0, 1.0));
+    }
+  } else {
+    act(s.obs_before, s.actions);
+    for (int i = 0; i < n; ++i) {
+      s.noise[static_cast<std::size_t>(i)]->sample(s.noise_sample.data());
+      for (int k = 0; k < act_dim; ++k) {
+        s.actions(i, k) =
+            std::clamp(s.actions(i, k) + s.noise_sample[static_cast<std::size_t>(k)], -1.0f, 1.0f);
+      }
+    }
+  }
+  s.pool.step(s.actions);
+  s.env_steps += n;
+
+  const auto& final_obs = s.pool.final_observations();
+  const auto& rewards = s.pool.rewards();
+  const auto& terminated = s.pool.terminated();
+  const auto& truncated = s.pool.truncated();
+  for (int i = 0; i < n; ++i) {
+    const auto idx = static_cast<std::size_t>(i);
+    s.returns[idx] += rewards[i];
+    s.nstep[idx].push(s.obs_before.row(i).data(), s.actions.row(i).data(), rewards[i],
+                      final_obs.row(i).data(), terminated[idx] != 0, truncated[idx] != 0,
+                      [&sink](const learner::NStepTransition& t) { sink.add(t); });
+    if (terminated[idx] || truncated[idx]) {
+      const envs::StepInfo& info = s.pool.infos()[idx];
+      EpisodeSummary summary;
+      summary.env = i;
+      summary.episode = s.pool.episodes_done(i) - 1;
+      summary.episode_return = s.returns[idx];
+      summary.length = info.step;
+      summary.success = info.terms.success;
+      summary.capture_avoid = info.success_and_avoid;
+      summary.min_d = info.min_d;
+      summary.min_theta = info.min_theta;
+      summary.final_d = info.terms.d;
+      sink.episode_end(summary);
+      s.returns[idx] = 0.0;
+      s.noise[idx]->reset();
+      ++s.episodes;
+    }
+  }
+}
+
+}  // namespace freefloat::actors

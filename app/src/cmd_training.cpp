@@ -1,0 +1,117 @@
+// `freefloat train`: a local training run on this machine.
+#include "commands.hpp"
+
+#include "freefloat/training/train_config.hpp"
+#include "freefloat/training/trainer.hpp"
+
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <ctime>
+#include <iomanip>
+#include <iostream>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace freefloat::app {
+
+namespace {
+
+// The one piece of process-wide state: POSIX signal handlers cannot reach
+// anything else. It only asks the trainer to stop at its next step.
+std::atomic<bool>& stop_flag() {
+  static std::atomic<bool> flag{false};
+  return flag;
+}
+
+extern "C" void handle_stop_signal(int) { stop_flag().store(true); }
+
+struct TrainArgs {
+  std::string config_path;
+  std::string scenario;
+  std::vector<std::string> overrides;
+  std::string run_dir;
+  std::int64_t max_env_steps = -1;
+  double max_minutes = -1.0;
+  std::int64_t seed = -1;
+  int actors = 0;
+  int envs = 0;
+  bool single_process = false;
+};
+
+std::string default_run_dir(const std::string& scenario) {
+  const std::time_t now = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&now, &tm);
+  std::ostringstream name;
+  name << "runs/" << scenario << "-" << std::put_time(&tm, "%Y%m%d-%H%M%S");
+  return name.str();
+}
+
+void run_train(const TrainArgs& args) {
+  training::TrainConfig config = args.config_path.empty()
+                                     ? training::default_train_config()
+                                     : training::load_train_config(args.config_path);
+  if (!args.scenario.empty()) config.scenario_name = args.scenario;
+  if (!args.overrides.empty()) {
+    config.scenario_overrides_yaml += envs::overrides_from_assignments(args.overrides);
+  }
+  if (args.max_env_steps >= 0) config.max_env_steps = args.max_env_steps;
+  if (args.max_minutes >= 0) config.max_minutes = args.max_minutes;
+  if (args.seed >= 0) config.seed = static_cast<std::uint64_t>(args.seed);
+  if (args.envs > 0) config.collector.envs = args.envs;
+  training::resolve_scenario(config);
+  if (!args.single_process) {
+    std::cerr << "[train] note: the multi-process cluster (learner + actors + evaluator) is not "
+                 "built yet (issue 4); running the single-process trainer"
+              << (args.actors > 0 ? " (--actors ignored)" : "") << "\n";
+  }
+  const std::string run_dir =
+      args.run_dir.empty() ? default_run_dir(config.scenario.name) : args.run_dir;
+  std::signal(SIGINT, handle_stop_signal);
+  std::signal(SIGTERM, handle_stop_signal);
+  training::TrainerHooks hooks;
+  hooks.progress = &std::cerr;
+  hooks.stop = &stop_flag();
+  const training::RunSummary summary = training::train_single_process(config, run_dir, hooks);
+  const auto& e = summary.final_evaluation;
+  std::cout << "run directory:   " << summary.run_dir << "\n"
+            << "env steps:       " << summary.env_steps << "\n"
+            << "updates:         " << summary.updates << "\n"
+            << "final policy:    " << summary.final_snapshot << " (version "
+            << summary.final_policy_version << ")\n"
+            << std::fixed << std::setprecision(1) << "final evaluation: success "
+            << 100.0 * e.success_rate << " %, capture+avoid " << 100.0 * e.capture_avoid_rate
+            << " % over " << e.episodes << " episodes of " << e.scenario << "\n";
+}
+
+}  // namespace
+
+void register_training_commands(CLI::App& app) {
+  auto args = std::make_shared<TrainArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "train", "Train a policy on this machine (DDPG/TD3, spec §6); Ctrl-C stops cleanly");
+  cmd->add_option("--config", args->config_path, "Training config YAML (docs/configuration.md)")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--scenario", args->scenario,
+                  "Scenario name (spec §5) or file; overrides the config's");
+  cmd->add_option("--set", args->overrides, "Scenario override KEY=VALUE (repeatable)");
+  cmd->add_option("--run-dir", args->run_dir, "Run directory (default runs/<scenario>-<UTC time>)");
+  cmd->add_option("--max-env-steps", args->max_env_steps, "Env-step budget (0 = unlimited)")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--max-minutes", args->max_minutes,
+                  "Wall-clock budget in minutes (0 = unlimited)")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--seed", args->seed, "Run seed")->check(CLI::NonNegativeNumber);
+  cmd->add_option("--envs", args->envs, "Environments stepped together")
+      ->check(CLI::Range(1, 4096));
+  cmd->add_option("--actors", args->actors, "Actor processes (multi-process cluster, issue 4)")
+      ->check(CLI::Range(1, 1024));
+  cmd->add_flag("--single-process", args->single_process,
+                "Env pool + learner + evaluation in this one process (debugging, tests)");
+  cmd->callback([args] { run_train(*args); });
+}
+
+}  // namespace freefloat::app

@@ -1,0 +1,128 @@
+#include "freefloat/actors/collector.hpp"
+
+#include "freefloat/envs/scenario.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <vector>
+
+namespace freefloat::actors {
+namespace {
+
+struct RecordingSink final : TransitionSink {
+  std::vector<float> rewards, discounts, first_obs, first_action;
+  std::vector<EpisodeSummary> episodes;
+  int obs_dim = 0, act_dim = 0;
+  void add(const learner::NStepTransition& t) override {
+    rewards.push_back(t.reward);
+    discounts.push_back(t.discount);
+    if (first_obs.empty()) {
+      first_obs.assign(t.obs, t.obs + obs_dim);
+      first_action.assign(t.action, t.action + act_dim);
+    }
+  }
+  void episode_end(const EpisodeSummary& s) override { episodes.push_back(s); }
+};
+
+envs::ScenarioConfig short_reach3() {
+  auto scenario = envs::load_scenario("reach3");
+  scenario.episode_steps = 10;
+  return scenario;
+}
+
+void zero_policy(const envs::RowMatrixXf&, envs::RowMatrixXf& actions) { actions.setZero(); }
+
+TEST(Collector, OneStepTransitionsAndEpisodeEndsAreCounted) {
+  CollectorOptions options;
+  options.envs = 3;
+  options.seed = 5;
+  Collector collector(short_reach3(), options);
+  RecordingSink sink;
+  sink.obs_dim = collector.observation_size();
+  sink.act_dim = collector.action_size();
+  for (int i = 0; i < 25; ++i) collector.step(zero_policy, sink);
+  EXPECT_EQ(collector.env_steps(), 75);
+  EXPECT_EQ(sink.rewards.size(), 75u);  // n = 1: one transition per env step
+  // 10-step episodes: 2 finished per env after 25 steps.
+  EXPECT_EQ(collector.episodes(), 6);
+  ASSERT_EQ(sink.episodes.size(), 6u);
+  for (const auto& e : sink.episodes) EXPECT_EQ(e.length, 10);
+  // Truncation is not termination: every discount is gamma (spec §6, bootstrap through truncation).
+  for (float d : sink.discounts) EXPECT_FLOAT_EQ(d, 0.99f);
+}
+
+TEST(Collector, NoiseIsAddedClippedAndSeeded) {
+  CollectorOptions options;
+  options.envs = 2;
+  options.seed = 9;
+  options.noise_sigma = 5.0;  // large: most components clip at +-1
+  Collector a(short_reach3(), options), b(short_reach3(), options);
+  RecordingSink sa, sb;
+  sa.obs_dim = sb.obs_dim = a.observation_size();
+  sa.act_dim = sb.act_dim = a.action_size();
+  a.step(zero_policy, sa);
+  b.step(zero_policy, sb);
+  ASSERT_EQ(sa.first_action.size(), 3u);
+  EXPECT_EQ(sa.first_action, sb.first_action);
+  bool any_clipped = false;
+  for (float x : sa.first_action) {
+    EXPECT_LE(std::abs(x), 1.0f);
+    any_clipped |= std::abs(x) == 1.0f;
+  }
+  EXPECT_TRUE(any_clipped);
+  options.seed = 10;
+  Collector c(short_reach3(), options);
+  RecordingSink sc;
+  sc.obs_dim = c.observation_size();
+  sc.act_dim = c.action_size();
+  c.step(zero_policy, sc);
+  EXPECT_NE(sa.first_action, sc.first_action);
+}
+
+TEST(Collector, RandomWarmupIgnoresThePolicy) {
+  CollectorOptions options;
+  options.envs = 2;
+  options.random_steps = 4;
+  options.noise_sigma = 0.0;
+  Collector collector(short_reach3(), options);
+  RecordingSink sink;
+  sink.obs_dim = collector.observation_size();
+  sink.act_dim = collector.action_size();
+  int policy_calls = 0;
+  const ActFunction counting = [&](const envs::RowMatrixXf&, envs::RowMatrixXf& a) {
+    ++policy_calls;
+    a.setZero();
+  };
+  collector.step(counting, sink);  // env steps 0-1: random
+  collector.step(counting, sink);  // 2-3: random
+  EXPECT_EQ(policy_calls, 0);
+  EXPECT_NE(sink.first_action, std::vector<float>(3, 0.0f));
+  collector.step(counting, sink);
+  EXPECT_EQ(policy_calls, 1);
+}
+
+TEST(Collector, NStepSumsRewards) {
+  CollectorOptions one, three;
+  one.envs = three.envs = 1;
+  one.noise_sigma = three.noise_sigma = 0.0;
+  three.n_step = 3;
+  Collector c1(short_reach3(), one), c3(short_reach3(), three);
+  RecordingSink s1, s3;
+  s1.obs_dim = s3.obs_dim = c1.observation_size();
+  s1.act_dim = s3.act_dim = c1.action_size();
+  for (int i = 0; i < 10; ++i) {
+    c1.step(zero_policy, s1);
+    c3.step(zero_policy, s3);
+  }
+  ASSERT_EQ(s1.rewards.size(), 10u);
+  ASSERT_EQ(s3.rewards.size(), 10u);  // the episode end flushes the pending ones
+  const double g = 0.99;
+  EXPECT_NEAR(s3.rewards[0], s1.rewards[0] + g * s1.rewards[1] + g * g * s1.rewards[2], 1e-4);
+  EXPECT_NEAR(s3.discounts[0], g * g * g, 1e-6);
+  EXPECT_NEAR(s3.rewards[9], s1.rewards[9], 1e-6);  // last step: a 1-step horizon
+  EXPECT_NEAR(s3.discounts[9], g, 1e-6);
+}
+
+}  // namespace
+}  // namespace freefloat::actors

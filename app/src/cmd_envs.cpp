@@ -1,5 +1,184 @@
+// `freefloat bench env` (spec §3 speed targets) and `freefloat env-episode`
+// (plays one seeded episode and prints it, for cross-process determinism
+// checks and for inspecting a scenario).
 #include "commands.hpp"
 
+#include "freefloat/common/random.hpp"
+#include "freefloat/envs/env.hpp"
+#include "freefloat/envs/env_pool.hpp"
+#include "freefloat/envs/scenario.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <chrono>
+#include <cstdint>
+#include <iostream>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
 namespace freefloat::app {
-void register_envs_commands(CLI::App&, CLI::App&) {}
+namespace {
+
+struct BenchEnvOptions {
+  std::string model;  // empty: the scenario's
+  std::string scenario = "reach";
+  std::string physics;  // empty: the scenario's
+  double seconds = 5.0;
+  int threads = 1;
+  int envs = 1;
+  std::uint64_t seed = 1;
+  std::vector<std::string> overrides;
+};
+
+envs::ScenarioConfig resolve(const std::string& name, const std::string& model,
+                             const std::string& physics, const std::vector<std::string>& sets) {
+  envs::ScenarioConfig s = envs::load_scenario(name);
+  std::vector<std::string> all;
+  if (!model.empty()) all.push_back("model=" + model);
+  if (!physics.empty()) all.push_back("physics=" + physics);
+  all.insert(all.end(), sets.begin(), sets.end());
+  if (!all.empty()) {
+    envs::apply_scenario_overrides(s, envs::overrides_from_assignments(all), "command line");
+  }
+  envs::validate_scenario(s, envs::scenario_model(s));
+  return s;
+}
+
+void run_bench_env(const BenchEnvOptions& o) {
+  const envs::ScenarioConfig scenario = resolve(o.scenario, o.model, o.physics, o.overrides);
+  envs::EnvPool pool(scenario, {.num_envs = o.envs, .threads = o.threads, .seed = o.seed});
+  // A bank of random actions (uniform in [-1, 1]) drawn up front so that the
+  // timed loop measures the environment only.
+  constexpr int kBank = 64;
+  std::vector<envs::RowMatrixXf> bank;
+  common::Rng rng(o.seed);
+  for (int b = 0; b < kBank; ++b) {
+    envs::RowMatrixXf a(pool.size(), pool.action_size());
+    for (Eigen::Index i = 0; i < a.size(); ++i)
+      a.data()[i] = static_cast<float>(rng.uniform(-1, 1));
+    bank.push_back(std::move(a));
+  }
+  pool.reset();
+  for (int w = 0; w < 20; ++w) pool.step(bank[static_cast<std::size_t>(w % kBank)]);  // warm-up
+  using Clock = std::chrono::steady_clock;
+  const auto start = Clock::now();
+  const auto until = start + std::chrono::duration<double>(o.seconds);
+  std::int64_t batches = 0;
+  std::int64_t episodes_before = 0;
+  for (int i = 0; i < pool.size(); ++i) episodes_before += pool.episodes_done(i);
+  auto now = start;
+  while (now < until) {
+    for (int k = 0; k < 10; ++k) pool.step(bank[static_cast<std::size_t>((batches + k) % kBank)]);
+    batches += 10;
+    now = Clock::now();
+  }
+  const double elapsed = std::chrono::duration<double>(now - start).count();
+  std::int64_t episodes = -episodes_before;
+  for (int i = 0; i < pool.size(); ++i) episodes += pool.episodes_done(i);
+  const double steps = static_cast<double>(batches) * pool.size();
+  nlohmann::json j;
+  j["bench"] = "env";
+  j["scenario"] = scenario.name;
+  j["model"] = scenario.model;
+  j["physics"] = scenario.physics;
+  j["physics_substeps"] = pool.env(0).physics_substeps();
+  j["control_dt_s"] = 0.025;
+  j["threads"] = pool.threads();
+  j["envs"] = pool.size();
+  j["seconds"] = elapsed;
+  j["env_steps"] = static_cast<std::int64_t>(steps);
+  j["episodes"] = episodes;
+  j["env_steps_per_s"] = steps / elapsed;
+  j["us_per_env_step_per_thread"] = 1e6 * elapsed * pool.threads() / steps;
+  std::cout << j.dump() << std::endl;
+}
+
+struct EpisodeOptions {
+  std::string scenario = "reach";
+  std::uint64_t seed = 0;
+  int steps = 10;
+  std::vector<std::string> overrides;
+};
+
+// Prints the initial conditions, then one JSON line per step with the reward
+// and the observation; actions are a fixed function of the step index so the
+// output depends only on (scenario, seed, steps).
+void run_env_episode(const EpisodeOptions& o) {
+  const envs::ScenarioConfig scenario = resolve(o.scenario, "", "", o.overrides);
+  envs::Env env(scenario);
+  auto r = env.reset(o.seed);
+  const auto& ic = env.initial_conditions();
+  nlohmann::json head;
+  head["scenario"] = scenario.name;
+  head["seed"] = o.seed;
+  head["q0"] = std::vector<double>(ic.q.data(), ic.q.data() + ic.q.size());
+  head["target"] = {ic.target.position.x(),    ic.target.position.y(),    ic.target.position.z(),
+                    ic.target.orientation.w(), ic.target.orientation.x(), ic.target.orientation.y(),
+                    ic.target.orientation.z()};
+  head["obstacle"] = ic.has_obstacle
+                         ? nlohmann::json{ic.obstacle.x(), ic.obstacle.y(), ic.obstacle.z()}
+                         : nlohmann::json();
+  head["redraws"] = ic.redraws;
+  head["obs"] = std::vector<float>(r.obs.data(), r.obs.data() + r.obs.size());
+  std::cout << head.dump() << "\n";
+  Eigen::VectorXf action(env.action_size());
+  for (int k = 0; k < o.steps; ++k) {
+    for (int i = 0; i < action.size(); ++i)
+      action[i] = static_cast<float>(((k + i) % 5) - 2) * 0.5f;
+    auto s = env.step(action);
+    nlohmann::json line;
+    line["step"] = k + 1;
+    line["reward"] = s.reward;
+    line["d"] = s.info.terms.d;
+    line["theta"] = s.info.terms.theta;
+    line["terminated"] = s.terminated;
+    line["truncated"] = s.truncated;
+    line["obs"] = std::vector<float>(s.obs.data(), s.obs.data() + s.obs.size());
+    std::cout << line.dump() << "\n";
+    if (s.terminated || s.truncated) break;
+  }
+  std::cout.flush();
+}
+
+}  // namespace
+
+void register_envs_commands(CLI::App& app, CLI::App& bench) {
+  auto bo = std::make_shared<BenchEnvOptions>();
+  CLI::App* b = bench.add_subcommand(
+      "env",
+      "Control steps per second of the env pool (25 ms steps, reward, observation and "
+      "collision checks included); prints one JSON line");
+  b->add_option("--model", bo->model, "Model name or path (default: the scenario's)");
+  b->add_option("--scenario", bo->scenario, "Scenario name or path")->capture_default_str();
+  b->add_option("--seconds", bo->seconds, "Timed duration")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  b->add_option("--threads", bo->threads, "Worker threads")
+      ->check(CLI::Range(1, 256))
+      ->capture_default_str();
+  b->add_option("--envs", bo->envs, "Environments in the pool")
+      ->check(CLI::Range(1, 65536))
+      ->capture_default_str();
+  b->add_option("--physics", bo->physics, "Physics preset (default: the scenario's)")
+      ->check(CLI::IsMember({"default", "fast"}));
+  b->add_option("--seed", bo->seed, "Base seed")->capture_default_str();
+  b->add_option("--set", bo->overrides, "Scenario override key=value (e.g. reward.p_j=0.005)");
+  b->callback([bo] { run_bench_env(*bo); });
+
+  auto eo = std::make_shared<EpisodeOptions>();
+  CLI::App* e = app.add_subcommand(
+      "env-episode",
+      "Play one seeded episode of a scenario with a fixed action pattern and print "
+      "it as JSON lines (initial conditions, then reward and observation per step)");
+  e->add_option("--scenario", eo->scenario, "Scenario name or path")->capture_default_str();
+  e->add_option("--seed", eo->seed, "Episode seed")->capture_default_str();
+  e->add_option("--steps", eo->steps, "Steps to play")
+      ->check(CLI::Range(0, 100000))
+      ->capture_default_str();
+  e->add_option("--set", eo->overrides, "Scenario override key=value (e.g. noise.kind=gaussian)");
+  e->callback([eo] { run_env_episode(*eo); });
+}
+
 }  // namespace freefloat::app

@@ -1,0 +1,39 @@
+# random-all: spec §5 (dissertation §6.3.3), 6-DOF, joints, obstacle and
+# target position drawn. Reward: the §5.4 obstacle coefficients. Format: docs/scenarios.md.
+description: "6-DOF, random start joints, obstacle and target position"
+model: ffsm6
+physics: default
+episode_steps: 400        # spec §3
+joints:                   # spec §5 / dissertation §6.3.1, degrees: J1, J2-J4, J5-J6
+  lo_deg: [60, 0, 0, 0, -30, -30]
+  hi_deg: [120, 30, 30, 30, 30, 30]
+target:
+  position_lo: [1.6, -0.5, 1.0]
+  position_hi: [2.1, 0.5, 1.5]
+  orientation: [0.707, 0, 0.707, 0]
+obstacle:
+  position_lo: [0.5, -1, 0.5]
+  position_hi: [1.0, 1, 2.5]
+  radius: 0.1             # m, Table 5.6
+reward:                  # spec §4 table, row "§5.4 obstacle (6-DOF)"
+  k_d: 0.1                # per m of d (eq. 4.42)
+  k_theta: 0.001          # per degree of ϑ (eq. 4.40-4.42)
+  k_dd: 0                 # §5.2.3 change-of-distance guidance, off
+  d0: 0.20                # m (eq. 4.44; also the spec §6 success threshold)
+  theta0_deg: 30
+  r_d: 1
+  r_theta: 2
+  p_l: 0.5                # self-collision (eq. 4.46), CoM measure as the dissertation
+  d_l: 0.3
+  self_collision_measure: com
+  p_base: 0.5             # link-base contact: project addition (spec §4, dissertation §8.2); 0 = dissertation reward
+  base_margin: 0.0
+  p_ob: 0.5               # obstacle (eq. 4.48), CoM measure, sphere radius 0.1 m (Table 5.6)
+  d_ob: 0.3
+  obstacle_measure: com
+  p_cone: 0               # cone shield (eq. 4.49) off: spec §4 gives no value
+  p_j: 0                  # velocity penalty variant: 0.005 (spec §4 table)
+noise:                   # spec §5 eq. 5.5 (gaussian) / 5.6 (uniform); variant switch
+  kind: none
+  scale: 0.1
+terminate_on: {}          # none, as in the dissertation (keys: self_collision, base_contact, obstacle_collision, outside_cone, success)

@@ -1,0 +1,14 @@
+#!/usr/bin/env bash
+# The README's first command: installs what is missing, builds (Release), and
+# runs the main job on the embedded defaults.
+#
+# Until the multi-process training cluster lands (issue 4), the main job is a
+# short local training run in one process (`freefloat train --single-process`)
+# preceded by a look at the environment: an open-loop rollout (spec §7) and
+# the environment benchmark. Extra arguments are passed to `freefloat train`.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/install-deps.sh
+cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release
+cmake --build build -j2
+exec bash scripts/demo.sh "$@"

@@ -7,6 +7,7 @@ set -euo pipefail
 packages=(
   build-essential cmake pkg-config ninja-build
   libeigen3-dev            # linear algebra (envs, policy, learner, bridge)
+  libopenblas-dev          # fast float GEMMs for the learner (runtime AVX2/AVX-512 dispatch)
   libzmq3-dev cppzmq-dev   # transport
   libprotobuf-dev protobuf-compiler  # messages and snapshots
   libode-dev               # rigid-body physics

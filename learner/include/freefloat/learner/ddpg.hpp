@@ -1,0 +1,125 @@
+// DDPG (Lillicrap et al. 2016; the dissertation's Table 4.1) and, as an
+// option, TD3 (Fujimoto et al. 2018), on float32 MLPs.
+//
+// One update on a minibatch of M transitions (s, a, r, s', discount):
+//   critic:  y = r + discount * Q'(s', mu'(s'))      (discount 0 at a terminal s')
+//            minimise L = 1/M sum w (y - Q(s, a))^2   (w = 1, or PER weights)
+//   actor:   ascend 1/M sum Q(s, mu(s)), through the just-updated critic
+//   targets: theta' <- tau theta + (1 - tau) theta'   (both networks)
+// TD3 adds twin critics with y from min(Q1', Q2') at a smoothed target action
+// clip(mu'(s') + clip(N(0, sigma~), -c, c), -1, 1), and updates the actor and
+// all targets only every `td3_policy_delay` updates.
+//
+// Networks: actor s -> 400 relu -> 300 relu -> act tanh; critic [s, a] ->
+// 400 relu -> 300 relu -> 1 linear (the action enters at the input, as the
+// dissertation's Fig. 4.6; docs/learning.md says why).
+//
+// All buffers are allocated in the constructor: update() never allocates.
+// With options.threads > 1 each update is split over a persistent thread
+// team (batch columns for the passes, rows for the weight gradients, index
+// ranges for Adam and the soft updates). Results are a pure function of the
+// seed, the options (thread count included) and the data.
+#pragma once
+
+#include <freefloat/learner/adam.hpp>
+#include <freefloat/learner/mlp.hpp>
+#include <freefloat/learner/normalizer.hpp>
+#include <freefloat/learner/options.hpp>
+#include <freefloat/learner/replay.hpp>
+#include <freefloat/policy/network.hpp>
+
+#include <memory>
+#include <vector>
+
+namespace freefloat::learner {
+
+namespace detail {
+class ThreadTeam;
+}
+
+struct UpdateStats {
+  double critic_loss = 0.0;  // 1/M sum w (y - Q1)^2 before the step
+  double mean_q = 0.0;       // mean Q1(s, a) before the step
+  double actor_loss = 0.0;   // -mean Q1(s, mu(s)) before the actor step (0 if none)
+  bool actor_updated = false;
+};
+
+class Ddpg {
+ public:
+  // Throws std::invalid_argument for bad dimensions or options (naming them).
+  Ddpg(int obs_dim, int act_dim, const LearnerOptions& options);
+  ~Ddpg();
+  Ddpg(const Ddpg&) = delete;
+  Ddpg& operator=(const Ddpg&) = delete;
+
+  // One update on `batch` (batch.size() == options.batch_size). With
+  // observation normalisation on, batch.obs and batch.next_obs are normalised
+  // in place first. TD errors (y - Q1) are left in td_errors().
+  UpdateStats update(Batch& batch);
+
+  // Samples a minibatch from `replay` (the learner's own seeded stream),
+  // updates, and feeds TD errors back as priorities when replay is
+  // prioritised (beta annealed per options).
+  UpdateStats update_from(ReplayBuffer& replay);
+
+  // Deterministic action mu(s) in [-1, 1] for one raw observation (normalised
+  // here when normalisation is on). Not to be called concurrently with update().
+  void act(const float* obs, float* action);
+
+  // Feeds observations into the running normaliser (no-op when it is off).
+  void observe(const Eigen::Ref<const Eigen::MatrixXf>& observations);
+
+  policy::NetworkWeights export_actor() const;
+  policy::NormalizerState export_normalizer() const;  // identity when off
+
+  int obs_dim() const { return obs_dim_; }
+  int act_dim() const { return act_dim_; }
+  std::int64_t updates() const { return updates_; }
+  const LearnerOptions& options() const { return options_; }
+  const Mlp<float>& actor() const { return actor_; }
+  const Mlp<float>& critic() const { return critic_; }
+  int critic_count() const { return static_cast<int>(critic_params_.size()); }
+
+  // Parameters (flat, layout of Mlp) and the last gradients, pre-clipping.
+  std::vector<float>& actor_params() { return actor_params_; }
+  std::vector<float>& actor_target_params() { return actor_target_; }
+  std::vector<float>& critic_params(int k = 0) {
+    return critic_params_[static_cast<std::size_t>(k)];
+  }
+  std::vector<float>& critic_target_params(int k = 0) {
+    return critic_target_[static_cast<std::size_t>(k)];
+  }
+  const std::vector<float>& actor_gradient() const { return actor_grad_; }
+  const std::vector<float>& critic_gradient(int k = 0) const {
+    return critic_grad_[static_cast<std::size_t>(k)];
+  }
+  const Eigen::VectorXf& targets() const { return y_; }     // y of the last update
+  const Eigen::VectorXf& td_errors() const { return td_; }  // y - Q1 of the last update
+
+ private:
+  void run_update(Batch& batch, bool actor_step);
+  void member_work(int member, Batch& batch, bool actor_step);
+
+  int obs_dim_, act_dim_;
+  LearnerOptions options_;
+  Mlp<float> actor_;
+  Mlp<float> critic_;
+  std::vector<float> actor_params_, actor_target_, actor_grad_;
+  std::vector<std::vector<float>> critic_params_, critic_target_, critic_grad_;
+  std::unique_ptr<Adam> actor_adam_;
+  std::vector<std::unique_ptr<Adam>> critic_adam_;
+  MlpWorkspace<float> actor_ws_;
+  std::vector<MlpWorkspace<float>> critic_ws_;
+  MlpWorkspace<float> act_ws_;  // batch of 1 for act()
+  Eigen::VectorXf y_, td_, q_, q_pi_;
+  Eigen::MatrixXf target_noise_;  // TD3 smoothing noise, drawn before the threads split
+  std::vector<double> sumsq_;     // per member and network, for clipping
+  std::unique_ptr<RunningNormalizer> normalizer_;
+  std::unique_ptr<detail::ThreadTeam> team_;
+  common::Rng rng_;        // replay sampling
+  common::Rng noise_rng_;  // TD3 target smoothing
+  Batch batch_;            // for update_from()
+  std::int64_t updates_ = 0;
+};
+
+}  // namespace freefloat::learner

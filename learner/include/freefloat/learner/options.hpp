@@ -1,0 +1,70 @@
+// Every setting of the learner, with its default and where it comes from.
+// Load from the `learner:` block of a training config with
+// load_learner_options(); unknown keys are rejected there.
+#pragma once
+
+#include <freefloat/common/config.hpp>
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace freefloat::learner {
+
+enum class Algorithm { kDdpg, kTd3 };
+enum class NoiseKind { kGaussian, kOrnsteinUhlenbeck };
+
+struct LearnerOptions {
+  // ---- networks and DDPG (spec §6, Tables 5.2/5.4/5.7, Table 4.1) ----
+  std::vector<int> hidden = {400, 300};    // hidden layer widths of actor and critic (spec §6)
+  Algorithm algorithm = Algorithm::kDdpg;  // kTd3: Fujimoto et al. 2018 (twin critics)
+  double gamma = 0.99;                     // discount (spec §6)
+  double tau = 0.001;                      // soft target update (spec §6)
+  double actor_lr = 1e-3;                  // Adam step size of the actor (spec §6: 0.001)
+  double critic_lr = 1e-3;                 // Adam step size of the critic (spec §6: 0.001)
+  double adam_beta1 = 0.9;                 // Adam moment decays (Kingma & Ba defaults)
+  double adam_beta2 = 0.999;
+  double adam_epsilon = 1e-8;
+  double grad_clip_norm = 0.0;     // clip each network's gradient to this L2 norm; 0 = off
+  double final_layer_init = 3e-3;  // last-layer init range (Lillicrap et al.)
+  int batch_size = 128;            // minibatch (spec §6)
+
+  // ---- replay ----
+  std::int64_t replay_capacity = 50000;    // spec §6 (the dissertation's 50 000; larger allowed)
+  bool prioritized_replay = false;         // proportional PER (Schaul et al. 2016)
+  double per_alpha = 0.6;                  // priority exponent
+  double per_beta_start = 0.4;             // importance-weight exponent at update 0 ...
+  std::int64_t per_beta_updates = 100000;  // ... annealed linearly to 1 over this many updates
+  double per_epsilon = 1e-6;               // added to |TD error|
+  int n_step = 1;                          // n-step returns; 1 = Table 4.1's one-step target
+
+  // ---- TD3 (used when algorithm == kTd3; Fujimoto et al. defaults) ----
+  int td3_policy_delay = 2;       // critic updates per actor (and target) update
+  double td3_target_noise = 0.2;  // std of the target-policy smoothing noise
+  double td3_noise_clip = 0.5;    // smoothing noise clipped to +-this
+
+  // ---- exploration (applied by whoever acts; actions in [-1, 1]) ----
+  NoiseKind noise = NoiseKind::kGaussian;  // spec §6: "exploration noise on actions"
+  double noise_sigma = 0.1;                // Gaussian std, or OU sigma
+  double ou_theta = 0.15;                  // OU mean reversion (Lillicrap et al.)
+  double ou_dt = 1.0;                      // OU time step in units of control steps
+
+  // ---- observation normalisation ----
+  bool normalize_observations = false;  // running mean/std from inserted observations
+  double observation_clip = 5.0;        // normalised values clipped to +-this
+
+  // ---- execution ----
+  int threads = 1;         // threads per update (1 or 2 useful on this 2-core VM)
+  std::uint64_t seed = 0;  // network init, replay sampling and TD3 noise derive from it
+};
+
+// Reads the keys of `map` (all optional; names as the fields above, with
+// `algorithm: ddpg|td3` and `noise: gaussian|ou`), checks ranges, and calls
+// map.finish() so a misspelt key is an error naming it.
+LearnerOptions load_learner_options(const common::ConfigMap& map);
+
+// Throws std::invalid_argument naming the first field out of range; for
+// options built in code (load_learner_options checks the same ranges).
+void validate(const LearnerOptions& options);
+
+}  // namespace freefloat::learner

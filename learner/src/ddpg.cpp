@@ -1,0 +1,289 @@
+#include "freefloat/learner/ddpg.hpp"
+
+#include "freefloat/learner/backend.hpp"
+#include "thread_team.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <stdexcept>
+#include <string>
+
+namespace freefloat::learner {
+
+namespace {
+
+AdamOptions adam_options(const LearnerOptions& o, double lr) {
+  AdamOptions a;
+  a.learning_rate = lr;
+  a.beta1 = o.adam_beta1;
+  a.beta2 = o.adam_beta2;
+  a.epsilon = o.adam_epsilon;
+  return a;
+}
+
+int checked_dim(int d, const char* what) {
+  if (d < 1 || d > 1 << 20) {
+    throw std::invalid_argument(std::string("Ddpg: ") + what + " must be in [1, 2^20], got " +
+                                std::to_string(d));
+  }
+  return d;
+}
+
+// [begin, end) of part `m` of `n` equal pieces of [0, total).
+inline std::int64_t split(std::int64_t total, int m, int n) { return total * m / n; }
+
+}  // namespace
+
+Ddpg::Ddpg(int obs_dim, int act_dim, const LearnerOptions& options)
+    : obs_dim_(checked_dim(obs_dim, "obs_dim")),
+      act_dim_(checked_dim(act_dim, "act_dim")),
+      options_((validate(options), options)),
+      actor_(obs_dim, options.hidden, act_dim, Activation::kRelu, Activation::kTanh),
+      critic_(obs_dim + act_dim, options.hidden, 1, Activation::kRelu, Activation::kIdentity),
+      actor_ws_(actor_.make_workspace(options.batch_size)),
+      act_ws_(actor_.make_workspace(1)),
+      rng_(common::derive_seed(options.seed, 1)),
+      noise_rng_(common::derive_seed(options.seed, 2)),
+      batch_(obs_dim, act_dim, options.batch_size) {
+  const int critics = options_.algorithm == Algorithm::kTd3 ? 2 : 1;
+  const int b = options_.batch_size;
+  common::Rng init(common::derive_seed(options_.seed, 0));
+  actor_params_.assign(static_cast<std::size_t>(actor_.param_count()), 0.0f);
+  actor_.init_lillicrap(actor_params_.data(), init, options_.final_layer_init);
+  actor_target_ = actor_params_;  // Table 4.1: targets start as copies
+  actor_grad_.assign(actor_params_.size(), 0.0f);
+  actor_adam_ =
+      std::make_unique<Adam>(actor_.param_count(), adam_options(options_, options_.actor_lr));
+  for (int k = 0; k < critics; ++k) {
+    std::vector<float> p(static_cast<std::size_t>(critic_.param_count()), 0.0f);
+    critic_.init_lillicrap(p.data(), init, options_.final_layer_init);
+    critic_params_.push_back(p);
+    critic_target_.push_back(p);
+    critic_grad_.emplace_back(p.size(), 0.0f);
+    critic_adam_.push_back(
+        std::make_unique<Adam>(critic_.param_count(), adam_options(options_, options_.critic_lr)));
+    critic_ws_.push_back(critic_.make_workspace(b));
+  }
+  y_.setZero(b);
+  td_.setZero(b);
+  q_.setZero(b);
+  q_pi_.setZero(b);
+  target_noise_.setZero(act_dim, b);
+  sumsq_.assign(static_cast<std::size_t>((critics + 1) * options_.threads), 0.0);
+  if (options_.normalize_observations) {
+    normalizer_ = std::make_unique<RunningNormalizer>(obs_dim, options_.observation_clip);
+  }
+  use_single_threaded_blas();
+  team_ = std::make_unique<detail::ThreadTeam>(options_.threads);
+}
+
+Ddpg::~Ddpg() = default;
+
+UpdateStats Ddpg::update(Batch& batch) {
+  const int b = options_.batch_size;
+  if (batch.size() != b || batch.obs.rows() != obs_dim_ || batch.action.rows() != act_dim_) {
+    throw std::invalid_argument("Ddpg::update: batch is " + std::to_string(batch.obs.rows()) + "x" +
+                                std::to_string(batch.size()) + " obs, " +
+                                std::to_string(batch.action.rows()) + " actions; expected " +
+                                std::to_string(obs_dim_) + "x" + std::to_string(b) + ", " +
+                                std::to_string(act_dim_));
+  }
+  if (normalizer_) {
+    normalizer_->normalize(batch.obs);
+    normalizer_->normalize(batch.next_obs);
+  }
+  const bool td3 = options_.algorithm == Algorithm::kTd3;
+  const bool actor_step = !td3 || (updates_ + 1) % options_.td3_policy_delay == 0;
+  if (td3) {
+    // Drawn here, in one fixed order, so results do not depend on the thread split.
+    const double sd = options_.td3_target_noise, c = options_.td3_noise_clip;
+    for (int j = 0; j < b; ++j) {
+      for (int i = 0; i < act_dim_; ++i) {
+        target_noise_(i, j) = static_cast<float>(std::clamp(sd * noise_rng_.normal(), -c, c));
+      }
+    }
+  }
+  for (auto& a : critic_adam_) a->begin_step();
+  if (actor_step) actor_adam_->begin_step();
+  run_update(batch, actor_step);
+  ++updates_;
+
+  UpdateStats s;
+  double loss = 0.0, mq = 0.0, api = 0.0;
+  for (int j = 0; j < b; ++j) {
+    loss += double(batch.weight[j]) * double(td_[j]) * double(td_[j]);
+    mq += q_[j];
+    api += q_pi_[j];
+  }
+  s.critic_loss = loss / b;
+  s.mean_q = mq / b;
+  s.actor_updated = actor_step;
+  s.actor_loss = actor_step ? -api / b : 0.0;
+  return s;
+}
+
+UpdateStats Ddpg::update_from(ReplayBuffer& replay) {
+  if (replay.obs_dim() != obs_dim_ || replay.act_dim() != act_dim_) {
+    throw std::invalid_argument("Ddpg::update_from: replay holds obs " +
+                                std::to_string(replay.obs_dim()) + ", actions " +
+                                std::to_string(replay.act_dim()) + "; learner expects " +
+                                std::to_string(obs_dim_) + ", " + std::to_string(act_dim_));
+  }
+  if (replay.options().prioritized) {
+    const double f = std::min(1.0, double(updates_) / double(options_.per_beta_updates));
+    replay.set_beta(options_.per_beta_start + (1.0 - options_.per_beta_start) * f);
+  }
+  replay.sample(rng_, batch_);
+  UpdateStats s = update(batch_);
+  if (replay.options().prioritized) replay.update_priorities(batch_.index, td_.data(), td_.size());
+  return s;
+}
+
+void Ddpg::run_update(Batch& batch, bool actor_step) {
+  auto work = [this, &batch, actor_step](int member) { member_work(member, batch, actor_step); };
+  team_->run(work);
+}
+
+void Ddpg::member_work(int m, Batch& batch, bool actor_step) {
+  const int T = options_.threads;
+  const int B = options_.batch_size;
+  const int K = critic_count();
+  const int c0 = static_cast<int>(split(B, m, T));
+  const int n = static_cast<int>(split(B, m + 1, T)) - c0;
+  const int od = obs_dim_, ad = act_dim_;
+
+  // ---- critic step, on columns [c0, c0 + n) ----
+  // Target action mu'(s') (TD3: smoothed and clipped).
+  std::memcpy(actor_ws_.input().col(c0).data(), batch.next_obs.col(c0).data(),
+              sizeof(float) * od * n);
+  actor_.forward(actor_target_.data(), actor_ws_, c0, n);
+  const bool td3 = options_.algorithm == Algorithm::kTd3;
+  for (int k = 0; k < K; ++k) {
+    auto& in = critic_ws_[static_cast<std::size_t>(k)].input();
+    for (int j = c0; j < c0 + n; ++j) {
+      std::memcpy(in.col(j).data(), batch.next_obs.col(j).data(), sizeof(float) * od);
+      float* a = in.col(j).data() + od;
+      const float* mu = actor_ws_.output().col(j).data();
+      if (td3) {
+        for (int i = 0; i < ad; ++i) a[i] = std::clamp(mu[i] + target_noise_(i, j), -1.0f, 1.0f);
+      } else {
+        std::memcpy(a, mu, sizeof(float) * ad);
+      }
+    }
+    critic_.forward(critic_target_[static_cast<std::size_t>(k)].data(),
+                    critic_ws_[static_cast<std::size_t>(k)], c0, n);
+  }
+  for (int j = c0; j < c0 + n; ++j) {
+    float qn = critic_ws_[0].output()(0, j);
+    for (int k = 1; k < K; ++k)
+      qn = std::min(qn, critic_ws_[static_cast<std::size_t>(k)].output()(0, j));
+    y_[j] = batch.reward[j] + batch.discount[j] * qn;  // discount 0: terminal, y = r
+  }
+  // Online critics on (s, a), loss 1/B sum w (y - Q)^2.
+  const float scale = 2.0f / static_cast<float>(B);
+  for (int k = 0; k < K; ++k) {
+    MlpWorkspace<float>& ws = critic_ws_[static_cast<std::size_t>(k)];
+    auto& in = ws.input();
+    for (int j = c0; j < c0 + n; ++j) {
+      std::memcpy(in.col(j).data(), batch.obs.col(j).data(), sizeof(float) * od);
+      std::memcpy(in.col(j).data() + od, batch.action.col(j).data(), sizeof(float) * ad);
+    }
+    critic_.forward(critic_params_[static_cast<std::size_t>(k)].data(), ws, c0, n);
+    for (int j = c0; j < c0 + n; ++j) {
+      const float q = ws.output()(0, j);
+      if (k == 0) {
+        q_[j] = q;
+        td_[j] = y_[j] - q;
+      }
+      ws.output_grad()(0, j) = scale * batch.weight[j] * (q - y_[j]);
+    }
+    critic_.backward(critic_params_[static_cast<std::size_t>(k)].data(), ws, c0, n, false);
+  }
+  team_->barrier();
+  for (int k = 0; k < K; ++k) {
+    sumsq_[static_cast<std::size_t>(k * T + m)] =
+        critic_.weight_gradients(critic_ws_[static_cast<std::size_t>(k)], B,
+                                 critic_grad_[static_cast<std::size_t>(k)].data(), m, T);
+  }
+  team_->barrier();
+  for (int k = 0; k < K; ++k) {
+    double ss = 0.0;
+    for (int t = 0; t < T; ++t) ss += sumsq_[static_cast<std::size_t>(k * T + t)];
+    const float f = static_cast<float>(clip_factor(ss, options_.grad_clip_norm));
+    const std::int64_t P = critic_.param_count();
+    critic_adam_[static_cast<std::size_t>(k)]->apply(
+        critic_params_[static_cast<std::size_t>(k)].data(),
+        critic_grad_[static_cast<std::size_t>(k)].data(), split(P, m, T), split(P, m + 1, T), f);
+  }
+  if (!actor_step) return;
+  team_->barrier();  // the actor step reads the updated critic
+
+  // ---- actor step: ascend Q1(s, mu(s)) ----
+  std::memcpy(actor_ws_.input().col(c0).data(), batch.obs.col(c0).data(), sizeof(float) * od * n);
+  actor_.forward(actor_params_.data(), actor_ws_, c0, n);
+  MlpWorkspace<float>& cw = critic_ws_[0];
+  for (int j = c0; j < c0 + n; ++j) {  // rows [0, od) still hold s from the critic step
+    std::memcpy(cw.input().col(j).data() + od, actor_ws_.output().col(j).data(),
+                sizeof(float) * ad);
+  }
+  critic_.forward(critic_params_[0].data(), cw, c0, n);
+  const float inv_b = -1.0f / static_cast<float>(B);
+  for (int j = c0; j < c0 + n; ++j) {
+    q_pi_[j] = cw.output()(0, j);
+    cw.output_grad()(0, j) = inv_b;
+  }
+  critic_.backward(critic_params_[0].data(), cw, c0, n, true);  // dQ/d[s, a]; no critic grads
+  for (int j = c0; j < c0 + n; ++j) {
+    std::memcpy(actor_ws_.output_grad().col(j).data(), cw.input_grad().col(j).data() + od,
+                sizeof(float) * ad);
+  }
+  actor_.backward(actor_params_.data(), actor_ws_, c0, n, false);
+  team_->barrier();
+  sumsq_[static_cast<std::size_t>(K * T + m)] =
+      actor_.weight_gradients(actor_ws_, B, actor_grad_.data(), m, T);
+  team_->barrier();
+  double ss = 0.0;
+  for (int t = 0; t < T; ++t) ss += sumsq_[static_cast<std::size_t>(K * T + t)];
+  const float f = static_cast<float>(clip_factor(ss, options_.grad_clip_norm));
+  const std::int64_t PA = actor_.param_count();
+  actor_adam_->apply(actor_params_.data(), actor_grad_.data(), split(PA, m, T), split(PA, m + 1, T),
+                     f);
+
+  // ---- soft target updates (DDPG: every update; TD3: with the delayed actor step) ----
+  const float tau = static_cast<float>(options_.tau);
+  soft_update(actor_target_.data(), actor_params_.data(), split(PA, m, T), split(PA, m + 1, T),
+              tau);
+  const std::int64_t PC = critic_.param_count();
+  for (int k = 0; k < K; ++k) {
+    soft_update(critic_target_[static_cast<std::size_t>(k)].data(),
+                critic_params_[static_cast<std::size_t>(k)].data(), split(PC, m, T),
+                split(PC, m + 1, T), tau);
+  }
+}
+
+void Ddpg::act(const float* obs, float* action) {
+  std::memcpy(act_ws_.input().data(), obs, sizeof(float) * obs_dim_);
+  if (normalizer_) normalizer_->normalize(act_ws_.input().leftCols(1));
+  actor_.forward(actor_params_.data(), act_ws_, 0, 1);
+  std::memcpy(action, act_ws_.output().data(), sizeof(float) * act_dim_);
+}
+
+void Ddpg::observe(const Eigen::Ref<const Eigen::MatrixXf>& observations) {
+  if (normalizer_) normalizer_->update(observations);
+}
+
+policy::NetworkWeights Ddpg::export_actor() const {
+  return actor_.export_weights(actor_params_.data());
+}
+
+policy::NormalizerState Ddpg::export_normalizer() const {
+  if (normalizer_) return normalizer_->export_state();
+  policy::NormalizerState s;
+  s.mean = Eigen::VectorXf::Zero(obs_dim_);
+  s.stddev = Eigen::VectorXf::Ones(obs_dim_);
+  s.clip = static_cast<float>(options_.observation_clip);
+  return s;
+}
+
+}  // namespace freefloat::learner

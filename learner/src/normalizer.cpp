@@ -1,0 +1,97 @@
+#include "freefloat/learner/normalizer.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+namespace freefloat::learner {
+
+RunningNormalizer::RunningNormalizer(int dim, double clip, double min_stddev)
+    : mean_(Eigen::VectorXd::Zero(dim > 0 ? dim : 0)),
+      m2_(Eigen::VectorXd::Zero(dim > 0 ? dim : 0)),
+      clip_(clip),
+      min_stddev_(min_stddev),
+      scale_cache_(Eigen::VectorXf::Ones(dim > 0 ? dim : 0)),
+      mean_cache_(Eigen::VectorXf::Zero(dim > 0 ? dim : 0)) {
+  if (dim <= 0 || !(clip > 0) || !(min_stddev > 0)) {
+    throw std::invalid_argument("RunningNormalizer: need dim >= 1, clip > 0, min_stddev > 0; got " +
+                                std::to_string(dim) + ", " + std::to_string(clip) + ", " +
+                                std::to_string(min_stddev));
+  }
+}
+
+Eigen::VectorXd RunningNormalizer::variance() const {
+  if (count_ < 2) return Eigen::VectorXd::Zero(dim());
+  return m2_ / count_;
+}
+
+void RunningNormalizer::merge_moments(double n_b, const Eigen::VectorXd& mean_b,
+                                      const Eigen::VectorXd& m2_b) {
+  if (n_b <= 0) return;
+  const double n = count_ + n_b;
+  const Eigen::VectorXd delta = mean_b - mean_;
+  mean_ += delta * (n_b / n);
+  m2_ += m2_b + delta.cwiseProduct(delta) * (count_ * n_b / n);
+  count_ = n;
+  refresh_cache();
+}
+
+void RunningNormalizer::refresh_cache() {
+  for (int i = 0; i < dim(); ++i) {
+    // Until two samples exist there is no spread to divide by: pass through centred.
+    const double sd = count_ >= 2 ? std::max(std::sqrt(m2_[i] / count_), min_stddev_) : 1.0;
+    scale_cache_[i] = static_cast<float>(1.0 / sd);
+    mean_cache_[i] = static_cast<float>(mean_[i]);
+  }
+}
+
+void RunningNormalizer::update(const Eigen::Ref<const Eigen::MatrixXf>& batch) {
+  if (batch.rows() != dim()) {
+    throw std::invalid_argument("RunningNormalizer::update: batch has " +
+                                std::to_string(batch.rows()) + " rows, expected " +
+                                std::to_string(dim()));
+  }
+  if (batch.cols() == 0) return;
+  if (!batch.allFinite()) {
+    throw std::invalid_argument("RunningNormalizer::update: batch contains a non-finite value");
+  }
+  // Welford, one sample at a time: no temporaries, so ingest never allocates.
+  for (Eigen::Index j = 0; j < batch.cols(); ++j) {
+    count_ += 1.0;
+    for (int i = 0; i < dim(); ++i) {
+      const double x = batch(i, j);
+      const double d = x - mean_[i];
+      mean_[i] += d / count_;
+      m2_[i] += d * (x - mean_[i]);
+    }
+  }
+  refresh_cache();
+}
+
+void RunningNormalizer::merge(const RunningNormalizer& other) {
+  if (other.dim() != dim()) {
+    throw std::invalid_argument("RunningNormalizer::merge: dimensions differ (" +
+                                std::to_string(other.dim()) + " vs " + std::to_string(dim()) + ")");
+  }
+  merge_moments(other.count_, other.mean_, other.m2_);
+}
+
+void RunningNormalizer::normalize(Eigen::Ref<Eigen::MatrixXf> x) const {
+  const float c = static_cast<float>(clip_);
+  for (Eigen::Index j = 0; j < x.cols(); ++j) {
+    for (int i = 0; i < dim(); ++i) {
+      x(i, j) = std::clamp((x(i, j) - mean_cache_[i]) * scale_cache_[i], -c, c);
+    }
+  }
+}
+
+policy::NormalizerState RunningNormalizer::export_state() const {
+  policy::NormalizerState s;
+  s.mean = mean_cache_;
+  s.stddev = scale_cache_.cwiseInverse();
+  s.clip = static_cast<float>(clip_);
+  return s;
+}
+
+}  // namespace freefloat::learner

@@ -1,0 +1,329 @@
+// DDPG/TD3 updates: targets, gradients against a double-precision reference,
+// determinism, option loading and a small learning problem.
+#include <freefloat/common/config.hpp>
+#include <freefloat/common/random.hpp>
+#include <freefloat/learner/ddpg.hpp>
+#include <freefloat/learner/options.hpp>
+#include <freefloat/learner/replay.hpp>
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <vector>
+
+namespace freefloat::learner {
+namespace {
+
+constexpr int kObs = 5, kAct = 2, kBatch = 16;
+
+LearnerOptions small_options() {
+  LearnerOptions o;
+  o.hidden = {24, 16};
+  o.batch_size = kBatch;
+  o.seed = 123;
+  return o;
+}
+
+Batch random_batch(std::uint64_t seed) {
+  common::Rng rng(seed);
+  Batch b(kObs, kAct, kBatch);
+  for (int j = 0; j < kBatch; ++j) {
+    for (int i = 0; i < kObs; ++i) {
+      b.obs(i, j) = float(rng.uniform(-1, 1));
+      b.next_obs(i, j) = float(rng.uniform(-1, 1));
+    }
+    for (int i = 0; i < kAct; ++i) b.action(i, j) = float(rng.uniform(-1, 1));
+    b.reward[j] = float(rng.normal());
+    b.discount[j] =
+        j % 4 == 0 ? 0.0f : 0.99f;  // every 4th terminal; others non-terminal or truncated
+    b.weight[j] = 1.0f;
+  }
+  return b;
+}
+
+std::vector<double> to_double(const std::vector<float>& v) { return {v.begin(), v.end()}; }
+
+// Double-precision reference of one network's output on a batch.
+Eigen::MatrixXd forward_ref(const Mlp<double>& net, const std::vector<double>& p,
+                            const Eigen::MatrixXd& x) {
+  MlpWorkspace<double> ws = net.make_workspace(static_cast<int>(x.cols()));
+  ws.input() = x;
+  net.forward(p.data(), ws, 0, static_cast<int>(x.cols()));
+  return ws.output();
+}
+
+struct Nets {
+  Mlp<double> actor{kObs, {24, 16}, kAct, Activation::kRelu, Activation::kTanh};
+  Mlp<double> critic{kObs + kAct, {24, 16}, 1, Activation::kRelu, Activation::kIdentity};
+};
+
+Eigen::MatrixXd stack(const Eigen::MatrixXd& s, const Eigen::MatrixXd& a) {
+  Eigen::MatrixXd x(s.rows() + a.rows(), s.cols());
+  x << s, a;
+  return x;
+}
+
+TEST(Ddpg, BellmanTargetsTerminalAndBootstrapped) {
+  LearnerOptions o = small_options();
+  o.actor_lr = o.critic_lr = 0.0;  // keep the networks fixed: targets are checkable
+  Ddpg d(kObs, kAct, o);
+  Batch b = random_batch(1);
+  d.update(b);
+  Nets n;
+  const Eigen::MatrixXd s2 = b.next_obs.cast<double>();
+  const Eigen::MatrixXd a2 = forward_ref(n.actor, to_double(d.actor_target_params()), s2);
+  const Eigen::MatrixXd q2 =
+      forward_ref(n.critic, to_double(d.critic_target_params()), stack(s2, a2));
+  for (int j = 0; j < kBatch; ++j) {
+    if (b.discount[j] == 0.0f) {
+      EXPECT_EQ(d.targets()[j], b.reward[j]) << "terminal: y = r";
+    } else {
+      EXPECT_NEAR(d.targets()[j], b.reward[j] + 0.99 * q2(0, j), 1e-5) << "bootstrapped";
+    }
+  }
+}
+
+// The critic and actor gradients of an update against a double-precision
+// computation of the same losses (whose gradient code is checked against
+// finite differences in mlp_test).
+void check_update_gradients(int threads) {
+  LearnerOptions o = small_options();
+  o.actor_lr = o.critic_lr = 0.0;
+  o.threads = threads;
+  o.final_layer_init = 0.3;  // non-trivial Q so the actor gradient is sizeable
+  Ddpg d(kObs, kAct, o);
+  Batch b = random_batch(2);
+  d.update(b);
+  Nets n;
+  const std::vector<double> pa = to_double(d.actor_params()), pc = to_double(d.critic_params());
+  const Eigen::MatrixXd s = b.obs.cast<double>(), a = b.action.cast<double>();
+  // Critic: L = 1/B sum (y - Q)^2, dL/dQ = 2/B (Q - y).
+  MlpWorkspace<double> cw = n.critic.make_workspace(kBatch);
+  cw.input() = stack(s, a);
+  n.critic.forward(pc.data(), cw, 0, kBatch);
+  for (int j = 0; j < kBatch; ++j)
+    cw.output_grad()(0, j) = 2.0 / kBatch * (cw.output()(0, j) - d.targets()[j]);
+  n.critic.backward(pc.data(), cw, 0, kBatch, false);
+  std::vector<double> gc(pc.size());
+  n.critic.weight_gradients(cw, kBatch, gc.data(), 0, 1);
+  // Actor: J = -1/B sum Q(s, mu(s)).
+  MlpWorkspace<double> aw = n.actor.make_workspace(kBatch);
+  aw.input() = s;
+  n.actor.forward(pa.data(), aw, 0, kBatch);
+  cw.input() = stack(s, aw.output());
+  n.critic.forward(pc.data(), cw, 0, kBatch);
+  cw.output_grad().setConstant(-1.0 / kBatch);
+  n.critic.backward(pc.data(), cw, 0, kBatch, true);
+  aw.output_grad() = cw.input_grad().bottomRows(kAct);
+  n.actor.backward(pa.data(), aw, 0, kBatch, false);
+  std::vector<double> ga(pa.size());
+  n.actor.weight_gradients(aw, kBatch, ga.data(), 0, 1);
+
+  auto rel = [](const std::vector<float>& f, const std::vector<double>& r) {
+    double num = 0, den = 0;
+    for (std::size_t i = 0; i < r.size(); ++i) {
+      num += (f[i] - r[i]) * (f[i] - r[i]);
+      den += r[i] * r[i];
+    }
+    return std::sqrt(num / den);
+  };
+  EXPECT_LT(rel(d.critic_gradient(), gc), 1e-5);
+  EXPECT_LT(rel(d.actor_gradient(), ga), 1e-5);
+  EXPECT_GT(std::abs(ga[0]) + std::abs(ga[1]) + std::abs(ga[100]), 0.0);
+}
+
+TEST(Ddpg, UpdateGradientsMatchDoubleReference) { check_update_gradients(1); }
+TEST(Ddpg, UpdateGradientsMatchDoubleReferenceTwoThreads) { check_update_gradients(2); }
+
+TEST(Ddpg, SoftTargetUpdateAfterStep) {
+  LearnerOptions o = small_options();
+  o.tau = 0.25;
+  Ddpg d(kObs, kAct, o);
+  const std::vector<float> target0 = d.critic_target_params();
+  Batch b = random_batch(3);
+  d.update(b);
+  const std::vector<float>& online = d.critic_params();
+  const std::vector<float>& target = d.critic_target_params();
+  for (std::size_t i = 0; i < online.size(); i += 37) {
+    EXPECT_FLOAT_EQ(target[i], 0.25f * online[i] + 0.75f * target0[i]);
+  }
+}
+
+TEST(Td3, TargetIsMinOfTwinsAndSmoothingIsClipped) {
+  LearnerOptions o = small_options();
+  o.algorithm = Algorithm::kTd3;
+  o.actor_lr = o.critic_lr = 0.0;
+  o.td3_target_noise = 5.0;
+  o.td3_noise_clip = 0.0;    // clipped to nothing: must equal the noise-free target
+  o.final_layer_init = 0.3;  // twins that disagree in sign from sample to sample
+  Batch b = random_batch(4);
+  Nets n;
+  {
+    Ddpg d(kObs, kAct, o);
+    ASSERT_EQ(d.critic_count(), 2);
+    EXPECT_NE(d.critic_params(0), d.critic_params(1));  // independently initialised
+    // Same output bias, so which twin is smaller varies from sample to sample.
+    d.critic_target_params(1).back() = d.critic_target_params(0).back();
+    d.update(b);
+    const Eigen::MatrixXd s2 = b.next_obs.cast<double>();
+    const Eigen::MatrixXd a2 = forward_ref(n.actor, to_double(d.actor_target_params()), s2);
+    const Eigen::MatrixXd q1 =
+        forward_ref(n.critic, to_double(d.critic_target_params(0)), stack(s2, a2));
+    const Eigen::MatrixXd q2 =
+        forward_ref(n.critic, to_double(d.critic_target_params(1)), stack(s2, a2));
+    int took_second = 0;
+    for (int j = 0; j < kBatch; ++j) {
+      const double qmin = std::min(q1(0, j), q2(0, j));
+      took_second += q2(0, j) < q1(0, j);
+      EXPECT_NEAR(d.targets()[j], b.reward[j] + b.discount[j] * qmin, 1e-5);
+    }
+    EXPECT_GT(took_second, 0);
+    EXPECT_LT(took_second, kBatch);
+  }
+  {
+    o.td3_noise_clip = 0.5;  // now the smoothing noise moves the target action
+    Ddpg d(kObs, kAct, o);
+    Batch b2 = b;
+    d.update(b2);
+    const Eigen::MatrixXd s2 = b.next_obs.cast<double>();
+    const Eigen::MatrixXd a2 = forward_ref(n.actor, to_double(d.actor_target_params()), s2);
+    const Eigen::MatrixXd q1 =
+        forward_ref(n.critic, to_double(d.critic_target_params(0)), stack(s2, a2));
+    const Eigen::MatrixXd q2 =
+        forward_ref(n.critic, to_double(d.critic_target_params(1)), stack(s2, a2));
+    double diff = 0;
+    for (int j = 0; j < kBatch; ++j) {
+      diff +=
+          std::abs(d.targets()[j] - (b.reward[j] + b.discount[j] * std::min(q1(0, j), q2(0, j))));
+    }
+    EXPECT_GT(diff, 1e-4);
+  }
+}
+
+TEST(Td3, ActorAndTargetsUpdateOnlyEveryDelaySteps) {
+  LearnerOptions o = small_options();
+  o.algorithm = Algorithm::kTd3;
+  o.td3_policy_delay = 3;
+  Ddpg d(kObs, kAct, o);
+  const std::vector<float> a0 = d.actor_params(), t0 = d.critic_target_params(0);
+  Batch b = random_batch(5);
+  EXPECT_FALSE(d.update(b).actor_updated);
+  EXPECT_FALSE(d.update(b).actor_updated);
+  EXPECT_EQ(d.actor_params(), a0);
+  EXPECT_EQ(d.critic_target_params(0), t0);
+  EXPECT_TRUE(d.update(b).actor_updated);
+  EXPECT_NE(d.actor_params(), a0);
+  EXPECT_NE(d.critic_target_params(0), t0);
+}
+
+std::vector<float> train_weights(const LearnerOptions& o, int updates) {
+  ReplayOptions ro;
+  ro.capacity = 500;
+  ro.prioritized = o.prioritized_replay;
+  ReplayBuffer r(kObs, kAct, ro);
+  common::Rng rng(77);
+  for (int i = 0; i < 500; ++i) {
+    float s[kObs], s2[kObs], a[kAct];
+    for (float& v : s) v = float(rng.normal());
+    for (float& v : s2) v = float(rng.normal());
+    for (float& v : a) v = float(rng.uniform(-1, 1));
+    r.add(s, a, float(rng.normal()), s2, 0.99f);
+  }
+  Ddpg d(kObs, kAct, o);
+  for (int i = 0; i < updates; ++i) d.update_from(r);
+  std::vector<float> w = d.actor_params();
+  w.insert(w.end(), d.critic_params().begin(), d.critic_params().end());
+  w.insert(w.end(), d.critic_target_params().begin(), d.critic_target_params().end());
+  return w;
+}
+
+TEST(Ddpg, SameSeedSameWeightsBitForBit) {
+  for (int threads : {1, 2}) {
+    for (bool per : {false, true}) {
+      LearnerOptions o = small_options();
+      o.threads = threads;
+      o.prioritized_replay = per;
+      o.algorithm = per ? Algorithm::kTd3 : Algorithm::kDdpg;
+      const auto w1 = train_weights(o, 30), w2 = train_weights(o, 30);
+      EXPECT_EQ(w1, w2) << "threads " << threads << " per " << per;
+      o.seed = 124;
+      EXPECT_NE(train_weights(o, 30), w1);
+    }
+  }
+}
+
+TEST(LearnerOptions, LoadsYamlAndRejectsUnknownKeys) {
+  const auto m = common::ConfigMap::parse(
+      "hidden: [64, 32]\nalgorithm: td3\ntau: 0.005\nreplay_capacity: 1000000\nn_step: 3\n"
+      "noise: ou\nthreads: 2\nseed: 9\n",
+      "test.yaml");
+  const LearnerOptions o = load_learner_options(m);
+  EXPECT_EQ(o.hidden, (std::vector<int>{64, 32}));
+  EXPECT_EQ(o.algorithm, Algorithm::kTd3);
+  EXPECT_DOUBLE_EQ(o.tau, 0.005);
+  EXPECT_EQ(o.replay_capacity, 1000000);
+  EXPECT_EQ(o.n_step, 3);
+  EXPECT_EQ(o.noise, NoiseKind::kOrnsteinUhlenbeck);
+  EXPECT_EQ(o.threads, 2);
+  EXPECT_EQ(o.seed, 9u);
+  EXPECT_DOUBLE_EQ(o.gamma, 0.99);  // spec §6 defaults kept
+  EXPECT_EQ(o.batch_size, 128);
+  EXPECT_THROW(load_learner_options(common::ConfigMap::parse("taus: 0.1\n", "t.yaml")),
+               common::ConfigError);
+  EXPECT_THROW(load_learner_options(common::ConfigMap::parse("gamma: 1.5\n", "t.yaml")),
+               common::ConfigError);
+  EXPECT_THROW(load_learner_options(common::ConfigMap::parse("algorithm: sac\n", "t.yaml")),
+               common::ConfigError);
+  const LearnerOptions def = load_learner_options(common::ConfigMap::parse("{}", "t.yaml"));
+  EXPECT_EQ(def.hidden, (std::vector<int>{400, 300}));
+  EXPECT_DOUBLE_EQ(def.tau, 0.001);
+  EXPECT_EQ(def.replay_capacity, 50000);
+}
+
+// Contextual bandit: s ~ U(-1, 1)^2, reward -(a - 0.8 s0)^2, every step
+// terminal (y = r). The critic must fit Q and the actor climb it to a ~ 0.8 s0.
+TEST(DdpgLearning, ContextualBanditImproves) {
+  LearnerOptions o;
+  o.hidden = {32, 32};
+  o.batch_size = 64;
+  o.tau = 0.01;
+  o.seed = 5;
+  const int od = 2, ad = 1;
+  Ddpg d(od, ad, o);
+  ReplayOptions ro;
+  ro.capacity = 4000;
+  ReplayBuffer r(od, ad, ro);
+  common::Rng rng(6);
+  auto reward = [](const float* s, float a) { return -(a - 0.8f * s[0]) * (a - 0.8f * s[0]); };
+  auto policy_return = [&]() {
+    common::Rng er(1000);
+    double total = 0;
+    for (int i = 0; i < 500; ++i) {
+      float s[2] = {float(er.uniform(-1, 1)), float(er.uniform(-1, 1))}, a;
+      d.act(s, &a);
+      total += reward(s, a);
+    }
+    return total / 500;
+  };
+  const double before = policy_return();
+  double first_loss = 0, last_loss = 0;
+  for (int step = 0; step < 3000; ++step) {
+    float s[2] = {float(rng.uniform(-1, 1)), float(rng.uniform(-1, 1))}, a, s2[2] = {0, 0};
+    d.act(s, &a);
+    a = std::clamp(a + float(rng.normal(0, 0.3)), -1.0f, 1.0f);
+    r.add(s, &a, reward(s, a), s2, 0.0f);
+    if (r.size() >= 256) {
+      const UpdateStats st = d.update_from(r);
+      if (first_loss == 0) first_loss = st.critic_loss;
+      last_loss = 0.99 * last_loss + 0.01 * st.critic_loss;
+    }
+  }
+  const double after = policy_return();
+  EXPECT_LT(after, 0.0);
+  EXPECT_GT(after, -0.01) << "before " << before;
+  EXPECT_GT(after, before);
+  EXPECT_LT(last_loss, first_loss);
+}
+
+}  // namespace
+}  // namespace freefloat::learner

@@ -1,0 +1,236 @@
+#include <freefloat/common/random.hpp>
+#include <freefloat/learner/noise.hpp>
+#include <freefloat/learner/normalizer.hpp>
+#include <freefloat/learner/nstep.hpp>
+#include <freefloat/learner/replay.hpp>
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <vector>
+
+namespace freefloat::learner {
+namespace {
+
+void add_numbered(ReplayBuffer& r, int k) {
+  std::vector<float> s(static_cast<std::size_t>(r.obs_dim()), float(k));
+  std::vector<float> a(static_cast<std::size_t>(r.act_dim()), float(-k));
+  std::vector<float> s2(s.size(), float(k + 1));
+  r.add(s.data(), a.data(), float(10 * k), s2.data(), k % 2 ? 0.0f : 0.99f);
+}
+
+TEST(Replay, RingOverwritesOldestAndKeepsFields) {
+  ReplayOptions o;
+  o.capacity = 3;
+  ReplayBuffer r(2, 1, o);
+  for (int k = 0; k < 5; ++k) add_numbered(r, k);  // keeps 3, 4, 2 in slots 0, 1, 2
+  EXPECT_EQ(r.size(), 3);
+  EXPECT_EQ(r.inserted(), 5);
+  Batch b(2, 1, 64);
+  common::Rng rng(1);
+  r.sample(rng, b);
+  for (int j = 0; j < b.size(); ++j) {
+    const int k = static_cast<int>(b.obs(0, j));
+    EXPECT_TRUE(k == 2 || k == 3 || k == 4) << k;
+    EXPECT_EQ(b.obs(1, j), float(k));
+    EXPECT_EQ(b.action(0, j), float(-k));
+    EXPECT_EQ(b.next_obs(0, j), float(k + 1));
+    EXPECT_EQ(b.reward[j], float(10 * k));
+    EXPECT_EQ(b.discount[j], k % 2 ? 0.0f : 0.99f);
+    EXPECT_EQ(b.weight[j], 1.0f);
+  }
+}
+
+TEST(Replay, UniformSamplingPassesChiSquare) {
+  ReplayOptions o;
+  o.capacity = 20;
+  ReplayBuffer r(1, 1, o);
+  for (int k = 0; k < 20; ++k) add_numbered(r, k);
+  std::vector<double> count(20, 0.0);
+  Batch b(1, 1, 100);
+  common::Rng rng(42);
+  for (int i = 0; i < 200; ++i) {
+    r.sample(rng, b);
+    for (int j = 0; j < b.size(); ++j) count[static_cast<std::size_t>(b.obs(0, j))] += 1;
+  }
+  double chi2 = 0;
+  for (double c : count) chi2 += (c - 1000.0) * (c - 1000.0) / 1000.0;
+  // 19 degrees of freedom: P(chi2 > 43.82) = 0.001 for a uniform sampler.
+  EXPECT_LT(chi2, 43.82);
+  EXPECT_DOUBLE_EQ(r.probability(3), 0.05);
+}
+
+TEST(Replay, PrioritisedSamplingIsProportional) {
+  ReplayOptions o;
+  o.capacity = 4;
+  o.prioritized = true;
+  o.alpha = 1.0;
+  o.beta = 1.0;
+  o.priority_epsilon = 1e-9;
+  ReplayBuffer r(1, 1, o);
+  for (int k = 0; k < 4; ++k) add_numbered(r, k);
+  EXPECT_DOUBLE_EQ(r.probability(2), 0.25);  // new ones at max priority
+  std::vector<std::int64_t> idx = {0, 1, 2, 3};
+  std::vector<float> td = {1.0f, -2.0f, 3.0f, -4.0f};
+  r.update_priorities(idx, td.data(), 4);
+  EXPECT_NEAR(r.probability(0), 0.1, 1e-9);
+  EXPECT_NEAR(r.probability(3), 0.4, 1e-9);
+
+  std::vector<double> count(4, 0.0);
+  Batch b(1, 1, 50);
+  common::Rng rng(9);
+  for (int i = 0; i < 400; ++i) {
+    r.sample(rng, b);
+    float wmax = 0;
+    for (int j = 0; j < b.size(); ++j) {
+      const int k = static_cast<int>(b.obs(0, j));
+      count[static_cast<std::size_t>(k)] += 1;
+      wmax = std::max(wmax, b.weight[j]);
+    }
+    EXPECT_FLOAT_EQ(wmax, 1.0f);
+    // beta = 1: w = 1/(N P), so weights are inversely proportional to priority.
+    const int k0 = static_cast<int>(b.obs(0, 0));
+    for (int j = 1; j < b.size(); ++j) {
+      const int kj = static_cast<int>(b.obs(0, j));
+      EXPECT_NEAR(b.weight[j] / b.weight[0], float(k0 + 1) / float(kj + 1), 1e-5);
+    }
+  }
+  double chi2 = 0;
+  for (int k = 0; k < 4; ++k) {
+    const double e = 20000.0 * (k + 1) / 10.0;
+    chi2 += (count[static_cast<std::size_t>(k)] - e) * (count[static_cast<std::size_t>(k)] - e) / e;
+  }
+  // Stratified draws are closer to proportional than i.i.d. ones; 3 dof: P(chi2 > 16.27) = 0.001.
+  EXPECT_LT(chi2, 16.27);
+}
+
+TEST(Replay, RejectsBadInput) {
+  ReplayOptions o;
+  o.capacity = 4;
+  ReplayBuffer r(2, 1, o);
+  std::vector<float> s = {0, std::numeric_limits<float>::quiet_NaN()}, a = {0}, s2 = {0, 0};
+  EXPECT_THROW(r.add(s.data(), a.data(), 0, s2.data(), 1.0f), std::invalid_argument);
+  s[1] = 0;
+  EXPECT_THROW(r.add(s.data(), a.data(), 0, s2.data(), 1.5f), std::invalid_argument);
+  Batch b(2, 1, 4);
+  common::Rng rng(1);
+  EXPECT_THROW(r.sample(rng, b), std::logic_error);
+  o.capacity = 0;
+  EXPECT_THROW(ReplayBuffer(2, 1, o), std::invalid_argument);
+}
+
+struct Emitted {
+  float obs0, reward, next0, discount;
+};
+
+std::vector<Emitted> run_episode(int n, int steps, bool terminated) {
+  NStepAccumulator acc(1, 1, n, 0.5);
+  std::vector<Emitted> out;
+  for (int t = 0; t < steps; ++t) {
+    const float s = float(t), a = 0.0f, s2 = float(t + 1);
+    const bool last = t + 1 == steps;
+    acc.push(&s, &a, float(1 << t), &s2, last && terminated, last && !terminated,
+             [&](const NStepTransition& tr) {
+               out.push_back({tr.obs[0], tr.reward, tr.next_obs[0], tr.discount});
+             });
+  }
+  EXPECT_EQ(acc.pending(), 0);
+  return out;
+}
+
+TEST(NStep, ReturnsAndBootstrapWithinEpisode) {
+  // Rewards 1, 2, 4, 8, 16; gamma 0.5; n = 3; episode truncated after 5 steps.
+  const auto tr = run_episode(3, 5, false);
+  ASSERT_EQ(tr.size(), 5u);
+  EXPECT_EQ(tr[0].obs0, 0);
+  EXPECT_FLOAT_EQ(tr[0].reward, 1 + 0.5f * 2 + 0.25f * 4);
+  EXPECT_EQ(tr[0].next0, 3);
+  EXPECT_FLOAT_EQ(tr[0].discount, 0.125f);
+  // Truncation: pending steps flushed with shorter horizons, still bootstrapped.
+  EXPECT_EQ(tr[3].obs0, 3);
+  EXPECT_FLOAT_EQ(tr[3].reward, 8 + 0.5f * 16);
+  EXPECT_EQ(tr[3].next0, 5);
+  EXPECT_FLOAT_EQ(tr[3].discount, 0.25f);
+  EXPECT_FLOAT_EQ(tr[4].reward, 16);
+  EXPECT_FLOAT_EQ(tr[4].discount, 0.5f);
+}
+
+TEST(NStep, TerminationCutsReturnAndBootstrap) {
+  const auto tr = run_episode(3, 5, true);
+  ASSERT_EQ(tr.size(), 5u);
+  EXPECT_FLOAT_EQ(tr[2].reward, 4 + 0.5f * 8 + 0.25f * 16);
+  EXPECT_FLOAT_EQ(tr[2].discount, 0.0f);  // s_5 terminal inside the 3 steps
+  EXPECT_EQ(tr[2].next0, 5);
+  EXPECT_FLOAT_EQ(tr[1].discount, 0.125f);  // its 3 steps end at s_4, not terminal
+  EXPECT_FLOAT_EQ(tr[4].discount, 0.0f);
+}
+
+TEST(NStep, OneStepIsPlainTransitions) {
+  const auto tr = run_episode(1, 3, true);
+  ASSERT_EQ(tr.size(), 3u);
+  EXPECT_FLOAT_EQ(tr[0].reward, 1);
+  EXPECT_FLOAT_EQ(tr[0].discount, 0.5f);
+  EXPECT_FLOAT_EQ(tr[2].discount, 0.0f);
+  EXPECT_THROW(NStepAccumulator(1, 1, 0, 0.9), std::invalid_argument);
+}
+
+TEST(Normalizer, WelfordAndChanMergeMatchTwoPass) {
+  common::Rng rng(4);
+  Eigen::MatrixXf x(3, 1000);
+  for (int i = 0; i < x.size(); ++i) x.data()[i] = static_cast<float>(rng.normal(5.0, 2.0));
+  RunningNormalizer all(3), a(3), b(3);
+  all.update(x);
+  a.update(x.leftCols(300));
+  b.update(x.rightCols(700));
+  a.merge(b);
+  const Eigen::MatrixXd xd = x.cast<double>();
+  const Eigen::VectorXd mean = xd.rowwise().mean();
+  const Eigen::VectorXd var = (xd.colwise() - mean).rowwise().squaredNorm() / 1000.0;
+  EXPECT_TRUE(all.mean().isApprox(mean, 1e-12));
+  EXPECT_TRUE(all.variance().isApprox(var, 1e-10));
+  EXPECT_TRUE(a.mean().isApprox(mean, 1e-12));
+  EXPECT_TRUE(a.variance().isApprox(var, 1e-10));
+  EXPECT_EQ(a.count(), 1000);
+  const policy::NormalizerState st = all.export_state();
+  EXPECT_NEAR(st.stddev[1], std::sqrt(var[1]), 1e-5);
+  Eigen::MatrixXf y(3, 1);
+  y << float(mean[0]), 1e6f, -1e6f;
+  all.normalize(y);
+  EXPECT_NEAR(y(0, 0), 0.0f, 1e-5f);
+  EXPECT_FLOAT_EQ(y(1, 0), 5.0f);  // clipped
+  EXPECT_FLOAT_EQ(y(2, 0), -5.0f);
+  EXPECT_THROW(all.update(Eigen::MatrixXf::Zero(2, 1)), std::invalid_argument);
+}
+
+TEST(Noise, SeededGaussianAndOrnsteinUhlenbeck) {
+  GaussianNoise g1(2, 0.3, 17), g2(2, 0.3, 17), g3(2, 0.3, 18);
+  float a[2], b[2], c[2];
+  double sum2 = 0;
+  bool differs = false;
+  for (int i = 0; i < 5000; ++i) {
+    g1.sample(a);
+    g2.sample(b);
+    g3.sample(c);
+    EXPECT_EQ(a[0], b[0]);
+    differs |= a[0] != c[0];
+    sum2 += double(a[0]) * a[0] + double(a[1]) * a[1];
+  }
+  EXPECT_TRUE(differs);
+  EXPECT_NEAR(std::sqrt(sum2 / 10000), 0.3, 0.01);
+  // OU: stationary std = sigma / sqrt(2 theta) for small dt; here theta 0.15, dt 1e-2.
+  OrnsteinUhlenbeckNoise ou(1, 0.15, 0.2, 1e-2, 5);
+  float x;
+  double s2 = 0;
+  for (int i = 0; i < 200000; ++i) {
+    ou.sample(&x);
+    if (i >= 20000) s2 += double(x) * x;
+  }
+  EXPECT_NEAR(std::sqrt(s2 / 180000), 0.2 / std::sqrt(0.3), 0.06);
+  ou.reset();
+  ou.sample(&x);
+  EXPECT_LT(std::abs(x), 0.2 * 0.1 * 5);  // one step from 0: sigma*sqrt(dt)*N
+}
+
+}  // namespace
+}  // namespace freefloat::learner

@@ -101,8 +101,10 @@ def main():
         count += 1
         now = time.perf_counter()
     dt = now - t0
+    # Debian builds with BLAS_INFO=generic: libblas.so.3, whichever alternative
+    # is installed (OpenBLAS once libopenblas0-pthread is).
     cfg = torch.__config__.show()
-    blas = "openblas" if "openblas" in cfg.lower() else ("mkl" if "mkl" in cfg.lower() else "?")
+    blas = cfg.split("BLAS_INFO=")[1].split(",")[0] if "BLAS_INFO=" in cfg else "?"
     print(json.dumps({
         "bench": "learner", "impl": "torch", "torch": torch.__version__, "blas": blas,
         "algorithm": "ddpg", "obs_dim": a.obs_dim, "act_dim": a.act_dim, "batch": a.batch,

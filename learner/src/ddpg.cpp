@@ -202,9 +202,9 @@ void Ddpg::member_work(int m, Batch& batch, bool actor_step) {
   }
   team_->barrier();
   for (int k = 0; k < K; ++k) {
-    sumsq_[static_cast<std::size_t>(k * T + m)] =
-        critic_.weight_gradients(critic_ws_[static_cast<std::size_t>(k)], B,
-                                 critic_grad_[static_cast<std::size_t>(k)].data(), m, T);
+    sumsq_[static_cast<std::size_t>(k * T + m)] = critic_.weight_gradients(
+        critic_ws_[static_cast<std::size_t>(k)], B,
+        critic_grad_[static_cast<std::size_t>(k)].data(), m, T, options_.grad_clip_norm > 0);
   }
   team_->barrier();
   for (int k = 0; k < K; ++k) {
@@ -241,7 +241,7 @@ void Ddpg::member_work(int m, Batch& batch, bool actor_step) {
   actor_.backward(actor_params_.data(), actor_ws_, c0, n, false);
   team_->barrier();
   sumsq_[static_cast<std::size_t>(K * T + m)] =
-      actor_.weight_gradients(actor_ws_, B, actor_grad_.data(), m, T);
+      actor_.weight_gradients(actor_ws_, B, actor_grad_.data(), m, T, options_.grad_clip_norm > 0);
   team_->barrier();
   double ss = 0.0;
   for (int t = 0; t < T; ++t) ss += sumsq_[static_cast<std::size_t>(K * T + t)];

@@ -129,7 +129,7 @@ void Mlp<Scalar>::backward(const Scalar* params, MlpWorkspace<Scalar>& ws, int c
 
 template <typename Scalar>
 double Mlp<Scalar>::weight_gradients(MlpWorkspace<Scalar>& ws, int batch, Scalar* grad, int part,
-                                     int parts) const {
+                                     int parts, bool want_sumsq) const {
   double sumsq = 0.0;
   for (std::size_t i = 0; i < layers_.size(); ++i) {
     const Layer& l = layers_[i];
@@ -147,6 +147,7 @@ double Mlp<Scalar>::weight_gradients(MlpWorkspace<Scalar>& ws, int batch, Scalar
       const Scalar* col = dz + static_cast<std::int64_t>(c) * l.out;
       for (int r = r0; r < r1; ++r) gb[r] += col[r];
     }
+    if (!want_sumsq) continue;
     for (int c = 0; c < l.in; ++c) {
       const Scalar* col = gw + static_cast<std::int64_t>(c) * l.out;
       for (int r = r0; r < r1; ++r) sumsq += double(col[r]) * double(col[r]);

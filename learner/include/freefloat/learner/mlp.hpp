@@ -103,9 +103,10 @@ class Mlp {
   // [0, batch), after backward() covered them. Rows of each layer are split
   // into `parts` contiguous pieces and only piece `part` is written, so that
   // `parts` threads can share the work. Returns the sum of squares of the
-  // gradient entries written (for gradient-norm clipping).
-  double weight_gradients(MlpWorkspace<Scalar>& ws, int batch, Scalar* grad, int part,
-                          int parts) const;
+  // gradient entries written (for gradient-norm clipping) when `sumsq` is
+  // true, else 0 (saves a pass over the gradient).
+  double weight_gradients(MlpWorkspace<Scalar>& ws, int batch, Scalar* grad, int part, int parts,
+                          bool sumsq = true) const;
 
   // The network as policy::NetworkWeights (float), for snapshots and export.
   policy::NetworkWeights export_weights(const Scalar* params) const;

@@ -217,9 +217,17 @@ void run_bench_policy(const BenchOptions& o) {
   std::cout << single.dump() << std::endl;
 
   // Batch: whole act_batch calls (one GEMM per layer).
+  // CPU time as well as wall time: on a shared machine the wall-clock rate
+  // includes time spent descheduled, the CPU-time rate does not.
+  struct Timing {
+    std::int64_t calls;
+    double wall_s;
+    double cpu_s;
+  };
   auto time_batches = [&](auto&& body) {
     body();
     std::int64_t calls = 0;
+    const std::clock_t cpu0 = std::clock();
     const auto start = Clock::now();
     auto now = start;
     while (now - start < budget) {
@@ -227,20 +235,22 @@ void run_bench_policy(const BenchOptions& o) {
       ++calls;
       now = Clock::now();
     }
-    return std::pair{calls, std::chrono::duration<double>(now - start).count()};
+    return Timing{calls, std::chrono::duration<double>(now - start).count(),
+                  static_cast<double>(std::clock() - cpu0) / CLOCKS_PER_SEC};
   };
-  const auto [calls, elapsed] = time_batches([&] { pol.torques_batch(obs, out, ws); });
+  const auto [calls, elapsed, cpu] = time_batches([&] { pol.torques_batch(obs, out, ws); });
   std::cout << nlohmann::json{{"bench", "policy"},
                               {"case", "batch"},
                               {"network", shape.str()},
                               {"batch", o.batch},
                               {"calls", calls},
                               {"batch_us", 1e6 * elapsed / static_cast<double>(calls)},
-                              {"obs_per_s", static_cast<double>(calls) * o.batch / elapsed}}
+                              {"obs_per_s", static_cast<double>(calls) * o.batch / elapsed},
+                              {"obs_per_cpu_s", static_cast<double>(calls) * o.batch / cpu}}
                    .dump()
             << std::endl;
   // The same observations through single calls, to show what batching buys.
-  const auto [calls1, elapsed1] = time_batches([&] {
+  const auto [calls1, elapsed1, cpu1] = time_batches([&] {
     for (Eigen::Index c = 0; c < obs.cols(); ++c) pol.torques(obs.col(c), tau, ws);
   });
   std::cout << nlohmann::json{{"bench", "policy"},
@@ -248,9 +258,32 @@ void run_bench_policy(const BenchOptions& o) {
                               {"network", shape.str()},
                               {"batch", o.batch},
                               {"calls", calls1},
-                              {"obs_per_s", static_cast<double>(calls1) * o.batch / elapsed1}}
+                              {"obs_per_s", static_cast<double>(calls1) * o.batch / elapsed1},
+                              {"obs_per_cpu_s", static_cast<double>(calls1) * o.batch / cpu1}}
                    .dump()
             << std::endl;
+}
+
+struct RandomOptions {
+  std::string out;
+  int obs_dim = 32;
+  int act_dim = 6;
+  std::string hidden = "400,300";
+  std::uint64_t seed = 1;
+};
+
+void run_policy_random(const RandomOptions& o) {
+  policy::RandomPolicyOptions r;
+  r.observation_size = o.obs_dim;
+  r.action_size = o.act_dim;
+  r.hidden = parse_hidden(o.hidden);
+  r.seed = o.seed;
+  policy::PolicySnapshot s = policy::make_random_snapshot(r);
+  s.metadata.created_unix_ms = std::chrono::duration_cast<std::chrono::milliseconds>(
+                                   std::chrono::system_clock::now().time_since_epoch())
+                                   .count();
+  policy::save_snapshot(s, o.out);
+  std::cout << "wrote " << o.out << " (random untrained policy, seed " << o.seed << ")\n";
 }
 
 }  // namespace
@@ -274,6 +307,22 @@ void register_policy_commands(CLI::App& app, CLI::App& bench) {
   i->add_option("--policy", *path, "Snapshot file (.pb)")->required();
   i->add_flag("--json", *as_json, "Print one JSON object instead of text");
   i->callback([path, as_json] { run_policy_info(*path, *as_json); });
+
+  auto ro = std::make_shared<RandomOptions>();
+  CLI::App* r = app.add_subcommand(
+      "policy-random",
+      "Write a random, untrained policy snapshot (to try export, runtimes and tools)");
+  r->add_option("--out", ro->out, "Snapshot file to write (.pb)")->required();
+  r->add_option("--obs-dim", ro->obs_dim, "Observation size")
+      ->check(CLI::Range(1, 65536))
+      ->capture_default_str();
+  r->add_option("--act-dim", ro->act_dim, "Action size")
+      ->check(CLI::Range(1, 65536))
+      ->capture_default_str();
+  r->add_option("--hidden", ro->hidden, "Hidden layer sizes, comma-separated")
+      ->capture_default_str();
+  r->add_option("--seed", ro->seed, "Seed of the weights")->capture_default_str();
+  r->callback([ro] { run_policy_random(*ro); });
 
   auto bo = std::make_shared<BenchOptions>();
   CLI::App* b = bench.add_subcommand(

@@ -107,7 +107,9 @@ TEST(Env, TerminationIsConfigurable) {
     EXPECT_TRUE(s.info.obstacle_contact_in_episode);
     EXPECT_EQ(s.terminated, terminate);
     EXPECT_EQ(s.truncated, !terminate);
-    if (terminate) EXPECT_TRUE(s.info.terms.obstacle_flag);
+    if (terminate) {
+      EXPECT_TRUE(s.info.terms.obstacle_flag);
+    }
   }
 }
 

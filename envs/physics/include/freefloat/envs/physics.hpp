@@ -17,11 +17,34 @@
 
 namespace freefloat::envs {
 
+// How the gyroscopic term w x (I w) of each body enters the integration.
+enum class Gyroscopic {
+  kImplicit,      // ODE's explicit term off; an implicit (backward-Euler, one Newton step) torque
+                  // is added per substep instead. Stable for the thin links; see docs/physics.md.
+  kExtrapolated,  // explicit term added per substep with w extrapolated to the substep start
+                  // (second order together with `leapfrog`)
+  kOde,           // ODE's own term (dBodySetGyroscopicMode on, explicit, first order)
+  kOff,           // no gyroscopic term at all (wrong physics; only for the study)
+};
+
 struct PhysicsOptions {
   double control_dt = 0.025;  // s, spec §3 (Table 5.2/5.4)
-  int substeps = 25;          // ODE steps per control step; default chosen in docs/physics.md
+  int substeps = 20;          // ODE steps per control step; default chosen in docs/physics.md
+  Gyroscopic gyroscopic = Gyroscopic::kExtrapolated;
+  double erp = 0.2;    // ODE error reduction parameter (hinge drift correction), [0, 1]
+  double cfm = 1e-10;  // ODE constraint force mixing (softness), >= 0
+  // ODE's step (velocity kick, then drift with the new velocity) is leapfrog
+  // with the velocities half a substep early. With `leapfrog` on, the first
+  // substep of each control step uses the mean of the old and new torques
+  // (the exact kick across the torque jump) and the readout extrapolates the
+  // velocities to the end of the step: second order instead of first.
+  bool leapfrog = true;
+  bool finite_rotation = true;  // dBodySetFiniteRotationMode: exact exp-map attitude update
   // Named presets: "default" (accuracy of docs/physics.md) and "fast" (training).
+  // Throws std::invalid_argument naming the allowed names.
   static PhysicsOptions preset(const std::string& name);
+  // Throws std::invalid_argument naming the field, the value and the allowed range.
+  void validate() const;
 };
 
 struct Pose {
@@ -84,6 +107,9 @@ class Physics {
   // Writes the current state; allocates nothing.
   void read_state(ArmState& out) const;
   ArmState state() const;
+  // Largest hinge constraint violation now: the distance (m) between the
+  // anchor points seen from the two bodies (ODE keeps it small via ERP).
+  double constraint_violation() const;
 
  private:
   struct Impl;

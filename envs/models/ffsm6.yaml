@@ -1,0 +1,22 @@
+# ffsm6: 6-DOF free-floating space manipulator, spec §2.1 (dissertation
+# Table 5.3, §5.3/§5.4). Format: docs/physics.md.
+#
+# Geometry (spec §2): link i lies along its own z axis, CoM at mid-length,
+# joint i at its proximal end (= distal end of link i-1; joint 1 at the
+# centre of the base's top face). Home (all q = 0) = arm straight up +z.
+# EE = distal end of link 6, at (0, 0, 0.375 + 2.35) = (0, 0, 2.725) at home;
+# the dissertation quotes 2.675 m, a 0.05 m difference spec §2.1 accepts.
+# Torque limits: J1-J3 6 N·m, J4-J6 3 N·m (the §5.3 text; Table 5.4 swaps
+# them, spec §2.1 takes the text).
+name: ffsm6
+base:
+  mass: 1700                       # kg
+  size: 0.75                       # m, cube edge
+  inertia: [1434, 1434, 1434]      # kg·m², diag about the CoM
+links:
+  - {name: link1, mass: 5,  length: 0.25, inertia: [0.0292, 0.0292, 0.0063], joint: revolute, axis: [0, 0, 1], torque_limit: 6}
+  - {name: link2, mass: 5,  length: 0.20, inertia: [0.0292, 0.0292, 0.0063], joint: revolute, axis: [0, 1, 0], torque_limit: 6}
+  - {name: link3, mass: 50, length: 0.75, inertia: [26.1, 26.1, 0.0625],     joint: revolute, axis: [0, 1, 0], torque_limit: 6}
+  - {name: link4, mass: 10, length: 0.20, inertia: [0.215, 0.215, 0.0125],   joint: revolute, axis: [0, 0, 1], torque_limit: 3}
+  - {name: link5, mass: 50, length: 0.75, inertia: [26.1, 26.1, 0.0625],     joint: revolute, axis: [0, 1, 0], torque_limit: 3}
+  - {name: link6, mass: 5,  length: 0.20, inertia: [0.0292, 0.0292, 0.0063], joint: revolute, axis: [0, 0, 1], torque_limit: 3}

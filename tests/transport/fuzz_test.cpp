@@ -182,7 +182,7 @@ TEST(IngestFuzz, ChecksummedMutationsNeverBreakTheInvariants) {
           m.insert(at, 1, static_cast<char>(rng.below(256)));
           break;
       }
-      if (m.empty()) m = "x";
+      if (m.empty()) m.push_back('x');
     }
     // Parse the mutated bytes as a message and re-encode: a well-formed,
     // checksummed frame whenever the bytes still parse.

@@ -32,6 +32,10 @@ def main():
     p.add_argument("--hidden", type=int, nargs="+", default=[400, 300])
     p.add_argument("--seed", type=int, default=1)
     a = p.parse_args()
+    # torch.set_num_threads does not reach a "generic" (libblas.so.3) BLAS:
+    # give OpenBLAS the same thread count, read when it loads.
+    import os
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", str(a.threads))
     try:
         import torch
         from torch import nn
@@ -93,7 +97,7 @@ def main():
     warm_end = time.perf_counter() + min(1.0, a.seconds / 5)
     while time.perf_counter() < warm_end:
         update()
-    count, t0 = 0, time.perf_counter()
+    count, t0, cpu0 = 0, time.perf_counter(), time.process_time()
     end = t0 + a.seconds
     now = t0
     while now < end:
@@ -101,6 +105,7 @@ def main():
         count += 1
         now = time.perf_counter()
     dt = now - t0
+    cpu = time.process_time() - cpu0
     # Debian builds with BLAS_INFO=generic: libblas.so.3, whichever alternative
     # is installed (OpenBLAS once libopenblas0-pthread is).
     cfg = torch.__config__.show()
@@ -110,6 +115,7 @@ def main():
         "algorithm": "ddpg", "obs_dim": a.obs_dim, "act_dim": a.act_dim, "batch": a.batch,
         "hidden": a.hidden, "capacity": a.capacity, "threads": a.threads, "updates": count,
         "seconds": dt, "updates_per_s": count / dt, "ms_per_update": 1000 * dt / count,
+        "cpu_seconds": cpu, "updates_per_cpu_s": count / cpu,
         "last_critic_loss": float(loss),
     }))
     return 0

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include <chrono>
+#include <ctime>
 #include <iostream>
 #include <memory>
 #include <stdexcept>
@@ -65,8 +66,12 @@ void run_learner_bench(const LearnerBenchArgs& a) {
   const auto warm_end = Clock::now() + std::chrono::duration<double>(std::min(1.0, a.seconds / 5));
   while (Clock::now() < warm_end) ddpg.update_from(replay);
 
+  // Process CPU time beside wall time: on a loaded machine, updates per CPU
+  // second of a 1-thread run estimates the unloaded rate (docs/performance.md).
+  auto cpu_now = [] { return static_cast<double>(std::clock()) / CLOCKS_PER_SEC; };
   std::int64_t n = 0;
   double loss = 0.0;
+  const double cpu0 = cpu_now();
   const auto t0 = Clock::now();
   const auto end = t0 + std::chrono::duration<double>(a.seconds);
   auto now = t0;
@@ -76,6 +81,7 @@ void run_learner_bench(const LearnerBenchArgs& a) {
     now = Clock::now();
   }
   const double dt = std::chrono::duration<double>(now - t0).count();
+  const double cpu = cpu_now() - cpu0;
 
   nlohmann::json j;
   j["bench"] = "learner";
@@ -92,6 +98,8 @@ void run_learner_bench(const LearnerBenchArgs& a) {
   j["seconds"] = dt;
   j["updates_per_s"] = double(n) / dt;
   j["ms_per_update"] = 1000.0 * dt / double(n);
+  j["cpu_seconds"] = cpu;
+  j["updates_per_cpu_s"] = double(n) / cpu;
   j["backend"] = learner::matrix_backend();
 #if defined(__AVX512F__)
   j["compiled_for"] = "avx512";

@@ -61,6 +61,7 @@ add_subdirectory(training)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/transport/CMakeLists.txt)
   add_subdirectory(transport)
 endif()
+add_subdirectory(services)
 add_subdirectory(app)
 
 if(FREEFLOAT_BUILD_TESTS)

@@ -37,6 +37,7 @@ freefloat_add_tests(evaluator freefloat::evaluator freefloat::policy freefloat::
 freefloat_add_tests(actors freefloat::actors freefloat::envs freefloat::learner freefloat::common)
 freefloat_add_tests(training freefloat::training freefloat::common)
 freefloat_add_tests(learner freefloat::learner freefloat::policy freefloat::envs freefloat::common)
+freefloat_add_tests(services freefloat::services freefloat::transport freefloat::common)
 if(TARGET freefloat::transport)
   freefloat_add_tests(transport freefloat::transport freefloat::common)
 endif()

@@ -1,6 +1,7 @@
 // `freefloat train`: a local training run on this machine.
 #include "commands.hpp"
 
+#include "freefloat/services/local_cluster.hpp"
 #include "freefloat/training/train_config.hpp"
 #include "freefloat/training/trainer.hpp"
 
@@ -63,15 +64,25 @@ void run_train(const TrainArgs& args) {
   if (args.seed >= 0) config.seed = static_cast<std::uint64_t>(args.seed);
   if (args.envs > 0) config.collector.envs = args.envs;
   training::resolve_scenario(config);
-  if (!args.single_process) {
-    std::cerr << "[train] note: the multi-process cluster (learner + actors + evaluator) is not "
-                 "built yet (issue 4); running the single-process trainer"
-              << (args.actors > 0 ? " (--actors ignored)" : "") << "\n";
-  }
   const std::string run_dir =
       args.run_dir.empty() ? default_run_dir(config.scenario.name) : args.run_dir;
   std::signal(SIGINT, handle_stop_signal);
   std::signal(SIGTERM, handle_stop_signal);
+  if (!args.single_process) {
+    services::LocalClusterOptions cluster;
+    cluster.config = config;
+    cluster.run_dir = run_dir;
+    cluster.actors = args.actors > 0 ? args.actors : 2;
+    cluster.envs_per_actor = args.envs;
+    cluster.stop = &stop_flag();
+    const services::LocalClusterSummary s = services::run_local_cluster(cluster);
+    std::cout << "run directory:   " << run_dir << "\n"
+              << "env steps:       " << s.env_steps << "\n"
+              << "updates:         " << s.updates << "\n"
+              << "final policy:    " << run_dir << "/snapshots/latest\n"
+              << "evaluations:     " << s.evaluations << " in " << run_dir << "/eval\n";
+    return;
+  }
   training::TrainerHooks hooks;
   hooks.progress = &std::cerr;
   hooks.stop = &stop_flag();
@@ -105,9 +116,9 @@ void register_training_commands(CLI::App& app) {
                   "Wall-clock budget in minutes (0 = unlimited)")
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--seed", args->seed, "Run seed")->check(CLI::NonNegativeNumber);
-  cmd->add_option("--envs", args->envs, "Environments stepped together")
+  cmd->add_option("--envs", args->envs, "Environments stepped together (cluster: per actor)")
       ->check(CLI::Range(1, 4096));
-  cmd->add_option("--actors", args->actors, "Actor processes (multi-process cluster, issue 4)")
+  cmd->add_option("--actors", args->actors, "Actor processes of the local cluster (default 2)")
       ->check(CLI::Range(1, 1024));
   cmd->add_flag("--single-process", args->single_process,
                 "Env pool + learner + evaluation in this one process (debugging, tests)");

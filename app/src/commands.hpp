@@ -22,4 +22,7 @@ void register_training_commands(CLI::App& app);
 // keygen, bench ingest (cmd_transport.cpp)
 void register_transport_commands(CLI::App& app, CLI::App& bench);
 
+// learner, actor, evaluator, status, pull (cmd_services.cpp)
+void register_services_commands(CLI::App& app);
+
 }  // namespace freefloat::app

@@ -1,5 +1,7 @@
 #include "freefloat/training/trainer.hpp"
 
+#include "freefloat/training/run_files.hpp"
+
 #include "freefloat/actors/collector.hpp"
 #include "freefloat/common/atomic_file.hpp"
 #include "freefloat/envs/model.hpp"
@@ -78,12 +80,6 @@ learner::ReplayOptions replay_options(const learner::LearnerOptions& l) {
   return r;
 }
 
-std::string model_text(const envs::ModelDescription& model) {
-  // A snapshot records which description it was trained on (style.md, MuJoCo):
-  // the name and where it came from; built-ins are versioned with the binary.
-  return "model: " + model.name + "\nsource: " + model.source + "\n";
-}
-
 }  // namespace
 
 RunSummary train_single_process(const TrainConfig& config, const std::string& run_dir,
@@ -96,13 +92,7 @@ RunSummary train_single_process(const TrainConfig& config, const std::string& ru
                                 std::to_string(config.learner.batch_size) + ")");
   }
   const fs::path root(run_dir);
-  std::error_code ec;
-  fs::create_directories(root / "snapshots", ec);
-  fs::create_directories(root / "eval", ec);
-  if (ec)
-    throw std::runtime_error("cannot create run directory '" + run_dir + "': " + ec.message());
-  common::write_file_atomically((root / "config.yaml").string(), to_yaml(config));
-  const std::string hash = config_hash(config);
+  prepare_run_dir(config, run_dir);
 
   actors::Collector collector(config.scenario, config.collector);
   const int obs_dim = collector.observation_size();
@@ -136,45 +126,17 @@ RunSummary train_single_process(const TrainConfig& config, const std::string& ru
   const auto elapsed = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
 
   const auto write_snapshot_and_evaluate = [&]() {
-    policy::PolicySnapshot snapshot;
-    snapshot.network = ddpg.export_actor();
-    snapshot.normalizer = ddpg.export_normalizer();
-    snapshot.torque_limits = model.torque_limits().cast<float>();
-    auto& meta = snapshot.metadata;
-    meta.model_name = model.name;
-    meta.model_description = model_text(model);
-    meta.scenario_name = config.scenario.name;
-    meta.observation_names = layout.names();
-    for (int k = 0; k < act_dim; ++k) meta.action_names.push_back("u" + std::to_string(k + 1));
-    meta.policy_version = ++version;
-    meta.training_step = static_cast<std::uint64_t>(ddpg.updates());
-    meta.env_steps = static_cast<std::uint64_t>(collector.env_steps());
-    meta.config_hash = hash;
-    meta.run_id = root.filename().string();
-    meta.created_unix_ms = std::chrono::duration_cast<std::chrono::milliseconds>(
-                               std::chrono::system_clock::now().time_since_epoch())
-                               .count();
-    const std::string name = "policy-" + std::to_string(version) + ".pb";
-    const std::string path = (root / "snapshots" / name).string();
-    const std::string bytes = policy::serialize_snapshot(snapshot);
-    common::write_file_atomically(path, bytes);
-    common::write_file_atomically((root / "snapshots" / "latest").string(), bytes);
-
-    evaluator::SuiteOptions suite;
-    suite.episodes = config.evaluation.episodes;
-    suite.seed = config.evaluation.seed;
-    const policy::Policy policy(snapshot);
-    evaluator::EvalSummary eval = evaluator::evaluate(policy, config.scenario, suite);
-    common::write_file_atomically(
-        (root / "eval" / ("policy-" + std::to_string(version) + ".json")).string(),
-        evaluator::to_json(eval, true) + "\n");
-    nlohmann::json line = {{"event", "evaluation"},
-                           {"policy_version", version},
-                           {"env_steps", collector.env_steps()},
-                           {"updates", ddpg.updates()},
-                           {"wall_s", elapsed()},
-                           {"eval", nlohmann::json::parse(evaluator::to_json(eval))}};
-    metrics << line.dump() << "\n" << std::flush;
+    const policy::PolicySnapshot snapshot =
+        build_snapshot(ddpg, model, layout, config,
+                       {.version = ++version,
+                        .env_steps = static_cast<std::uint64_t>(collector.env_steps()),
+                        .run_id = root.filename().string()});
+    const std::string path = write_snapshot(run_dir, snapshot);
+    evaluator::EvalSummary eval = evaluate_snapshot(snapshot, config);
+    write_evaluation(run_dir, version, eval);
+    metrics << evaluation_jsonl(version, collector.env_steps(), ddpg.updates(), elapsed(), eval)
+            << "\n"
+            << std::flush;
     progress << "[eval] policy " << version << " at " << collector.env_steps()
              << " env steps: success " << std::fixed << std::setprecision(1)
              << 100.0 * eval.success_rate << " %, capture+avoid " << 100.0 * eval.capture_avoid_rate

@@ -1,0 +1,45 @@
+// `freefloat actor`: one process of the actor fleet (issue 4).
+//
+// Subscribes to the weights broadcast, then joins the learner (REQ, retried
+// until it answers or `stop`) and receives the run's config, seed and
+// current weights. Steps a Collector (E envs of the run's scenario, seed
+// stream derive_seed(run seed, actor id)) acting with a policy::Policy built
+// from the newest weights version it has (rebuilt only when a newer version
+// arrives), and pushes TransitionBatches of `batch_transitions`. Frames wait
+// in a bounded ring of `queue_frames`; while the learner is away sends back
+// off (10 ms doubling to 1 s) and, when the ring is full, the oldest frame is
+// dropped and counted. Nothing grows without bound.
+#pragma once
+
+#include "freefloat/services/cluster.hpp"
+
+#include <cstdint>
+#include <iosfwd>
+
+namespace freefloat::services {
+
+struct ActorServiceOptions {
+  ClusterAddresses learner;
+  std::uint32_t actor_id = 0;
+  int envs = 0;  // 0: the run config's `envs`
+  std::size_t batch_transitions = 256;
+  std::size_t queue_frames = 64;
+  std::int64_t max_env_steps = 0;  // this actor's own limit; 0 = until stopped
+  double report_seconds = 5.0;     // log line interval
+  const StopFlag* stop = nullptr;
+  std::ostream* log = nullptr;  // std::cerr when null
+};
+
+struct ActorSummary {
+  std::int64_t env_steps = 0;
+  std::uint64_t batches_sent = 0;
+  std::uint64_t batches_dropped = 0;
+  std::uint64_t weights_version = 0;  // newest version acted on
+  std::uint64_t weight_updates = 0;   // policy rebuilds after the join
+};
+
+// Throws std::runtime_error for a learner that refuses the join (names the
+// reason), std::invalid_argument for bad options.
+ActorSummary run_actor(const ActorServiceOptions& options);
+
+}  // namespace freefloat::services

@@ -1,0 +1,29 @@
+// Tools that talk to a running learner over its request socket:
+// `freefloat status` and `freefloat pull`.
+//
+//   proto::StatusReply s = query_status(addresses_for_host("127.0.0.1").requests);
+//   std::cout << status_table(s);
+//   std::uint64_t v = pull_snapshot(requests, "policy.pb", 0);   // 0 = latest
+#pragma once
+
+#include "freefloat/proto/cluster.pb.h"
+
+#include <chrono>
+#include <cstdint>
+#include <string>
+
+namespace freefloat::services {
+
+// Throws std::runtime_error when the learner does not answer within
+// `timeout` (x3 attempts) or answers with an error (its message).
+proto::StatusReply query_status(
+    const std::string& requests_endpoint,
+    std::chrono::milliseconds timeout = std::chrono::milliseconds(1000));
+// A human-readable table of the learner's state and its actors.
+std::string status_table(const proto::StatusReply& status);
+// Fetches a snapshot (0: the latest), verifies it like a file read from disk
+// and writes it atomically to `out`; returns its version.
+std::uint64_t pull_snapshot(const std::string& requests_endpoint, const std::string& out,
+                            std::uint64_t version = 0);
+
+}  // namespace freefloat::services

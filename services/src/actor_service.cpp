@@ -1,0 +1,263 @@
+#include "freefloat/services/actor_service.hpp"
+
+#include "freefloat/actors/collector.hpp"
+#include "freefloat/common/random.hpp"
+#include "freefloat/policy/policy.hpp"
+#include "freefloat/training/train_config.hpp"
+#include "freefloat/transport/codec.hpp"
+#include "freefloat/transport/endpoints.hpp"
+
+#include <unistd.h>
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <iostream>
+#include <memory>
+#include <optional>
+#include <stdexcept>
+#include <thread>
+#include <vector>
+
+namespace freefloat::services {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+bool stopping(const StopFlag* stop) { return stop && stop->load(); }
+
+// Bounded ring of encoded frames whose strings keep their capacity, so the
+// steady state does not allocate per batch.
+class FrameRing {
+ public:
+  explicit FrameRing(std::size_t capacity) : frames_(capacity) {}
+  bool full() const { return size_ == frames_.size(); }
+  bool empty() const { return size_ == 0; }
+  std::size_t size() const { return size_; }
+  // The slot to encode the next frame into; the caller must ensure !full().
+  std::string& back_slot() { return frames_[(head_ + size_) % frames_.size()]; }
+  void push() { ++size_; }
+  std::string& front() { return frames_[head_]; }
+  void pop() {
+    head_ = (head_ + 1) % frames_.size();
+    --size_;
+  }
+
+ private:
+  std::vector<std::string> frames_;
+  std::size_t head_ = 0, size_ = 0;
+};
+
+class BatchSink final : public actors::TransitionSink {
+ public:
+  BatchSink(transport::TransitionBatchBuilder& builder, int obs_dim, int act_dim)
+      : builder_(builder), obs_dim_(obs_dim), act_dim_(act_dim) {}
+  void add(const learner::NStepTransition& t) override {
+    builder_.add({t.obs, static_cast<std::size_t>(obs_dim_)},
+                 {t.action, static_cast<std::size_t>(act_dim_)}, t.reward,
+                 {t.next_obs, static_cast<std::size_t>(obs_dim_)}, t.discount == 0.0f, false);
+    if (builder_.full()) ready = true;
+  }
+  void episode_end(const actors::EpisodeSummary& s) override {
+    summary_.Clear();
+    summary_.set_episode_return(s.episode_return);
+    summary_.set_length(static_cast<std::uint32_t>(s.length));
+    summary_.set_success(s.success);
+    summary_.set_obstacle_contact(s.success && !s.capture_avoid);
+    summary_.set_min_distance_m(static_cast<float>(s.min_d));
+    summary_.set_min_orientation_deg(static_cast<float>(s.min_theta * 180.0 / M_PI));
+    summary_.set_env_index(static_cast<std::uint32_t>(s.env));
+    builder_.add_episode(summary_);
+  }
+  bool ready = false;
+
+ private:
+  transport::TransitionBatchBuilder& builder_;
+  proto::EpisodeSummary summary_;
+  int obs_dim_, act_dim_;
+};
+
+}  // namespace
+
+ActorSummary run_actor(const ActorServiceOptions& o) {
+  std::ostream& log = o.log ? *o.log : std::cerr;
+  if (o.batch_transitions < 1 || o.queue_frames < 1)
+    throw std::invalid_argument("actor batch_transitions and queue_frames must be >= 1");
+  transport::Context context;
+  // Subscribe before joining: no version published after the join is missed.
+  transport::Subscriber weights_sub(context, o.learner.broadcast, true);
+  transport::RequestClient req(
+      context, o.learner.requests,
+      {.timeout = std::chrono::milliseconds(1000), .attempts = 1, .socket = {}});
+
+  // ---- join -----------------------------------------------------------------
+  // Two steps: a discovery join (dims and hash 0: "tell me the run") returns
+  // the run's config; the actor resolves it, checks that its own hash of it
+  // matches the learner's, and then joins for real with its dims and hash,
+  // which the learner checks strictly (transport::decode_request).
+  proto::Request join;
+  *join.mutable_header() = transport::make_header("", 0);
+  join.mutable_join()->set_actor_id(o.actor_id);
+  join.mutable_join()->set_pid(static_cast<std::uint32_t>(::getpid()));
+  proto::Reply reply;
+  std::chrono::milliseconds backoff(100);
+  bool warned = false;
+  std::string frame;
+  // Sends `join` until answered; returns the reply frame validated against
+  // `want` (on a kConfigHash/kShape refusal with discovery, the parsed reply).
+  const auto ask = [&](const transport::Expectations& want, bool discovery) -> bool {
+    while (true) {
+      if (stopping(o.stop)) return false;
+      transport::encode(join, frame);
+      const auto answer = req.request(frame);
+      if (!answer) {
+        if (!warned)
+          log << "[actor " << o.actor_id << "] learner at " << o.learner.requests
+              << " does not answer; retrying with back-off\n"
+              << std::flush;
+        warned = true;
+        std::this_thread::sleep_for(backoff);
+        backoff = std::min(backoff * 2, std::chrono::milliseconds(2000));
+        continue;
+      }
+      const transport::Status s = transport::decode_reply(*answer, want, reply);
+      const bool parsed_enough = discovery && !s &&
+                                 (s.reason() == transport::RejectReason::kConfigHash) &&
+                                 reply.has_join();
+      if (!s && !parsed_enough && !reply.has_error())
+        throw std::runtime_error("learner's join reply is invalid: " + s.detail());
+      if (reply.has_error()) {
+        throw std::runtime_error("learner refused the join of actor " + std::to_string(o.actor_id) +
+                                 ": " + reply.error().message());
+      }
+      if (!reply.has_join())
+        throw std::runtime_error("learner answered the join with something other than a JoinReply");
+      return true;
+    }
+  };
+  if (!ask(transport::Expectations{}, true)) return {};
+  training::TrainConfig config =
+      training::parse_train_config(reply.join().config_yaml(), "the learner's join reply");
+  if (wire_config_hash(config) != reply.join().config_hash()) {
+    throw std::runtime_error(
+        "the learner's config hashes differently here (" + training::config_hash(config) +
+        "): the actor and learner binaries differ; run the same freefloat build");
+  }
+  config.collector.seed = common::derive_seed(reply.join().run_seed(), o.actor_id);
+  if (o.envs > 0) config.collector.envs = o.envs;
+  config.collector.threads = 1;
+
+  actors::Collector collector(config.scenario, config.collector);
+  const int obs_dim = collector.observation_size();
+  const int act_dim = collector.action_size();
+  const transport::Expectations want{.run_id = reply.join().run_id(),
+                                     .config_hash = reply.join().config_hash(),
+                                     .obs_dim = static_cast<std::uint32_t>(obs_dim),
+                                     .act_dim = static_cast<std::uint32_t>(act_dim)};
+  join.mutable_join()->set_obs_dim(want.obs_dim);
+  join.mutable_join()->set_act_dim(want.act_dim);
+  join.mutable_join()->set_config_hash(want.config_hash);
+  *join.mutable_header() = transport::make_header(want.run_id, want.config_hash);
+  if (!ask(want, false)) return {};
+  const proto::JoinReply joined = reply.join();
+
+  ActorSummary summary;
+  std::unique_ptr<policy::Policy> policy =
+      std::make_unique<policy::Policy>(from_wire(joined.weights().policy(), "join weights"));
+  policy::PolicyWorkspace ws = policy->make_workspace(collector.envs());
+  summary.weights_version = joined.weights().version();
+  log << "[actor " << o.actor_id << "] joined run " << joined.run_id() << " with weights version "
+      << summary.weights_version << ": " << collector.envs() << " envs of " << config.scenario.name
+      << "\n"
+      << std::flush;
+
+  transport::TransitionBatchBuilder builder(
+      transport::make_header(joined.run_id(), joined.config_hash()), o.actor_id,
+      static_cast<std::uint32_t>(obs_dim), static_cast<std::uint32_t>(act_dim),
+      o.batch_transitions);
+  builder.set_policy_version(summary.weights_version);
+  BatchSink sink(builder, obs_dim, act_dim);
+  transport::PushSender push(context, o.learner.ingest);
+  FrameRing ring(o.queue_frames);
+  proto::PolicyWeights incoming;
+
+  const auto act = [&](const envs::RowMatrixXf& obs, envs::RowMatrixXf& actions) {
+    // Row-major (envs x obs) has the layout of column-major (obs x envs).
+    policy->act_batch(Eigen::Map<const Eigen::MatrixXf>(obs.data(), obs_dim, obs.rows()),
+                      Eigen::Map<Eigen::MatrixXf>(actions.data(), act_dim, actions.rows()), ws);
+  };
+
+  auto next_send_try = Clock::now();
+  std::chrono::milliseconds send_backoff(10);
+  auto last_report = Clock::now();
+  const auto flush = [&] {
+    while (!ring.empty() && Clock::now() >= next_send_try) {
+      if (push.try_send(ring.front()) == transport::SendResult::kSent) {
+        ring.pop();
+        ++summary.batches_sent;
+        send_backoff = std::chrono::milliseconds(10);
+      } else {
+        next_send_try = Clock::now() + send_backoff;
+        send_backoff = std::min(send_backoff * 2, std::chrono::milliseconds(1000));
+      }
+    }
+  };
+
+  while (!stopping(o.stop) && (o.max_env_steps <= 0 || collector.env_steps() < o.max_env_steps)) {
+    // Newest weights first (the SUB socket keeps only the latest frame).
+    if (const auto w = weights_sub.receive(std::chrono::milliseconds(0))) {
+      const transport::Status s = transport::decode_weights(*w, want, incoming);
+      if (s && incoming.version() > summary.weights_version) {
+        try {
+          policy = std::make_unique<policy::Policy>(
+              from_wire(incoming.policy(), "weights v" + std::to_string(incoming.version())));
+          summary.weights_version = incoming.version();
+          ++summary.weight_updates;
+          builder.set_policy_version(summary.weights_version);
+        } catch (const std::exception& e) {
+          log << "[actor " << o.actor_id << "] ignoring weights: " << e.what() << "\n";
+        }
+      } else if (!s) {
+        log << "[actor " << o.actor_id << "] ignoring a weights frame: " << s.detail() << "\n";
+      }
+    }
+    collector.step(act, sink);
+    if (sink.ready) {
+      sink.ready = false;
+      if (ring.full()) {
+        // Learner away for long: drop the oldest (its sequence number is
+        // already spent, so the learner sees the gap).
+        ring.pop();
+        ++summary.batches_dropped;
+      }
+      builder.finish(ring.back_slot());
+      ring.push();
+    }
+    flush();
+    if (o.report_seconds > 0 &&
+        std::chrono::duration<double>(Clock::now() - last_report).count() >= o.report_seconds) {
+      last_report = Clock::now();
+      log << "[actor " << o.actor_id << "] " << collector.env_steps() << " env steps, "
+          << summary.batches_sent << " batches sent, " << summary.batches_dropped
+          << " dropped, weights version " << summary.weights_version << "\n"
+          << std::flush;
+    }
+  }
+  summary.env_steps = collector.env_steps();
+  // Last chance for what is queued; the learner may already be gone.
+  const auto deadline = Clock::now() + std::chrono::milliseconds(500);
+  while (!ring.empty() && Clock::now() < deadline) {
+    if (push.send(ring.front(), std::chrono::milliseconds(50)) == transport::SendResult::kSent) {
+      ring.pop();
+      ++summary.batches_sent;
+    }
+  }
+  log << "[actor " << o.actor_id << "] stopped: " << summary.env_steps << " env steps, "
+      << summary.batches_sent << " batches sent, " << summary.batches_dropped << " dropped\n"
+      << std::flush;
+  return summary;
+}
+
+}  // namespace freefloat::services

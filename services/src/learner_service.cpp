@@ -1,0 +1,397 @@
+#include "freefloat/services/learner_service.hpp"
+
+#include "freefloat/common/atomic_file.hpp"
+#include "freefloat/envs/env.hpp"
+#include "freefloat/learner/ddpg.hpp"
+#include "freefloat/learner/rate_limiter.hpp"
+#include "freefloat/learner/replay.hpp"
+#include "freefloat/training/run_files.hpp"
+#include "freefloat/transport/codec.hpp"
+#include "freefloat/transport/endpoints.hpp"
+#include "freefloat/transport/metrics.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <unistd.h>
+
+#include <Eigen/Core>
+#include <chrono>
+#include <cmath>
+#include <deque>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <stdexcept>
+
+namespace freefloat::services {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+namespace fs = std::filesystem;
+using transport::RejectReason;
+
+double seconds_since(Clock::time_point t) {
+  return std::chrono::duration<double>(Clock::now() - t).count();
+}
+
+learner::ReplayOptions replay_options(const learner::LearnerOptions& l) {
+  learner::ReplayOptions r;
+  r.capacity = l.replay_capacity;
+  r.prioritized = l.prioritized_replay;
+  r.alpha = l.per_alpha;
+  r.beta = l.per_beta_start;
+  r.priority_epsilon = l.per_epsilon;
+  return r;
+}
+
+struct ActorState {
+  Clock::time_point last_seen;
+  std::uint64_t transitions = 0;
+  std::uint64_t next_sequence = 0;
+  std::uint64_t batches_lost = 0;
+  transport::Gauge* last_seen_gauge = nullptr;
+  transport::Counter* transitions_counter = nullptr;
+};
+
+}  // namespace
+
+LearnerSummary run_learner(const LearnerServiceOptions& o) {
+  std::ostream& log = o.log ? *o.log : std::cerr;
+  const training::TrainConfig& config = o.config;
+  learner::validate(config.learner);
+  if (o.publish_every_updates < 1)
+    throw std::invalid_argument("publish_every_updates must be >= 1, got " +
+                                std::to_string(o.publish_every_updates));
+  if (config.learning_starts < config.learner.batch_size) {
+    throw std::invalid_argument("learning_starts (" + std::to_string(config.learning_starts) +
+                                ") must be at least the batch size (" +
+                                std::to_string(config.learner.batch_size) + ")");
+  }
+  training::prepare_run_dir(config, o.run_dir);
+  const std::string run_id = training::run_id_of(o.run_dir);
+  const std::uint64_t hash = wire_config_hash(config);
+
+  // One env only for what the snapshots record (model, observation names).
+  const envs::Env env(config.scenario);
+  const int obs_dim = env.observation_size();
+  const int act_dim = env.action_size();
+  learner::Ddpg ddpg(obs_dim, act_dim, config.learner);
+  learner::ReplayBuffer replay(obs_dim, act_dim, replay_options(config.learner));
+  const double r = config.updates_per_env_step;
+  learner::RateLimiter limiter({.updates_per_insert = r,
+                                .min_size_to_update = config.learning_starts,
+                                .error_buffer = std::max(100.0, 2.0 * r)});
+  // n-step returns are summed on the actor; the wire carries only
+  // `terminated`, so the bootstrap discount is gamma^n (exact for n = 1; an
+  // n-step tail cut by a time limit gets gamma^n instead of gamma^m).
+  const float bootstrap_discount =
+      static_cast<float>(std::pow(config.collector.gamma, config.collector.n_step));
+
+  // ---- sockets and metrics --------------------------------------------------
+  transport::SocketOptions sock;
+  sock.allow_remote = o.allow_remote;
+  transport::Context context;
+  transport::PullReceiver ingest(context, o.bind.ingest, sock);
+  transport::Publisher broadcast(context, o.bind.broadcast, sock);
+  transport::ReplyServer requests(context, o.bind.requests, sock);
+
+  transport::MetricsRegistry m;
+  auto& m_env_steps = m.gauge("freefloat_learner_env_steps", "Env steps reported by actors.");
+  auto& m_received =
+      m.counter("freefloat_learner_transitions_received_total", "Transitions accepted at ingest.");
+  auto& m_frames = m.counter("freefloat_learner_frames_received_total", "Frames read at ingest.");
+  auto& m_updates = m.gauge("freefloat_learner_updates", "Learner updates applied.");
+  auto& m_episodes =
+      m.counter("freefloat_learner_episodes_total", "Training episodes reported by actors.");
+  auto& m_replay = m.gauge("freefloat_learner_replay_size", "Transitions in the replay buffer.");
+  auto& m_version = m.gauge("freefloat_learner_weights_version", "Newest published weights.");
+  auto& m_critic = m.gauge("freefloat_learner_critic_loss", "Critic loss of the last update.");
+  auto& m_actor_loss = m.gauge("freefloat_learner_actor_loss", "Actor loss of the last update.");
+  auto& m_q = m.gauge("freefloat_learner_mean_q", "Mean Q of the last update batch.");
+  auto& m_success = m.gauge("freefloat_learner_train_success_ratio",
+                            "Success rate of the last 100 training episodes (with noise).");
+  auto& m_actors = m.gauge("freefloat_learner_actors", "Actors seen in the last 10 s.");
+  auto& m_lost = m.counter("freefloat_learner_batches_lost_total",
+                           "Gaps in actors' batch sequence numbers (dropped on the way).");
+  std::array<transport::Counter*, transport::kRejectReasonCount> m_rejected{};
+  for (std::size_t i = 0; i < transport::kRejectReasonCount; ++i) {
+    m_rejected[i] = &m.counter(
+        "freefloat_learner_frames_rejected_total", "Ingest frames refused, by reason.",
+        {{"reason", std::string(transport::reason_label(static_cast<RejectReason>(i)))}});
+  }
+  transport::MetricsServerOptions http_opts;
+  http_opts.host = o.metrics_host;
+  http_opts.port = o.metrics_port;
+  http_opts.allow_remote = o.allow_remote;
+  transport::MetricsHttpServer http(m, http_opts);
+  transport::MetricsJsonlWriter jsonl(
+      (fs::path(o.run_dir) / "metrics.jsonl").string(), m,
+      std::chrono::milliseconds(static_cast<std::int64_t>(1000.0 * config.report_seconds)));
+
+  write_endpoints(o.run_dir,
+                  {.addresses = {ingest.endpoint(), broadcast.endpoint(), requests.endpoint()},
+                   .metrics_url = http.url(),
+                   .pid = static_cast<int>(::getpid())});
+  log << "[learner] run " << run_id << " (" << config.scenario.name << ", " << obs_dim << " obs, "
+      << act_dim << " actions): ingest " << ingest.endpoint() << ", broadcast "
+      << broadcast.endpoint() << ", requests " << requests.endpoint() << ", metrics " << http.url()
+      << "\n"
+      << std::flush;
+
+  // ---- state ----------------------------------------------------------------
+  transport::Expectations want{.run_id = run_id,
+                               .config_hash = hash,
+                               .obs_dim = static_cast<std::uint32_t>(obs_dim),
+                               .act_dim = static_cast<std::uint32_t>(act_dim)};
+  transport::TransitionDecoder decoder(want);
+  transport::RejectCounter rejects;
+  std::map<std::uint32_t, ActorState> actors;
+  std::deque<bool> recent_success;
+  std::int64_t env_steps = 0, transitions = 0, episodes = 0;
+  std::uint64_t version = 0, latest_snapshot = 0;
+  std::string weights_frame;  // the newest PolicyWeights frame (also for joins)
+  proto::PolicyWeights weights_msg;
+  learner::UpdateStats stats;
+  std::string last_snapshot_path;
+  const auto start = Clock::now();
+  const std::string config_yaml = training::to_yaml(config);
+  std::int64_t next_snapshot =
+      config.evaluation.every_env_steps > 0 ? config.evaluation.every_env_steps : -1;
+  std::int64_t last_publish_updates = 0;
+
+  const auto current_snapshot = [&] {
+    return training::build_snapshot(
+        ddpg, env.model(), env.observation_layout(), config,
+        {.version = version, .env_steps = static_cast<std::uint64_t>(env_steps), .run_id = run_id});
+  };
+  const auto publish = [&] {
+    ++version;
+    *weights_msg.mutable_header() = transport::make_header(run_id, hash);
+    weights_msg.set_version(version);
+    *weights_msg.mutable_policy() = to_wire(current_snapshot());
+    transport::encode(weights_msg, weights_frame);
+    broadcast.publish(weights_frame);
+    m_version.set(static_cast<double>(version));
+    last_publish_updates = ddpg.updates();
+  };
+  const auto snapshot = [&] {
+    if (ddpg.updates() != last_publish_updates || version == 0) publish();
+    last_snapshot_path = training::write_snapshot(o.run_dir, current_snapshot());
+    latest_snapshot = version;
+    log << "[learner] snapshot " << last_snapshot_path << " at " << env_steps << " env steps, "
+        << ddpg.updates() << " updates\n"
+        << std::flush;
+  };
+  const auto success_rate = [&] {
+    if (recent_success.empty()) return 0.0;
+    double s = 0;
+    for (bool b : recent_success) s += b ? 1.0 : 0.0;
+    return s / static_cast<double>(recent_success.size());
+  };
+
+  const auto accept_batch = [&] {
+    const auto& b = decoder.batch();
+    const auto n = static_cast<std::int64_t>(decoder.size());
+    if (config.learner.normalize_observations && n > 0) {
+      ddpg.observe(Eigen::Map<const Eigen::MatrixXf>(b.obs().data(), obs_dim, n));
+    }
+    for (std::int64_t i = 0; i < n; ++i) {
+      const auto k = static_cast<std::size_t>(i);
+      replay.add(decoder.obs(k).data(), decoder.action(k).data(), decoder.reward(k),
+                 decoder.next_obs(k).data(), decoder.terminated(k) ? 0.0f : bootstrap_discount);
+    }
+    if (n > 0) limiter.try_insert(n);
+    transitions += n;
+    env_steps += static_cast<std::int64_t>(b.env_steps());
+    m_received.inc(static_cast<double>(n));
+    for (const auto& e : b.episodes()) {
+      ++episodes;
+      recent_success.push_back(e.success());
+      if (recent_success.size() > 100) recent_success.pop_front();
+    }
+    m_episodes.inc(b.episodes_size());
+    auto [it, fresh] = actors.try_emplace(b.actor_id());
+    ActorState& a = it->second;
+    if (fresh) {
+      const transport::Labels labels{{"actor", std::to_string(b.actor_id())}};
+      a.last_seen_gauge = &m.gauge("freefloat_learner_actor_last_seen_seconds",
+                                   "Unix time of the last accepted batch from each actor.", labels);
+      a.transitions_counter = &m.counter("freefloat_learner_actor_transitions_total",
+                                         "Transitions accepted from each actor.", labels);
+      log << "[learner] actor " << b.actor_id() << " is sending (sequence " << b.sequence() << ")\n"
+          << std::flush;
+    } else if (b.sequence() > a.next_sequence) {
+      a.batches_lost += b.sequence() - a.next_sequence;
+      m_lost.inc(static_cast<double>(b.sequence() - a.next_sequence));
+    }
+    // A restarted actor starts again at 0: not a gap.
+    a.next_sequence = b.sequence() + 1;
+    a.last_seen = Clock::now();
+    a.transitions += static_cast<std::uint64_t>(n);
+    a.last_seen_gauge->set(
+        std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count());
+    a.transitions_counter->inc(static_cast<double>(n));
+  };
+
+  proto::Request request;
+  proto::Reply reply;
+  const auto handle = [&](std::string_view frame, std::string& out) {
+    reply.Clear();
+    *reply.mutable_header() = transport::make_header(run_id, hash);
+    const transport::Status s = transport::decode_request(frame, want, request);
+    // A discovery join (dims and hash 0) asks for the run's config; it has
+    // passed checksum, parsing and header checks. The actor then joins again
+    // with its dims and hash, checked strictly.
+    const bool discovery = !s && s.reason() == RejectReason::kShape && request.has_join() &&
+                           request.join().obs_dim() == 0 && request.join().act_dim() == 0 &&
+                           request.join().config_hash() == 0;
+    if (!s && !discovery) {
+      auto* e = reply.mutable_error();
+      e->set_code(s.reason() == RejectReason::kConfigHash || s.reason() == RejectReason::kShape
+                      ? proto::ERROR_CONFIG_MISMATCH
+                  : s.reason() == RejectReason::kRunId ? proto::ERROR_WRONG_RUN
+                                                       : proto::ERROR_BAD_REQUEST);
+      e->set_message("learner refused the request (" +
+                     std::string(transport::reason_label(s.reason())) + "): " + s.detail());
+    } else if (request.has_join()) {
+      auto* j = reply.mutable_join();
+      *j->mutable_weights() = weights_msg;
+      j->set_run_id(run_id);
+      j->set_config_yaml(config_yaml);
+      j->set_config_hash(hash);
+      j->set_run_seed(config.seed);
+      if (!discovery) {
+        log << "[learner] actor " << request.join().actor_id() << " joined (pid "
+            << request.join().pid() << "), weights version " << version << "\n"
+            << std::flush;
+      }
+    } else if (request.has_status()) {
+      auto* st = reply.mutable_status();
+      st->set_env_steps(static_cast<std::uint64_t>(env_steps));
+      st->set_transitions_received(static_cast<std::uint64_t>(transitions));
+      st->set_transitions_rejected(rejects.total());
+      st->set_updates(static_cast<std::uint64_t>(ddpg.updates()));
+      st->set_episodes(static_cast<std::uint64_t>(episodes));
+      st->set_replay_size(static_cast<std::uint64_t>(replay.size()));
+      st->set_replay_capacity(static_cast<std::uint64_t>(replay.capacity()));
+      st->set_weights_version(version);
+      st->set_latest_snapshot_version(latest_snapshot);
+      st->set_uptime_seconds(seconds_since(start));
+      st->set_recent_success_rate(success_rate());
+      for (const auto& [id, a] : actors) {
+        auto* as = st->add_actors();
+        as->set_actor_id(id);
+        as->set_last_seen_seconds_ago(seconds_since(a.last_seen));
+        as->set_transitions(a.transitions);
+        as->set_batches_lost(a.batches_lost);
+      }
+    } else if (request.has_snapshot()) {
+      const std::uint64_t v = request.snapshot().version();
+      const fs::path dir = fs::path(o.run_dir) / "snapshots";
+      const fs::path file = v == 0 ? dir / "latest" : dir / ("policy-" + std::to_string(v) + ".pb");
+      std::error_code ec;
+      if (latest_snapshot == 0 || !fs::exists(file, ec)) {
+        auto* e = reply.mutable_error();
+        e->set_code(proto::ERROR_NOT_FOUND);
+        e->set_message(v == 0 ? "no snapshot written yet"
+                              : "snapshot version " + std::to_string(v) + " not found (latest is " +
+                                    std::to_string(latest_snapshot) + ")");
+      } else {
+        auto* sr = reply.mutable_snapshot();
+        sr->set_snapshot_file(common::read_file(file.string()));
+        sr->set_version(v == 0 ? latest_snapshot : v);
+      }
+    }
+    transport::encode(reply, out);
+  };
+
+  // ---- loop -----------------------------------------------------------------
+  publish();  // version 1: the initial actor, so joins never wait
+  LearnerSummary summary;
+  const auto budget_reached = [&] {
+    if (config.max_env_steps > 0 && env_steps >= config.max_env_steps) return true;
+    return config.max_minutes > 0 && seconds_since(start) >= 60.0 * config.max_minutes;
+  };
+  while (true) {
+    if (o.stop && o.stop->load()) {
+      summary.stopped_early = true;
+      break;
+    }
+    if (budget_reached()) break;
+    bool busy = false;
+    // Ingest: only while the rate limiter lets inserts through, so a learner
+    // that is behind leaves frames in the (bounded) socket queues and the
+    // actors' own queues absorb (and count) the excess.
+    for (int i = 0; i < 64 && limiter.can_insert(); ++i) {
+      const auto frame = ingest.receive(std::chrono::milliseconds(0));
+      if (!frame) break;
+      busy = true;
+      m_frames.inc();
+      const transport::Status s = decoder.decode(*frame);
+      if (!s) {
+        m_rejected[static_cast<std::size_t>(s.reason())]->inc();
+        if (rejects.record(s.reason())) {
+          log << "[learner] refused an ingest frame (" << transport::reason_label(s.reason())
+              << "): " << s.detail() << " (further ones of this kind are only counted)\n"
+              << std::flush;
+        }
+        continue;
+      }
+      accept_batch();
+    }
+    // Updates, bounded per round so requests and ingest stay responsive.
+    const auto round_start = Clock::now();
+    while (seconds_since(round_start) < 0.02 && limiter.try_update()) {
+      stats = ddpg.update_from(replay);
+      busy = true;
+      if (ddpg.updates() - last_publish_updates >= o.publish_every_updates) publish();
+    }
+    if (next_snapshot > 0 && env_steps >= next_snapshot) {
+      snapshot();
+      while (next_snapshot <= env_steps) next_snapshot += config.evaluation.every_env_steps;
+    }
+    requests.serve_once(handle, std::chrono::milliseconds(busy ? 0 : 2));
+    m_env_steps.set(static_cast<double>(env_steps));
+    m_updates.set(static_cast<double>(ddpg.updates()));
+    m_replay.set(static_cast<double>(replay.size()));
+    m_critic.set(stats.critic_loss);
+    m_actor_loss.set(stats.actor_loss);
+    m_q.set(stats.mean_q);
+    m_success.set(success_rate());
+    int live = 0;
+    for (const auto& [id, a] : actors) live += seconds_since(a.last_seen) < 10.0 ? 1 : 0;
+    m_actors.set(live);
+    jsonl.maybe_write();
+  }
+  limiter.close();
+  snapshot();
+  jsonl.write();
+  summary.env_steps = env_steps;
+  summary.transitions = transitions;
+  summary.frames_rejected = static_cast<std::int64_t>(rejects.total());
+  summary.updates = ddpg.updates();
+  summary.weights_version = version;
+  summary.final_snapshot = last_snapshot_path;
+  const nlohmann::json final_json = {{"run_dir", o.run_dir},
+                                     {"env_steps", env_steps},
+                                     {"transitions", transitions},
+                                     {"frames_rejected", summary.frames_rejected},
+                                     {"rejected_by_reason", rejects.summary()},
+                                     {"updates", ddpg.updates()},
+                                     {"episodes", episodes},
+                                     {"wall_s", seconds_since(start)},
+                                     {"stopped_early", summary.stopped_early},
+                                     {"final_policy_version", version},
+                                     {"final_snapshot", last_snapshot_path}};
+  common::write_file_atomically((fs::path(o.run_dir) / "summary.json").string(),
+                                final_json.dump(2) + "\n");
+  log << "[learner] stopped: " << env_steps << " env steps, " << transitions
+      << " transitions, rejected " << rejects.summary() << ", " << ddpg.updates()
+      << " updates, weights version " << version << "\n"
+      << std::flush;
+  return summary;
+}
+
+}  // namespace freefloat::services

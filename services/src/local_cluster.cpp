@@ -1,0 +1,209 @@
+#include "freefloat/services/local_cluster.hpp"
+
+#include "freefloat/common/atomic_file.hpp"
+#include "freefloat/services/client.hpp"
+#include "freefloat/training/run_files.hpp"
+
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstring>
+#include <filesystem>
+#include <iomanip>
+#include <iostream>
+#include <stdexcept>
+#include <thread>
+#include <vector>
+
+extern char** environ;
+
+namespace freefloat::services {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+namespace fs = std::filesystem;
+
+struct Child {
+  std::string name;
+  pid_t pid = -1;
+  bool running() const { return pid > 0; }
+};
+
+Child spawn(const std::string& binary, const std::string& name, std::vector<std::string> args,
+            const std::string& log_path) {
+  args.insert(args.begin(), binary);
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, log_path.c_str(),
+                                   O_WRONLY | O_CREAT | O_APPEND, 0644);
+  posix_spawn_file_actions_adddup2(&actions, STDOUT_FILENO, STDERR_FILENO);
+  pid_t pid = -1;
+  const int rc = posix_spawn(&pid, binary.c_str(), &actions, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  if (rc != 0) {
+    throw std::runtime_error("cannot start the " + name + " process (" + binary +
+                             "): " + std::strerror(rc));
+  }
+  return {name, pid};
+}
+
+// Reaps `c` if it has exited; returns true if it has (or was never started).
+bool reap(Child& c, int* status_out = nullptr) {
+  if (!c.running()) return true;
+  int status = 0;
+  const pid_t r = ::waitpid(c.pid, &status, WNOHANG);
+  if (r == c.pid) {
+    c.pid = -1;
+    if (status_out) *status_out = status;
+    return true;
+  }
+  return false;
+}
+
+void stop_and_wait(Child& c, std::chrono::seconds grace) {
+  if (!c.running()) return;
+  ::kill(c.pid, SIGTERM);
+  const auto deadline = Clock::now() + grace;
+  while (!reap(c) && Clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  if (c.running()) {
+    ::kill(c.pid, SIGKILL);
+    ::waitpid(c.pid, nullptr, 0);
+    c.pid = -1;
+  }
+}
+
+}  // namespace
+
+LocalClusterSummary run_local_cluster(const LocalClusterOptions& o) {
+  std::ostream& out = o.progress ? *o.progress : std::cerr;
+  if (o.actors < 1) throw std::invalid_argument("--actors must be >= 1");
+  const training::TrainConfig& config = o.config;
+  const fs::path root(o.run_dir);
+  training::prepare_run_dir(config, o.run_dir);
+  std::error_code ec;
+  fs::create_directories(root / "logs", ec);
+  fs::remove(root / "endpoints.json", ec);
+  const std::string config_file = (root / "config.yaml").string();
+  const int envs =
+      o.envs_per_actor > 0 ? o.envs_per_actor : std::max(1, config.collector.envs / o.actors);
+  const auto stopping = [&] { return o.stop && o.stop->load(); };
+  const auto logfile = [&](const std::string& n) {
+    return (root / "logs" / (n + ".log")).string();
+  };
+
+  Child learner = spawn(
+      o.binary, "learner",
+      {"learner", "--config", config_file, "--run-dir", o.run_dir, "--ingest", "tcp://127.0.0.1:*",
+       "--broadcast", "tcp://127.0.0.1:*", "--requests", "tcp://127.0.0.1:*"},
+      logfile("learner"));
+  // The learner writes endpoints.json once its sockets are bound.
+  const auto wait_start = Clock::now();
+  while (!fs::exists(root / "endpoints.json")) {
+    int status = 0;
+    if (reap(learner, &status)) {
+      throw std::runtime_error("the learner exited during start-up (status " +
+                               std::to_string(status) + "); see " + logfile("learner"));
+    }
+    if (stopping() || Clock::now() - wait_start > std::chrono::seconds(60)) {
+      stop_and_wait(learner, std::chrono::seconds(10));
+      throw std::runtime_error("the learner did not start within 60 s; see " + logfile("learner"));
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  const LearnerEndpoints ep = read_endpoints(o.run_dir);
+  std::vector<Child> actors;
+  for (int i = 0; i < o.actors; ++i) {
+    const std::string name = "actor-" + std::to_string(i);
+    actors.push_back(spawn(o.binary, name,
+                           {"actor", "--ingest", ep.addresses.ingest, "--broadcast",
+                            ep.addresses.broadcast, "--requests", ep.addresses.requests, "--id",
+                            std::to_string(i), "--envs", std::to_string(envs)},
+                           logfile(name)));
+  }
+  Child evaluator =
+      spawn(o.binary, "evaluator", {"evaluator", "--run-dir", o.run_dir}, logfile("evaluator"));
+  out << "[train] local cluster in " << o.run_dir << ": learner (pid " << learner.pid << "), "
+      << o.actors << " actors x " << envs << " envs, evaluator; metrics " << ep.metrics_url
+      << "; logs in " << (root / "logs").string() << "\n"
+      << std::flush;
+
+  LocalClusterSummary summary;
+  const auto start = Clock::now();
+  auto last_report = Clock::now() - std::chrono::hours(1);
+  std::int64_t last_steps = 0, last_updates = 0;
+  auto last_t = start;
+  while (true) {
+    if (reap(learner)) break;  // budget reached: it wrote its final snapshot
+    if (stopping()) {
+      summary.stopped_early = true;
+      break;
+    }
+    for (auto& a : actors) {
+      int status = 0;
+      if (a.running() && reap(a, &status))
+        out << "[train] " << a.name << " exited (status " << status << "); see " << logfile(a.name)
+            << "\n";
+    }
+    if (Clock::now() - last_report >= std::chrono::duration<double>(config.report_seconds)) {
+      last_report = Clock::now();
+      try {
+        const proto::StatusReply s =
+            query_status(ep.addresses.requests, std::chrono::milliseconds(500));
+        const double dt = std::chrono::duration<double>(Clock::now() - last_t).count();
+        const auto steps = static_cast<std::int64_t>(s.env_steps());
+        const auto updates = static_cast<std::int64_t>(s.updates());
+        out << std::fixed << std::setprecision(0) << "[train] "
+            << std::chrono::duration<double>(Clock::now() - start).count() << " s  env steps "
+            << steps;
+        if (config.max_env_steps > 0) out << "/" << config.max_env_steps;
+        out << "  updates " << updates << "  episodes " << s.episodes() << "  success(last 100) "
+            << std::setprecision(1) << 100.0 * s.recent_success_rate() << " %  "
+            << std::setprecision(0) << (dt > 0 ? (steps - last_steps) / dt : 0.0) << " steps/s  "
+            << (dt > 0 ? (updates - last_updates) / dt : 0.0) << " updates/s  weights v"
+            << s.weights_version() << "  actors " << s.actors_size() << "\n"
+            << std::flush;
+        last_steps = steps;
+        last_updates = updates;
+        last_t = Clock::now();
+        summary.env_steps = steps;
+        summary.updates = updates;
+        summary.weights_version = s.weights_version();
+      } catch (const std::exception&) {
+        // The learner may be busy writing its final snapshot; the next poll tells.
+      }
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  // Learner first (final snapshot), then actors, then the evaluator, which
+  // scores the final snapshot before it exits.
+  stop_and_wait(learner, std::chrono::seconds(60));
+  for (auto& a : actors) stop_and_wait(a, std::chrono::seconds(10));
+  stop_and_wait(evaluator, std::chrono::seconds(600));
+
+  try {
+    const auto j = common::read_file((root / "summary.json").string());
+    (void)j;
+  } catch (const std::exception&) {
+  }
+  for (const auto& entry : fs::directory_iterator(root / "eval", ec)) {
+    (void)entry;
+    ++summary.evaluations;
+  }
+  out << "[train] done; newest snapshot: " << (root / "snapshots" / "latest").string()
+      << "\n[train] evaluations: " << (root / "eval").string() << " (" << summary.evaluations
+      << ")\n[train] metrics: " << (root / "metrics.jsonl").string()
+      << "\n[train] summary: " << (root / "summary.json").string() << "\n"
+      << std::flush;
+  return summary;
+}
+
+}  // namespace freefloat::services

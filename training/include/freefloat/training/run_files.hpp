@@ -1,0 +1,67 @@
+// The run directory's files (docs/configuration.md, "Run directory"), shared
+// by the single-process trainer and the cluster services so both leave the
+// same layout:
+//   config.yaml, metrics.jsonl, snapshots/policy-<N>.pb, snapshots/latest,
+//   eval/policy-<N>.json, summary.json
+//
+//   prepare_run_dir(config, "runs/r1");                      // dirs + config.yaml
+//   auto snap = build_snapshot(ddpg, env.model(), env.observation_layout(),
+//                              config, {.version = 3, .env_steps = n, .run_id = "r1"});
+//   std::string path = write_snapshot("runs/r1", snap);      // + snapshots/latest
+//   auto eval = evaluate_snapshot(snap, config);             // the run's fixed suite
+//   write_evaluation("runs/r1", 3, eval);                    // eval/policy-3.json
+#pragma once
+
+#include "freefloat/envs/model.hpp"
+#include "freefloat/envs/observation.hpp"
+#include "freefloat/evaluator/evaluate.hpp"
+#include "freefloat/learner/ddpg.hpp"
+#include "freefloat/policy/snapshot.hpp"
+#include "freefloat/training/train_config.hpp"
+
+#include <cstdint>
+#include <string>
+
+namespace freefloat::training {
+
+// Creates RUN_DIR, RUN_DIR/snapshots and RUN_DIR/eval, and writes
+// RUN_DIR/config.yaml (the resolved config) atomically. Throws
+// std::runtime_error naming the directory if it cannot be created.
+void prepare_run_dir(const TrainConfig& config, const std::string& run_dir);
+
+// The run id recorded in snapshots and message headers: the run directory's
+// last path component ("runs/r1/" -> "r1").
+std::string run_id_of(const std::string& run_dir);
+
+struct SnapshotInfo {
+  std::uint64_t version = 0;    // policy version (monotonic within the run)
+  std::uint64_t env_steps = 0;  // env steps collected when it was taken
+  std::string run_id;
+};
+
+// The learner's current actor + normaliser as a snapshot with full metadata
+// (model, scenario, observation/action names, counters, config hash).
+policy::PolicySnapshot build_snapshot(const learner::Ddpg& ddpg,
+                                      const envs::ModelDescription& model,
+                                      const envs::ObservationLayout& layout,
+                                      const TrainConfig& config, const SnapshotInfo& info);
+
+// Writes RUN_DIR/snapshots/policy-<version>.pb and then snapshots/latest (a
+// copy), both atomically; returns the policy-<version>.pb path.
+std::string write_snapshot(const std::string& run_dir, const policy::PolicySnapshot& snapshot);
+
+// Scores a snapshot on the run's fixed evaluation suite (config.evaluation:
+// episodes, seed; scenario config.scenario; no exploration noise).
+evaluator::EvalSummary evaluate_snapshot(const policy::PolicySnapshot& snapshot,
+                                         const TrainConfig& config);
+
+// Writes RUN_DIR/eval/policy-<version>.json (with per-episode results) atomically.
+void write_evaluation(const std::string& run_dir, std::uint64_t version,
+                      const evaluator::EvalSummary& eval);
+
+// The metrics.jsonl line for an evaluation: {"event":"evaluation",
+// "policy_version", "env_steps", "updates", "wall_s", "eval": {...}} (no newline).
+std::string evaluation_jsonl(std::uint64_t version, std::int64_t env_steps, std::int64_t updates,
+                             double wall_seconds, const evaluator::EvalSummary& eval);
+
+}  // namespace freefloat::training

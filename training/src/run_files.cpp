@@ -1,0 +1,98 @@
+#include "freefloat/training/run_files.hpp"
+
+#include "freefloat/common/atomic_file.hpp"
+#include "freefloat/policy/policy.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <chrono>
+#include <filesystem>
+#include <stdexcept>
+
+namespace freefloat::training {
+
+namespace fs = std::filesystem;
+
+void prepare_run_dir(const TrainConfig& config, const std::string& run_dir) {
+  const fs::path root(run_dir);
+  std::error_code ec;
+  fs::create_directories(root / "snapshots", ec);
+  if (!ec) fs::create_directories(root / "eval", ec);
+  if (ec)
+    throw std::runtime_error("cannot create run directory '" + run_dir + "': " + ec.message());
+  common::write_file_atomically((root / "config.yaml").string(), to_yaml(config));
+}
+
+std::string run_id_of(const std::string& run_dir) {
+  fs::path p(run_dir);
+  if (!p.has_filename()) p = p.parent_path();  // "runs/r1/"
+  return p.filename().string();
+}
+
+policy::PolicySnapshot build_snapshot(const learner::Ddpg& ddpg,
+                                      const envs::ModelDescription& model,
+                                      const envs::ObservationLayout& layout,
+                                      const TrainConfig& config, const SnapshotInfo& info) {
+  policy::PolicySnapshot snapshot;
+  snapshot.network = ddpg.export_actor();
+  snapshot.normalizer = ddpg.export_normalizer();
+  snapshot.torque_limits = model.torque_limits().cast<float>();
+  auto& meta = snapshot.metadata;
+  meta.model_name = model.name;
+  // A snapshot records which description it was trained on (style.md, MuJoCo):
+  // the name and where it came from; built-ins are versioned with the binary.
+  // Appended piecewise: GCC 12 warns falsely (-Wrestrict) on "lit" + string&&.
+  meta.model_description = "model: ";
+  meta.model_description.append(model.name).append("\nsource: ").append(model.source).append("\n");
+  meta.scenario_name = config.scenario.name;
+  meta.observation_names = layout.names();
+  for (int k = 0; k < ddpg.act_dim(); ++k) meta.action_names.push_back("u" + std::to_string(k + 1));
+  meta.policy_version = info.version;
+  meta.training_step = static_cast<std::uint64_t>(ddpg.updates());
+  meta.env_steps = info.env_steps;
+  meta.config_hash = config_hash(config);
+  meta.run_id = info.run_id;
+  meta.created_unix_ms = std::chrono::duration_cast<std::chrono::milliseconds>(
+                             std::chrono::system_clock::now().time_since_epoch())
+                             .count();
+  return snapshot;
+}
+
+std::string write_snapshot(const std::string& run_dir, const policy::PolicySnapshot& snapshot) {
+  const fs::path dir = fs::path(run_dir) / "snapshots";
+  const std::string path =
+      (dir / ("policy-" + std::to_string(snapshot.metadata.policy_version) + ".pb")).string();
+  const std::string bytes = policy::serialize_snapshot(snapshot);
+  common::write_file_atomically(path, bytes);
+  // Written after the versioned file: whoever sees `latest` change can also
+  // find policy-<N>.pb.
+  common::write_file_atomically((dir / "latest").string(), bytes);
+  return path;
+}
+
+evaluator::EvalSummary evaluate_snapshot(const policy::PolicySnapshot& snapshot,
+                                         const TrainConfig& config) {
+  evaluator::SuiteOptions suite;
+  suite.episodes = config.evaluation.episodes;
+  suite.seed = config.evaluation.seed;
+  const policy::Policy policy(snapshot);
+  return evaluator::evaluate(policy, config.scenario, suite);
+}
+
+void write_evaluation(const std::string& run_dir, std::uint64_t version,
+                      const evaluator::EvalSummary& eval) {
+  common::write_file_atomically(
+      (fs::path(run_dir) / "eval" / ("policy-" + std::to_string(version) + ".json")).string(),
+      evaluator::to_json(eval, true) + "\n");
+}
+
+std::string evaluation_jsonl(std::uint64_t version, std::int64_t env_steps, std::int64_t updates,
+                             double wall_seconds, const evaluator::EvalSummary& eval) {
+  const nlohmann::json line = {
+      {"event", "evaluation"},  {"policy_version", version},
+      {"env_steps", env_steps}, {"updates", updates},
+      {"wall_s", wall_seconds}, {"eval", nlohmann::json::parse(evaluator::to_json(eval))}};
+  return line.dump();
+}
+
+}  // namespace freefloat::training

@@ -27,6 +27,12 @@ std::atomic<long> g_new_calls{0};
 std::atomic<long> g_malloc_calls{0};
 }  // namespace
 
+// The replacements pair malloc with free by design; GCC cannot see that
+// every operator new here is malloc-backed.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+#endif
 void* operator new(std::size_t n) {
   g_new_calls.fetch_add(1, std::memory_order_relaxed);
   if (void* p = std::malloc(n ? n : 1)) return p;
@@ -48,6 +54,9 @@ void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
 void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
 void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
 void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
 
 #if !defined(FREEFLOAT_ALLOC_TEST_SANITIZED) && defined(__GLIBC__)
 // glibc's own entry points; memory from them is freed by glibc's free.

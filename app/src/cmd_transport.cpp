@@ -11,6 +11,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include <time.h>
+
 #include <atomic>
 #include <chrono>
 #include <cstdint>
@@ -23,6 +25,12 @@
 
 namespace freefloat::app {
 namespace {
+
+double cpu_seconds(clockid_t clock) {
+  timespec t{};
+  clock_gettime(clock, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
 
 struct KeygenOptions {
   std::string out;
@@ -137,11 +145,16 @@ void run_bench_ingest(const IngestOptions& o) {
   const auto end = measured_from + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
                                        std::chrono::duration<double>(o.seconds));
   bool measuring = false;
+  // CPU time as well as wall time: on a shared machine the wall-clock rate
+  // says more about the neighbours than about the code.
+  double process_cpu0 = 0, receiver_cpu0 = 0;
   for (auto now = start; now < end; now = std::chrono::steady_clock::now()) {
     if (!measuring && now >= measured_from) {
       measuring = true;
       measured_from = now;
       transitions = batches = bytes = 0;
+      process_cpu0 = cpu_seconds(CLOCK_PROCESS_CPUTIME_ID);
+      receiver_cpu0 = cpu_seconds(CLOCK_THREAD_CPUTIME_ID);
     }
     const auto frame = ingest.receive(std::chrono::milliseconds(100));
     if (!frame) continue;
@@ -156,6 +169,8 @@ void run_bench_ingest(const IngestOptions& o) {
   }
   const double elapsed =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - measured_from).count();
+  const double process_cpu = cpu_seconds(CLOCK_PROCESS_CPUTIME_ID) - process_cpu0;
+  const double receiver_cpu = cpu_seconds(CLOCK_THREAD_CPUTIME_ID) - receiver_cpu0;
   stop = true;
   for (auto& t : pushers) t.join();
   nlohmann::json j{{"bench", "ingest"},
@@ -170,6 +185,10 @@ void run_bench_ingest(const IngestOptions& o) {
                    {"transitions_per_s", static_cast<double>(transitions) / elapsed},
                    {"mbytes_per_s", static_cast<double>(bytes) / elapsed / 1e6},
                    {"rejected", rejects.total()},
+                   {"process_cpu_seconds", process_cpu},
+                   {"receiver_cpu_seconds", receiver_cpu},
+                   {"transitions_per_receiver_cpu_s",
+                    receiver_cpu > 0 ? static_cast<double>(transitions) / receiver_cpu : 0.0},
                    {"pusher_would_block", would_block.load()},
                    {"hardware_threads", std::thread::hardware_concurrency()}};
   std::cout << j.dump() << std::endl;

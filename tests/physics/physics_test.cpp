@@ -124,3 +124,163 @@ TEST(Physics, MomentumIsConstantWithAnInitialBaseTwist) {
 
 }  // namespace
 }  // namespace freefloat::envs
+
+namespace freefloat::envs {
+namespace {
+
+// Torques held over a step do work u·Δq exactly, so the kinetic energy
+// change must equal the summed work up to the integration error (docs:
+// under 0.02 J at the default settings on this profile, KE ~ tens of J).
+TEST(Physics, KineticEnergyChangeEqualsJointWork) {
+  const ModelDescription m = load_model("ffsm6");
+  Physics sim(m);
+  const TorqueTable t = moderate_torques(m, 3, 400, 0.025);
+  ArmState prev = sim.state(), s;
+  double work = 0.0, worst = 0.0, peak_ke = 0.0;
+  for (int k = 0; k < 400; ++k) {
+    sim.step(t.u[k]);
+    sim.read_state(s);
+    work += t.u[k].dot(s.q - prev.q);
+    worst = std::max(worst, std::abs(s.kinetic_energy - work));
+    peak_ke = std::max(peak_ke, s.kinetic_energy);
+    prev = s;
+  }
+  EXPECT_GT(peak_ke, 1.0);
+  EXPECT_LT(worst, 0.02) << "peak KE " << peak_ke;
+}
+
+std::vector<ArmState> run(const ModelDescription& m, const PhysicsOptions& o,
+                          const TorqueTable& t) {
+  Physics sim(m, o);
+  std::vector<ArmState> out(t.u.size() + 1);
+  sim.read_state(out[0]);
+  for (std::size_t k = 0; k < t.u.size(); ++k) {
+    sim.step(t.u[k]);
+    sim.read_state(out[k + 1]);
+  }
+  return out;
+}
+
+double max_joint_difference(const std::vector<ArmState>& a, const std::vector<ArmState>& b) {
+  double d = 0.0;
+  for (std::size_t k = 0; k < a.size(); ++k)
+    d = std::max(d, (a[k].q - b[k].q).cwiseAbs().maxCoeff());
+  return d;
+}
+
+TEST(Physics, FreeAndFixedBaseGiveDifferentMotion) {
+  const ModelDescription m = load_model("ffsm3");
+  const TorqueTable t = moderate_torques(m, 5, 200, 0.025);
+  const auto free_run = run(m, {}, t);
+  const auto fixed_run = run(with_fixed_base(m), {}, t);
+  EXPECT_GT(max_joint_difference(free_run, fixed_run), 0.05);
+  // The welded base does not move at all.
+  EXPECT_TRUE(fixed_run.back().base.position.isZero(1e-12));
+  EXPECT_TRUE(fixed_run.back().base.orientation.isApprox(Eigen::Quaterniond::Identity(), 1e-12));
+  EXPECT_GT(free_run.back().base.position.norm(), 1e-3);
+}
+
+// The light base (425 kg) recoils more than the heavy one (1700 kg). For a
+// small-amplitude motion the base displacement scales with the arm's mass
+// over the total mass: (125/550)/(125/1825) = 3.3; assert a band around it.
+TEST(Physics, HeavyCouplingBaseMovesMoreByRoughlyTheMassRatio) {
+  const TorqueTable t = moderate_torques(load_model("ffsm6"), 9, 80, 0.025);
+  double moved[2];
+  int i = 0;
+  for (const char* name : {"ffsm6", "ffsm6-heavy-coupling"}) {
+    const auto r = run(load_model(name), {}, t);
+    double d = 0.0;
+    for (const auto& s : r) d = std::max(d, s.base.position.norm());
+    moved[i++] = d;
+  }
+  const double ratio = moved[1] / moved[0];
+  EXPECT_GT(ratio, 2.3) << moved[0] << " " << moved[1];
+  EXPECT_LT(ratio, 4.5) << moved[0] << " " << moved[1];
+}
+
+// Second order: halving the substep at the default settings changes the
+// 10 s trajectory by well under the 0.02 rad / 1 cm target (docs/physics.md).
+TEST(Physics, HalvingTheSubstepChangesTheTrajectoryLittle) {
+  const ModelDescription m = load_model("ffsm6");
+  const TorqueTable t = moderate_torques(m, 21, 400, 0.025);
+  PhysicsOptions fine;
+  fine.substeps = 2 * PhysicsOptions{}.substeps;
+  const auto a = run(m, {}, t);
+  const auto b = run(m, fine, t);
+  double ee = 0.0;
+  for (std::size_t k = 0; k < a.size(); ++k)
+    ee = std::max(ee, (a[k].ee.position - b[k].ee.position).norm());
+  EXPECT_LT(max_joint_difference(a, b), 0.015);
+  EXPECT_LT(ee, 0.0075);
+  EXPECT_GT(max_joint_difference(a, b), 0.0);  // the two runs did differ
+}
+
+TEST(Physics, TwoInstancesOnTwoThreadsMatchSequentialBitForBit) {
+  const ModelDescription m6 = load_model("ffsm6");
+  const ModelDescription m3 = load_model("ffsm3");
+  const TorqueTable t6 = moderate_torques(m6, 1, 200, 0.025);
+  const TorqueTable t3 = moderate_torques(m3, 2, 200, 0.025);
+  const auto seq6 = run(m6, {}, t6);
+  const auto seq3 = run(m3, {}, t3);
+  std::vector<ArmState> par6, par3;
+  std::thread a([&] { par6 = run(m6, {}, t6); });
+  std::thread b([&] { par3 = run(m3, {}, t3); });
+  a.join();
+  b.join();
+  ASSERT_EQ(par6.size(), seq6.size());
+  for (std::size_t k = 0; k < seq6.size(); ++k) {
+    ASSERT_EQ(par6[k].q, seq6[k].q) << k;
+    ASSERT_EQ(par6[k].ee.position, seq6[k].ee.position) << k;
+    ASSERT_EQ(par3[k].q, seq3[k].q) << k;
+    ASSERT_EQ(par3[k].angular_momentum, seq3[k].angular_momentum) << k;
+  }
+}
+
+TEST(Physics, MoveKeepsTheSimulation) {
+  const ModelDescription m = load_model("ffsm6");
+  Physics a(m);
+  a.step(JointVector::Constant(6, 1.0));
+  const ArmState before = a.state();
+  Physics b(std::move(a));
+  EXPECT_EQ(b.state().q, before.q);
+  Physics c(load_model("ffsm3"));
+  c = std::move(b);
+  EXPECT_EQ(c.joint_count(), 6);
+  EXPECT_EQ(c.state().q, before.q);
+}
+
+TEST(Physics, WrongSizesAndBadOptionsAreRefused) {
+  const ModelDescription m = load_model("ffsm6");
+  Physics sim(m);
+  EXPECT_THROW(sim.step(JointVector::Zero(5)), std::invalid_argument);
+  EXPECT_THROW(sim.reset({JointVector::Zero(3), {}, {}}), std::invalid_argument);
+  PhysicsOptions bad;
+  bad.substeps = 0;
+  EXPECT_THROW(Physics(m, bad), std::invalid_argument);
+  bad = {};
+  bad.control_dt = -1;
+  EXPECT_THROW(Physics(m, bad), std::invalid_argument);
+  EXPECT_THROW(PhysicsOptions::preset("turbo"), std::invalid_argument);
+  EXPECT_EQ(PhysicsOptions::preset("default").substeps, PhysicsOptions{}.substeps);
+  EXPECT_LT(PhysicsOptions::preset("fast").substeps, PhysicsOptions{}.substeps);
+}
+
+TEST(Physics, JointAnglesAreUnwrappedPastPi) {
+  // J6 (roll of the last link, tiny inertia) spun by a constant torque
+  // passes pi many times; q must grow continuously, not wrap.
+  const ModelDescription m = load_model("ffsm6");
+  Physics sim(m);
+  JointVector u = JointVector::Zero(6);
+  u[5] = 0.05;
+  double prev = 0.0;
+  for (int k = 0; k < 200; ++k) {
+    sim.step(u);
+    const double q6 = sim.state().q[5];
+    ASSERT_GE(q6, prev);
+    prev = q6;
+  }
+  EXPECT_GT(prev, 4 * M_PI);
+}
+
+}  // namespace
+}  // namespace freefloat::envs

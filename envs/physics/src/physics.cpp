@@ -40,7 +40,7 @@ PhysicsOptions PhysicsOptions::preset(const std::string& name) {
   PhysicsOptions o;
   if (name == "default") return o;
   if (name == "fast") {
-    o.substeps = 8;
+    o.substeps = 4;
     return o;
   }
   throw std::invalid_argument("unknown physics preset '" + name + "'; allowed: default, fast");
@@ -204,6 +204,7 @@ struct Physics::Impl {
     save_velocities();
     v_prev = v_last;
     w_prev = w_last;
+    if (options.leapfrog && has_velocity()) start_leapfrog();
     step_count = 0;
   }
 
@@ -240,6 +241,50 @@ struct Physics::Impl {
       const Eigen::Vector3d dw = -J.partialPivLu().solve(f);
       const Eigen::Vector3d torque = R * (I * dw) / h;
       dBodyAddTorque(b, torque.x(), torque.y(), torque.z());
+    }
+  }
+
+  bool has_velocity() const {
+    for (int g = 0; g < chain.group_count; ++g) {
+      if (v_last[g].squaredNorm() > 0.0 || w_last[g].squaredNorm() > 0.0) return true;
+    }
+    return false;
+  }
+
+  // Leapfrog needs the velocity half a substep before t = 0. From rest the
+  // torque half-kick gives it exactly; with initial velocities the
+  // velocity-dependent accelerations a0 (gyroscopic, centripetal through the
+  // hinges) are measured by one torque-free trial substep, undone, and the
+  // start velocity set to v0 - h/2 a0 (without this the error is first order).
+  void start_leapfrog() {
+    const double h = options.control_dt / options.substeps;
+    std::array<Eigen::Vector3d, detail::kMaxParts> pos, v0, w0;
+    std::array<Eigen::Quaterniond, detail::kMaxParts> att;
+    for (int g = 0; g < chain.group_count; ++g) {
+      pos[g] = vec3(dBodyGetPosition(body[g]));
+      att[g] = quaternion_of(body[g]);
+      v0[g] = v_last[g];
+      w0[g] = w_last[g];
+    }
+    if (options.gyroscopic == Gyroscopic::kImplicit) add_implicit_gyroscopic(h);
+    if (options.gyroscopic == Gyroscopic::kExtrapolated) add_extrapolated_gyroscopic();
+    dWorldStep(world, h);
+    for (int g = 0; g < chain.group_count; ++g) {
+      const Eigen::Vector3d av = (vec3(dBodyGetLinearVel(body[g])) - v0[g]) / h;
+      const Eigen::Vector3d aw = (vec3(dBodyGetAngularVel(body[g])) - w0[g]) / h;
+      const Eigen::Vector3d v = v0[g] - 0.5 * h * av;
+      const Eigen::Vector3d w = w0[g] - 0.5 * h * aw;
+      const dReal q4[4] = {att[g].w(), att[g].x(), att[g].y(), att[g].z()};
+      dBodySetPosition(body[g], pos[g].x(), pos[g].y(), pos[g].z());
+      dBodySetQuaternion(body[g], q4);
+      dBodySetLinearVel(body[g], v.x(), v.y(), v.z());
+      dBodySetAngularVel(body[g], w.x(), w.y(), w.z());
+      dBodySetForce(body[g], 0, 0, 0);
+      dBodySetTorque(body[g], 0, 0, 0);
+      v_last[g] = v;
+      w_last[g] = w;
+      v_prev[g] = v - h * av;
+      w_prev[g] = w - h * aw;
     }
   }
 

@@ -29,9 +29,9 @@ enum class Gyroscopic {
 
 struct PhysicsOptions {
   double control_dt = 0.025;  // s, spec §3 (Table 5.2/5.4)
-  int substeps = 20;          // ODE steps per control step; default chosen in docs/physics.md
+  int substeps = 8;           // ODE steps per control step; default chosen in docs/physics.md
   Gyroscopic gyroscopic = Gyroscopic::kExtrapolated;
-  double erp = 0.2;    // ODE error reduction parameter (hinge drift correction), [0, 1]
+  double erp = 1.0;    // ODE error reduction parameter (hinge drift correction), [0, 1]
   double cfm = 1e-10;  // ODE constraint force mixing (softness), >= 0
   // ODE's step (velocity kick, then drift with the new velocity) is leapfrog
   // with the velocities half a substep early. With `leapfrog` on, the first

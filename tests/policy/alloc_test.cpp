@@ -110,6 +110,10 @@ TEST(PolicyAllocation, ForwardCallsDoNotAllocate) {
   Eigen::VectorXf out(6);
   Eigen::MatrixXf batch = Eigen::MatrixXf::Random(32, 300);  // > capacity: two chunks
   Eigen::MatrixXf batch_out(6, 300);
+  // An env pool's layout: one observation per row, row-major.
+  using RowMatrixXf = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  RowMatrixXf rows = batch.transpose();
+  RowMatrixXf rows_out(300, 6);
   // Sanity: the counters see allocations at all.
   const Counts before_probe = counts();
   { auto probe = policy.make_workspace(4); }
@@ -130,6 +134,7 @@ TEST(PolicyAllocation, ForwardCallsDoNotAllocate) {
     policy.act_batch(batch, batch_out, ws);
     policy.torques_batch(batch, batch_out, ws);
     policy.torques_batch(batch.leftCols(7), batch_out.leftCols(7), ws);
+    policy.act_batch(rows.transpose(), rows_out.transpose(), ws);  // binds without a copy
   }
   const Counts after = counts();
   EXPECT_EQ(after.news - before.news, 0) << "operator new calls during forward passes";

@@ -97,6 +97,12 @@ TEST(Policy, BatchEqualsSingle) {
   Eigen::MatrixXf batch(6, 150), tau_batch(6, 150);
   policy.act_batch(obs, batch, ws);
   policy.torques_batch(obs, tau_batch, ws);
+  // Row-major (env pool) layout through transpose(): the same values.
+  using RowMatrixXf = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  const RowMatrixXf rows = obs.transpose();
+  RowMatrixXf rows_out(150, 6);
+  policy.act_batch(rows.transpose(), rows_out.transpose(), ws);
+  EXPECT_EQ(Eigen::MatrixXf(rows_out.transpose()), batch);
   Eigen::VectorXf single(6), tau(6);
   for (Eigen::Index c = 0; c < obs.cols(); ++c) {
     policy.act(obs.col(c), single, ws);

@@ -78,7 +78,8 @@ class Policy {
 
   // A batch, one observation per column: obs is observation_size() x N, out
   // is action_size() x N. Gives the same values as N single calls (to float
-  // rounding: the batch path uses a matrix-matrix product).
+  // rounding: the batch path uses a matrix-matrix product). Row-major
+  // N x D matrices (EnvPool's layout) are passed as m.transpose(), no copy.
   void act_batch(const Eigen::Ref<const Eigen::MatrixXf>& obs, Eigen::Ref<Eigen::MatrixXf> out,
                  PolicyWorkspace& ws) const;
   void torques_batch(const Eigen::Ref<const Eigen::MatrixXf>& obs, Eigen::Ref<Eigen::MatrixXf> out,

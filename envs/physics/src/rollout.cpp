@@ -21,6 +21,8 @@ std::string_view trim(std::string_view s) {
   return s;
 }
 
+bool blank(std::string_view s) { return s.find_first_not_of(" \t\r\n") == std::string_view::npos; }
+
 std::vector<std::string_view> split(std::string_view line) {
   std::vector<std::string_view> cells;
   std::size_t start = 0;
@@ -68,7 +70,7 @@ TorqueTable parse_torque_csv(std::string_view text, const std::string& source,
     if (column > 0) where += ", column " + std::to_string(column);
     throw CsvError(where + ": " + msg);
   };
-  if (trim(text).empty()) {
+  if (blank(text)) {
     fail(1, 0,
          "empty file; expected the header '" + header + "' (model '" + model.name +
              "', spec §7) and one row per control step");
@@ -86,7 +88,7 @@ TorqueTable parse_torque_csv(std::string_view text, const std::string& source,
     const std::string_view line = trim(raw);
     if (line.empty()) {
       // Only trailing blank lines are tolerated (an editor's final newline).
-      if (trim(text.substr(std::min(pos, text.size()))).empty()) break;
+      if (blank(text.substr(std::min(pos, text.size())))) break;
       fail(line_no, 0, "blank line inside the data; remove it");
     }
     const std::vector<std::string_view> cells = split(line);

@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <ctime>
 #include <iostream>
 #include <memory>
 #include <stdexcept>
@@ -50,9 +51,16 @@ void run_rollout(const RolloutArgs& a) {
 // One recorded trajectory: the state after every control step.
 struct Trajectory {
   std::vector<envs::ArmState> states;
-  double seconds = 0.0;  // wall time of the stepping alone
+  double seconds = 0.0;      // wall time of the stepping alone
+  double cpu_seconds = 0.0;  // thread CPU time of the whole loop (robust on a shared host)
   double max_violation = 0.0;
 };
+
+double thread_cpu_seconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
 
 Trajectory simulate(const envs::ModelDescription& model, const envs::PhysicsOptions& options,
                     const envs::TorqueTable& table) {
@@ -60,15 +68,19 @@ Trajectory simulate(const envs::ModelDescription& model, const envs::PhysicsOpti
   Trajectory tr;
   tr.states.resize(table.u.size() + 1);
   physics.read_state(tr.states[0]);
-  double busy = 0.0;
+  // Timed: step + read_state, what an environment step costs in physics.
+  double busy = 0.0, cpu = 0.0;
   for (std::size_t k = 0; k < table.u.size(); ++k) {
     const auto t0 = std::chrono::steady_clock::now();
+    const double c0 = thread_cpu_seconds();
     physics.step(table.u[k]);
-    busy += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     physics.read_state(tr.states[k + 1]);
+    cpu += thread_cpu_seconds() - c0;
+    busy += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     tr.max_violation = std::max(tr.max_violation, physics.constraint_violation());
   }
   tr.seconds = busy;
+  tr.cpu_seconds = cpu;
   return tr;
 }
 
@@ -132,7 +144,7 @@ void study_line(const std::string& study, const envs::ModelDescription& model,
                 const envs::PhysicsOptions& options, const std::vector<envs::TorqueTable>& tables,
                 const std::vector<Trajectory>& refs) {
   Errors worst;
-  double seconds = 0.0, violation = 0.0;
+  double seconds = 0.0, cpu_seconds = 0.0, violation = 0.0;
   long steps = 0;
   for (std::size_t i = 0; i < tables.size(); ++i) {
     const Trajectory tr = simulate(model, options, tables[i]);
@@ -145,6 +157,7 @@ void study_line(const std::string& study, const envs::ModelDescription& model,
     worst.peak_rate = std::max(worst.peak_rate, e.peak_rate);
     violation = std::max(violation, tr.max_violation);
     seconds += tr.seconds;
+    cpu_seconds += tr.cpu_seconds;
     steps += static_cast<long>(tables[i].u.size());
   }
   nlohmann::json j = {{"bench", "physics"},
@@ -158,7 +171,8 @@ void study_line(const std::string& study, const envs::ModelDescription& model,
                       {"max_energy_balance_error_j", worst.energy},
                       {"max_hinge_violation_m", violation},
                       {"peak_joint_rate", worst.peak_rate},
-                      {"us_per_control_step", 1e6 * seconds / static_cast<double>(steps)}};
+                      {"us_per_control_step", 1e6 * seconds / static_cast<double>(steps)},
+                      {"cpu_us_per_control_step", 1e6 * cpu_seconds / static_cast<double>(steps)}};
   std::cout << j.dump() << std::endl;
 }
 
@@ -174,16 +188,24 @@ void run_bench_physics(const BenchArgs& a) {
     // Speed of the presets: the same 10 s rollouts, stepping time only.
     for (const char* preset : {"default", "fast"}) {
       const envs::PhysicsOptions o = envs::PhysicsOptions::preset(preset);
-      double seconds = 0.0;
+      double seconds = 0.0, cpu_seconds = 0.0;
       long steps = 0;
       for (const auto& t : tables) {
-        seconds += simulate(model, o, t).seconds;
+        const Trajectory tr = simulate(model, o, t);
+        seconds += tr.seconds;
+        cpu_seconds += tr.cpu_seconds;
         steps += static_cast<long>(t.u.size());
       }
       const double us = 1e6 * seconds / static_cast<double>(steps);
-      nlohmann::json j = {{"bench", "physics"},        {"model", model.name},
-                          {"preset", preset},          {"options", describe(o)},
-                          {"us_per_control_step", us}, {"control_steps_per_s", 1e6 / us}};
+      const double cpu_us = 1e6 * cpu_seconds / static_cast<double>(steps);
+      nlohmann::json j = {{"bench", "physics"},
+                          {"model", model.name},
+                          {"preset", preset},
+                          {"options", describe(o)},
+                          {"us_per_control_step", us},
+                          {"control_steps_per_s", 1e6 / us},
+                          {"cpu_us_per_control_step", cpu_us},
+                          {"control_steps_per_cpu_s", 1e6 / cpu_us}};
       std::cout << j.dump() << std::endl;
     }
     return;

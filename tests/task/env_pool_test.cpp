@@ -115,7 +115,7 @@ TEST(EnvPool, BadActionsRejectedBeforeAnyEnvMoves) {
 }
 
 TEST(EnvPool, NoAllocationPerStepIncludingAutoReset) {
-  for (const int threads : {1}) {
+  for (const int threads : {1, 2}) {
     SCOPED_TRACE(threads);
     // Episodes of 3 steps: the measured stretch contains many auto-resets (and redraws).
     EnvPool pool(short_episodes("random-all", 3), {.num_envs = 4, .threads = threads, .seed = 5});

@@ -84,12 +84,15 @@ TEST(Trainer, ShortRunWritesAResumableRunDirectory) {
   // reached learning_starts (64 = 32 steps of 2 envs) on: steps 32..200.
   EXPECT_EQ(s.updates, 2 * (200 - 32 + 1));
   EXPECT_EQ(s.episodes, 400 / 50);
-  EXPECT_EQ(s.final_policy_version, 3u);  // at 200, 400, and the final one
+  // At 200 and 400 env steps; the end of the run coincides with the second,
+  // so no third, identical snapshot is written.
+  EXPECT_EQ(s.final_policy_version, 2u);
   EXPECT_TRUE(std::filesystem::exists(dir + "/config.yaml"));
   EXPECT_TRUE(std::filesystem::exists(dir + "/summary.json"));
-  EXPECT_TRUE(std::filesystem::exists(dir + "/eval/policy-3.json"));
+  EXPECT_TRUE(std::filesystem::exists(dir + "/eval/policy-2.json"));
+  EXPECT_FALSE(std::filesystem::exists(dir + "/eval/policy-3.json"));
   const policy::PolicySnapshot latest = policy::load_snapshot(dir + "/snapshots/latest");
-  EXPECT_EQ(latest.metadata.policy_version, 3u);
+  EXPECT_EQ(latest.metadata.policy_version, 2u);
   EXPECT_EQ(latest.metadata.scenario_name, "reach3");
   EXPECT_EQ(latest.metadata.env_steps, 400u);
   EXPECT_EQ(latest.metadata.config_hash, config_hash(c));
@@ -104,7 +107,7 @@ TEST(Trainer, ShortRunWritesAResumableRunDirectory) {
     ++lines;
     if (j["event"] == "evaluation") ++evaluations;
   }
-  EXPECT_EQ(evaluations, 3);
+  EXPECT_EQ(evaluations, 2);
   EXPECT_GT(lines, evaluations);
   EXPECT_THAT(progress.str(), HasSubstr("[train] done"));
   // The written config reproduces the run's config.

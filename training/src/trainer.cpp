@@ -125,7 +125,9 @@ RunSummary train_single_process(const TrainConfig& config, const std::string& ru
 
   const auto elapsed = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
 
+  std::int64_t snapshot_env_steps = -1;  // env steps of the newest snapshot
   const auto write_snapshot_and_evaluate = [&]() {
+    snapshot_env_steps = collector.env_steps();
     const policy::PolicySnapshot snapshot =
         build_snapshot(ddpg, model, layout, config,
                        {.version = ++version,
@@ -209,7 +211,8 @@ RunSummary train_single_process(const TrainConfig& config, const std::string& ru
     report(false);
   }
   report(true);
-  write_snapshot_and_evaluate();
+  // The final snapshot, unless the last evaluation interval just wrote it.
+  if (snapshot_env_steps != collector.env_steps()) write_snapshot_and_evaluate();
 
   summary.env_steps = collector.env_steps();
   summary.updates = ddpg.updates();

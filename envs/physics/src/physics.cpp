@@ -68,6 +68,10 @@ struct Physics::Impl {
   PhysicsOptions options;
   detail::Chain chain;
   dWorldID world = nullptr;
+  // ODE 0.16 steps every world through one shared default threading
+  // implementation, so dWorldStep on two worlds from two threads at once can
+  // abort ("current_job->m_prev_job_next_ptr == NULL"). Each world gets its own.
+  dThreadingImplementationID threading = nullptr;
   std::array<dBodyID, detail::kMaxParts> body{};  // per group
   std::array<dJointID, kMaxJoints> joint{};
   JointVector q;            // unwrapped joint angles, updated after each control step
@@ -83,6 +87,9 @@ struct Physics::Impl {
     chain = detail::build_chain(model);
     detail::ensure_ode_ready();
     world = dWorldCreate();
+    threading = dThreadingAllocateSelfThreadedImplementation();
+    dWorldSetStepThreadingImplementation(world, dThreadingImplementationGetFunctions(threading),
+                                         threading);
     dWorldSetGravity(world, 0.0, 0.0, 0.0);
     dWorldSetERP(world, options.erp);
     dWorldSetCFM(world, options.cfm);
@@ -129,7 +136,11 @@ struct Physics::Impl {
   }
 
   ~Impl() {
-    if (world != nullptr) dWorldDestroy(world);  // destroys its bodies and joints
+    if (world != nullptr) {
+      dWorldSetStepThreadingImplementation(world, nullptr, nullptr);
+      dWorldDestroy(world);  // destroys its bodies and joints
+    }
+    if (threading != nullptr) dThreadingFreeImplementation(threading);
   }
   Impl(const Impl&) = delete;
   Impl& operator=(const Impl&) = delete;

@@ -29,8 +29,10 @@ ObservationLayout make_observation_layout(int joint_count, bool has_obstacle) {
   auto add_quat = [&](const std::string& prefix, bool noisy) {
     for (const char* c : {"qw", "qx", "qy", "qz"}) add(prefix + c, "1", noisy);
   };
-  for (int i = 1; i <= joint_count; ++i) add("q" + std::to_string(i), "rad", false);
-  for (int i = 1; i <= joint_count; ++i) add("dq" + std::to_string(i), "rad/s", false);
+  for (int i = 1; i <= joint_count; ++i)
+    add(std::string("q").append(std::to_string(i)), "rad", false);
+  for (int i = 1; i <= joint_count; ++i)
+    add(std::string("dq").append(std::to_string(i)), "rad/s", false);
   add3("ee_", "m", false);
   add_quat("ee_", false);
   add3("ee_v", "m/s", false);

@@ -1,26 +1,37 @@
 # Learning check of the learning core (issue 3): the 3-DOF fixed-base reach of
 # spec §5 `reach3-fixed-base` (dissertation §5.2.1), with the target drawn per
-# episode inside the arm's reach (a randomised-target variant), spec §4 §5.2.2
-# reward (k_d 30, d0 0.1 m, r_d 0.2). Success: d < 0.1 m at the episode's end.
-# Used by tests/training/reach_learning_slowtest.cpp; docs/learning.md gives
-# the budget and the measured runtime.
+# episode inside the arm's reach (a randomised-target variant). Success: d <
+# 0.1 m at the end of the episode (spec §6 with the §5.2.2 d0).
+#
+# Reward: the spec §4 §5.2.2 row (k_d 30, r_d 0.2) scaled by 0.01. Scaling
+# every term by one positive factor leaves the optimal policy unchanged; it
+# keeps Q values near 1 instead of ~-3000, which DDPG with a 0.001 learning
+# rate learns far faster. Networks are smaller than spec §6's (400, 300) and
+# tau is 0.005 instead of 0.001 so the check fits a CI budget; the spec §6
+# values stay the defaults of every other config.
+# Used by tests/training/reach_learning_slowtest.cpp and scripts/demo.sh;
+# docs/learning.md records the budget and the measured runtime.
 scenario: reach3-fixed-base
 scenario_overrides:
   target:
     position_lo: [0.8, -0.5, 0.5]
     position_hi: [1.3, 0.5, 1.3]
+  reward:
+    k_d: 0.3      # 30 x 0.01
+    r_d: 0.002    # 0.2 x 0.01
 seed: 1
 envs: 8
-max_env_steps: 60000
+max_env_steps: 300000
 learning_starts: 2000
 random_steps: 2000
 updates_per_env_step: 1.0
 learner:
-  hidden: [400, 300]        # spec §6
+  hidden: [128, 128]
+  tau: 0.005
   normalize_observations: true
   noise: gaussian
   noise_sigma: 0.2
 evaluation:
-  every_env_steps: 20000
+  every_env_steps: 25000
   episodes: 20
   seed: 1000

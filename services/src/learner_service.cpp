@@ -36,16 +36,6 @@ double seconds_since(Clock::time_point t) {
   return std::chrono::duration<double>(Clock::now() - t).count();
 }
 
-learner::ReplayOptions replay_options(const learner::LearnerOptions& l) {
-  learner::ReplayOptions r;
-  r.capacity = l.replay_capacity;
-  r.prioritized = l.prioritized_replay;
-  r.alpha = l.per_alpha;
-  r.beta = l.per_beta_start;
-  r.priority_epsilon = l.per_epsilon;
-  return r;
-}
-
 struct ActorState {
   Clock::time_point last_seen;
   std::uint64_t transitions = 0;
@@ -78,7 +68,7 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
   const int obs_dim = env.observation_size();
   const int act_dim = env.action_size();
   learner::Ddpg ddpg(obs_dim, act_dim, config.learner);
-  learner::ReplayBuffer replay(obs_dim, act_dim, replay_options(config.learner));
+  learner::ReplayBuffer replay(obs_dim, act_dim, training::replay_options(config.learner));
   const double r = config.updates_per_env_step;
   learner::RateLimiter limiter({.updates_per_insert = r,
                                 .min_size_to_update = config.learning_starts,

@@ -11,6 +11,16 @@
 
 namespace freefloat::training {
 
+learner::ReplayOptions replay_options(const learner::LearnerOptions& l) {
+  learner::ReplayOptions r;
+  r.capacity = l.replay_capacity;
+  r.prioritized = l.prioritized_replay;
+  r.alpha = l.per_alpha;
+  r.beta = l.per_beta_start;
+  r.priority_epsilon = l.per_epsilon;
+  return r;
+}
+
 namespace fs = std::filesystem;
 
 void prepare_run_dir(const TrainConfig& config, const std::string& run_dir) {

@@ -70,16 +70,6 @@ class ReplaySink final : public actors::TransitionSink {
   std::int64_t episodes_ = 0;
 };
 
-learner::ReplayOptions replay_options(const learner::LearnerOptions& l) {
-  learner::ReplayOptions r;
-  r.capacity = l.replay_capacity;
-  r.prioritized = l.prioritized_replay;
-  r.alpha = l.per_alpha;
-  r.beta = l.per_beta_start;
-  r.priority_epsilon = l.per_epsilon;
-  return r;
-}
-
 }  // namespace
 
 RunSummary train_single_process(const TrainConfig& config, const std::string& run_dir,

@@ -29,6 +29,9 @@ namespace freefloat::training {
 // std::runtime_error naming the directory if it cannot be created.
 void prepare_run_dir(const TrainConfig& config, const std::string& run_dir);
 
+// The replay buffer options a training config's learner block asks for.
+learner::ReplayOptions replay_options(const learner::LearnerOptions& options);
+
 // The run id recorded in snapshots and message headers: the run directory's
 // last path component ("runs/r1/" -> "r1").
 std::string run_id_of(const std::string& run_dir);

@@ -56,7 +56,8 @@ policy::PolicySnapshot build_snapshot(const learner::Ddpg& ddpg,
   meta.model_description.append(model.name).append("\nsource: ").append(model.source).append("\n");
   meta.scenario_name = config.scenario.name;
   meta.observation_names = layout.names();
-  for (int k = 0; k < ddpg.act_dim(); ++k) meta.action_names.push_back("u" + std::to_string(k + 1));
+  for (int k = 0; k < ddpg.act_dim(); ++k)
+    meta.action_names.push_back(std::string("u").append(std::to_string(k + 1)));
   meta.policy_version = info.version;
   meta.training_step = static_cast<std::uint64_t>(ddpg.updates());
   meta.env_steps = info.env_steps;

@@ -11,7 +11,7 @@ trap 'rm -rf "$work"' EXIT
 echo "== 1/3 open-loop rollout of ffsm6 (spec §7): 2 s of smooth torques =="
 awk 'BEGIN { print "t,u1,u2,u3,u4,u5,u6";
   for (k = 0; k < 80; k++) { t = k * 0.025;
-    printf "%.3f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f\n", t, 4*sin(2*t), 3*sin(3*t), 5*sin(t), 2*sin(4*t), 2*cos(2*t) - 2, 1.5*sin(5*t) } }' \
+    printf "%.3f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f\n", t, 4*sin(2*t), 3*sin(3*t), 5*sin(t), 2*sin(4*t), 1.2*cos(2*t) - 1.2, 1.5*sin(5*t) } }' \
   > "$work/torques.csv"
 "$ff" rollout --model ffsm6 --torques "$work/torques.csv" --out "$work/motion.csv"
 echo "recorded $(($(wc -l < "$work/motion.csv") - 1)) states; columns: $(head -1 "$work/motion.csv" | tr ',' '\n' | wc -l)"

@@ -24,11 +24,12 @@ echo "== 2/3 environment benchmark (3 s, one thread) =="
 "$ff" bench env --scenario random-target --seconds 3
 
 echo
-echo "== 3/3 training: 3-DOF fixed-base reach, random targets (configs/reach3-fixed-base-random-target.yaml) =="
+echo "== 3/3 training on a local cluster (learner + 2 actors + evaluator processes):"
+echo "   3-DOF fixed-base reach, random targets (configs/reach3-fixed-base-random-target.yaml) =="
 run_dir="runs/demo-$(date -u +%Y%m%d-%H%M%S)"
 # 100 000 env steps by default (a few minutes on 2 cores); pass your own flags to change it.
 if [ $# -eq 0 ]; then set -- --max-env-steps 100000; fi
-"$ff" train --single-process --config configs/reach3-fixed-base-random-target.yaml --run-dir "$run_dir" "$@"
+"$ff" train --actors 2 --config configs/reach3-fixed-base-random-target.yaml --run-dir "$run_dir" "$@"
 echo
 echo "Evaluate the newest snapshot again with:"
 echo "  $ff evaluate --policy $run_dir/snapshots/latest --episodes 100 --seed 7"

@@ -2,10 +2,10 @@
 # The README's first command: installs what is missing, builds (Release), and
 # runs the main job on the embedded defaults.
 #
-# Until the multi-process training cluster lands (issue 4), the main job is a
-# short local training run in one process (`freefloat train --single-process`)
-# preceded by a look at the environment: an open-loop rollout (spec §7) and
-# the environment benchmark. Extra arguments are passed to `freefloat train`.
+# The main job is a local training run — learner, 2 actors and the evaluator
+# as processes on this machine (`freefloat train`) — preceded by a look at the
+# environment: an open-loop rollout (spec §7) and the environment benchmark.
+# Extra arguments are passed to `freefloat train`.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh

@@ -169,7 +169,8 @@ struct CliResult {
 };
 
 CliResult run_binary(const std::string& args) {
-  const std::string log = ::testing::TempDir() + "/rollout_cli.log";
+  const std::string log = ::testing::TempDir() + "/rollout_cli_" +
+                          ::testing::UnitTest::GetInstance()->current_test_info()->name() + ".log";
   const std::string cmd = std::string(FREEFLOAT_BINARY) + " " + args + " > " + log + " 2>&1";
   const int raw = std::system(cmd.c_str());
   std::ifstream in(log);

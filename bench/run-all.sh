@@ -10,11 +10,15 @@ ff="$build/app/freefloat"
 printf '{"machine":"%s","cores":%s,"load_1min":%s,"commit":"%s"}\n' \
   "$(lscpu | sed -n 's/^Model name: *//p' | head -1)" "$(nproc)" \
   "$(cut -d' ' -f1 /proc/loadavg)" "$(git rev-parse --short HEAD 2>/dev/null || echo unknown)"
-for physics in default fast; do
-  for threads in 1 2; do
-    "$ff" bench env --model ffsm6 --scenario reach --seconds "$secs" --physics "$physics" \
-      --threads "$threads" --envs "$((2 * threads))"
-  done
+for threads in 1 2; do
+  "$ff" bench env --model ffsm6 --scenario reach --seconds "$secs" --physics default \
+    --threads "$threads" --envs "$((2 * threads))"
+done
+# Two envs for `fast`: with four, one env's wrist spins up past what 4 substeps
+# integrate and ODE aborts (open bug, docs/physics.md "Known limit of fast").
+for threads in 1 2; do
+  "$ff" bench env --model ffsm6 --scenario reach --seconds "$secs" --physics fast \
+    --threads "$threads" --envs 2
 done
 for threads in 1 2; do
   "$ff" bench learner --obs-dim 32 --act-dim 6 --batch 128 --threads "$threads" --seconds "$secs"

@@ -6,9 +6,11 @@
 # Reward: the spec §4 §5.2.2 row (k_d 30, r_d 0.2) scaled by 0.01. Scaling
 # every term by one positive factor leaves the optimal policy unchanged; it
 # keeps Q values near 1 instead of ~-3000, which DDPG with a 0.001 learning
-# rate learns far faster. Networks are smaller than spec §6's (400, 300) and
-# tau is 0.005 instead of 0.001 so the check fits a CI budget; the spec §6
-# values stay the defaults of every other config.
+# rate learns far faster. TD3 (twin critics, actor lr 3e-4): plain DDPG on
+# this config peaked at 80 % and then became unstable (docs/learning.md).
+# Networks are smaller than spec §6's (400, 300) and tau is 0.005 instead of
+# 0.001 so the check fits a CI budget; the spec §6 values stay the defaults
+# of every other config.
 # Used by tests/training/reach_learning_slowtest.cpp and scripts/demo.sh;
 # docs/learning.md records the budget and the measured runtime.
 scenario: reach3-fixed-base
@@ -21,13 +23,15 @@ scenario_overrides:
     r_d: 0.002    # 0.2 x 0.01
 seed: 1
 envs: 8
-max_env_steps: 300000
+max_env_steps: 200000
 learning_starts: 2000
 random_steps: 2000
 updates_per_env_step: 1.0
 learner:
   hidden: [128, 128]
   tau: 0.005
+  algorithm: td3
+  actor_lr: 0.0003
   normalize_observations: true
   noise: gaussian
   noise_sigma: 0.2

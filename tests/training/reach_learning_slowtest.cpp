@@ -1,0 +1,46 @@
+// Learning check of the learning core (issue 3): on the 3-DOF fixed-base
+// reach (spec §5 `reach3-fixed-base`, dissertation §5.2.1) with the target
+// drawn per episode, a fixed env-step budget of training must give a policy
+// that ends within d < 0.1 m of the target in at least 90 % of 100 seeded
+// evaluation episodes. Budget and settings: configs/reach3-fixed-base-random-
+// target.yaml (TD3, 200 000 env steps); docs/learning.md records the runtime.
+// Not a timing: only the env-step budget is fixed.
+#include "freefloat/training/train_config.hpp"
+#include "freefloat/training/trainer.hpp"
+
+#include "freefloat/evaluator/evaluate.hpp"
+#include "freefloat/policy/policy.hpp"
+#include "freefloat/policy/snapshot.hpp"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <iostream>
+
+namespace freefloat::training {
+namespace {
+
+TEST(ReachLearning, FixedBaseRandomTargetReachesNinetyPercent) {
+  const TrainConfig config = load_train_config(std::string(FREEFLOAT_SOURCE_DIR) +
+                                               "/configs/reach3-fixed-base-random-target.yaml");
+  const std::string dir = ::testing::TempDir() + "/freefloat-reach-learning";
+  std::filesystem::remove_all(dir);
+  TrainerHooks hooks;
+  hooks.progress = &std::cerr;
+  const RunSummary run = train_single_process(config, dir, hooks);
+  ASSERT_EQ(run.env_steps, config.max_env_steps);
+
+  // 100 episodes of a suite the run never evaluated on, on the run's own
+  // (randomised-target) scenario.
+  const policy::Policy policy(policy::load_snapshot(dir + "/snapshots/latest"));
+  evaluator::SuiteOptions suite;
+  suite.episodes = 100;
+  suite.seed = 424242;
+  const evaluator::EvalSummary eval = evaluator::evaluate(policy, config.scenario, suite);
+  std::cerr << evaluator::to_text(eval);
+  EXPECT_DOUBLE_EQ(config.scenario.reward.d0, 0.1);  // success = d < 0.1 m at the end
+  EXPECT_GE(eval.success_rate, 0.90);
+}
+
+}  // namespace
+}  // namespace freefloat::training

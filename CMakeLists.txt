@@ -62,6 +62,8 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/transport/CMakeLists.txt)
   add_subdirectory(transport)
 endif()
 add_subdirectory(services)
+add_subdirectory(bridge)
+add_subdirectory(report)
 add_subdirectory(app)
 
 if(FREEFLOAT_BUILD_TESTS)

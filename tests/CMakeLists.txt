@@ -41,3 +41,7 @@ freefloat_add_tests(services freefloat::services freefloat::transport freefloat:
 if(TARGET freefloat::transport)
   freefloat_add_tests(transport freefloat::transport freefloat::common)
 endif()
+freefloat_add_tests(bridge freefloat::bridge freefloat::policy freefloat::envs freefloat::common)
+freefloat_add_tests(report freefloat::report freefloat::evaluator freefloat::common)
+# Deployment checks (compose file, k8s manifests): parse YAML with yaml-cpp.
+freefloat_add_tests(deploy freefloat::common yaml-cpp)

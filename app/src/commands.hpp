@@ -25,4 +25,9 @@ void register_transport_commands(CLI::App& app, CLI::App& bench);
 // learner, actor, evaluator, status, pull (cmd_services.cpp)
 void register_services_commands(CLI::App& app);
 
+// bridge, bridge serve, robot-sim (cmd_bridge.cpp)
+void register_bridge_commands(CLI::App& app);
+// report, reproduce (cmd_report.cpp)
+void register_report_commands(CLI::App& app);
+
 }  // namespace freefloat::app

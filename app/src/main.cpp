@@ -22,6 +22,8 @@ int main(int argc, char** argv) {
   freefloat::app::register_training_commands(app);
   freefloat::app::register_transport_commands(app, *bench);
   freefloat::app::register_services_commands(app);
+  freefloat::app::register_bridge_commands(app);
+  freefloat::app::register_report_commands(app);
 
   try {
     app.parse(argc, argv);

@@ -1,0 +1,37 @@
+# The HIL testbed layout (spec §8; thesis §3.2, Fig. 3.4-3.6; docs/bridge.md
+# "Frames"). Two FANUC M-20iD/25: robot A carries the gripper and the
+# camera and plays the simulated end-effector; robot B carries the target
+# mock-up and plays the tumbling target.
+#
+# Each transform is {xyz: [m, m, m], rpy_deg: [roll, pitch, yaw]} with
+# R = Rz(yaw)·Ry(pitch)·Rx(roll). "Inertial" is the simulation's inertial
+# frame (spec §1: origin at the spacecraft base's initial CoM, z up).
+# MEASURE THESE ON THE REAL TESTBED before streaming to real controllers:
+# the values below place the simulated workspace of the `reach` scenario
+# (EE from (0, 0, 2.7) to the target near (1, 0, 1)) inside both robots'
+# reach, with robot B facing robot A 2.4 m away.
+robot_model: m20id25.yaml        # relative to this file
+
+# Mode 1 (eq. 4.18-4.21): robot bases fixed in the inertial frame.
+robot_a_base: {xyz: [-0.3, 0, 0.6], rpy_deg: [0, 0, 0]}     # T_A
+robot_b_base: {xyz: [2.4, 0, 0.6], rpy_deg: [0, 0, 180]}    # T_B
+# Mode 2 (eq. 4.22-4.23): the spacecraft base seen from each robot, constant.
+# These equal T_A^-1 and T_B^-1, so both modes agree while the base is at
+# its initial pose.
+robot_a_from_spacecraft: {xyz: [0.3, 0, -0.6], rpy_deg: [0, 0, 0]}       # ^A T_S
+robot_b_from_spacecraft: {xyz: [2.4, 0, -0.6], rpy_deg: [0, 0, 180]}     # ^B T_S
+
+# Flange -> the frame that plays the simulated EE (gripper grasp point,
+# 0.15 m ahead of the flange, same axes).
+robot_a_tool: {xyz: [0, 0, 0.15], rpy_deg: [0, 0, 0]}
+# Flange -> the target frame on the mock-up (0.2 m out; its z axis faces
+# back toward robot B, as the simulated target's z faces away from the chaser).
+robot_b_tool: {xyz: [0, 0, 0.2], rpy_deg: [0, 180, 0]}
+# The camera frame in the simulated EE frame (eye-in-hand), for camera-frame
+# target estimates (mission target_frame: camera).
+camera_in_ee: {xyz: [0, 0, 0], rpy_deg: [0, 0, 0]}
+
+# Rest positions (degrees, URDF convention: J3 absolute). Only a dry run
+# uses them as the "live" position; a real run reads the controller's.
+robot_a_home_deg: [0, 0, 0, 0, -45, 0]
+robot_b_home_deg: [0, 0, 0, 0, -45, 0]

@@ -84,7 +84,7 @@ std::string UdpPeer::to_string() const {
     const auto* a = reinterpret_cast<const sockaddr_in6*>(&address);
     inet_ntop(AF_INET6, &a->sin6_addr, host, sizeof host);
     port = ntohs(a->sin6_port);
-    return "[" + std::string(host) + "]:" + std::to_string(port);
+    return std::string("[").append(host).append("]:").append(std::to_string(port));
   }
   return "(no address)";
 }
@@ -154,9 +154,10 @@ void UdpSocket::send_to(const UdpPeer& peer, std::span<const std::uint8_t> bytes
 std::optional<std::size_t> UdpSocket::receive(std::span<std::uint8_t> buffer,
                                               std::chrono::microseconds timeout, UdpPeer* from) {
   pollfd p{fd_, POLLIN, 0};
-  // poll has millisecond resolution; round up so a short timeout still waits.
-  const auto ms = std::chrono::ceil<std::chrono::milliseconds>(timeout).count();
-  const int rc = ::poll(&p, 1, static_cast<int>(ms < 0 ? 0 : ms));
+  // ppoll, not poll: a 4 ms controller cycle needs sub-millisecond waits.
+  const long long us = timeout.count() < 0 ? 0 : static_cast<long long>(timeout.count());
+  const timespec ts{static_cast<time_t>(us / 1000000), static_cast<long>((us % 1000000) * 1000)};
+  const int rc = ::ppoll(&p, 1, &ts, nullptr);
   if (rc == 0) return std::nullopt;
   if (rc < 0) {
     if (errno == EINTR) return std::nullopt;

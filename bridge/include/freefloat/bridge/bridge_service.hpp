@@ -1,0 +1,69 @@
+// `freefloat bridge serve`: the testbed's long-running service
+// (docs/stream-motion.md "Service"). A ZeroMQ REP socket takes JSON
+// requests, one JSON reply each:
+//   {"op":"observe","target_pose":[x,y,z,roll,pitch,yaw]}  camera estimate (m, rad)
+//   {"op":"mission"}  or with "target_pose":[...]          start a mission (latest estimate)
+//   {"op":"status"}                                          state, policy, last result
+//   {"op":"abort"}                                           slow to rest, then holding
+//   {"op":"reset"}                                           fault -> idle (operator's act)
+//   {"op":"load_policy","path":"policy.pb"} / {"op":"pull_policy"}   (idle/holding only)
+// Every reply has "ok" (and "error" when false) and "state".
+// States: idle -> planning -> streaming -> idle (mission done) | holding
+// (aborted: robots at rest where they stopped) | fault (alarm, watchdog,
+// IK failure, refusal: stopped safely, kept until "reset"; never retried).
+// A mission request is refused unless the state is idle or holding.
+// Metrics (Prometheus, transport/metrics.hpp) on metrics_port: the state,
+// missions by result, observations, last mission's success and duration.
+//
+//   BridgeServiceOptions o;  o.listen = "tcp://127.0.0.1:5590";  o.policy_path = "p.pb";
+//   BridgeService svc(o);                  // binds, loads the policy
+//   std::atomic<bool> stop{false};
+//   svc.serve(stop);                       // until stop (SIGINT/SIGTERM in the CLI)
+#pragma once
+
+#include "freefloat/bridge/mission_runner.hpp"
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <string>
+
+namespace freefloat::bridge {
+
+struct BridgeServiceOptions {
+  std::string listen = "tcp://127.0.0.1:5590";  // REP bind address (port 0 / "*": any free)
+  std::string policy_path;   // snapshot file (pull_policy writes the pulled one here too)
+  std::string learner;       // learner request endpoint for pull_policy ("" = none)
+  std::string testbed_path;  // configs/testbed/testbed.yaml
+  MissionRunOptions run;     // robots, dry run, mission and client options
+  std::string metrics_host = "127.0.0.1";
+  int metrics_port = -1;  // -1: no metrics server; 0: any free port
+  // Each mission writes its files to out_dir/mission-N when run.out_dir is set.
+};
+
+class BridgeService {
+ public:
+  // Binds the socket, loads the testbed config and the policy (policy_path,
+  // or pulls it from `learner` if only that is given). Throws with a clear
+  // message for a bad address, file or snapshot.
+  explicit BridgeService(BridgeServiceOptions options);
+  ~BridgeService();  // aborts a running mission and waits for it
+  BridgeService(const BridgeService&) = delete;
+  BridgeService& operator=(const BridgeService&) = delete;
+
+  std::string endpoint() const;        // the bound address, e.g. tcp://127.0.0.1:40123
+  std::uint16_t metrics_port() const;  // 0 if no metrics server
+  std::string state() const;           // "idle", "planning", "streaming", "holding", "fault"
+
+  // Answers requests until `stop` is set (polled every 50 ms); on stop, a
+  // running mission is aborted (slowed to rest) and awaited.
+  void serve(const std::atomic<bool>& stop);
+  // One request -> one reply, as the socket does (for tests and tools).
+  std::string handle(const std::string& request_json);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace freefloat::bridge

@@ -1,0 +1,352 @@
+#include "freefloat/bridge/bridge_service.hpp"
+
+#include "freefloat/policy/snapshot.hpp"
+#include "freefloat/services/client.hpp"
+#include "freefloat/transport/endpoints.hpp"
+#include "freefloat/transport/metrics.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <mutex>
+#include <optional>
+#include <stdexcept>
+#include <thread>
+
+namespace freefloat::bridge {
+namespace {
+
+using nlohmann::json;
+using Clock = std::chrono::steady_clock;
+
+const char* const kStates[] = {"idle", "planning", "streaming", "holding", "fault"};
+
+TargetEstimate pose_from_json(const json& v) {
+  if (!v.is_array() || v.size() != 6) {
+    throw std::invalid_argument(
+        "target_pose must be an array of six numbers [x, y, z, roll, pitch, yaw] (m, rad), got " +
+        v.dump());
+  }
+  double x[6];
+  for (std::size_t i = 0; i < 6; ++i) {
+    if (!v[i].is_number() || !std::isfinite(v[i].get<double>())) {
+      throw std::invalid_argument("target_pose[" + std::to_string(i) +
+                                  "] is not a finite number: " + v[i].dump());
+    }
+    x[i] = v[i].get<double>();
+  }
+  TargetEstimate t;
+  t.position = Eigen::Vector3d(x[0], x[1], x[2]);
+  t.rpy = Eigen::Vector3d(x[3], x[4], x[5]);
+  return t;
+}
+
+json pose_to_json(const TargetEstimate& t) {
+  return json::array(
+      {t.position.x(), t.position.y(), t.position.z(), t.rpy.x(), t.rpy.y(), t.rpy.z()});
+}
+
+}  // namespace
+
+struct BridgeService::Impl {
+  BridgeServiceOptions o;
+  TestbedConfig testbed;
+  transport::Context context;
+  transport::ReplyServer rep;
+  transport::MetricsRegistry metrics;
+  std::unique_ptr<transport::MetricsHttpServer> http;
+
+  mutable std::mutex mu;  // everything below
+  std::string state = "idle";
+  std::shared_ptr<const policy::Policy> policy;
+  std::string policy_source;
+  std::optional<TargetEstimate> last_observation;
+  std::uint64_t observations = 0;
+  std::uint64_t mission_id = 0;
+  std::string last_result = "null";  // JSON text
+  std::string fault;
+  std::unique_ptr<MissionRunner> runner;
+  std::thread worker;
+  Clock::time_point mission_start;
+
+  explicit Impl(BridgeServiceOptions opt)
+      : o(std::move(opt)), testbed(load_testbed_config(o.testbed_path)), rep(context, o.listen) {
+    for (const char* s : kStates) {
+      metrics.gauge("freefloat_bridge_state", "1 for the bridge's current state, else 0.",
+                    {{"state", s}});
+    }
+    for (const char* r : {"done", "fault", "aborted"}) {
+      metrics.counter("freefloat_bridge_missions_total", "Missions ended, by result.",
+                      {{"result", r}});
+    }
+    metrics.counter("freefloat_bridge_missions_refused_total",
+                    "Mission requests refused (busy, fault, no target, no policy).");
+    metrics.counter("freefloat_bridge_observations_total", "Target-pose observations received.");
+    metrics.gauge("freefloat_bridge_last_mission_success", "1 if the last mission completed.");
+    metrics.gauge("freefloat_bridge_last_mission_duration_seconds",
+                  "Wall time of the last mission (probe + plan + stream).");
+    metrics.gauge("freefloat_bridge_policy_loaded", "1 once a policy snapshot is loaded.");
+    set_state_locked("idle");
+    if (o.metrics_port >= 0) {
+      transport::MetricsServerOptions m;
+      m.host = o.metrics_host;
+      m.port = static_cast<std::uint16_t>(o.metrics_port);
+      http = std::make_unique<transport::MetricsHttpServer>(metrics, m);
+    }
+    if (!o.policy_path.empty() && std::filesystem::exists(o.policy_path)) {
+      load_policy_locked(o.policy_path);
+    } else if (!o.learner.empty()) {
+      pull_policy_locked();
+    } else if (!o.policy_path.empty()) {
+      throw std::invalid_argument("--policy " + o.policy_path +
+                                  ": no such file (or give --learner to pull one)");
+    }
+  }
+
+  ~Impl() {
+    std::unique_lock lock(mu);
+    if (runner) runner->request_abort();
+    lock.unlock();
+    if (worker.joinable()) worker.join();
+  }
+
+  void set_state_locked(const std::string& s) {
+    state = s;
+    for (const char* k : kStates) {
+      metrics
+          .gauge("freefloat_bridge_state", "1 for the bridge's current state, else 0.",
+                 {{"state", k}})
+          .set(s == k ? 1.0 : 0.0);
+    }
+  }
+
+  void load_policy_locked(const std::string& path) {
+    auto p = std::make_shared<const policy::Policy>(policy::load_snapshot(path));
+    policy = std::move(p);
+    policy_source = path;
+    metrics.gauge("freefloat_bridge_policy_loaded", "1 once a policy snapshot is loaded.").set(1);
+  }
+
+  void pull_policy_locked() {
+    if (o.learner.empty()) {
+      throw std::invalid_argument("no learner configured (start serve with --learner ENDPOINT)");
+    }
+    const std::string dest = o.policy_path.empty() ? "bridge-policy.pb" : o.policy_path;
+    const std::uint64_t v = services::pull_snapshot(o.learner, dest, 0);
+    load_policy_locked(dest);
+    policy_source = dest + " (version " + std::to_string(v) + " from " + o.learner + ")";
+  }
+
+  bool busy_locked() const { return state == "planning" || state == "streaming"; }
+
+  json reply(bool ok, json extra = json::object()) const {
+    extra["ok"] = ok;
+    extra["state"] = state;
+    return extra;
+  }
+  json error(const std::string& message) const { return reply(false, {{"error", message}}); }
+
+  json start_mission(const json& req) {
+    auto refuse = [&](const std::string& why) {
+      metrics
+          .counter("freefloat_bridge_missions_refused_total",
+                   "Mission requests refused (busy, fault, no target, no policy).")
+          .inc();
+      return error(why);
+    };
+    if (busy_locked()) {
+      return refuse("refused: mission " + std::to_string(mission_id) + " is " + state +
+                    "; one mission at a time (send abort to stop it)");
+    }
+    if (state == "fault") {
+      return refuse("refused: the bridge is in fault (" + fault +
+                    "); check the robots, then send reset");
+    }
+    if (!policy) return refuse("refused: no policy loaded (load_policy or pull_policy first)");
+    TargetEstimate target;
+    if (req.contains("target_pose")) {
+      target = pose_from_json(req["target_pose"]);
+    } else if (last_observation) {
+      target = *last_observation;
+    } else {
+      return refuse("refused: no target pose (send observe first, or give target_pose)");
+    }
+    if (worker.joinable()) worker.join();  // the previous mission has ended (state not busy)
+    MissionRunOptions run = o.run;
+    const std::uint64_t id = mission_id + 1;
+    if (!run.out_dir.empty()) {
+      run.out_dir =
+          (std::filesystem::path(run.out_dir) / ("mission-" + std::to_string(id))).string();
+    }
+    if (req.contains("mode")) {
+      const json& m = req["mode"];
+      if (!m.is_number_integer() || (m.get<int>() != 1 && m.get<int>() != 2)) {
+        return refuse("mode must be 1 or 2, got " + m.dump());
+      }
+      run.mission.mode =
+          m.get<int>() == 1 ? EquivalenceMode::kInertial : EquivalenceMode::kBaseRelative;
+    }
+    run.phase = [this](const std::string& p) {
+      std::lock_guard lock(mu);
+      set_state_locked(p == "streaming" ? "streaming" : "planning");
+    };
+    try {
+      runner = std::make_unique<MissionRunner>(testbed, run);
+    } catch (const std::exception& e) {
+      return refuse(std::string("refused: ") + e.what());
+    }
+    mission_id = id;
+    set_state_locked("planning");
+    mission_start = Clock::now();
+    std::shared_ptr<const policy::Policy> pol = policy;
+    MissionRunner* r = runner.get();
+    worker = std::thread([this, pol, r, target] { run_mission(*pol, *r, target); });
+    return reply(true, {{"mission", id}, {"target_pose", pose_to_json(target)}});
+  }
+
+  void run_mission(const policy::Policy& pol, MissionRunner& r, const TargetEstimate& target) {
+    MissionResult result;
+    try {
+      result = r.run(pol, target);
+    } catch (const std::exception& e) {
+      result.ok = false;
+      result.stage = "io";
+      result.fault = e.what();
+    }
+    std::lock_guard lock(mu);
+    last_result = result.to_json();
+    const double seconds = std::chrono::duration<double>(Clock::now() - mission_start).count();
+    metrics
+        .gauge("freefloat_bridge_last_mission_duration_seconds",
+               "Wall time of the last mission (probe + plan + stream).")
+        .set(seconds);
+    metrics.gauge("freefloat_bridge_last_mission_success", "1 if the last mission completed.")
+        .set(result.ok ? 1 : 0);
+    // An operator's abort leaves the robots at rest: holding. Anything else
+    // that stopped a mission is a fault, kept until an explicit reset.
+    const bool operator_abort = !result.ok && result.aborted && r_aborted_by_request;
+    const char* outcome = result.ok ? "done" : operator_abort ? "aborted" : "fault";
+    metrics
+        .counter("freefloat_bridge_missions_total", "Missions ended, by result.",
+                 {{"result", outcome}})
+        .inc();
+    if (result.ok) {
+      set_state_locked("idle");
+    } else if (operator_abort) {
+      set_state_locked("holding");
+    } else {
+      fault = result.stage + ": " + result.fault;
+      set_state_locked("fault");
+    }
+    r_aborted_by_request = false;
+  }
+  bool r_aborted_by_request = false;  // guarded by mu
+
+  json handle(const json& req) {
+    std::lock_guard lock(mu);
+    if (!req.is_object() || !req.contains("op") || !req["op"].is_string()) {
+      return error(
+          "a request is a JSON object with \"op\": observe, mission, status, abort, "
+          "reset, load_policy or pull_policy");
+    }
+    const std::string op = req["op"].get<std::string>();
+    if (op == "observe") {
+      if (!req.contains("target_pose")) return error("observe needs target_pose [x,y,z,r,p,y]");
+      last_observation = pose_from_json(req["target_pose"]);
+      ++observations;
+      metrics.counter("freefloat_bridge_observations_total", "Target-pose observations received.")
+          .inc();
+      return reply(true, {{"observations", observations}});
+    }
+    if (op == "mission") return start_mission(req);
+    if (op == "status") {
+      json s = {{"mission", mission_id},
+                {"observations", observations},
+                {"policy", policy ? json(policy_source) : json(nullptr)},
+                {"last_result", json::parse(last_result)}};
+      if (last_observation) s["last_observation"] = pose_to_json(*last_observation);
+      if (state == "fault") s["fault"] = fault;
+      return reply(true, s);
+    }
+    if (op == "abort") {
+      if (!busy_locked() || !runner) return error("nothing to abort: no mission is running");
+      r_aborted_by_request = true;
+      runner->request_abort();
+      return reply(true, {{"mission", mission_id}});
+    }
+    if (op == "reset") {
+      if (busy_locked()) return error("reset refused while a mission runs (send abort)");
+      if (state == "fault" || state == "holding") {
+        fault.clear();
+        set_state_locked("idle");
+      }
+      return reply(true);
+    }
+    if (op == "load_policy" || op == "pull_policy") {
+      if (busy_locked()) return error(op + " refused while a mission runs");
+      if (op == "load_policy") {
+        if (!req.contains("path") || !req["path"].is_string()) {
+          return error("load_policy needs \"path\": a snapshot file");
+        }
+        load_policy_locked(req["path"].get<std::string>());
+      } else {
+        pull_policy_locked();
+      }
+      return reply(true, {{"policy", policy_source}});
+    }
+    return error("unknown op '" + op +
+                 "' (allowed: observe, mission, status, abort, reset, load_policy, pull_policy)");
+  }
+
+  std::string handle_text(const std::string& text) {
+    json req;
+    try {
+      req = json::parse(text);
+    } catch (const std::exception& e) {
+      std::lock_guard lock(mu);
+      return error(std::string("the request is not valid JSON: ") + e.what()).dump();
+    }
+    try {
+      return handle(req).dump();
+    } catch (const std::exception& e) {
+      std::lock_guard lock(mu);
+      return error(e.what()).dump();
+    }
+  }
+};
+
+BridgeService::BridgeService(BridgeServiceOptions options)
+    : impl_(std::make_unique<Impl>(std::move(options))) {}
+
+BridgeService::~BridgeService() = default;
+
+std::string BridgeService::endpoint() const { return impl_->rep.endpoint(); }
+std::uint16_t BridgeService::metrics_port() const {
+  return impl_->http ? impl_->http->port() : std::uint16_t{0};
+}
+std::string BridgeService::state() const {
+  std::lock_guard lock(impl_->mu);
+  return impl_->state;
+}
+
+std::string BridgeService::handle(const std::string& request_json) {
+  return impl_->handle_text(request_json);
+}
+
+void BridgeService::serve(const std::atomic<bool>& stop) {
+  const transport::ReplyServer::Handler handler = [this](std::string_view req, std::string& out) {
+    out = impl_->handle_text(std::string(req));
+  };
+  while (!stop.load()) impl_->rep.serve_once(handler, std::chrono::milliseconds(50));
+  std::unique_lock lock(impl_->mu);
+  if (impl_->runner && impl_->busy_locked()) {
+    impl_->r_aborted_by_request = true;
+    impl_->runner->request_abort();
+  }
+  lock.unlock();
+  if (impl_->worker.joinable()) impl_->worker.join();
+}
+
+}  // namespace freefloat::bridge

@@ -1,0 +1,299 @@
+#include "freefloat/bridge/mission_runner.hpp"
+
+#include "freefloat/common/atomic_file.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <numbers>
+#include <sstream>
+#include <stdexcept>
+#include <thread>
+
+namespace freefloat::bridge {
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+std::string joints_csv(const JointTrajectory& t) {
+  std::string out = "sample,t_s,j1_deg,j2_deg,j3_deg,j4_deg,j5_deg,j6_deg\n";
+  char line[256];
+  for (std::size_t k = 0; k < t.size(); ++k) {
+    const JointVector q = t.position[k] / kDeg;
+    std::snprintf(line, sizeof line, "%zu,%.6f,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", k,
+                  t.cycle_s * static_cast<double>(k), q[0], q[1], q[2], q[3], q[4], q[5]);
+    out += line;
+  }
+  return out;
+}
+
+void pose_cells(std::string& out, const Eigen::Isometry3d& T) {
+  const Eigen::Quaterniond q(T.rotation());
+  char cell[192];
+  std::snprintf(cell, sizeof cell, ",%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g", T.translation().x(),
+                T.translation().y(), T.translation().z(), q.w(), q.x(), q.y(), q.z());
+  out += cell;
+}
+
+std::string simulation_csv(const SimulatedMission& s) {
+  std::string out = "step,t_s";
+  for (const char* f : {"ee", "target", "base"}) {
+    for (const char* c : {"x", "y", "z", "qw", "qx", "qy", "qz"}) {
+      out.append(",").append(f).append("_").append(c);
+    }
+  }
+  out += "\n";
+  for (std::size_t k = 0; k < s.ee.size(); ++k) {
+    out += std::to_string(k);
+    char t[32];
+    std::snprintf(t, sizeof t, ",%.6f", s.dt_s * static_cast<double>(k));
+    out += t;
+    pose_cells(out, s.ee[k]);
+    pose_cells(out, k < s.target.size() ? s.target[k] : Eigen::Isometry3d::Identity());
+    pose_cells(out, k < s.base.size() ? s.base[k] : Eigen::Isometry3d::Identity());
+    out += "\n";
+  }
+  return out;
+}
+
+nlohmann::json report_json(const StreamReport& r) {
+  return {{"ok", r.ok},
+          {"fault", r.fault},
+          {"aborted", r.aborted},
+          {"commands_sent", r.commands_sent},
+          {"statuses_received", r.statuses_received},
+          {"samples_streamed", r.samples_streamed},
+          {"duration_s", r.duration_s}};
+}
+
+}  // namespace
+
+std::string MissionResult::to_json() const {
+  nlohmann::json j = {{"ok", ok},
+                      {"stage", stage},
+                      {"fault", fault},
+                      {"aborted", aborted},
+                      {"dry_run", dry_run},
+                      {"sim_success", sim_success},
+                      {"sim_final_distance_m", sim_final_distance_m},
+                      {"sim_min_distance_m", sim_min_distance_m},
+                      {"sim_steps", sim_steps},
+                      {"samples_a", samples_a},
+                      {"samples_b", samples_b},
+                      {"time_scale_a", time_scale_a},
+                      {"time_scale_b", time_scale_b},
+                      {"plan_seconds", plan_seconds},
+                      {"stream_seconds", stream_seconds}};
+  if (!dry_run && stage != "probe" && stage != "plan") {
+    j["robot_a"] = report_json(stream_a);
+    j["robot_b"] = report_json(stream_b);
+  }
+  return j.dump();
+}
+
+MissionRunner::MissionRunner(TestbedConfig testbed, MissionRunOptions options)
+    : testbed_(std::move(testbed)), options_(std::move(options)) {
+  if (!options_.dry_run && (options_.robot_a.empty() || options_.robot_b.empty())) {
+    throw std::invalid_argument(
+        "both robot addresses are needed (--robot-a udp://HOST:PORT --robot-b udp://HOST:PORT), "
+        "or --dry-run to plan without sending");
+  }
+  if (!options_.dry_run) {
+    (void)resolve_udp_peer(options_.robot_a);  // bad addresses fail here, before any planning
+    (void)resolve_udp_peer(options_.robot_b);
+  }
+  model_ = load_robot_model(robot_model_path(testbed_));
+}
+
+void MissionRunner::request_abort() {
+  abort_.store(true);
+  std::lock_guard lock(clients_mutex_);
+  if (client_a_ != nullptr) client_a_->request_abort();
+  if (client_b_ != nullptr) client_b_->request_abort();
+}
+
+MissionResult MissionRunner::run(const policy::Policy& policy, const TargetEstimate& target) {
+  MissionResult res;
+  res.dry_run = options_.dry_run;
+  const auto progress = [&](const std::string& s) {
+    if (options_.progress) options_.progress(s);
+  };
+  const auto phase = [&](const std::string& s) {
+    if (options_.phase) options_.phase(s);
+  };
+  const std::filesystem::path out(options_.out_dir);
+  if (!options_.out_dir.empty()) std::filesystem::create_directories(out);
+  const auto finish = [&](MissionResult& r) -> MissionResult {
+    if (!options_.out_dir.empty()) {
+      common::write_file_atomically((out / "mission.json").string(), r.to_json() + "\n");
+    }
+    return r;
+  };
+  const double cycle = options_.mission.shaping.cycle_s;
+
+  RobotModel model_a = model_, model_b = model_;
+  JointVector live_a = testbed_.home_A, live_b = testbed_.home_B;
+  std::unique_ptr<StreamClient> ca, cb;
+  if (!options_.dry_run) {
+    phase("probing");
+    res.stage = "probe";
+    try {
+      StreamClientOptions oa = options_.client, ob = options_.client;
+      oa.name = "robot A";
+      ob.name = "robot B";
+      oa.cycle_s = ob.cycle_s = cycle;
+      if (!options_.out_dir.empty()) {
+        oa.log_csv = (out / "robot_a_packets.csv").string();
+        ob.log_csv = (out / "robot_b_packets.csv").string();
+      }
+      ca = std::make_unique<StreamClient>(resolve_udp_peer(options_.robot_a), model_, oa);
+      cb = std::make_unique<StreamClient>(resolve_udp_peer(options_.robot_b), model_, ob);
+      progress("probing robot A at " + options_.robot_a + " and robot B at " + options_.robot_b);
+      const ProbeResult pa = ca->probe();
+      const ProbeResult pb = cb->probe();
+      live_a = pa.live;
+      live_b = pb.live;
+      // Plan for the controllers' own rate limits, not the file's.
+      model_a.limits = pa.limits;
+      model_b.limits = pb.limits;
+    } catch (const std::exception& e) {
+      res.fault = e.what();
+      return finish(res);
+    }
+  }
+  if (abort_.load()) {
+    res.stage = "probe";
+    res.aborted = true;
+    res.fault = "aborted on request before planning";
+    return finish(res);
+  }
+
+  phase("planning");
+  res.stage = "plan";
+  progress("planning: simulating the policy and solving IK for robots A and B");
+  const auto t_plan = Clock::now();
+  MissionPlan plan;
+  try {
+    const Kinematics kin_a(model_a), kin_b(model_b);
+    plan = plan_mission(policy, target, testbed_, kin_a, kin_b, live_a, live_b, options_.mission);
+  } catch (const std::exception& e) {
+    res.plan_seconds = seconds_since(t_plan);
+    res.fault = e.what();
+    return finish(res);
+  }
+  res.plan_seconds = seconds_since(t_plan);
+  res.sim_success = plan.simulation.success;
+  res.sim_final_distance_m = plan.simulation.final_d;
+  res.sim_min_distance_m = plan.simulation.min_d;
+  res.sim_steps = plan.simulation.ee.empty() ? 0 : plan.simulation.ee.size() - 1;
+  res.samples_a = plan.robot_a.trajectory.size();
+  res.samples_b = plan.robot_b.trajectory.size();
+  res.time_scale_a = plan.robot_a.time_scale;
+  res.time_scale_b = plan.robot_b.time_scale;
+  if (!options_.out_dir.empty()) {
+    common::write_file_atomically((out / "robot_a_joints.csv").string(),
+                                  joints_csv(plan.robot_a.trajectory));
+    common::write_file_atomically((out / "robot_b_joints.csv").string(),
+                                  joints_csv(plan.robot_b.trajectory));
+    common::write_file_atomically((out / "simulation.csv").string(),
+                                  simulation_csv(plan.simulation));
+  }
+  {
+    std::ostringstream s;
+    s.precision(3);
+    s << std::fixed << "planned in " << res.plan_seconds << " s: " << res.sim_steps
+      << " simulated steps (success " << (res.sim_success ? "yes" : "no") << ", final distance "
+      << res.sim_final_distance_m << " m); robot A " << res.samples_a << " samples (time scale "
+      << res.time_scale_a << "), robot B " << res.samples_b << " samples (time scale "
+      << res.time_scale_b << ")";
+    progress(s.str());
+  }
+  if (options_.dry_run) {
+    res.ok = true;
+    res.stage = "done";
+    return finish(res);
+  }
+  if (abort_.load()) {
+    res.aborted = true;
+    res.fault = "aborted on request before streaming";
+    return finish(res);
+  }
+
+  phase("streaming");
+  res.stage = "stream";
+  progress("streaming robot A (" + std::to_string(res.samples_a) + " samples) and robot B (" +
+           std::to_string(res.samples_b) + " samples) at " +
+           std::to_string(static_cast<int>(cycle * 1000 + 0.5)) + " ms");
+  {
+    std::lock_guard lock(clients_mutex_);
+    client_a_ = ca.get();
+    client_b_ = cb.get();
+    if (abort_.load()) {
+      ca->request_abort();
+      cb->request_abort();
+    }
+  }
+  const auto t_stream = Clock::now();
+  std::exception_ptr error_b;
+  std::thread thread_b([&] {
+    try {
+      res.stream_b = cb->stream(plan.robot_b.trajectory);
+      if (!res.stream_b.ok) ca->request_abort();
+    } catch (...) {
+      error_b = std::current_exception();
+      ca->request_abort();
+    }
+  });
+  std::exception_ptr error_a;
+  try {
+    res.stream_a = ca->stream(plan.robot_a.trajectory);
+    if (!res.stream_a.ok) cb->request_abort();
+  } catch (...) {
+    error_a = std::current_exception();
+    cb->request_abort();
+  }
+  thread_b.join();
+  {
+    std::lock_guard lock(clients_mutex_);
+    client_a_ = client_b_ = nullptr;
+  }
+  res.stream_seconds = seconds_since(t_stream);
+  const auto what = [](const std::exception_ptr& e) -> std::string {
+    try {
+      std::rethrow_exception(e);
+    } catch (const std::exception& x) {
+      return x.what();
+    } catch (...) {
+      return "unknown error";
+    }
+  };
+  if (error_a) res.stream_a.fault = "robot A: " + what(error_a);
+  if (error_b) res.stream_b.fault = "robot B: " + what(error_b);
+  res.aborted = res.stream_a.aborted || res.stream_b.aborted || abort_.load();
+  res.ok = res.stream_a.ok && res.stream_b.ok && !error_a && !error_b;
+  if (res.ok) {
+    res.stage = "done";
+  } else {
+    // The first robot to fail is the cause; the other one's fault is "aborted on request".
+    const bool a_caused = !res.stream_a.ok && !res.stream_a.aborted;
+    const bool b_caused = !res.stream_b.ok && !res.stream_b.aborted;
+    std::string f;
+    if (a_caused) f = res.stream_a.fault;
+    if (b_caused) f += (f.empty() ? "" : "; ") + res.stream_b.fault;
+    if (f.empty())
+      f = abort_.load() ? "aborted on request" : res.stream_a.fault + res.stream_b.fault;
+    res.fault = f;
+  }
+  progress(res.ok ? "mission complete" : "mission stopped: " + res.fault);
+  return finish(res);
+}
+
+}  // namespace freefloat::bridge

@@ -45,11 +45,11 @@ struct JointGeometry {
 // should replace them by the controller's own (Stream Motion limit request)
 // with with_controller_limits().
 struct JointLimits {
-  JointVector lower;
-  JointVector upper;
-  JointVector max_velocity;
-  JointVector max_acceleration;
-  JointVector max_jerk;
+  JointVector lower = JointVector::Zero();
+  JointVector upper = JointVector::Zero();
+  JointVector max_velocity = JointVector::Zero();
+  JointVector max_acceleration = JointVector::Zero();
+  JointVector max_jerk = JointVector::Zero();
 };
 
 struct RobotModel {

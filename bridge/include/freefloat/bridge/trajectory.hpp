@@ -8,15 +8,17 @@
 //   JointTrajectory t = shape_trajectory(live_q, waypoints, opt);
 //   for (std::size_t k = 0; k < t.size(); ++k) send(t.position[k]);
 //
-// Shape: an approach segment from `live` to the first waypoint (a minimum-jerk
-// quintic, zero velocity and acceleration at both ends, its duration the
-// shortest that keeps its peak velocity/acceleration/jerk under
-// `approach_limits` scaled by approach_fraction, at least min_approach_s),
-// then one quintic Hermite segment per waypoint interval. Interior waypoint
-// rates are central differences of the waypoints; the first and last
-// waypoints have zero velocity and acceleration; so p, v, a are continuous
-// everywhere and the robot is at rest at both ends. Samples are taken every
-// cycle_s; the last sample is the last waypoint exactly.
+// Shape (all segments quintic Hermite, so p, v, a are continuous everywhere):
+//  - approach: from rest at `live` to the first waypoint, arriving with the
+//    path's own velocity and acceleration there (one-sided differences); its
+//    duration is the shortest (>= min_approach_s, >= approach_s) whose peak
+//    velocity/acceleration/jerk stay within approach_fraction x approach_limits;
+//  - path: one segment per waypoint interval, passing every waypoint, interior
+//    rates from central differences of the waypoints;
+//  - stop: if the path ends moving, a segment from the last waypoint's
+//    velocity/acceleration to rest (sized like the approach), which runs on
+//    past the last waypoint by about v·T/2 — the robot cannot stop on the spot.
+// The robot is at rest at both ends. Samples are taken every cycle_s.
 #pragma once
 
 #include "freefloat/bridge/robot_model.hpp"
@@ -32,19 +34,27 @@ struct ShapingOptions {
   double min_approach_s = 0.5;     // shortest approach from the live position
   double approach_fraction = 0.5;  // approach uses at most this fraction of approach_limits
   double settle_s = 0.0;           // extra hold at the end (samples at the last waypoint)
+  // Approach duration (s); 0 = the shortest allowed as described above. A
+  // value shorter than that is raised to it. Two robots that must stay in
+  // step (the mission) get the same value.
+  double approach_s = 0.0;
   // Limits the approach duration is planned for (normally the robot's, see
   // robot_model.hpp); velocity/acceleration/jerk entries must be > 0.
   JointLimits approach_limits{};
 };
 
-// Samples at t_k = k·cycle_s, k = 0..size()-1; position[0] == live.
+// Samples at t_k = k·cycle_s, k = 0..size()-1; position[0] == live; the
+// samples after the path's end (rounding to whole cycles, settle_s) hold it.
 struct JointTrajectory {
   double cycle_s = 0.008;
   std::vector<JointVector> position;      // rad
   std::vector<JointVector> velocity;      // rad/s (analytic)
   std::vector<JointVector> acceleration;  // rad/s² (analytic)
-  // Index of the sample at which each waypoint is reached (waypoint i at
-  // waypoint_sample[i]); the approach occupies samples [0, waypoint_sample[0]].
+  // Time (s from sample 0) at which each waypoint is passed, and the sample
+  // nearest to it (cycles need not divide the waypoint step: 25 ms / 8 ms);
+  // the approach ends at waypoint_time[0]; the stop segment (if any) starts
+  // at waypoint_time.back() and ends at rest at position.back().
+  std::vector<double> waypoint_time;
   std::vector<std::size_t> waypoint_sample;
   std::size_t size() const { return position.size(); }
   double duration_s() const {
@@ -56,6 +66,11 @@ struct JointTrajectory {
 // the waypoint and joint), cycle_s or waypoint_dt_s <= 0, or cycle_s > waypoint_dt_s.
 JointTrajectory shape_trajectory(const JointVector& live, const std::vector<JointVector>& waypoints,
                                  const ShapingOptions& options);
+
+// The shortest rest-to-rest approach from `live` to `first` under the rules
+// above (a lower bound when the path starts moving; before rounding to cycles).
+double approach_duration(const JointVector& live, const JointVector& first,
+                         const ShapingOptions& options);
 
 // Resamples a trajectory with time stretched by `factor` >= 1 (slower):
 // the same path, velocity / factor, acceleration / factor². Piecewise quintic

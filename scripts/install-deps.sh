@@ -18,6 +18,7 @@ packages=(
   nlohmann-json3-dev       # JSON output (benchmarks, metrics)
   clang-format
   python3-onnx python3-opencv python3-numpy  # policy export tests (ONNX checker, OpenCV evaluator)
+  libjs-chart.js libjs-three chromium  # reports: Chart.js + three.js embedded at build time (MIT); headless browser test
 )
 
 missing=()

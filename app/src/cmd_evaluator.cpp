@@ -4,6 +4,7 @@
 #include "freefloat/envs/scenario.hpp"
 #include "freefloat/evaluator/evaluate.hpp"
 #include "freefloat/policy/snapshot.hpp"
+#include "freefloat/report/report.hpp"
 
 #include <iostream>
 #include <memory>
@@ -22,6 +23,8 @@ struct EvaluateArgs {
   std::uint64_t seed = 0;
   bool json = false;
   bool per_episode = false;
+  std::string report_path;  // empty: no report
+  int trace_episode = 0;
 };
 
 void run_evaluate(const EvaluateArgs& args) {
@@ -54,6 +57,13 @@ void run_evaluate(const EvaluateArgs& args) {
   } else {
     std::cout << evaluator::to_text(summary);
   }
+  if (!args.report_path.empty()) {
+    report::ReportOptions options;
+    options.trace_episode = args.trace_episode;
+    const auto files = report::write_evaluation_report(snapshot, scenario, suite, summary,
+                                                       args.report_path, options);
+    std::cerr << "report: " << files.html << " (figures: " << files.json << ")\n";
+  }
 }
 
 }  // namespace
@@ -78,6 +88,13 @@ void register_evaluator_commands(CLI::App& app) {
                 "Print one JSON object: episodes, success_rate, capture_avoid_rate, min_d_mean, "
                 "min_theta_deg_mean, ...");
   cmd->add_flag("--per-episode", args->per_episode, "With --json: include every episode's result");
+  cmd->add_option("--report", args->report_path,
+                  "Also write a self-contained HTML report here (+ the figures as .json beside it; "
+                  "docs/reports.md)");
+  cmd->add_option("--trace-episode", args->trace_episode,
+                  "Suite episode shown in the report's time plots and 3-D replay")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   cmd->callback([args] { run_evaluate(*args); });
 }
 

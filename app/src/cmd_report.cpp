@@ -1,6 +1,121 @@
-// Placeholder registration; the report module's engineer replaces this body.
+// `freefloat report RUN_DIR` (HTML + JSON run report) and `freefloat
+// reproduce` (the dissertation's tables, docs/results.md); docs/reports.md.
 #include "commands.hpp"
 
+#include "freefloat/report/report.hpp"
+#include "freefloat/report/reproduce.hpp"
+
+#include <iostream>
+#include <memory>
+#include <string>
+#include <vector>
+
 namespace freefloat::app {
-void register_report_commands(CLI::App&) {}
+
+namespace {
+
+struct ReportArgs {
+  std::string run_dir;
+  std::string out;
+  report::ReportOptions options;
+};
+
+struct ReproduceArgs {
+  std::vector<std::string> cases;
+  double budget_minutes = 5.0;
+  std::string run_root = "runs/reproduce";
+  std::string configs_dir;
+  int eval_episodes = 100;
+  int actors = 0;
+  bool list = false;
+};
+
+void run_report(const ReportArgs& args) {
+  const auto files = report::write_run_report(args.run_dir, args.out, args.options);
+  for (const auto& m : files.messages) std::cerr << "report: note: " << m << "\n";
+  std::cout << "report: " << files.html << "\nfigures: " << files.json << "\n";
+}
+
+void run_reproduce(const ReproduceArgs& args) {
+  if (args.list) {
+    for (const auto& c : report::reproduction_cases()) {
+      std::cout << c.name << "  " << c.section << "  " << c.title << "  [" << c.reference.source
+                << "]\n";
+    }
+    return;
+  }
+  if (args.cases.empty()) {
+    throw std::invalid_argument(
+        "reproduce needs --cases LIST (names or groups: all, table5.5, s5.4, s6.2, table6.7; "
+        "--list shows the names)");
+  }
+  report::ReproduceOptions o;
+  o.cases = args.cases;
+  o.budget_minutes = args.budget_minutes;
+  o.run_root = args.run_root;
+  o.configs_dir = args.configs_dir;
+  o.eval_episodes = args.eval_episodes;
+  o.actors = args.actors;
+  const auto outcomes = report::run_reproduction(o);
+  std::cout << report::results_markdown(outcomes, args.budget_minutes);
+  std::cout << "\nresults: " << args.run_root << "/results.md, " << args.run_root
+            << "/results.json\n";
+  int failed = 0;
+  for (const auto& c : outcomes) failed += c.ok ? 0 : 1;
+  if (failed > 0) {
+    throw std::runtime_error(std::to_string(failed) + " of " + std::to_string(outcomes.size()) +
+                             " reproduction cases failed (see the table and their train logs)");
+  }
+}
+
+}  // namespace
+
+void register_report_commands(CLI::App& app) {
+  auto rargs = std::make_shared<ReportArgs>();
+  CLI::App* rep = app.add_subcommand(
+      "report",
+      "Write a self-contained HTML report of a run (+ its figures as JSON): training curve, "
+      "pose errors, torques, base disturbance, success by region, 3-D replay (docs/reports.md)");
+  rep->add_option("RUN_DIR", rargs->run_dir, "Run directory (docs/operations.md layout)")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  rep->add_option("--out", rargs->out, "HTML file to write (default RUN_DIR/report.html)");
+  rep->add_option("--trace-episode", rargs->options.trace_episode,
+                  "Suite episode shown in the time plots and the 3-D replay")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  rep->add_option("--episodes", rargs->options.eval_episodes,
+                  "Evaluation suite size (default: the run's evaluation.episodes)")
+      ->check(CLI::Range(1, 100000));
+  rep->add_option("--window", rargs->options.moving_average,
+                  "Episodes in the training curve's moving average")
+      ->check(CLI::Range(1, 100000))
+      ->capture_default_str();
+  rep->add_option("--title", rargs->options.title, "Report title");
+  rep->callback([rargs] { run_report(*rargs); });
+
+  auto pargs = std::make_shared<ReproduceArgs>();
+  CLI::App* rp = app.add_subcommand(
+      "reproduce",
+      "Train the dissertation's cases one after another on the local cluster and compare with "
+      "its tables (spec §6; docs/results.md)");
+  rp->add_option("--cases", pargs->cases,
+                 "Comma-separated case names or groups (all, table5.5, s5.4, s6.2, table6.7)")
+      ->delimiter(',');
+  rp->add_option("--budget-minutes", pargs->budget_minutes, "Wall-clock training time per case")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  rp->add_option("--run-root", pargs->run_root, "Where the runs and results.{md,json} go")
+      ->capture_default_str();
+  rp->add_option("--configs", pargs->configs_dir,
+                 "Read <case>.yaml from this directory instead of the built-in configs/reproduce");
+  rp->add_option("--eval-episodes", pargs->eval_episodes, "Final evaluation suite size")
+      ->check(CLI::Range(1, 100000))
+      ->capture_default_str();
+  rp->add_option("--actors", pargs->actors, "Actor processes per training run (default train's)")
+      ->check(CLI::Range(1, 64));
+  rp->add_flag("--list", pargs->list, "List the cases and exit");
+  rp->callback([pargs] { run_reproduce(*pargs); });
+}
+
 }  // namespace freefloat::app

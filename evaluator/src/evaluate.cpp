@@ -1,10 +1,12 @@
 #include "freefloat/evaluator/evaluate.hpp"
 
+#include "episode.hpp"
 #include "freefloat/common/random.hpp"
 #include "freefloat/envs/env.hpp"
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <iomanip>
 #include <sstream>
@@ -13,16 +15,104 @@
 namespace freefloat::evaluator {
 
 namespace {
-
 constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
+}  // namespace
+
+namespace detail {
+
+namespace {
+
+void record_sample(const envs::Env& env, const envs::StepInfo& info, const Eigen::VectorXf* action,
+                   double rate_sq_cum, EpisodeTrace& tr) {
+  const auto& state = env.arm_state();
+  tr.time.push_back(state.time);
+  tr.d.push_back(info.terms.d);
+  tr.theta.push_back(info.terms.theta);
+  tr.reward.push_back(action ? info.reward : 0.0);
+  for (int j = 0; j < tr.joints; ++j) {
+    // The env clamps actions to [-1, 1] before scaling by the limits.
+    const double a = action ? std::clamp(static_cast<double>((*action)[j]), -1.0, 1.0) : 0.0;
+    tr.torque.push_back(a * tr.torque_limit[static_cast<std::size_t>(j)]);
+    tr.joint_angle.push_back(state.q[j]);
+  }
+  tr.joint_rate_sq.push_back(state.dq.squaredNorm());
+  tr.joint_rate_sq_cum.push_back(rate_sq_cum);
+  tr.base.push_back(state.base);
+  tr.ee.push_back(state.ee);
+  for (int i = 0; i < tr.links; ++i) {
+    tr.link_proximal.emplace_back(state.link_proximal.col(i));
+    tr.link_distal.emplace_back(state.link_distal.col(i));
+  }
+  tr.obstacle_flag.push_back(info.terms.obstacle_flag ? 1 : 0);
+  tr.self_collision_flag.push_back(info.terms.self_collision_flag ? 1 : 0);
+}
+
+void start_trace(const envs::Env& env, EpisodeTrace& tr) {
+  const auto& scenario = env.scenario();
+  const auto& model = env.model();
+  const auto& ic = env.initial_conditions();
+  tr.scenario = scenario.name;
+  tr.model = model.name;
+  tr.joints = env.action_size();
+  tr.links = env.arm_state().link_count;
+  tr.target = ic.target;
+  tr.has_obstacle = ic.has_obstacle;
+  tr.obstacle = ic.obstacle;
+  tr.obstacle_radius = scenario.obstacle_radius;
+  tr.cone = scenario.reward.cone;
+  tr.cone_penalised = scenario.reward.p_cone != 0.0;
+  tr.d0 = scenario.reward.d0;
+  tr.theta0 = scenario.reward.theta0;
+  tr.success_needs_orientation = scenario.reward.success_needs_orientation;
+  tr.base_size = model.base.size;
+  tr.link_radius.clear();
+  for (const auto& link : model.links) tr.link_radius.push_back(link.radius);
+  const envs::JointVector limits = model.torque_limits();
+  tr.torque_limit.assign(limits.data(), limits.data() + limits.size());
+  const auto n = static_cast<std::size_t>(scenario.episode_steps + 1);
+  tr.time.reserve(n);
+  tr.d.reserve(n);
+  tr.theta.reserve(n);
+  tr.reward.reserve(n);
+  tr.torque.reserve(n * static_cast<std::size_t>(tr.joints));
+  tr.joint_angle.reserve(n * static_cast<std::size_t>(tr.joints));
+  tr.joint_rate_sq.reserve(n);
+  tr.joint_rate_sq_cum.reserve(n);
+  tr.base.reserve(n);
+  tr.ee.reserve(n);
+  tr.link_proximal.reserve(n * static_cast<std::size_t>(tr.links));
+  tr.link_distal.reserve(n * static_cast<std::size_t>(tr.links));
+}
+
+}  // namespace
+
+void check_fits(const policy::Policy& policy, const envs::Env& env,
+                const envs::ScenarioConfig& scenario) {
+  if (env.observation_size() != policy.observation_size() ||
+      env.action_size() != policy.action_size()) {
+    throw std::invalid_argument(
+        "policy does not fit scenario '" + scenario.name + "': the policy takes " +
+        std::to_string(policy.observation_size()) + " observations and gives " +
+        std::to_string(policy.action_size()) + " actions, the scenario has " +
+        std::to_string(env.observation_size()) + " and " + std::to_string(env.action_size()));
+  }
+}
 
 EpisodeResult run_episode(const policy::Policy& policy, policy::PolicyWorkspace& workspace,
                           envs::Env& env, std::uint64_t seed, Eigen::VectorXf& obs,
-                          Eigen::VectorXf& action) {
+                          Eigen::VectorXf& action, EpisodeTrace* trace) {
   EpisodeResult result;
   result.seed = seed;
   envs::StepInfo info;
   env.reset(seed, obs, info);
+  const auto& ic = env.initial_conditions();
+  result.target_position = ic.target.position;
+  result.has_obstacle = ic.has_obstacle;
+  if (ic.has_obstacle) result.obstacle_position = ic.obstacle;
+  if (trace) {
+    start_trace(env, *trace);
+    record_sample(env, info, nullptr, 0.0, *trace);
+  }
   double final_time = 0.0;
   int capture_start_step = -1;
   while (!info.terminated && !info.truncated) {
@@ -37,6 +127,7 @@ EpisodeResult run_episode(const policy::Policy& policy, policy::PolicyWorkspace&
       capture_start_step = -1;
     }
     final_time = state.time;
+    if (trace) record_sample(env, info, &action, result.joint_rate_sq, *trace);
   }
   result.steps = info.step;
   result.success = info.terms.success;
@@ -52,10 +143,36 @@ EpisodeResult run_episode(const policy::Policy& policy, policy::PolicyWorkspace&
     // at the end of step capture_start_step.
     result.time_to_capture = final_time * capture_start_step / result.steps;
   }
+  if (trace) {
+    trace->result = result;
+    trace->control_dt = result.steps > 0 ? final_time / result.steps : 0.0;
+  }
   return result;
 }
 
-}  // namespace
+nlohmann::json episode_json(const EpisodeResult& r) {
+  nlohmann::json e = {
+      {"seed", r.seed},
+      {"steps", r.steps},
+      {"return", r.episode_return},
+      {"success", r.success},
+      {"capture_avoid", r.capture_avoid},
+      {"obstacle_contact", r.obstacle_contact},
+      {"self_collision", r.self_collision},
+      {"final_d", r.final_d},
+      {"final_theta_deg", r.final_theta * kRadToDeg},
+      {"min_d", r.min_d},
+      {"min_theta_deg", r.min_theta * kRadToDeg},
+      {"joint_rate_sq", r.joint_rate_sq},
+      {"time_to_capture", r.time_to_capture},
+      {"target", {r.target_position.x(), r.target_position.y(), r.target_position.z()}}};
+  if (r.has_obstacle) {
+    e["obstacle"] = {r.obstacle_position.x(), r.obstacle_position.y(), r.obstacle_position.z()};
+  }
+  return e;
+}
+
+}  // namespace detail
 
 EvalSummary evaluate(const policy::Policy& policy, const envs::ScenarioConfig& scenario,
                      const SuiteOptions& suite, const Progress& progress) {
@@ -64,14 +181,7 @@ EvalSummary evaluate(const policy::Policy& policy, const envs::ScenarioConfig& s
                                 std::to_string(suite.episodes));
   }
   envs::Env env(scenario);
-  if (env.observation_size() != policy.observation_size() ||
-      env.action_size() != policy.action_size()) {
-    throw std::invalid_argument(
-        "policy does not fit scenario '" + scenario.name + "': the policy takes " +
-        std::to_string(policy.observation_size()) + " observations and gives " +
-        std::to_string(policy.action_size()) + " actions, the scenario has " +
-        std::to_string(env.observation_size()) + " and " + std::to_string(env.action_size()));
-  }
+  detail::check_fits(policy, env, scenario);
   auto workspace = policy.make_workspace(1);
   Eigen::VectorXf obs(env.observation_size());
   Eigen::VectorXf action(env.action_size());
@@ -85,7 +195,7 @@ EvalSummary evaluate(const policy::Policy& policy, const envs::ScenarioConfig& s
   double capture_time_sum = 0.0;
   for (int i = 0; i < suite.episodes; ++i) {
     const std::uint64_t seed = common::derive_seed(suite.seed, static_cast<std::uint64_t>(i));
-    EpisodeResult r = run_episode(policy, workspace, env, seed, obs, action);
+    EpisodeResult r = detail::run_episode(policy, workspace, env, seed, obs, action, nullptr);
     successes += r.success ? 1 : 0;
     captures += r.capture_avoid ? 1 : 0;
     if (r.success && r.time_to_capture >= 0.0) capture_time_sum += r.time_to_capture;
@@ -123,21 +233,7 @@ std::string to_json(const EvalSummary& s, bool with_episodes) {
   j["time_to_capture_mean"] = s.time_to_capture_mean;
   if (with_episodes) {
     nlohmann::json list = nlohmann::json::array();
-    for (const auto& r : s.results) {
-      list.push_back({{"seed", r.seed},
-                      {"steps", r.steps},
-                      {"return", r.episode_return},
-                      {"success", r.success},
-                      {"capture_avoid", r.capture_avoid},
-                      {"obstacle_contact", r.obstacle_contact},
-                      {"self_collision", r.self_collision},
-                      {"final_d", r.final_d},
-                      {"final_theta_deg", r.final_theta * kRadToDeg},
-                      {"min_d", r.min_d},
-                      {"min_theta_deg", r.min_theta * kRadToDeg},
-                      {"joint_rate_sq", r.joint_rate_sq},
-                      {"time_to_capture", r.time_to_capture}});
-    }
+    for (const auto& r : s.results) list.push_back(detail::episode_json(r));
     j["per_episode"] = std::move(list);
   }
   return j.dump();

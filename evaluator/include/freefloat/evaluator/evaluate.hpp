@@ -15,10 +15,16 @@
 //                   the quantity the velocity penalty p_j weighs (Fig. 5.23);
 //   time_to_capture the first time (s) from which the success condition held
 //                   to the end of the episode; only for successful episodes.
+//   target_position where the episode's target started (drawn at reset), for
+//                   "success by region" (docs/reports.md).
+// A full per-step recording of one suite episode (for plots and the 3-D
+// replay) is in freefloat/evaluator/trace.hpp; evaluate() records none.
 #pragma once
 
 #include "freefloat/envs/scenario.hpp"
 #include "freefloat/policy/policy.hpp"
+
+#include <Eigen/Core>
 
 #include <cstdint>
 #include <functional>
@@ -46,6 +52,9 @@ struct EpisodeResult {
   double min_theta = 0.0;    // rad
   double joint_rate_sq = 0.0;
   double time_to_capture = -1.0;  // s; -1 when the episode did not succeed
+  Eigen::Vector3d target_position = Eigen::Vector3d::Zero();  // m, at reset (inertial frame)
+  bool has_obstacle = false;
+  Eigen::Vector3d obstacle_position = Eigen::Vector3d::Zero();  // m, when has_obstacle
 };
 
 struct EvalSummary {
@@ -71,7 +80,8 @@ EvalSummary evaluate(const policy::Policy& policy, const envs::ScenarioConfig& s
                      const SuiteOptions& suite, const Progress& progress = {});
 
 // One JSON object (keys as the fields above; `per_episode` lists results when
-// with_episodes), e.g. for `freefloat evaluate --json`.
+// with_episodes, each with "target": [x, y, z] and, with an obstacle,
+// "obstacle": [x, y, z]), e.g. for `freefloat evaluate --json`.
 std::string to_json(const EvalSummary& summary, bool with_episodes = false);
 // A short human-readable table.
 std::string to_text(const EvalSummary& summary);

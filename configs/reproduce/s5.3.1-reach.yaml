@@ -1,0 +1,36 @@
+# Reproduction of dissertation §5.3.1 case 1 (Table 5.5 row 1) (spec §6 "Results to reproduce or beat").
+# 6-DOF reach of the fixed target (1, 0, 1), no velocity penalty.
+# Scenario `reach` of spec §5 (envs/scenarios/reach.yaml) with the reward of
+# its spec §4 row; variants are overrides, not new scenarios (spec §5).
+# Run with `freefloat reproduce --cases s5.3.1-reach --budget-minutes M`
+# (docs/results.md); the wall-clock budget, not max_env_steps, ends the run.
+#
+# Learner: TD3 (twin critics, delayed actor) with smaller networks and a
+# faster target update than spec §6's DDPG (400, 300), tau 0.001, because the
+# budgets here are minutes on 2 cores, not the dissertation's hours; TD3 was
+# the variant that learned reliably in the learning check (docs/learning.md).
+# Replay 200 000 (spec §6 allows larger than 50 000). gamma 0.99, batch 128,
+# critic lr 0.001 as spec §6.
+scenario: reach
+seed: 1
+envs: 8
+max_env_steps: 2000000   # the dissertation's 5000 episodes x 400 steps
+random_steps: 5000
+learning_starts: 5000
+updates_per_env_step: 0.5
+report_seconds: 5
+learner:
+  algorithm: td3
+  hidden: [256, 256]
+  tau: 0.005
+  actor_lr: 0.0003
+  critic_lr: 0.001
+  batch_size: 128
+  replay_capacity: 200000
+  normalize_observations: true
+  noise: gaussian
+  noise_sigma: 0.2
+evaluation:
+  every_env_steps: 20000
+  episodes: 20
+  seed: 1000

@@ -1,0 +1,399 @@
+#include "freefloat/report/reproduce.hpp"
+
+#include "embedded_assets.hpp"
+#include "figures.hpp"
+#include "freefloat/common/atomic_file.hpp"
+#include "freefloat/report/report.hpp"
+#include "freefloat/training/train_config.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <iomanip>
+#include <iostream>
+#include <sstream>
+#include <stdexcept>
+
+extern char** environ;
+
+namespace freefloat::report {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+Reference ref(double success, double capture_avoid, double min_d, double min_theta, double episodes,
+              double cpu, std::string source) {
+  Reference r;
+  r.success = success;
+  r.capture_avoid = capture_avoid;
+  r.min_d = min_d;
+  r.min_theta_deg = min_theta;
+  r.episodes = episodes;
+  r.cpu_seconds = cpu;
+  r.source = std::move(source);
+  return r;
+}
+
+// Groups of --cases.
+const std::vector<std::pair<std::string, std::string>>& groups() {
+  static const std::vector<std::pair<std::string, std::string>> g = {
+      {"table5.5", "s5.3."}, {"s5.3", "s5.3."},     {"s5.4", "s5.4."},
+      {"s6.2", "s6.2."},     {"table6.7", "s6.3."}, {"s6.3", "s6.3."}};
+  return g;
+}
+
+std::string fmt(double v, int digits) {
+  std::ostringstream s;
+  s << std::fixed << std::setprecision(digits) << v;
+  return s.str();
+}
+std::string ref_cell(double v, int digits, const char* unit = "") {
+  return v < 0 ? "—" : fmt(v, digits) + unit;
+}
+
+std::string config_text(const CaseInfo& c, const std::string& dir) {
+  if (!dir.empty()) {
+    const fs::path p = fs::path(dir) / (c.name + ".yaml");
+    if (!fs::exists(p)) {
+      throw std::invalid_argument("reproduction config " + p.string() + " not found (case '" +
+                                  c.name + "', --configs " + dir + ")");
+    }
+    return common::read_file(p.string());
+  }
+  for (const auto& [stem, text] : detail::reproduce_configs()) {
+    if (stem == c.name) return text;
+  }
+  throw std::logic_error("no embedded config configs/reproduce/" + c.name +
+                         ".yaml: re-run CMake after adding it");
+}
+
+// Runs argv with stdout and stderr to log_path; returns the exit status
+// (128 + signal when killed).
+int run_process(const std::vector<std::string>& argv, const std::string& log_path) {
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, log_path.c_str(),
+                                   O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_adddup2(&actions, STDOUT_FILENO, STDERR_FILENO);
+  std::vector<char*> args;
+  for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+  args.push_back(nullptr);
+  pid_t pid = 0;
+  const int rc = posix_spawn(&pid, argv[0].c_str(), &actions, nullptr, args.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  if (rc != 0) {
+    throw std::runtime_error("cannot start '" + argv[0] + "': " + std::strerror(rc));
+  }
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0) {
+    if (errno != EINTR)
+      throw std::runtime_error("waitpid failed: " + std::string(std::strerror(errno)));
+  }
+  if (WIFEXITED(status)) return WEXITSTATUS(status);
+  if (WIFSIGNALED(status)) return 128 + WTERMSIG(status);
+  return -1;
+}
+
+std::string tail_of(const std::string& path, std::size_t chars) {
+  std::string text;
+  try {
+    text = common::read_file(path);
+  } catch (const std::exception&) {
+    return "";
+  }
+  if (text.size() > chars) text = "..." + text.substr(text.size() - chars);
+  return text;
+}
+
+void fill_from_run(CaseOutcome& o, const ReproduceOptions& options, std::ostream& log) {
+  ReportOptions ro;
+  ro.eval_episodes = options.eval_episodes;
+  const ReportFiles files = write_run_report(o.run_dir, "", ro);
+  o.report = files.html;
+  const auto& e = files.evaluation;
+  o.eval_episodes = e.episodes;
+  o.success = 100.0 * e.success_rate;
+  o.capture_avoid = 100.0 * e.capture_avoid_rate;
+  o.min_d_mean = e.min_d_mean;
+  o.min_theta_deg_mean = e.min_theta_deg_mean;
+  o.min_d = INFINITY;
+  o.min_theta_deg = INFINITY;
+  for (const auto& r : e.results) {
+    o.min_d = std::min(o.min_d, r.min_d);
+    o.min_theta_deg = std::min(o.min_theta_deg, r.min_theta * 180.0 / 3.14159265358979323846);
+  }
+  const training::TrainConfig config =
+      training::load_train_config((fs::path(o.run_dir) / "config.yaml").string());
+  const double episode_steps = std::max(1, config.scenario.episode_steps);
+  const auto snapshot =
+      policy::load_snapshot((fs::path(o.run_dir) / "snapshots" / "latest").string());
+  o.env_steps = static_cast<long long>(snapshot.metadata.env_steps);
+  o.episodes = static_cast<double>(o.env_steps) / episode_steps;
+  std::vector<std::string> ignored;
+  for (const auto& j :
+       detail::read_jsonl((fs::path(o.run_dir) / "metrics.jsonl").string(), false, ignored)) {
+    if (j.value("event", std::string()) != "evaluation" || !j.contains("eval")) continue;
+    const double sr = j["eval"].value("success_rate", 0.0);
+    if (sr > 0.0 && j.contains("env_steps") && j["env_steps"].is_number()) {
+      o.first_success_episodes = j["env_steps"].get<double>() / episode_steps;
+      break;
+    }
+  }
+  for (const auto& m : files.messages) log << "[reproduce]   note: " << m << "\n";
+  o.ok = true;
+}
+
+}  // namespace
+
+std::vector<CaseInfo> reproduction_cases() {
+  // Figures: spec §6 and the dissertation's Table 5.5, §5.4.1-5.4.3 text,
+  // §6.2.1-6.2.2 text and Table 6.7 (min d / min ϑ as the dissertation reports them).
+  return {
+      {"s5.3.1-reach", "§5.3.1", "6-DOF reach, no velocity penalty",
+       ref(-1, -1, 0.0513, 7.0795, 2869, 58136, "Table 5.5 case 1")},
+      {"s5.3.2-reach-velocity-penalty", "§5.3.2", "6-DOF reach, velocity penalty p_j 0.005",
+       ref(-1, -1, 0.0509, 5.0899, 3072, 52302, "Table 5.5 case 2")},
+      {"s5.3.3-reach-heavy-coupling", "§5.3.3",
+       "6-DOF reach, 30 % mass ratio (ffsm6-heavy-coupling), velocity penalty",
+       ref(-1, -1, 0.0192, 5.8835, 3751, 51549, "Table 5.5 case 3")},
+      {"s5.3.4-reach-noisy", "§5.3.4",
+       "6-DOF reach, Gaussian observation noise (eq. 5.5), "
+       "velocity penalty",
+       ref(-1, -1, 0.0567, 13.3055, 4567, 103510, "Table 5.5 case 4")},
+      {"s5.4.1-obstacle", "§5.4.1", "6-DOF reach past an obstacle, no velocity penalty",
+       ref(-1, -1, 0.058, 4.85, 10000, -1, "§5.4.1 text, Fig. 5.35")},
+      {"s5.4.2-obstacle-velocity-penalty", "§5.4.2", "obstacle, velocity penalty",
+       ref(-1, -1, 0.088, 6.61, 10000, -1, "§5.4.2 text, Fig. 5.39")},
+      {"s5.4.3-obstacle-noisy", "§5.4.3",
+       "obstacle, uniform observation noise (eq. 5.6), velocity penalty",
+       ref(-1, -1, 0.048, 7.79, 10000, -1, "§5.4.3 text, Fig. 5.43")},
+      {"s6.2.1-random-target", "§6.2.1", "random target positions",
+       ref(72, -1, 0.0214, 0.898, 10000, 45 * 3600.0, "§6.2.1 text (45 h), Fig. 6.1")},
+      {"s6.2.2-random-target-orientation", "§6.2.2", "random target positions and orientations",
+       ref(71, -1, 0.0161, 3.2838, 15000, -1, "§6.2.2 text, Fig. 6.5")},
+      {"s6.3.1-random-joints", "§6.3.1", "random start joints (Table 6.7 normal)",
+       ref(94, 40, 0.0031, 4.4, 10000, -1, "Table 6.7 row 1")},
+      {"s6.3.1-random-joints-velocity-penalty", "§6.3.1", "random joints, velocity penalty",
+       ref(98, 63, 0.011, 4.3, 10000, -1, "Table 6.7 row 2")},
+      {"s6.3.1-random-joints-noisy", "§6.3.1", "random joints, noise + velocity penalty",
+       ref(87, 50, 0.0038, 2.23, 10000, -1, "Table 6.7 row 3")},
+      {"s6.3.2-random-joints-obstacle", "§6.3.2", "random joints and obstacle",
+       ref(97, 86, 0.0061, 3.035, 10000, -1, "Table 6.7 row 4")},
+      {"s6.3.2-random-joints-obstacle-velocity-penalty", "§6.3.2",
+       "random joints and obstacle, velocity penalty",
+       ref(97, 88, 0.0067, 2.093, 10000, -1, "Table 6.7 row 5")},
+      {"s6.3.2-random-joints-obstacle-noisy", "§6.3.2",
+       "random joints and obstacle, noise + velocity penalty",
+       ref(100, 89, 0.0072, 2.6, 10000, -1, "Table 6.7 row 6")},
+      {"s6.3.3-random-all", "§6.3.3", "random joints, obstacle and target",
+       ref(86, 82, 0.008, 3.13, 10000, -1, "Table 6.7 row 7")},
+      {"s6.3.3-random-all-velocity-penalty", "§6.3.3", "random all, velocity penalty",
+       ref(97, 86, 0.0094, 6.98, 10000, -1, "Table 6.7 row 8")},
+      {"s6.3.3-random-all-noisy", "§6.3.3", "random all, noise + velocity penalty",
+       ref(75, 60, 0.0085, 2.317, 15000, -1, "Table 6.7 row 9, Fig. 6.32")},
+  };
+}
+
+std::vector<CaseInfo> select_cases(const std::vector<std::string>& names) {
+  const auto all = reproduction_cases();
+  std::vector<bool> chosen(all.size(), false);
+  for (const auto& raw : names) {
+    std::stringstream split(raw);
+    std::string name;
+    while (std::getline(split, name, ',')) {
+      if (name.empty()) continue;
+      bool matched = false;
+      std::string prefix;
+      if (name == "all") {
+        prefix = "s";
+      } else {
+        for (const auto& [group, p] : groups()) {
+          if (group == name) prefix = p;
+        }
+      }
+      for (std::size_t i = 0; i < all.size(); ++i) {
+        if (all[i].name == name || (!prefix.empty() && all[i].name.rfind(prefix, 0) == 0)) {
+          chosen[i] = true;
+          matched = true;
+        }
+      }
+      if (!matched) {
+        std::string allowed = "all";
+        for (const auto& [group, p] : groups()) allowed += ", " + group;
+        for (const auto& c : all) allowed += ", " + c.name;
+        throw std::invalid_argument("unknown reproduction case '" + name +
+                                    "'; allowed: " + allowed);
+      }
+    }
+  }
+  std::vector<CaseInfo> out;
+  for (std::size_t i = 0; i < all.size(); ++i) {
+    if (chosen[i]) out.push_back(all[i]);
+  }
+  if (out.empty()) throw std::invalid_argument("no reproduction case selected (--cases LIST)");
+  return out;
+}
+
+std::string results_markdown(const std::vector<CaseOutcome>& outcomes, double budget_minutes) {
+  std::ostringstream md;
+  md << "Budget " << fmt(budget_minutes, 2)
+     << " min of wall-clock training per case. Ours: the final snapshot on the run's seeded "
+        "suite; min d / min ϑ: the smallest over the suite's episodes (mean of the per-episode "
+        "minima in brackets). Dissertation: spec §6 and the source named per row.\n\n";
+  md << "| case | section | ours: success % | ours: capture+avoid % | ours: min d (m) | ours: "
+        "min ϑ (°) | env steps | episodes | wall s | diss.: success % | diss.: capture+avoid % "
+        "| diss.: min d (m) | diss.: min ϑ (°) | diss.: episodes | diss.: CPU s | source |\n";
+  md << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const auto& o : outcomes) {
+    const auto& r = o.info.reference;
+    md << "| " << o.info.name << " | " << o.info.section << " | ";
+    if (o.ok) {
+      md << fmt(o.success, 0) << " | " << fmt(o.capture_avoid, 0) << " | " << fmt(o.min_d, 4)
+         << " (" << fmt(o.min_d_mean, 3) << ") | " << fmt(o.min_theta_deg, 2) << " ("
+         << fmt(o.min_theta_deg_mean, 1) << ") | " << o.env_steps << " | " << fmt(o.episodes, 0)
+         << " | " << fmt(o.wall_seconds, 0) << " | ";
+    } else {
+      md << "failed: " << o.error.substr(0, 120) << " | | | | | | " << fmt(o.wall_seconds, 0)
+         << " | ";
+    }
+    md << ref_cell(r.success, 0) << " | " << ref_cell(r.capture_avoid, 0) << " | "
+       << ref_cell(r.min_d, 4) << " | " << ref_cell(r.min_theta_deg, 2) << " | "
+       << ref_cell(r.episodes, 0) << " | " << ref_cell(r.cpu_seconds, 0) << " | " << r.source
+       << " |\n";
+  }
+  return md.str();
+}
+
+std::string results_json(const std::vector<CaseOutcome>& outcomes, double budget_minutes) {
+  nlohmann::json rows = nlohmann::json::array();
+  const auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); };
+  const auto refnum = [](double v) { return v < 0 ? nlohmann::json() : nlohmann::json(v); };
+  for (const auto& o : outcomes) {
+    const auto& r = o.info.reference;
+    rows.push_back({{"case", o.info.name},
+                    {"section", o.info.section},
+                    {"title", o.info.title},
+                    {"ok", o.ok},
+                    {"error", o.error},
+                    {"run_dir", o.run_dir},
+                    {"config", o.config_path},
+                    {"report", o.report},
+                    {"ours",
+                     {{"success_pct", num(o.success)},
+                      {"capture_avoid_pct", num(o.capture_avoid)},
+                      {"min_d", num(o.min_d)},
+                      {"min_theta_deg", num(o.min_theta_deg)},
+                      {"min_d_mean", num(o.min_d_mean)},
+                      {"min_theta_deg_mean", num(o.min_theta_deg_mean)},
+                      {"eval_episodes", o.eval_episodes},
+                      {"env_steps", o.env_steps},
+                      {"episodes", num(o.episodes)},
+                      {"first_success_episodes", o.first_success_episodes < 0
+                                                     ? nlohmann::json()
+                                                     : nlohmann::json(o.first_success_episodes)},
+                      {"wall_seconds", num(o.wall_seconds)}}},
+                    {"dissertation",
+                     {{"success_pct", refnum(r.success)},
+                      {"capture_avoid_pct", refnum(r.capture_avoid)},
+                      {"min_d", refnum(r.min_d)},
+                      {"min_theta_deg", refnum(r.min_theta_deg)},
+                      {"episodes", refnum(r.episodes)},
+                      {"cpu_seconds", refnum(r.cpu_seconds)},
+                      {"source", r.source}}}});
+  }
+  return nlohmann::json({{"budget_minutes", budget_minutes}, {"cases", rows}}).dump(1);
+}
+
+std::vector<CaseOutcome> run_reproduction(const ReproduceOptions& options) {
+  if (!(options.budget_minutes > 0) || !std::isfinite(options.budget_minutes)) {
+    throw std::invalid_argument("--budget-minutes must be > 0, got " +
+                                std::to_string(options.budget_minutes));
+  }
+  if (options.eval_episodes < 1) {
+    throw std::invalid_argument("--eval-episodes must be >= 1, got " +
+                                std::to_string(options.eval_episodes));
+  }
+  const auto cases = select_cases(options.cases);
+  std::ostream& log = options.log ? *options.log : std::cerr;
+  const std::string binary =
+      options.binary.empty() ? fs::read_symlink("/proc/self/exe").string() : options.binary;
+  std::error_code ec;
+  fs::create_directories(options.run_root, ec);
+  if (ec) {
+    throw std::runtime_error("cannot create the run root '" + options.run_root +
+                             "': " + ec.message());
+  }
+  std::vector<CaseOutcome> outcomes;
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    CaseOutcome o;
+    o.info = cases[i];
+    o.run_dir = (fs::path(options.run_root) / o.info.name).string();
+    o.config_path = (fs::path(options.run_root) / (o.info.name + ".yaml")).string();
+    const std::string log_path =
+        (fs::path(options.run_root) / (o.info.name + ".train.log")).string();
+    log << "[reproduce] " << (i + 1) << "/" << cases.size() << " " << o.info.name << " ("
+        << o.info.section << ", " << o.info.title << "): training " << options.budget_minutes
+        << " min, log " << log_path << "\n"
+        << std::flush;
+    const auto start = std::chrono::steady_clock::now();
+    try {
+      const std::string text = config_text(o.info, options.configs_dir);
+      // Parsed here so a broken config fails before a subprocess is started.
+      training::parse_train_config(text, o.config_path);
+      common::write_file_atomically(o.config_path, text);
+      fs::remove_all(o.run_dir);  // a re-run starts clean: old snapshots would be mixed in
+      std::vector<std::string> argv = {
+          binary,      "train",   "--config",      o.config_path,
+          "--run-dir", o.run_dir, "--max-minutes", fmt(options.budget_minutes, 4)};
+      if (options.actors > 0) {
+        argv.push_back("--actors");
+        argv.push_back(std::to_string(options.actors));
+      }
+      argv.insert(argv.end(), options.train_args.begin(), options.train_args.end());
+      const int rc = run_process(argv, log_path);
+      o.wall_seconds =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      if (rc != 0) {
+        o.error = "freefloat train exited with status " + std::to_string(rc) + " (" + log_path +
+                  "): " + tail_of(log_path, 300);
+      } else {
+        fill_from_run(o, options, log);
+      }
+    } catch (const std::exception& e) {
+      if (o.wall_seconds == 0.0) {
+        o.wall_seconds =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      }
+      o.ok = false;
+      o.error = e.what();
+    }
+    if (o.ok) {
+      log << "[reproduce]   " << o.info.name << ": success " << fmt(o.success, 1)
+          << " %, capture+avoid " << fmt(o.capture_avoid, 1) << " %, min d " << fmt(o.min_d, 4)
+          << " m, min theta " << fmt(o.min_theta_deg, 2) << " deg, " << o.env_steps
+          << " env steps in " << fmt(o.wall_seconds, 0) << " s; report " << o.report << "\n";
+    } else {
+      log << "[reproduce]   " << o.info.name << " FAILED: " << o.error << "\n";
+    }
+    log << std::flush;
+    outcomes.push_back(o);
+    common::write_file_atomically((fs::path(options.run_root) / "results.md").string(),
+                                  results_markdown(outcomes, options.budget_minutes));
+    common::write_file_atomically((fs::path(options.run_root) / "results.json").string(),
+                                  results_json(outcomes, options.budget_minutes) + "\n");
+  }
+  return outcomes;
+}
+
+}  // namespace freefloat::report

@@ -1,0 +1,144 @@
+#include "freefloat/report/reproduce.hpp"
+
+#include "freefloat/common/atomic_file.hpp"
+#include "freefloat/training/train_config.hpp"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <unistd.h>
+#include <nlohmann/json.hpp>
+
+#include <filesystem>
+#include <set>
+#include <sstream>
+
+namespace freefloat::report {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+
+std::vector<std::string> names(const std::vector<CaseInfo>& cases) {
+  std::vector<std::string> out;
+  for (const auto& c : cases) out.push_back(c.name);
+  return out;
+}
+
+TEST(Reproduce, GroupsSelectTheDissertationsTables) {
+  EXPECT_EQ(select_cases({"table5.5"}).size(), 4u);  // §5.3 cases 1-4
+  EXPECT_EQ(select_cases({"s5.4"}).size(), 3u);
+  EXPECT_EQ(select_cases({"s6.2"}).size(), 2u);
+  EXPECT_EQ(select_cases({"table6.7"}).size(), 9u);
+  EXPECT_EQ(select_cases({"all"}).size(), 18u);
+  // Table order, no duplicates, comma lists accepted.
+  EXPECT_THAT(names(select_cases({"s6.2.1-random-target,s5.3.1-reach", "s5.3.1-reach"})),
+              ::testing::ElementsAre("s5.3.1-reach", "s6.2.1-random-target"));
+  try {
+    select_cases({"s9.9-nothing"});
+    FAIL() << "expected an error";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_THAT(e.what(), HasSubstr("unknown reproduction case 's9.9-nothing'"));
+    EXPECT_THAT(e.what(), HasSubstr("table6.7"));
+  }
+  EXPECT_THROW(select_cases({}), std::invalid_argument);
+}
+
+TEST(Reproduce, ReferenceFiguresAreTheSpecs) {
+  const auto cases = reproduction_cases();
+  const auto find = [&](const std::string& n) {
+    for (const auto& c : cases) {
+      if (c.name == n) return c.reference;
+    }
+    ADD_FAILURE() << n;
+    return Reference{};
+  };
+  // spec §6, Table 6.7 and §6.2.1.
+  EXPECT_EQ(find("s6.3.1-random-joints").success, 94);
+  EXPECT_EQ(find("s6.3.1-random-joints").capture_avoid, 40);
+  EXPECT_EQ(find("s6.3.2-random-joints-obstacle-noisy").success, 100);
+  EXPECT_EQ(find("s6.3.3-random-all-noisy").capture_avoid, 60);
+  EXPECT_EQ(find("s6.2.1-random-target").success, 72);
+  EXPECT_EQ(find("s6.2.2-random-target-orientation").success, 71);
+  EXPECT_EQ(find("s5.3.4-reach-noisy").cpu_seconds, 103510);  // Table 5.5
+  EXPECT_EQ(find("s5.3.3-reach-heavy-coupling").min_d, 0.0192);
+}
+
+TEST(Reproduce, EveryCaseHasAConfigFileThatParsesToItsScenario) {
+  const fs::path dir = fs::path(FREEFLOAT_SOURCE_DIR) / "configs" / "reproduce";
+  std::set<std::string> files;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    if (e.path().extension() == ".yaml") files.insert(e.path().stem().string());
+  }
+  std::set<std::string> expected;
+  for (const auto& c : reproduction_cases()) expected.insert(c.name);
+  EXPECT_EQ(files, expected);
+  for (const auto& c : reproduction_cases()) {
+    const auto cfg = training::load_train_config((dir / (c.name + ".yaml")).string());
+    const bool noisy = c.name.find("noisy") != std::string::npos;
+    const bool vc = c.name.find("velocity-penalty") != std::string::npos || noisy ||
+                    c.name == "s5.3.3-reach-heavy-coupling";
+    EXPECT_EQ(cfg.scenario.noise.kind != envs::NoiseKind::kNone, noisy) << c.name;
+    EXPECT_EQ(cfg.scenario.reward.p_j, vc ? 0.005 : 0.0) << c.name;  // spec §4 table
+    EXPECT_GT(cfg.max_env_steps, 0) << c.name;
+  }
+  EXPECT_EQ(training::load_train_config((dir / "s5.3.3-reach-heavy-coupling.yaml").string())
+                .scenario.model,
+            "ffsm6-heavy-coupling");
+  EXPECT_EQ(training::load_train_config((dir / "s6.3.3-random-all.yaml").string()).scenario.name,
+            "random-all");
+}
+
+TEST(Reproduce, AFailingTrainingIsARowWithItsErrorAndTheTableIsStillWritten) {
+  const fs::path root =
+      fs::temp_directory_path() / ("freefloat-reproduce-" + std::to_string(::getpid()));
+  fs::remove_all(root);
+  ReproduceOptions o;
+  o.cases = {"all"};
+  o.budget_minutes = 0.01;
+  o.run_root = root.string();
+  o.binary = "/bin/false";  // stands in for a training run that fails
+  std::ostringstream log;
+  o.log = &log;
+  const auto outcomes = run_reproduction(o);
+  ASSERT_EQ(outcomes.size(), 18u);
+  for (const auto& c : outcomes) {
+    EXPECT_FALSE(c.ok);
+    EXPECT_THAT(c.error, HasSubstr("exited with status 1"));
+    // The embedded config was written for the run.
+    EXPECT_TRUE(fs::exists(root / (c.info.name + ".yaml"))) << c.info.name;
+  }
+  const std::string md = common::read_file((root / "results.md").string());
+  EXPECT_THAT(md, HasSubstr("| s6.3.3-random-all-noisy | §6.3.3 | failed:"));
+  EXPECT_THAT(md, HasSubstr("| 75 | 60 |"));  // Table 6.7 row 9 beside it
+  const auto j = nlohmann::json::parse(common::read_file((root / "results.json").string()));
+  EXPECT_EQ(j["cases"].size(), 18u);
+  EXPECT_EQ(j["cases"][0]["dissertation"]["episodes"], 2869);
+  EXPECT_THAT(log.str(), HasSubstr("[reproduce] 18/18 s6.3.3-random-all-noisy"));
+  fs::remove_all(root);
+}
+
+TEST(Reproduce, BadOptionsAreRefused) {
+  ReproduceOptions o;
+  o.cases = {"s5.3.1-reach"};
+  o.budget_minutes = 0;
+  EXPECT_THROW(run_reproduction(o), std::invalid_argument);
+  o.budget_minutes = 1;
+  o.eval_episodes = 0;
+  EXPECT_THROW(run_reproduction(o), std::invalid_argument);
+  o.eval_episodes = 10;
+  o.configs_dir = "/nonexistent-freefloat-configs";
+  o.binary = "/bin/false";
+  o.run_root =
+      (fs::temp_directory_path() / ("freefloat-reproduce-bad-" + std::to_string(::getpid())))
+          .string();
+  std::ostringstream log;
+  o.log = &log;
+  const auto outcomes = run_reproduction(o);
+  ASSERT_EQ(outcomes.size(), 1u);
+  EXPECT_THAT(outcomes[0].error,
+              HasSubstr("/nonexistent-freefloat-configs/s5.3.1-reach.yaml not found"));
+  fs::remove_all(o.run_root);
+}
+
+}  // namespace
+}  // namespace freefloat::report

@@ -1,0 +1,298 @@
+#include "freefloat/bridge/mission.hpp"
+
+#include "freefloat/envs/env.hpp"
+#include "freefloat/envs/scenario.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+#include <sstream>
+
+namespace freefloat::bridge {
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+Eigen::Isometry3d to_iso(const envs::Pose& p) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = p.orientation.normalized().toRotationMatrix();
+  T.translation() = p.position;
+  return T;
+}
+
+// The tumbling target of §7.4 at time t: constant drift in the inertial
+// frame, constant body rates about the target's own roll/pitch/yaw axes.
+Eigen::Isometry3d tumble(const Eigen::Isometry3d& T0, const TumbleOptions& o, double t) {
+  Eigen::Isometry3d T = T0;
+  T.translation() += o.drift_m_s * t;
+  const Eigen::Vector3d w = o.rates_deg_s * kDeg;
+  if (w.norm() > 0.0) {
+    T.linear() = T0.linear() * Eigen::AngleAxisd(w.norm() * t, w.normalized()).toRotationMatrix();
+  }
+  return T;
+}
+
+Eigen::Isometry3d interpolate(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b, double s) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.translation() = (1.0 - s) * a.translation() + s * b.translation();
+  T.linear() =
+      Eigen::Quaterniond(a.linear()).slerp(s, Eigen::Quaterniond(b.linear())).toRotationMatrix();
+  return T;
+}
+
+std::string num(double v) {
+  char buf[48];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
+}
+
+struct Planned {
+  RobotPlan plan;
+  double approach_s = 0.0;  // approach duration before time scaling
+};
+
+Planned plan_robot_impl(const std::vector<Eigen::Isometry3d>& flange_path, const Kinematics& robot,
+                        const JointVector& live, const MissionOptions& options,
+                        const std::string& name, double approach_s, double min_scale) {
+  if (flange_path.empty()) throw MissionError("mission: " + name + ": the simulated path is empty");
+  Planned out;
+  RobotPlan& plan = out.plan;
+  plan.start = live;
+  plan.waypoint_flange = flange_path;
+  const JointLimits& lim = robot.model().limits;
+
+  // IK per step, seeded by the previous solution; a local solve first (it
+  // stays on the branch), the full multi-start search only when it fails.
+  IkOptions local = options.ik;
+  local.analytic_seeds = false;
+  local.perturbed_seeds = 0;
+  JointVector previous = live;
+  plan.waypoints.reserve(flange_path.size());
+  const double max_step_rate = options.safety.max_time_scale;
+  for (std::size_t k = 0; k < flange_path.size(); ++k) {
+    IkResult r = robot.inverse(flange_path[k], previous, local);
+    const bool far = r && (r.best() - previous).cwiseAbs().maxCoeff() > 0.2 && k > 0;
+    if (!r || far || k == 0) {
+      IkResult full = robot.inverse(flange_path[k], previous, options.ik);
+      if (full) r = std::move(full);
+    }
+    if (!r) {
+      throw MissionError(
+          "mission: " + name + ": IK failed at simulation step " + std::to_string(k) +
+          " (t = " + num(double(k) * options.shaping.waypoint_dt_s) + " s): " + r.error +
+          ". Check the testbed transforms (configs/testbed/testbed.yaml) place the "
+          "simulated path inside the robot's reach");
+    }
+    const JointVector q = r.best();
+    if (k > 0) {
+      for (int j = 0; j < kRobotJoints; ++j) {
+        const double rate = std::abs(q[j] - previous[j]) / options.shaping.waypoint_dt_s;
+        if (rate > lim.max_velocity[j] * max_step_rate) {
+          throw MissionError("mission: " + name + ": the IK solution jumps " +
+                             num((q[j] - previous[j]) / kDeg) + " deg on J" +
+                             std::to_string(j + 1) + " between simulation steps " +
+                             std::to_string(k - 1) + " and " + std::to_string(k) +
+                             " (a branch change near a singularity or a joint limit); no slowing "
+                             "within max_time_scale can follow it");
+        }
+      }
+    }
+    plan.waypoints.push_back(q);
+    previous = q;
+  }
+
+  ShapingOptions shaping = options.shaping;
+  shaping.approach_limits = lim;
+  shaping.approach_s = std::max(shaping.approach_s, approach_s);
+  JointTrajectory shaped;
+  try {
+    shaped = shape_trajectory(live, plan.waypoints, shaping);
+  } catch (const std::invalid_argument& e) {
+    throw MissionError("mission: " + name + ": " + e.what());
+  }
+  out.approach_s = shaped.waypoint_time.front();
+  const JointTrajectory original = shaped;
+  if (min_scale > 1.0) shaped = time_scale(shaped, min_scale);
+  SafeTrajectory safe;
+  try {
+    safe = enforce_limits(shaped, live, safety_limits(lim, options.safety_margin), options.safety);
+  } catch (const SafetyError& e) {
+    throw MissionError("mission: " + name + ": " + e.what());
+  }
+  plan.trajectory = std::move(safe.trajectory);
+  plan.time_scale = std::max(1.0, min_scale) * safe.time_scale;
+  plan.peak_velocity_ratio = safe.peak_velocity_ratio;
+  plan.peak_acceleration_ratio = safe.peak_acceleration_ratio;
+  plan.peak_jerk_ratio = safe.peak_jerk_ratio;
+  plan.path_start_sample = plan.trajectory.waypoint_sample.front();
+
+  // What the simulation asks for at each sample's time (in the unscaled
+  // timeline: t / time_scale), for verification.
+  const double dt_w = shaping.waypoint_dt_s;
+  const double T_app = original.waypoint_time.front();
+  const std::size_t n = flange_path.size();
+  plan.expected_flange.resize(plan.trajectory.size());
+  for (std::size_t k = 0; k < plan.trajectory.size(); ++k) {
+    const double t = double(k) * plan.trajectory.cycle_s / plan.time_scale;
+    const double u = (t - T_app) / dt_w;
+    if (u <= 0.0) {
+      plan.expected_flange[k] = flange_path.front();
+    } else if (u >= double(n - 1)) {
+      plan.expected_flange[k] = flange_path.back();
+    } else {
+      const auto i = static_cast<std::size_t>(u);
+      plan.expected_flange[k] = interpolate(flange_path[i], flange_path[i + 1], u - double(i));
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+TargetEstimate parse_target_pose(const std::string& text) {
+  std::vector<double> v;
+  std::string item;
+  std::istringstream in(text);
+  while (std::getline(in, item, ',')) {
+    std::size_t used = 0;
+    double x = 0.0;
+    try {
+      x = std::stod(item, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    while (used < item.size() && std::isspace(static_cast<unsigned char>(item[used]))) ++used;
+    if (used == 0 || used != item.size() || !std::isfinite(x)) {
+      throw std::invalid_argument(
+          "target pose '" + text + "': '" + item +
+          "' is not a finite number; expected x,y,z,roll,pitch,yaw (m, rad), e.g. "
+          "1.0950,0.1510,0.6384,0,0,0");
+    }
+    v.push_back(x);
+  }
+  if (v.size() != 6) {
+    throw std::invalid_argument("target pose '" + text + "' has " + std::to_string(v.size()) +
+                                " values; expected 6: x,y,z,roll,pitch,yaw (m, rad)");
+  }
+  TargetEstimate t;
+  t.position = Eigen::Vector3d(v[0], v[1], v[2]);
+  t.rpy = Eigen::Vector3d(v[3], v[4], v[5]);
+  return t;
+}
+
+SimulatedMission simulate_mission(const policy::Policy& policy, const TargetEstimate& target,
+                                  const TestbedConfig& testbed, const MissionOptions& options) {
+  if (!target.position.allFinite() || !target.rpy.allFinite()) {
+    throw MissionError("mission: the target estimate is not finite");
+  }
+  envs::ScenarioConfig scenario;
+  try {
+    scenario = envs::load_scenario(options.scenario);
+    if (!options.scenario_overrides.empty()) {
+      envs::apply_scenario_overrides(scenario, options.scenario_overrides,
+                                     "mission scenario_overrides");
+    }
+  } catch (const std::exception& e) {
+    throw MissionError(std::string("mission: scenario: ") + e.what());
+  }
+  const auto fix = [](envs::Interval3& iv, const Eigen::Vector3d& v) {
+    for (int i = 0; i < 3; ++i) iv[static_cast<std::size_t>(i)] = {v[i], v[i]};
+  };
+  if (options.target_frame == TargetFrame::kInertial) {
+    fix(scenario.target_position, target.position);
+    fix(scenario.target_rpy, target.rpy);
+  } else {
+    // The EE's initial pose does not depend on the target: find it first.
+    envs::Env probe(scenario);
+    probe.reset(options.seed);
+    const Eigen::Isometry3d T_T = to_iso(probe.arm_state().ee) * testbed.camera_in_ee *
+                                  pose_from_xyz_rpy(target.position, target.rpy);
+    fix(scenario.target_position, T_T.translation());
+    scenario.target_orientation = Eigen::Quaterniond(T_T.linear());
+    fix(scenario.target_rpy, Eigen::Vector3d::Zero());
+  }
+
+  SimulatedMission sim;
+  sim.dt_s = options.shaping.waypoint_dt_s;
+  try {
+    envs::Env env(scenario);
+    if (env.observation_size() != policy.observation_size() ||
+        env.action_size() != policy.action_size()) {
+      throw MissionError("mission: the policy takes " + std::to_string(policy.observation_size()) +
+                         " observations and gives " + std::to_string(policy.action_size()) +
+                         " actions, but scenario '" + scenario.name + "' has " +
+                         std::to_string(env.observation_size()) + " and " +
+                         std::to_string(env.action_size()) +
+                         "; pass the scenario the policy was trained on");
+    }
+    const int steps = options.max_steps > 0 ? options.max_steps : scenario.episode_steps;
+    Eigen::VectorXf obs(env.observation_size()), action(env.action_size());
+    envs::StepInfo info;
+    policy::PolicyWorkspace ws = policy.make_workspace(1);
+    env.reset(options.seed, obs, info);
+    const Eigen::Isometry3d T_T0 = to_iso(env.initial_conditions().target);
+    const auto record = [&](int k) {
+      sim.ee.push_back(to_iso(env.arm_state().ee));
+      sim.base.push_back(to_iso(env.arm_state().base));
+      sim.target.push_back(tumble(T_T0, options.tumble, double(k) * sim.dt_s));
+    };
+    record(0);
+    sim.min_d = std::numeric_limits<double>::infinity();
+    for (int k = 1; k <= steps && !info.terminated && !info.truncated; ++k) {
+      policy.act(obs, action, ws);
+      env.step(action, obs, info);
+      record(k);
+      sim.min_d = std::min(sim.min_d, info.terms.d);
+      sim.final_d = info.terms.d;
+      sim.final_theta = info.terms.theta;
+      sim.success = info.terms.success;
+    }
+  } catch (const MissionError&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw MissionError(std::string("mission: simulation failed: ") + e.what());
+  }
+  return sim;
+}
+
+RobotPlan plan_robot(const std::vector<Eigen::Isometry3d>& flange_path, const Kinematics& robot,
+                     const JointVector& live, const MissionOptions& options,
+                     const std::string& robot_name) {
+  return plan_robot_impl(flange_path, robot, live, options, robot_name, 0.0, 1.0).plan;
+}
+
+MissionPlan plan_mission(const policy::Policy& policy, const TargetEstimate& target,
+                         const TestbedConfig& testbed, const Kinematics& robot_a,
+                         const Kinematics& robot_b, const JointVector& live_a,
+                         const JointVector& live_b, const MissionOptions& options) {
+  MissionPlan plan;
+  plan.cycle_s = options.shaping.cycle_s;
+  plan.simulation = simulate_mission(policy, target, testbed, options);
+  const SimulatedMission& sim = plan.simulation;
+  std::vector<Eigen::Isometry3d> path_a, path_b;
+  for (std::size_t k = 0; k < sim.ee.size(); ++k) {
+    path_a.push_back(robot_a_flange(testbed, options.mode, sim.ee[k], sim.base[k]));
+    path_b.push_back(robot_b_flange(testbed, options.mode, sim.target[k], sim.base[k]));
+  }
+  // Both robots must stay in step (the capture is their relative motion):
+  // the same approach duration and the same time scale for both.
+  Planned a = plan_robot_impl(path_a, robot_a, live_a, options, "robot A", 0.0, 1.0);
+  Planned b = plan_robot_impl(path_b, robot_b, live_b, options, "robot B", 0.0, 1.0);
+  for (int round = 0; round < 5; ++round) {
+    const double approach = std::max(a.approach_s, b.approach_s);
+    const double scale = std::max(a.plan.time_scale, b.plan.time_scale);
+    if (a.approach_s == b.approach_s && a.plan.time_scale == b.plan.time_scale) break;
+    if (round == 4) {
+      throw MissionError("mission: robots A and B could not be brought to a common time scale (A " +
+                         num(a.plan.time_scale) + ", B " + num(b.plan.time_scale) + ")");
+    }
+    a = plan_robot_impl(path_a, robot_a, live_a, options, "robot A", approach, scale);
+    b = plan_robot_impl(path_b, robot_b, live_b, options, "robot B", approach, scale);
+  }
+  plan.robot_a = std::move(a.plan);
+  plan.robot_b = std::move(b.plan);
+  return plan;
+}
+
+}  // namespace freefloat::bridge

@@ -1,0 +1,215 @@
+#include "freefloat/bridge/mission.hpp"
+#include "freefloat/policy/policy.hpp"
+#include "freefloat/policy/random_policy.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <string>
+
+namespace fb = freefloat::bridge;
+namespace fp = freefloat::policy;
+using fb::JointVector;
+
+namespace {
+
+std::string cfg(const std::string& f) {
+  return std::string(FREEFLOAT_SOURCE_DIR) + "/configs/testbed/" + f;
+}
+
+const fb::TestbedConfig& testbed() {
+  static const fb::TestbedConfig t = fb::load_testbed_config(cfg("testbed.yaml"));
+  return t;
+}
+const fb::Kinematics& kin() {
+  static const fb::Kinematics k(fb::load_robot_model(fb::robot_model_path(testbed())));
+  return k;
+}
+
+// A stand-in for a trained ffsm6 snapshot: a joint-space PD law written as
+// the same MLP the snapshots hold (ReLU pairs carry ±u, the tanh output
+// saturates like a trained actor): action_i = tanh(kp_i (goal_i - q_i) - kd_i dq_i).
+// Observation layout (observation.hpp): q at 0..5, dq at 6..11 of 43. The
+// roll joints J4 and J6 drive links of tiny axial inertia (0.0063 kg m²):
+// their gains are small, or the 25 ms control step makes them chatter.
+fp::Policy pd_policy(const Eigen::Matrix<double, 6, 1>& goal) {
+  const float kp[6] = {1.0f, 1.0f, 1.0f, 0.05f, 0.5f, 0.02f};
+  const float kd[6] = {2.0f, 2.0f, 2.0f, 0.1f, 1.0f, 0.05f};
+  fp::NetworkWeights net;
+  fp::DenseLayer l1, l2;
+  l1.weight = Eigen::MatrixXf::Zero(12, 43);
+  l1.bias = Eigen::VectorXf::Zero(12);
+  l1.activation = fp::Activation::kRelu;
+  l2.weight = Eigen::MatrixXf::Zero(6, 12);
+  l2.bias = Eigen::VectorXf::Zero(6);
+  l2.activation = fp::Activation::kTanh;
+  for (int i = 0; i < 6; ++i) {
+    for (int s = 0; s < 2; ++s) {
+      const float sign = s == 0 ? 1.0f : -1.0f;
+      l1.weight(i + 6 * s, i) = -kp[i] * sign;
+      l1.weight(i + 6 * s, 6 + i) = -kd[i] * sign;
+      l1.bias(i + 6 * s) = kp[i] * float(goal[i]) * sign;
+      l2.weight(i, i + 6 * s) = sign;
+    }
+  }
+  net.layers = {l1, l2};
+  Eigen::VectorXf limits(6);
+  limits << 6, 6, 6, 3, 3, 3;
+  return fp::Policy(net, fp::NormalizerState{}, limits);
+}
+
+const fp::Policy& policy() {
+  static const fp::Policy p =
+      pd_policy((Eigen::Matrix<double, 6, 1>() << 0.14, 0.5, 1.0, 0.0, 0.9, 0.0).finished());
+  return p;
+}
+
+const fb::TargetEstimate kSection76 = fb::parse_target_pose("1.0950,0.1510,0.6384,0,0,0");
+
+// Limits and rates as the controller sees them (written apart from the library).
+void expect_within_limits(const fb::JointTrajectory& t, const JointVector& live,
+                          const fb::JointLimits& l) {
+  std::vector<JointVector> q(4, live);
+  q.insert(q.end(), t.position.begin(), t.position.end());
+  for (int i = 0; i < 3; ++i) q.push_back(t.position.back());
+  const double dt = t.cycle_s;
+  for (std::size_t k = 3; k < q.size(); ++k) {
+    for (int j = 0; j < 6; ++j) {
+      ASSERT_GE(q[k][j], l.lower[j]);
+      ASSERT_LE(q[k][j], l.upper[j]);
+      const double v = (q[k][j] - q[k - 1][j]) / dt, v1 = (q[k - 1][j] - q[k - 2][j]) / dt,
+                   v2 = (q[k - 2][j] - q[k - 3][j]) / dt;
+      const double a = (v - v1) / dt, a1 = (v1 - v2) / dt;
+      ASSERT_LE(std::abs(v), l.max_velocity[j] * (1 + 1e-9)) << "sample " << k << " J" << j + 1;
+      ASSERT_LE(std::abs(a), l.max_acceleration[j] * (1 + 1e-9)) << "sample " << k << " J" << j + 1;
+      ASSERT_LE(std::abs((a - a1) / dt), l.max_jerk[j] * (1 + 1e-9))
+          << "sample " << k << " J" << j + 1;
+    }
+  }
+}
+
+// FK of the streamed joints against the simulated path mapped through
+// equivalence: exact (IK tolerance) at the waypoints, and within the stated
+// interpolation tolerance at every controller sample of the path.
+constexpr double kSamplePositionTol = 0.005;    // m
+constexpr double kSampleOrientationTol = 0.01;  // rad
+void expect_reproduces_path(const fb::RobotPlan& p) {
+  for (std::size_t i = 0; i < p.waypoints.size(); ++i) {
+    const Eigen::Isometry3d T = kin().forward(p.waypoints[i]);
+    ASSERT_LT(fb::position_error(T, p.waypoint_flange[i]), 1e-6) << "waypoint " << i;
+    ASSERT_LT(fb::orientation_error(T, p.waypoint_flange[i]), 1e-6) << "waypoint " << i;
+  }
+  double worst_p = 0.0, worst_o = 0.0;
+  const std::size_t end = p.trajectory.waypoint_sample.back();
+  for (std::size_t k = p.path_start_sample; k <= end; ++k) {
+    const Eigen::Isometry3d T = kin().forward(p.trajectory.position[k]);
+    worst_p = std::max(worst_p, fb::position_error(T, p.expected_flange[k]));
+    worst_o = std::max(worst_o, fb::orientation_error(T, p.expected_flange[k]));
+  }
+  EXPECT_LT(worst_p, kSamplePositionTol);
+  EXPECT_LT(worst_o, kSampleOrientationTol);
+}
+
+}  // namespace
+
+TEST(Mission, ParsesTargetPoses) {
+  EXPECT_NEAR(kSection76.position.x(), 1.095, 1e-12);
+  EXPECT_NEAR(kSection76.position.z(), 0.6384, 1e-12);
+  EXPECT_EQ(kSection76.rpy, Eigen::Vector3d::Zero());
+  EXPECT_THROW(fb::parse_target_pose("1,2,3"), std::invalid_argument);
+  EXPECT_THROW(fb::parse_target_pose("1,2,3,4,5,x"), std::invalid_argument);
+  EXPECT_THROW(fb::parse_target_pose("1,2,3,4,5,nan"), std::invalid_argument);
+  EXPECT_THROW(fb::parse_target_pose("1,2,3,4,5,6,7"), std::invalid_argument);
+}
+
+TEST(Mission, Section76PlanIsWithinLimitsAndReproducesTheSimulatedPaths) {
+  fb::MissionOptions opt;
+  const fb::MissionPlan plan = fb::plan_mission(policy(), kSection76, testbed(), kin(), kin(),
+                                                testbed().home_A, testbed().home_B, opt);
+  const fb::SimulatedMission& sim = plan.simulation;
+  ASSERT_EQ(sim.ee.size(), 401u);  // reset + 400 control steps (spec §3)
+  // The target tumbles at the §7.4 rates from the estimate.
+  EXPECT_LT((sim.target.front().translation() - kSection76.position).norm(), 1e-9);
+  EXPECT_NEAR(sim.target.back().translation().x() - sim.target.front().translation().x(),
+              -0.01 * 10.0, 1e-9);
+  const double rate = Eigen::Vector3d(0.28, 2.8, 0.28).norm() * std::numbers::pi / 180.0;
+  EXPECT_NEAR(fb::orientation_error(sim.target.front(), sim.target.back()), rate * 10.0, 1e-9);
+
+  // Equivalence mapping of the recorded paths.
+  for (std::size_t k = 0; k < sim.ee.size(); k += 50) {
+    EXPECT_LT((plan.robot_a.waypoint_flange[k].matrix() -
+               fb::robot_a_flange(testbed(), opt.mode, sim.ee[k], sim.base[k]).matrix())
+                  .norm(),
+              1e-12);
+    EXPECT_LT((plan.robot_b.waypoint_flange[k].matrix() -
+               fb::robot_b_flange(testbed(), opt.mode, sim.target[k], sim.base[k]).matrix())
+                  .norm(),
+              1e-12);
+  }
+  const fb::SafetyLimits lim = fb::safety_limits(kin().model().limits, opt.safety_margin);
+  for (const fb::RobotPlan* p : {&plan.robot_a, &plan.robot_b}) {
+    EXPECT_EQ(p->trajectory.position.front(), p->start);
+    EXPECT_NEAR(p->trajectory.cycle_s, 0.008, 1e-15);
+    expect_within_limits(p->trajectory, p->start, lim.limits);
+    expect_reproduces_path(*p);
+  }
+  // In step: the same approach and time scale, so the path starts on the same sample.
+  EXPECT_EQ(plan.robot_a.time_scale, plan.robot_b.time_scale);
+  EXPECT_EQ(plan.robot_a.path_start_sample, plan.robot_b.path_start_sample);
+}
+
+TEST(Mission, Mode2AndFourMillisecondCycles) {
+  fb::MissionOptions opt;
+  opt.mode = fb::EquivalenceMode::kBaseRelative;
+  opt.shaping.cycle_s = 0.004;
+  opt.max_steps = 200;
+  const fb::MissionPlan plan = fb::plan_mission(policy(), kSection76, testbed(), kin(), kin(),
+                                                testbed().home_A, testbed().home_B, opt);
+  ASSERT_EQ(plan.simulation.ee.size(), 201u);
+  EXPECT_NEAR(plan.robot_a.trajectory.cycle_s, 0.004, 1e-15);
+  // Mode 2 follows the EE relative to the moving base: it differs from mode 1
+  // once the base has moved.
+  const auto& s = plan.simulation;
+  const Eigen::Isometry3d mode1 =
+      fb::robot_a_flange(testbed(), fb::EquivalenceMode::kInertial, s.ee.back(), s.base.back());
+  EXPECT_GT(fb::position_error(mode1, plan.robot_a.waypoint_flange.back()) +
+                fb::orientation_error(mode1, plan.robot_a.waypoint_flange.back()),
+            1e-6);
+  const fb::SafetyLimits lim = fb::safety_limits(kin().model().limits, opt.safety_margin);
+  expect_within_limits(plan.robot_a.trajectory, plan.robot_a.start, lim.limits);
+  expect_within_limits(plan.robot_b.trajectory, plan.robot_b.start, lim.limits);
+  expect_reproduces_path(plan.robot_a);
+  expect_reproduces_path(plan.robot_b);
+}
+
+TEST(Mission, ClearErrors) {
+  fb::MissionOptions opt;
+  opt.max_steps = 20;
+  // A policy for another scenario size.
+  fp::RandomPolicyOptions ro;
+  ro.observation_size = 37;
+  ro.action_size = 3;
+  ro.hidden = {8};
+  const fp::Policy wrong(fp::make_random_snapshot(ro));
+  try {
+    fb::plan_mission(wrong, kSection76, testbed(), kin(), kin(), testbed().home_A, testbed().home_B,
+                     opt);
+    FAIL();
+  } catch (const fb::MissionError& e) {
+    EXPECT_NE(std::string(e.what()).find("37 observations"), std::string::npos) << e.what();
+  }
+  // A target the robot B cannot reach from where the testbed puts it.
+  try {
+    fb::plan_mission(policy(), fb::parse_target_pose("6,0,0.6,0,0,0"), testbed(), kin(), kin(),
+                     testbed().home_A, testbed().home_B, opt);
+    FAIL();
+  } catch (const fb::MissionError& e) {
+    EXPECT_NE(std::string(e.what()).find("robot B: IK failed at simulation step 0"),
+              std::string::npos)
+        << e.what();
+    EXPECT_NE(std::string(e.what()).find("residual"), std::string::npos) << e.what();
+  }
+  opt.scenario = "no-such-scenario";
+  EXPECT_THROW(fb::simulate_mission(policy(), kSection76, testbed(), opt), fb::MissionError);
+}

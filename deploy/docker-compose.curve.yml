@@ -1,0 +1,73 @@
+# CURVE on the fleet's sockets (docs/deployment.md "CURVE keys",
+# docs/operations.md): an override of docker-compose.yml, for a learner whose
+# ports are reachable beyond this host (LEARNER_PUBLISH=0.0.0.0, swarm, other
+# hosts' actors). Keys are files made by `freefloat keygen`, handed to the
+# containers as compose secrets (/run/secrets/NAME):
+#   docker-compose -f docker-compose.yml -f docker-compose.curve.yml up -d
+# The learner admits the public keys listed in keys/authorized (one per line):
+# the actors' and its own (its healthcheck is a CURVE client too).
+version: "3.9"
+
+services:
+  learner:
+    command:
+      - freefloat
+      - learner
+      - --config
+      - /config/train.yaml
+      - --run-dir
+      - /runs/${RUN_NAME:-fleet}
+      - --learner
+      - 0.0.0.0:5555
+      - --metrics
+      - 0.0.0.0:9100
+      - --allow-remote
+      - --publish-every
+      - "${PUBLISH_EVERY:-100}"
+      - --curve-server-key
+      - /run/secrets/learner_secret
+      - --curve-authorized
+      - /run/secrets/curve_authorized
+    healthcheck:
+      test:
+        - CMD
+        - freefloat
+        - status
+        - --learner
+        - 127.0.0.1:5555
+        - --curve-client-key
+        - /run/secrets/learner_secret
+        - --curve-server-key
+        - /run/secrets/learner_public
+    secrets:
+      - {source: learner_secret, uid: "10001", gid: "10001", mode: 0400}
+      - {source: learner_public, uid: "10001", gid: "10001", mode: 0444}
+      - {source: curve_authorized, uid: "10001", gid: "10001", mode: 0444}
+
+  actor:
+    command:
+      - freefloat
+      - actor
+      - --learner
+      - learner:5555
+      - --envs
+      - "${ENVS_PER_ACTOR:-4}"
+      - --batch
+      - "${ACTOR_BATCH:-256}"
+      - --curve-client-key
+      - /run/secrets/actor_secret
+      - --curve-server-key
+      - /run/secrets/learner_public
+    secrets:
+      - {source: actor_secret, uid: "10001", gid: "10001", mode: 0400}
+      - {source: learner_public, uid: "10001", gid: "10001", mode: 0444}
+
+secrets:
+  learner_secret:
+    file: ${KEYS_DIR:-./keys}/learner.secret
+  learner_public:
+    file: ${KEYS_DIR:-./keys}/learner.public
+  actor_secret:
+    file: ${KEYS_DIR:-./keys}/actor.secret
+  curve_authorized:
+    file: ${KEYS_DIR:-./keys}/authorized

@@ -1,0 +1,164 @@
+# The freefloat training fleet on docker compose (issue 5; how to run it:
+# docs/deployment.md). One learner, N actors, one evaluator; the HIL bridge
+# and its robot simulators under the `hil` profile; Prometheus under the
+# `monitoring` profile. The same file deploys as a Docker Swarm stack
+# (`docker stack deploy`, docs/deployment.md "Several hosts").
+#
+# Knobs come from deploy/.env (copy deploy/.env.example) and the mounted
+# training config (deploy/config/*.yaml, keys in docs/configuration.md,
+# scenarios spec §5, hyper-parameters spec §6):
+#   cd deploy && cp .env.example .env && docker-compose up -d
+#   docker-compose up -d --scale actor=8          # or ACTORS=8 in .env
+#
+# Service flags: docs/operations.md. Every `freefloat ...` command line here is
+# run through the real binary's parser by tests/deploy/compose_test.cpp, and
+# the whole topology runs as local processes in
+# tests/deploy/compose_topology_test.cpp.
+version: "3.9"
+
+x-freefloat: &freefloat
+  image: ${FREEFLOAT_IMAGE:-freefloat:latest}
+  init: true
+  networks: [fleet]
+  logging:
+    driver: json-file
+    options: {max-size: "10m", max-file: "3"}
+
+services:
+  learner:
+    <<: *freefloat
+    build:
+      context: ..
+      dockerfile: docker/Dockerfile
+      args:
+        BASE_IMAGE: ${BASE_IMAGE:-debian:bookworm-slim}
+    # Binds every interface of its container (hence --allow-remote): actors
+    # reach it by the service name `learner` on the fleet network. Ports:
+    # ingest 5555, broadcast 5556, requests 5557, /metrics 9100.
+    command:
+      - freefloat
+      - learner
+      - --config
+      - /config/train.yaml
+      - --run-dir
+      - /runs/${RUN_NAME:-fleet}
+      - --learner
+      - 0.0.0.0:5555
+      - --metrics
+      - 0.0.0.0:9100
+      - --allow-remote
+      - --publish-every
+      - "${PUBLISH_EVERY:-100}"
+    volumes:
+      - runs:/runs
+      - ${TRAIN_CONFIG:-./config/train.yaml}:/config/train.yaml:ro
+    ports:
+      # Published on the host (loopback by default): `freefloat status` and
+      # `pull` from the host, and actors of other hosts (LEARNER_PUBLISH=0.0.0.0).
+      - "${LEARNER_PUBLISH:-127.0.0.1}:${LEARNER_PORTS:-5555-5557}:5555-5557"
+      - "${LEARNER_PUBLISH:-127.0.0.1}:${METRICS_PORT:-9100}:9100"
+    healthcheck:
+      test: ["CMD", "freefloat", "status", "--learner", "127.0.0.1:5555"]
+      interval: 15s
+      timeout: 10s
+      retries: 3
+      start_period: 20s
+    stop_grace_period: 60s   # SIGTERM -> final snapshot + summary.json
+    restart: "no"            # a finished run (budget reached) stays finished
+    deploy:
+      replicas: 1
+      placement:
+        constraints: ["node.labels.freefloat.learner == true"]
+      restart_policy: {condition: on-failure, max_attempts: 3}
+
+  actor:
+    <<: *freefloat
+    # No --id: the entrypoint (docker/entrypoint.sh) gives each replica a
+    # distinct one, from FREEFLOAT_ACTOR_ID ({{.Task.Slot}} under swarm) or the
+    # container's address. ZeroMQ reconnects by name if the learner restarts.
+    command:
+      - freefloat
+      - actor
+      - --learner
+      - learner:5555
+      - --envs
+      - "${ENVS_PER_ACTOR:-4}"
+      - --batch
+      - "${ACTOR_BATCH:-256}"
+    environment:
+      FREEFLOAT_ACTOR_ID: "{{.Task.Slot}}"
+    depends_on: [learner]
+    restart: unless-stopped
+    deploy:
+      replicas: ${ACTORS:-3}
+      restart_policy: {condition: any}
+
+  evaluator:
+    <<: *freefloat
+    # Follows the learner's run directory on the shared `runs` volume and
+    # scores every new snapshot on the run's fixed suite (eval/policy-N.json).
+    command: [freefloat, evaluator, --run-dir, "/runs/${RUN_NAME:-fleet}"]
+    volumes:
+      - runs:/runs
+    depends_on: [learner]
+    restart: unless-stopped
+    deploy:
+      replicas: 1
+      placement:
+        constraints: ["node.labels.freefloat.learner == true"]
+
+  # --- hardware-in-the-loop (spec §8): `docker-compose --profile hil up` ---
+  # The bridge service (`freefloat bridge serve`, issue 6) joins this profile
+  # when that command exists; until then the simulated controllers run alone.
+  robot-sim-a:
+    <<: *freefloat
+    profiles: [hil]
+    # A simulated FANUC controller (Stream Motion on UDP 60015, docs/stream-motion.md).
+    command:
+      - freefloat
+      - robot-sim
+      - --host
+      - 0.0.0.0
+      - --port
+      - "60015"
+      - --model
+      - /opt/freefloat/configs/testbed/m20id25.yaml
+  robot-sim-b:
+    <<: *freefloat
+    profiles: [hil]
+    # A simulated FANUC controller (Stream Motion on UDP 60015, docs/stream-motion.md).
+    command:
+      - freefloat
+      - robot-sim
+      - --host
+      - 0.0.0.0
+      - --port
+      - "60015"
+      - --model
+      - /opt/freefloat/configs/testbed/m20id25.yaml
+  # --- monitoring: `docker-compose --profile monitoring up` ---
+  prometheus:
+    image: ${PROMETHEUS_IMAGE:-freefloat/prometheus:latest}
+    build:
+      context: ..
+      dockerfile: docker/prometheus.Dockerfile
+      args:
+        BASE_IMAGE: ${BASE_IMAGE:-debian:bookworm-slim}
+    profiles: [monitoring]
+    networks: [fleet]
+    command:
+      - --config.file=/etc/prometheus/prometheus.yml
+      - --storage.tsdb.path=/prometheus
+      - --web.listen-address=0.0.0.0:9090
+    volumes:
+      - ./prometheus/prometheus.yml:/etc/prometheus/prometheus.yml:ro
+      - prometheus:/prometheus
+    ports:
+      - "${PROMETHEUS_PUBLISH:-127.0.0.1}:${PROMETHEUS_PORT:-9090}:9090"
+
+networks:
+  fleet: {}
+
+volumes:
+  runs: {}
+  prometheus: {}

@@ -1,0 +1,37 @@
+# Actors of the freefloat fleet on Kubernetes (docs/deployment.md
+# "Kubernetes"): a Deployment; scale with
+#   kubectl scale deployment/actor --replicas=8
+# Each pod reaches the learner through the Service `learner` (learner.yaml)
+# and, with no --id on its command line, gets a distinct actor id from the
+# image's entrypoint (docker/entrypoint.sh: the last two bytes of the pod's
+# IPv4 address). Same image and command line as deploy/docker-compose.yml.
+apiVersion: apps/v1
+kind: Deployment
+metadata:
+  name: actor
+  labels: {app.kubernetes.io/name: freefloat, app.kubernetes.io/component: actor}
+spec:
+  replicas: 3
+  selector:
+    matchLabels: {app.kubernetes.io/name: freefloat, app.kubernetes.io/component: actor}
+  template:
+    metadata:
+      labels: {app.kubernetes.io/name: freefloat, app.kubernetes.io/component: actor}
+    spec:
+      securityContext: {runAsNonRoot: true, runAsUser: 10001, runAsGroup: 10001}
+      containers:
+        - name: actor
+          image: freefloat:latest
+          imagePullPolicy: IfNotPresent
+          # args, not command: the image's entrypoint (actor id) stays.
+          args:
+            - freefloat
+            - actor
+            - --learner
+            - learner:5555
+            - --envs
+            - "4"
+            - --batch
+            - "256"
+          resources:
+            requests: {cpu: "1", memory: 256Mi}

@@ -1,0 +1,103 @@
+# Learner of the freefloat fleet on Kubernetes (docs/deployment.md
+# "Kubernetes"): a one-replica StatefulSet whose volume claim holds the run
+# directory, the evaluator beside it in the same pod (it follows the run
+# directory on that volume, which a ReadWriteOnce claim lets only one node
+# mount), and the Service `learner` the actors connect to by name.
+# Same image, ports and command lines as deploy/docker-compose.yml (checked by
+# tests/deploy/compose_test.cpp). The training config comes from the
+# ConfigMap `freefloat-config`:
+#   kubectl create configmap freefloat-config --from-file=train.yaml=deploy/config/train.yaml
+apiVersion: v1
+kind: Service
+metadata:
+  name: learner
+  labels: {app.kubernetes.io/name: freefloat, app.kubernetes.io/component: learner}
+  annotations:
+    prometheus.io/scrape: "true"
+    prometheus.io/port: "9100"
+    prometheus.io/path: /metrics
+spec:
+  selector: {app.kubernetes.io/name: freefloat, app.kubernetes.io/component: learner}
+  ports:
+    - {name: ingest, port: 5555, targetPort: ingest}
+    - {name: broadcast, port: 5556, targetPort: broadcast}
+    - {name: requests, port: 5557, targetPort: requests}
+    - {name: metrics, port: 9100, targetPort: metrics}
+---
+apiVersion: apps/v1
+kind: StatefulSet
+metadata:
+  name: learner
+  labels: {app.kubernetes.io/name: freefloat, app.kubernetes.io/component: learner}
+spec:
+  serviceName: learner
+  replicas: 1
+  selector:
+    matchLabels: {app.kubernetes.io/name: freefloat, app.kubernetes.io/component: learner}
+  template:
+    metadata:
+      labels: {app.kubernetes.io/name: freefloat, app.kubernetes.io/component: learner}
+    spec:
+      securityContext: {runAsNonRoot: true, runAsUser: 10001, runAsGroup: 10001, fsGroup: 10001}
+      # SIGTERM -> final snapshot + summary.json before the pod goes.
+      terminationGracePeriodSeconds: 60
+      containers:
+        - name: learner
+          image: freefloat:latest
+          imagePullPolicy: IfNotPresent
+          # args, not command: the image's entrypoint stays, as under compose.
+          args:
+            - freefloat
+            - learner
+            - --config
+            - /config/train.yaml
+            - --run-dir
+            - /runs/fleet
+            - --learner
+            - 0.0.0.0:5555
+            - --metrics
+            - 0.0.0.0:9100
+            - --allow-remote
+            - --publish-every
+            - "100"
+          ports:
+            - {name: ingest, containerPort: 5555}
+            - {name: broadcast, containerPort: 5556}
+            - {name: requests, containerPort: 5557}
+            - {name: metrics, containerPort: 9100}
+          readinessProbe:
+            exec:
+              command: ["freefloat", "status", "--learner", "127.0.0.1:5555"]
+            initialDelaySeconds: 10
+            periodSeconds: 15
+            timeoutSeconds: 10
+          livenessProbe:
+            exec:
+              command: ["freefloat", "status", "--learner", "127.0.0.1:5555"]
+            initialDelaySeconds: 30
+            periodSeconds: 30
+            timeoutSeconds: 10
+            failureThreshold: 4
+          resources:
+            requests: {cpu: "2", memory: 2Gi}
+          volumeMounts:
+            - {name: runs, mountPath: /runs}
+            - {name: config, mountPath: /config, readOnly: true}
+        - name: evaluator
+          image: freefloat:latest
+          imagePullPolicy: IfNotPresent
+          args: [freefloat, evaluator, --run-dir, /runs/fleet]
+          resources:
+            requests: {cpu: "1", memory: 512Mi}
+          volumeMounts:
+            - {name: runs, mountPath: /runs}
+      volumes:
+        - name: config
+          configMap: {name: freefloat-config}
+  volumeClaimTemplates:
+    - metadata:
+        name: runs
+      spec:
+        accessModes: [ReadWriteOnce]
+        resources:
+          requests: {storage: 10Gi}

@@ -1,0 +1,316 @@
+// Deployment files (issue 5, docs/deployment.md) checked without a Docker
+// engine: docker-compose validates the compose file; the k8s manifests parse
+// and run the same image, ports and command lines as the compose services;
+// every `freefloat ...` command line of both is accepted by the real binary's
+// parser, so a renamed or removed flag fails here rather than in a cluster.
+#include "deploy_support.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <set>
+
+namespace freefloat::deploy_test {
+namespace {
+
+bool on_path(const std::string& tool) {
+  const char* p = std::getenv("PATH");
+  std::istringstream dirs(p != nullptr ? p : "");
+  std::string d;
+  while (std::getline(dirs, d, ':')) {
+    if (!d.empty() && access((fs::path(d) / tool).c_str(), X_OK) == 0) return true;
+  }
+  return false;
+}
+
+// docker-compose (v1) or the `docker compose` plugin; config needs no engine.
+ProcessResult compose_config(const TempDir& tmp, const Argv& extra) {
+  Argv argv{"docker-compose"};
+  for (const auto& a : extra) argv.push_back(a);
+  // An unreachable DOCKER_HOST proves the check needs no engine.
+  Process p(argv, {{"DOCKER_HOST", "unix://" + (tmp.path() / "no-engine.sock").string()}},
+            tmp.path() / "compose.log");
+  return p.wait_for(std::chrono::seconds(60));
+}
+
+TEST(Compose, DockerComposeConfigValidatesTheFileWithEveryProfile) {
+  if (!on_path("docker-compose"))
+    GTEST_SKIP() << "docker-compose not installed (Debian package docker-compose); the compose "
+                    "file is not validated";
+  TempDir tmp("ff-compose");
+  const std::string file = (deploy_dir() / "docker-compose.yml").string();
+  const std::string env = (deploy_dir() / ".env.example").string();
+  for (const Argv& profiles : {Argv{}, Argv{"--profile", "hil", "--profile", "monitoring"}}) {
+    Argv args{"-f", file, "--env-file", env};
+    args.insert(args.end(), profiles.begin(), profiles.end());
+    args.push_back("config");
+    const ProcessResult r = compose_config(tmp, args);
+    ASSERT_FALSE(r.timed_out);
+    EXPECT_EQ(r.exit_code, 0) << "docker-compose " << join(args) << ":\n" << r.output;
+    // The resolved file names every service of the selected profiles.
+    for (const char* s : {"learner:", "actor:", "evaluator:"})
+      EXPECT_NE(r.output.find(s), std::string::npos) << s;
+    if (!profiles.empty()) {
+      for (const char* s : {"robot-sim-a:", "robot-sim-b:", "prometheus:"})
+        EXPECT_NE(r.output.find(s), std::string::npos) << s;
+    }
+  }
+  // The CURVE override on top (its secrets' files need not exist for config).
+  const ProcessResult curve =
+      compose_config(tmp, {"-f", file, "-f", (deploy_dir() / "docker-compose.curve.yml").string(),
+                           "--env-file", env, "config", "-q"});
+  EXPECT_EQ(curve.exit_code, 0) << curve.output;
+  // docker-compose rejects what the schema does not allow: the check can fail.
+  std::ofstream(tmp.path() / "bad.yml")
+      << "version: \"3.9\"\nservices:\n  a:\n    image: x\n    replicas_typo: 2\n";
+  const ProcessResult bad =
+      compose_config(tmp, {"-f", (tmp.path() / "bad.yml").string(), "config", "-q"});
+  EXPECT_NE(bad.exit_code, 0) << bad.output;
+}
+
+TEST(Compose, EnvExampleHoldsEveryKnobWithTheComposeDefault) {
+  const auto env = read_env_file(deploy_dir() / ".env.example");
+  auto vars = interpolations(read_text(deploy_dir() / "docker-compose.yml"));
+  for (const auto& v : interpolations(read_text(deploy_dir() / "docker-compose.curve.yml")))
+    vars.push_back(v);
+  ASSERT_FALSE(vars.empty());
+  for (const auto& v : vars) {
+    ASSERT_TRUE(v.has_fallback) << "${" << v.name << "} needs a default (${" << v.name << ":-...})";
+    ASSERT_EQ(env.count(v.name), 1u) << v.name << " is missing from deploy/.env.example";
+    EXPECT_EQ(env.at(v.name), v.fallback)
+        << v.name << ": .env.example and the compose default differ";
+  }
+}
+
+TEST(Compose, ServicesHaveTheShapeTheIssueAsksFor) {
+  const Compose c = load_compose();
+  for (const char* s :
+       {"learner", "actor", "evaluator", "robot-sim-a", "robot-sim-b", "prometheus"})
+    ASSERT_EQ(c.services.count(s), 1u) << s;
+  const auto& learner = c.services.at("learner");
+  EXPECT_FALSE(learner.healthcheck.empty());
+  std::set<int> ports(learner.container_ports.begin(), learner.container_ports.end());
+  EXPECT_EQ(ports, (std::set<int>{5555, 5556, 5557, 9100}));
+  // Actors scale by replicas and must not pin an id (the entrypoint assigns one).
+  const auto& actor = c.services.at("actor");
+  EXPECT_EQ(actor.node["deploy"]["replicas"].as<std::string>(), "${ACTORS:-3}");
+  EXPECT_EQ(std::count(actor.command.begin(), actor.command.end(), "--id"), 0);
+  EXPECT_EQ(actor.command.at(3), "learner:5555");
+  for (const char* s : {"robot-sim-a", "robot-sim-b"})
+    EXPECT_EQ(c.services.at(s).profiles, Argv{"hil"}) << s;
+  EXPECT_EQ(c.services.at("prometheus").profiles, Argv{"monitoring"});
+  // Learner and evaluator share the run directory.
+  const auto mounts = [&](const char* s) {
+    std::set<std::string> m;
+    for (const auto& v : c.services.at(s).node["volumes"]) m.insert(v.as<std::string>());
+    return m;
+  };
+  EXPECT_EQ(mounts("learner").count("runs:/runs"), 1u);
+  EXPECT_EQ(mounts("evaluator").count("runs:/runs"), 1u);
+  // The scrape config targets the learner's metrics port by service name.
+  const YAML::Node prom = YAML::LoadFile((deploy_dir() / "prometheus" / "prometheus.yml").string());
+  EXPECT_EQ(prom["scrape_configs"][0]["static_configs"][0]["targets"][0].as<std::string>(),
+            "learner:9100");
+}
+
+TEST(K8s, ManifestsRunTheComposeImageCommandsAndPorts) {
+  const Compose c = load_compose();
+  const auto docs = load_k8s_documents();
+  const auto containers = k8s_containers(docs);
+  std::map<std::string, K8sContainer> by_name;
+  for (const auto& k : containers) by_name[k.name] = k;
+  ASSERT_EQ(by_name.count("learner"), 1u);
+  ASSERT_EQ(by_name.count("actor"), 1u);
+  ASSERT_EQ(by_name.count("evaluator"), 1u);
+  EXPECT_EQ(by_name.at("learner").workload_kind, "StatefulSet");
+  EXPECT_EQ(by_name.at("actor").workload_kind, "Deployment");
+  EXPECT_EQ(by_name.at("actor").replicas,
+            std::stoi(read_env_file(deploy_dir() / ".env.example").at("ACTORS")));
+  for (const char* name : {"learner", "actor", "evaluator"}) {
+    const auto& k = by_name.at(name);
+    const auto& s = c.services.at(name);
+    EXPECT_EQ(k.image, s.image) << name;
+    EXPECT_EQ(k.args, s.command) << name << ": k8s runs '" << join(k.args) << "', compose '"
+                                 << join(s.command) << "'";
+  }
+  const auto& kl = by_name.at("learner");
+  EXPECT_EQ(std::set<int>(kl.ports.begin(), kl.ports.end()),
+            std::set<int>(c.services.at("learner").container_ports.begin(),
+                          c.services.at("learner").container_ports.end()));
+  ASSERT_FALSE(kl.probes.empty());
+  for (const auto& p : kl.probes) EXPECT_EQ(p, c.services.at("learner").healthcheck);
+  // The Service `learner` (the name actors connect to) exposes the same ports.
+  bool found = false;
+  for (const auto& d : docs) {
+    if (d["kind"].as<std::string>() != "Service" ||
+        d["metadata"]["name"].as<std::string>() != "learner")
+      continue;
+    found = true;
+    std::set<int> ports;
+    for (const auto& p : d["spec"]["ports"]) ports.insert(p["port"].as<int>());
+    EXPECT_EQ(ports, (std::set<int>{5555, 5556, 5557, 9100}));
+  }
+  EXPECT_TRUE(found) << "no Service named learner in deploy/k8s";
+  // A volume for runs: the StatefulSet's claim template, mounted by both containers.
+  bool claim = false;
+  for (const auto& d : docs) {
+    if (d["kind"].as<std::string>() == "StatefulSet")
+      claim = d["spec"]["volumeClaimTemplates"][0]["metadata"]["name"].as<std::string>() == "runs";
+  }
+  EXPECT_TRUE(claim);
+}
+
+TEST(Compose, CurveOverrideAddsKeysToTheBaseCommandLines) {
+  const Compose base = load_compose();
+  const Compose curve = load_compose({}, deploy_dir() / "docker-compose.curve.yml");
+  for (const char* name : {"learner", "actor"}) {
+    const Argv& b = base.services.at(name).command;
+    const Argv& c = curve.services.at(name).command;
+    ASSERT_GT(c.size(), b.size()) << name;
+    // Same command line, then only --curve-* options.
+    EXPECT_TRUE(std::equal(b.begin(), b.end(), c.begin())) << name << ": " << join(c);
+    for (std::size_t i = b.size(); i < c.size(); i += 2)
+      EXPECT_EQ(c[i].rfind("--curve-", 0), 0u) << name << ": " << c[i];
+  }
+  const Argv& hb = base.services.at("learner").healthcheck;
+  const Argv& hc = curve.services.at("learner").healthcheck;
+  EXPECT_TRUE(std::equal(hb.begin(), hb.end(), hc.begin())) << join(hc);
+  for (const char* secret :
+       {"learner_secret", "learner_public", "actor_secret", "curve_authorized"})
+    EXPECT_TRUE(curve.root["secrets"][secret]) << secret;
+}
+
+// Every `freefloat ...` command of the compose file and the manifests, with
+// the names of the services mapped to an unroutable address and the container
+// paths to this host's.
+struct NamedCommand {
+  std::string where;
+  Argv argv;
+  std::map<std::string, std::string> env;
+};
+
+std::vector<NamedCommand> all_commands() {
+  std::vector<NamedCommand> out;
+  const Compose c = load_compose();
+  for (const auto& [name, s] : c.services) {
+    if (!s.command.empty() && s.command[0] == "freefloat")
+      out.push_back({"compose " + name, s.command, s.environment});
+    if (!s.healthcheck.empty())
+      out.push_back({"compose " + name + " healthcheck", s.healthcheck, {}});
+  }
+  for (const auto& k : k8s_containers(load_k8s_documents())) {
+    out.push_back({"k8s " + k.name, k.args, {}});
+    for (const auto& p : k.probes) out.push_back({"k8s " + k.name + " probe", p, {}});
+  }
+  return out;
+}
+
+TEST(Commands, EveryFreefloatCommandLineIsAcceptedByTheBinarysParser) {
+  TempDir tmp("ff-deploy-cmds");
+  const fs::path bin = binary_dir(tmp.path());
+  // A config the parser accepts as a path but the learner refuses at once,
+  // before binding anything: the learner then exits 1 with our message.
+  const fs::path bad_config = tmp.path() / "train.yaml";
+  std::ofstream(bad_config) << "not_a_config_key: 1\n";
+  // The compose secrets, made as docs/deployment.md says: freefloat keygen.
+  const fs::path keys = tmp.path() / "keys";
+  for (const char* name : {"learner", "actor"}) {
+    Process kg({(bin / "freefloat").string(), "keygen", "--out", keys.string(), "--name", name}, {},
+               tmp.path() / "keygen.log");
+    ASSERT_EQ(kg.wait_for(std::chrono::seconds(10)).exit_code, 0)
+        << read_text(tmp.path() / "keygen.log");
+  }
+  std::ofstream(keys / "authorized")
+      << read_text(keys / "learner.public") << read_text(keys / "actor.public");
+  const std::vector<std::pair<std::string, std::string>> repl{
+      {"/run/secrets/learner_secret", (keys / "learner.secret").string()},
+      {"/run/secrets/learner_public", (keys / "learner.public").string()},
+      {"/run/secrets/actor_secret", (keys / "actor.secret").string()},
+      {"/run/secrets/curve_authorized", (keys / "authorized").string()},
+      {"/config/train.yaml", bad_config.string()},
+      {"/runs/", (tmp.path() / "runs").string() + "/"},
+      {"/opt/freefloat/", source_dir().string() + "/"},  // the image's copy of configs/
+      {"learner:", "192.0.2.1:"},                        // TEST-NET-1: connects go nowhere
+      {"robot-sim-a:", "192.0.2.1:"},
+      {"robot-sim-b:", "192.0.2.1:"},
+      {"0.0.0.0", "127.0.0.1"}};  // robot-sim binds: keep this host's ports private
+  const auto commands = all_commands();
+  ASSERT_GE(commands.size(), 8u);
+  std::vector<std::unique_ptr<Process>> procs;
+  for (std::size_t i = 0; i < commands.size(); ++i) {
+    Argv argv{"sh", (source_dir() / "docker" / "entrypoint.sh").string()};
+    for (const auto& a : localize(commands[i].argv, repl)) argv.push_back(a);
+    auto env = commands[i].env;
+    env["PATH"] = path_with(bin);
+    procs.push_back(
+        std::make_unique<Process>(argv, env, tmp.path() / ("cmd" + std::to_string(i) + ".log")));
+  }
+  // One deadline for all: they run side by side.
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(3500);
+  for (std::size_t i = 0; i < commands.size(); ++i) {
+    // A parse error ends the process at once; one that parsed either runs on
+    // (services) or fails in its callback with "freefloat: error:".
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+        deadline - std::chrono::steady_clock::now());
+    const ProcessResult r = procs[i]->wait_for(std::max(left, std::chrono::milliseconds(0)));
+    const std::string what = commands[i].where + ": " + join(commands[i].argv) + "\n" + r.output;
+    const bool learner = commands[i].argv.size() > 1 && commands[i].argv[1] == "learner";
+    if (learner) {
+      // Refused at its config, before binding anything.
+      EXPECT_FALSE(r.timed_out) << what;
+      EXPECT_NE(r.output.find("not_a_config_key"), std::string::npos)
+          << "learner did not reach its config: " << what;
+    }
+    if (r.timed_out) continue;
+    EXPECT_FALSE(r.exit_code >= 100 && r.exit_code <= 114)
+        << "CLI11 parse error " << r.exit_code << " in " << what;
+    EXPECT_TRUE(r.exit_code == 0 || r.exit_code == 1) << what;
+    if (r.exit_code == 1) {
+      EXPECT_NE(r.output.find("freefloat: error:"), std::string::npos) << what;
+    }
+  }
+}
+
+TEST(Commands, ParserCheckCatchesARenamedFlag) {
+  TempDir tmp("ff-deploy-neg");
+  const fs::path bin = binary_dir(tmp.path());
+  Process p({"sh", (source_dir() / "docker" / "entrypoint.sh").string(), "freefloat", "actor",
+             "--learner", "192.0.2.1:5555", "--envz", "4"},
+            {{"PATH", path_with(bin)}, {"FREEFLOAT_ACTOR_ID", "3"}}, tmp.path() / "neg.log");
+  const ProcessResult r = p.wait_for(std::chrono::seconds(10));
+  ASSERT_FALSE(r.timed_out);
+  EXPECT_GE(r.exit_code, 100);
+  EXPECT_LE(r.exit_code, 114);
+}
+
+TEST(Entrypoint, GivesScaledActorsAnIdAndLeavesOtherCommandsAlone) {
+  TempDir tmp("ff-entry");
+  const fs::path fake = tmp.path() / "fakebin";
+  fs::create_directories(fake);
+  // A stand-in `freefloat` that prints its arguments.
+  std::ofstream(fake / "freefloat") << "#!/bin/sh\necho \"$@\"\n";
+  fs::permissions(fake / "freefloat", fs::perms::owner_all);
+  const auto run = [&](const Argv& args, std::map<std::string, std::string> env) {
+    Argv argv{"sh", (source_dir() / "docker" / "entrypoint.sh").string()};
+    argv.insert(argv.end(), args.begin(), args.end());
+    env["PATH"] = path_with(fake);
+    Process p(argv, env, tmp.path() / "entry.log");
+    return p.wait_for(std::chrono::seconds(10));
+  };
+  auto r = run({"freefloat", "actor", "--learner", "learner:5555"}, {{"FREEFLOAT_ACTOR_ID", "12"}});
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_NE(r.output.find("actor --learner learner:5555 --id 12"), std::string::npos) << r.output;
+  r = run({"freefloat", "actor", "--id", "5"}, {{"FREEFLOAT_ACTOR_ID", "12"}});
+  EXPECT_NE(r.output.find("actor --id 5\n"), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find("--id 12"), std::string::npos) << r.output;
+  // Not a number (compose passes swarm's template literally): the address decides.
+  r = run({"freefloat", "actor"}, {{"FREEFLOAT_ACTOR_ID", "{{.Task.Slot}}"}});
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("actor --id "), std::string::npos) << r.output;
+  r = run({"freefloat", "learner", "--config", "x"}, {});
+  EXPECT_NE(r.output.find("learner --config x\n"), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find("--id"), std::string::npos) << r.output;
+}
+
+}  // namespace
+}  // namespace freefloat::deploy_test

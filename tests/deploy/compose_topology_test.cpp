@@ -1,0 +1,259 @@
+// The compose fleet's topology without a Docker engine (issue 5): the
+// learner, three actors and the evaluator of deploy/docker-compose.yml run as
+// local processes with the compose file's own command lines, through the
+// image's entrypoint, with what docker provides done by hand: service names
+// resolve to 127.0.0.1, container ports map to free host ports, the `runs`
+// volume and the mounted config are directories of this host, and the actor
+// ids come from FREEFLOAT_ACTOR_ID as under swarm. Checks what
+// scripts/e2e-docker.sh checks: transitions from all three actors arrive
+// (freefloat status and /metrics), a snapshot is written and evaluated, the
+// learner carries on after an actor is killed, and everything stops cleanly.
+#include "deploy_support.hpp"
+
+#include <gtest/gtest.h>
+
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+
+#include <optional>
+
+namespace freefloat::deploy_test {
+namespace {
+
+// A TCP port nothing listens on now (bind to port 0 and read it back).
+int free_port() {
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  a.sin_port = 0;
+  bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
+  socklen_t len = sizeof a;
+  getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
+  close(fd);
+  return ntohs(a.sin_port);
+}
+
+bool port_free(int port) {
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  const int one = 1;
+  setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  a.sin_port = htons(static_cast<std::uint16_t>(port));
+  const bool ok = bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
+  close(fd);
+  return ok;
+}
+
+// Three consecutive free ports (ingest, broadcast, requests).
+int free_base_port() {
+  for (int attempt = 0; attempt < 50; ++attempt) {
+    const int p = free_port();
+    if (p < 65000 && port_free(p + 1) && port_free(p + 2)) return p;
+  }
+  throw std::runtime_error("no three consecutive free ports");
+}
+
+std::string http_get(int port, const std::string& path) {
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  timeval tv{2, 0};
+  setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  a.sin_port = htons(static_cast<std::uint16_t>(port));
+  std::string out;
+  if (connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0) {
+    const std::string req = "GET " + path + " HTTP/1.0\r\nHost: localhost\r\n\r\n";
+    if (send(fd, req.data(), req.size(), 0) == static_cast<ssize_t>(req.size())) {
+      char buf[4096];
+      ssize_t n;
+      while ((n = recv(fd, buf, sizeof buf, 0)) > 0) out.append(buf, static_cast<std::size_t>(n));
+    }
+  }
+  close(fd);
+  return out;
+}
+
+// Value of a series (labels included; with or without the counter suffix
+// _total) in Prometheus text.
+std::optional<double> metric(const std::string& text, const std::string& series) {
+  std::istringstream in(text);
+  std::string line;
+  while (std::getline(in, line)) {
+    for (const std::string& name : {series, series + "_total"}) {
+      if (line.rfind(name + " ", 0) == 0) return std::stod(line.substr(name.size() + 1));
+    }
+  }
+  return std::nullopt;
+}
+
+// Actors with transitions > 0 in /metrics (counter name with or without _total).
+int actors_with_transitions(const std::string& text) {
+  static const std::regex re(
+      R"re(^freefloat_learner_actor_transitions(_total)?\{actor="([0-9]+)"\} ([0-9.e+]+)$)re");
+  std::set<std::string> ids;
+  std::istringstream in(text);
+  std::string line;
+  while (std::getline(in, line)) {
+    std::smatch m;
+    if (std::regex_match(line, m, re) && std::stod(m[3].str()) > 0) ids.insert(m[2].str());
+  }
+  return static_cast<int>(ids.size());
+}
+
+// Rows of `freefloat status`'s actor table with transitions > 0.
+int actors_in_status(const std::string& table) {
+  std::istringstream in(table);
+  std::string line;
+  bool rows = false;
+  int n = 0;
+  while (std::getline(in, line)) {
+    if (line.rfind("actor  last seen", 0) == 0) {
+      rows = true;
+      continue;
+    }
+    if (!rows) continue;
+    std::istringstream f(line);
+    std::string id;
+    double seen = 0, transitions = 0, lost = 0;
+    if (f >> id >> seen >> transitions >> lost && transitions > 0) ++n;
+  }
+  return n;
+}
+
+bool any_file(const fs::path& dir, const std::string& prefix, const std::string& ext) {
+  if (!fs::exists(dir)) return false;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const std::string f = e.path().filename().string();
+    if (f.rfind(prefix, 0) == 0 && e.path().extension() == ext) return true;
+  }
+  return false;
+}
+
+template <class F>
+bool eventually(F&& f, std::chrono::seconds timeout) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < deadline) {
+    if (f()) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  }
+  return f();
+}
+
+TEST(ComposeTopology, LearnerThreeActorsAndEvaluatorRunAsTheComposeFileSays) {
+  TempDir tmp("ff-topology");
+  const fs::path bin = binary_dir(tmp.path());
+  const int base = free_base_port();
+  const int metrics_port = free_port();
+  // The e2e script's knobs (scripts/e2e-docker.sh), as shell variables.
+  const Compose c = load_compose({{"TRAIN_CONFIG", "./config/smoke.yaml"},
+                                  {"RUN_NAME", "topo"},
+                                  {"ENVS_PER_ACTOR", "2"},
+                                  {"ACTOR_BATCH", "128"},
+                                  {"PUBLISH_EVERY", "50"}});
+  // The learner's config mount, resolved as compose does (relative to deploy/).
+  std::string config_mount;
+  for (const auto& v : c.services.at("learner").node["volumes"]) {
+    const std::string s =
+        interpolate(v.as<std::string>(), {{"TRAIN_CONFIG", "./config/smoke.yaml"}});
+    if (s.find(":/config/train.yaml") != std::string::npos) config_mount = s.substr(0, s.find(':'));
+  }
+  ASSERT_EQ(config_mount, "./config/smoke.yaml");
+  const fs::path config = fs::canonical(deploy_dir() / config_mount);
+  const std::string b = "127.0.0.1:" + std::to_string(base);
+  const std::vector<std::pair<std::string, std::string>> repl{
+      {"/config/train.yaml", config.string()},
+      {"/runs/", (tmp.path() / "runs").string() + "/"},
+      {"0.0.0.0:5555", b},
+      {"learner:5555", b},
+      {"127.0.0.1:5555", b},
+      {"0.0.0.0:9100", "127.0.0.1:" + std::to_string(metrics_port)}};
+  const fs::path entry = source_dir() / "docker" / "entrypoint.sh";
+  const auto start = [&](const std::string& service, std::map<std::string, std::string> env,
+                         const std::string& log) {
+    Argv argv{"sh", entry.string()};
+    for (const auto& a : localize(c.services.at(service).command, repl)) argv.push_back(a);
+    env["PATH"] = path_with(bin);
+    return std::make_unique<Process>(argv, env, tmp.path() / log);
+  };
+  const fs::path run_dir = tmp.path() / "runs" / "topo";
+  const auto log_of = [&](const char* f) { return read_text(tmp.path() / f); };
+
+  auto learner = start("learner", {}, "learner.log");
+  auto evaluator = start("evaluator", {}, "evaluator.log");
+  std::vector<std::unique_ptr<Process>> actors;
+  for (int i = 1; i <= 3; ++i) {
+    auto env = c.services.at("actor").environment;
+    env["FREEFLOAT_ACTOR_ID"] = std::to_string(i);  // what swarm's {{.Task.Slot}} gives
+    actors.push_back(start("actor", env, "actor-" + std::to_string(i) + ".log"));
+  }
+  const Argv status_cmd = localize(c.services.at("learner").healthcheck, repl);
+  const auto status = [&] {
+    Argv argv = status_cmd;
+    argv[0] = (bin / "freefloat").string();
+    Process p(argv, {}, tmp.path() / "status.log");
+    return p.wait_for(std::chrono::seconds(15));
+  };
+  const auto metrics = [&] { return http_get(metrics_port, "/metrics"); };
+
+  const auto t0 = std::chrono::steady_clock::now();
+  EXPECT_TRUE(eventually([&] { return actors_with_transitions(metrics()) >= 3; },
+                         std::chrono::seconds(180)))
+      << metrics() << "\nlearner log:\n"
+      << log_of("learner.log") << "\nactor-1 log:\n"
+      << log_of("actor-1.log");
+  EXPECT_TRUE(eventually(
+      [&] {
+        const auto r = status();
+        return r.exit_code == 0 && actors_in_status(r.output) >= 3;
+      },
+      std::chrono::seconds(60)))
+      << status().output;
+  EXPECT_TRUE(eventually([&] { return any_file(run_dir / "snapshots", "policy-", ".pb"); },
+                         std::chrono::seconds(240)))
+      << log_of("learner.log");
+  EXPECT_TRUE(eventually([&] { return any_file(run_dir / "eval", "policy-", ".json"); },
+                         std::chrono::seconds(240)))
+      << log_of("evaluator.log");
+  // The healthcheck command passes against a running learner.
+  EXPECT_EQ(status().exit_code, 0);
+  std::cerr << "[topology] 3 actors, a snapshot and an evaluation after "
+            << std::chrono::duration_cast<std::chrono::seconds>(std::chrono::steady_clock::now() -
+                                                                t0)
+                   .count()
+            << " s\n";
+
+  // Kill one actor as `docker kill` does; the learner carries on with two.
+  const double steps_before = metric(metrics(), "freefloat_learner_env_steps").value_or(-1);
+  ASSERT_GE(steps_before, 0) << metrics();
+  actors[0]->kill(SIGKILL);
+  actors[0]->wait_for(std::chrono::seconds(5));
+  EXPECT_TRUE(eventually(
+      [&] {
+        return metric(metrics(), "freefloat_learner_env_steps").value_or(0) > steps_before + 500;
+      },
+      std::chrono::seconds(90)))
+      << metrics();
+  EXPECT_TRUE(learner->running()) << log_of("learner.log");
+
+  // docker-compose down: SIGTERM to everything; the learner writes summary.json.
+  for (auto& a : actors) a->kill(SIGTERM);
+  evaluator->kill(SIGTERM);
+  learner->kill(SIGTERM);
+  const ProcessResult lr = learner->wait_for(std::chrono::seconds(60));
+  EXPECT_FALSE(lr.timed_out) << lr.output;
+  EXPECT_EQ(lr.exit_code, 0) << lr.output;
+  EXPECT_TRUE(fs::exists(run_dir / "summary.json"));
+  for (std::size_t i = 1; i < actors.size(); ++i) {
+    const ProcessResult ar = actors[i]->wait_for(std::chrono::seconds(30));
+    EXPECT_FALSE(ar.timed_out) << ar.output;
+  }
+  EXPECT_FALSE(evaluator->wait_for(std::chrono::seconds(60)).timed_out);
+}
+
+}  // namespace
+}  // namespace freefloat::deploy_test

@@ -7,4 +7,4 @@ target_include_directories(freefloat_training PUBLIC include PRIVATE src)
 target_link_libraries(freefloat_training
   PUBLIC freefloat::actors freefloat::learner freefloat::evaluator freefloat::policy
          freefloat::envs freefloat::common
-  PRIVATE freefloat_flags nlohmann_json::nlohmann_json yaml-cpp)
+  PRIVATE freefloat::proto freefloat_flags nlohmann_json::nlohmann_json yaml-cpp)

@@ -80,6 +80,20 @@ void BasicAdam<Scalar>::apply(Scalar* params, const Scalar* grad, std::int64_t b
                 Scalar(1.0 / std::sqrt(c2)), Scalar(options_.epsilon), grad_scale);
 }
 
+template <typename Scalar>
+void BasicAdam<Scalar>::restore(std::int64_t step, const std::vector<Scalar>& m,
+                                const std::vector<Scalar>& v) {
+  if (step < 0 || m.size() != m_.size() || v.size() != v_.size()) {
+    throw std::invalid_argument("Adam::restore: got step " + std::to_string(step) + " and " +
+                                std::to_string(m.size()) + "/" + std::to_string(v.size()) +
+                                " moments; expected step >= 0 and " + std::to_string(m_.size()) +
+                                " of each");
+  }
+  step_ = step;
+  m_ = m;
+  v_ = v;
+}
+
 template class BasicAdam<float>;
 template class BasicAdam<double>;
 

@@ -8,6 +8,7 @@
 #include <cstring>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 
 namespace freefloat::learner {
 
@@ -121,6 +122,94 @@ UpdateStats Ddpg::update(Batch& batch) {
   s.actor_updated = actor_step;
   s.actor_loss = actor_step ? -api / b : 0.0;
   return s;
+}
+
+namespace {
+
+static_assert(std::is_trivially_copyable_v<common::Rng>,
+              "checkpoints copy common::Rng's state as bytes");
+
+std::string rng_bytes(const common::Rng& rng) {
+  std::string out(sizeof(common::Rng), '\0');
+  std::memcpy(out.data(), &rng, sizeof(common::Rng));
+  return out;
+}
+
+void check_size(std::size_t got, std::size_t want, const std::string& what) {
+  if (got != want) {
+    throw std::invalid_argument("learner state does not fit this learner: " + what + " has " +
+                                std::to_string(got) + " values, expected " + std::to_string(want) +
+                                " (a checkpoint of another config?)");
+  }
+}
+
+}  // namespace
+
+DdpgState Ddpg::save_state() const {
+  DdpgState s;
+  s.updates = updates_;
+  s.actor = actor_params_;
+  s.actor_target = actor_target_;
+  s.critics = critic_params_;
+  s.critic_targets = critic_target_;
+  s.actor_adam = {actor_adam_->step(), actor_adam_->first_moment(), actor_adam_->second_moment()};
+  for (const auto& a : critic_adam_)
+    s.critic_adam.push_back({a->step(), a->first_moment(), a->second_moment()});
+  if (normalizer_) {
+    s.has_normalizer = true;
+    s.normalizer_count = normalizer_->count();
+    s.normalizer_mean.assign(normalizer_->mean().data(),
+                             normalizer_->mean().data() + normalizer_->mean().size());
+    s.normalizer_m2.assign(normalizer_->m2().data(),
+                           normalizer_->m2().data() + normalizer_->m2().size());
+  }
+  s.rng = rng_bytes(rng_);
+  s.noise_rng = rng_bytes(noise_rng_);
+  return s;
+}
+
+void Ddpg::restore_state(const DdpgState& s) {
+  // Every check first, so a refused state leaves the learner as it was.
+  if (s.updates < 0) throw std::invalid_argument("learner state: negative update count");
+  check_size(s.actor.size(), actor_params_.size(), "actor");
+  check_size(s.actor_target.size(), actor_target_.size(), "actor target");
+  check_size(s.critics.size(), critic_params_.size(), "critic count");
+  check_size(s.critic_targets.size(), critic_target_.size(), "critic target count");
+  check_size(s.critic_adam.size(), critic_adam_.size(), "critic optimiser count");
+  for (std::size_t k = 0; k < critic_params_.size(); ++k) {
+    check_size(s.critics[k].size(), critic_params_[k].size(), "critic " + std::to_string(k));
+    check_size(s.critic_targets[k].size(), critic_target_[k].size(),
+               "critic target " + std::to_string(k));
+    check_size(s.critic_adam[k].m.size(), critic_params_[k].size(), "critic optimiser m");
+    check_size(s.critic_adam[k].v.size(), critic_params_[k].size(), "critic optimiser v");
+  }
+  check_size(s.actor_adam.m.size(), actor_params_.size(), "actor optimiser m");
+  check_size(s.actor_adam.v.size(), actor_params_.size(), "actor optimiser v");
+  if (s.has_normalizer != (normalizer_ != nullptr)) {
+    throw std::invalid_argument(
+        std::string("learner state ") + (s.has_normalizer ? "has" : "lacks") +
+        " an observation normaliser but normalize_observations is " + (normalizer_ ? "on" : "off"));
+  }
+  check_size(s.rng.size(), sizeof(common::Rng), "replay sampling stream");
+  check_size(s.noise_rng.size(), sizeof(common::Rng), "TD3 noise stream");
+  if (normalizer_) {
+    const auto n = static_cast<std::size_t>(obs_dim_);
+    check_size(s.normalizer_mean.size(), n, "normaliser mean");
+    check_size(s.normalizer_m2.size(), n, "normaliser M2");
+    normalizer_->restore(s.normalizer_count,
+                         Eigen::Map<const Eigen::VectorXd>(s.normalizer_mean.data(), obs_dim_),
+                         Eigen::Map<const Eigen::VectorXd>(s.normalizer_m2.data(), obs_dim_));
+  }
+  actor_adam_->restore(s.actor_adam.step, s.actor_adam.m, s.actor_adam.v);
+  for (std::size_t k = 0; k < critic_adam_.size(); ++k)
+    critic_adam_[k]->restore(s.critic_adam[k].step, s.critic_adam[k].m, s.critic_adam[k].v);
+  actor_params_ = s.actor;
+  actor_target_ = s.actor_target;
+  critic_params_ = s.critics;
+  critic_target_ = s.critic_targets;
+  std::memcpy(static_cast<void*>(&rng_), s.rng.data(), sizeof(common::Rng));
+  std::memcpy(static_cast<void*>(&noise_rng_), s.noise_rng.data(), sizeof(common::Rng));
+  updates_ = s.updates;
 }
 
 UpdateStats Ddpg::update_from(ReplayBuffer& replay) {

@@ -37,6 +37,21 @@ void RunningNormalizer::merge_moments(double n_b, const Eigen::VectorXd& mean_b,
   refresh_cache();
 }
 
+void RunningNormalizer::restore(double count, const Eigen::VectorXd& mean,
+                                const Eigen::VectorXd& m2) {
+  if (mean.size() != mean_.size() || m2.size() != m2_.size() || !(count >= 0) ||
+      !std::isfinite(count) || !mean.allFinite() || !m2.allFinite() || (m2.array() < 0).any()) {
+    throw std::invalid_argument("RunningNormalizer::restore: expected count >= 0 and " +
+                                std::to_string(dim()) + " finite means / non-negative M2, got " +
+                                std::to_string(mean.size()) + " / " + std::to_string(m2.size()) +
+                                " values, count " + std::to_string(count));
+  }
+  count_ = count;
+  mean_ = mean;
+  m2_ = m2;
+  refresh_cache();
+}
+
 void RunningNormalizer::refresh_cache() {
   for (int i = 0; i < dim(); ++i) {
     // Until two samples exist there is no spread to divide by: pass through centred.

@@ -45,6 +45,55 @@ ReplayBuffer::ReplayBuffer(int obs_dim, int act_dim, ReplayOptions options)
   }
 }
 
+ReplayState ReplayBuffer::save_state() const {
+  ReplayState s;
+  s.size = size_;
+  s.next = next_;
+  s.inserted = inserted_;
+  const auto n = static_cast<std::size_t>(size_);
+  const auto od = static_cast<std::size_t>(obs_dim_), ad = static_cast<std::size_t>(act_dim_);
+  s.obs.assign(obs_.begin(), obs_.begin() + static_cast<std::ptrdiff_t>(n * od));
+  s.next_obs.assign(next_obs_.begin(), next_obs_.begin() + static_cast<std::ptrdiff_t>(n * od));
+  s.action.assign(act_.begin(), act_.begin() + static_cast<std::ptrdiff_t>(n * ad));
+  s.reward.assign(reward_.begin(), reward_.begin() + static_cast<std::ptrdiff_t>(n));
+  s.discount.assign(discount_.begin(), discount_.begin() + static_cast<std::ptrdiff_t>(n));
+  if (options_.prioritized) s.tree = tree_;
+  s.max_priority = max_priority_;
+  return s;
+}
+
+void ReplayBuffer::restore_state(const ReplayState& s) {
+  const auto fail = [](const std::string& what) {
+    throw std::invalid_argument("replay state does not fit this buffer: " + what);
+  };
+  if (s.size < 0 || s.size > capacity_ || s.next < 0 || s.next >= capacity_ ||
+      s.inserted < s.size || (s.size < capacity_ && s.next != s.size)) {
+    fail("size " + std::to_string(s.size) + ", next " + std::to_string(s.next) + ", inserted " +
+         std::to_string(s.inserted) + " with capacity " + std::to_string(capacity_));
+  }
+  const auto n = static_cast<std::size_t>(s.size);
+  if (s.obs.size() != n * static_cast<std::size_t>(obs_dim_) || s.next_obs.size() != s.obs.size() ||
+      s.action.size() != n * static_cast<std::size_t>(act_dim_) || s.reward.size() != n ||
+      s.discount.size() != n) {
+    fail("array lengths do not match " + std::to_string(n) + " transitions of obs " +
+         std::to_string(obs_dim_) + ", actions " + std::to_string(act_dim_));
+  }
+  if (s.tree.size() != (options_.prioritized ? tree_.size() : 0u))
+    fail("priority tree of " + std::to_string(s.tree.size()) + " nodes (prioritized replay is " +
+         (options_.prioritized ? "on" : "off") + ")");
+  if (!(s.max_priority > 0) || !std::isfinite(s.max_priority)) fail("max priority not > 0");
+  std::copy(s.obs.begin(), s.obs.end(), obs_.begin());
+  std::copy(s.next_obs.begin(), s.next_obs.end(), next_obs_.begin());
+  std::copy(s.action.begin(), s.action.end(), act_.begin());
+  std::copy(s.reward.begin(), s.reward.end(), reward_.begin());
+  std::copy(s.discount.begin(), s.discount.end(), discount_.begin());
+  if (options_.prioritized) tree_ = s.tree;
+  size_ = s.size;
+  next_ = s.next;
+  inserted_ = s.inserted;
+  max_priority_ = s.max_priority;
+}
+
 void ReplayBuffer::add(const float* obs, const float* action, float reward, const float* next_obs,
                        float discount) {
   auto check = [](const float* p, int n, const char* what) {

@@ -5,7 +5,10 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <stdexcept>
 
@@ -96,6 +99,35 @@ void write_evaluation(const std::string& run_dir, std::uint64_t version,
       (fs::path(run_dir) / "eval" / ("policy-" + std::to_string(version) + ".json")).string(),
       evaluator::to_json(eval, true) + "\n");
 }
+
+EpisodeLog::EpisodeLog(const std::string& run_dir)
+    : path_((fs::path(run_dir) / "episodes.jsonl").string()), out_(path_, std::ios::app) {
+  if (!out_) throw std::runtime_error("cannot open " + path_ + " for appending");
+}
+
+void EpisodeLog::append(const EpisodeRecord& r) {
+  // JSON has no NaN/Inf: write null for a non-finite value.
+  const auto num = [](char* buf, std::size_t n, double v) {
+    if (std::isfinite(v))
+      std::snprintf(buf, n, "%.9g", v);
+    else
+      std::snprintf(buf, n, "null");
+  };
+  char ret[32], wall[32], d[32], th[32], line[384];
+  num(ret, sizeof ret, r.episode_return);
+  num(wall, sizeof wall, r.wall_seconds);
+  num(d, sizeof d, r.min_d);
+  num(th, sizeof th, r.min_theta_deg);
+  const int n =
+      std::snprintf(line, sizeof line,
+                    "{\"env_steps\":%lld,\"actor\":%u,\"return\":%s,\"length\":%d,\"success\":%s,"
+                    "\"capture_avoid\":%s,\"wall_seconds\":%s,\"min_d\":%s,\"min_theta_deg\":%s}\n",
+                    static_cast<long long>(r.env_steps), r.actor, ret, r.length,
+                    r.success ? "true" : "false", r.capture_avoid ? "true" : "false", wall, d, th);
+  if (n > 0) out_.write(line, std::min<std::streamsize>(n, sizeof line - 1));
+}
+
+void EpisodeLog::flush() { out_.flush(); }
 
 std::string evaluation_jsonl(std::uint64_t version, std::int64_t env_steps, std::int64_t updates,
                              double wall_seconds, const evaluator::EvalSummary& eval) {

@@ -60,6 +60,12 @@ TrainConfig parse_train_config(const std::string& yaml_text, const std::string& 
       static_cast<int>(eval.integer("episodes", c.evaluation.episodes, {1, 100000}));
   c.evaluation.seed = static_cast<std::uint64_t>(eval.integer("seed", 1000, Range::at_least(0)));
   eval.finish();
+  const ConfigMap ckpt = map.child_or_empty("checkpoint");
+  c.checkpoint.every_seconds =
+      ckpt.number("every_seconds", c.checkpoint.every_seconds, {0.0, 86400.0});
+  c.checkpoint.replay = ckpt.boolean("replay", c.checkpoint.replay);
+  c.checkpoint.keep = static_cast<int>(ckpt.integer("keep", c.checkpoint.keep, {1, 1000}));
+  ckpt.finish();
   map.finish();
   if (c.learning_starts < c.learner.batch_size) {
     map.fail("learning_starts",
@@ -143,6 +149,11 @@ std::string to_yaml(const TrainConfig& c) {
   out << YAML::Key << "every_env_steps" << YAML::Value << c.evaluation.every_env_steps;
   out << YAML::Key << "episodes" << YAML::Value << c.evaluation.episodes;
   out << YAML::Key << "seed" << YAML::Value << c.evaluation.seed;
+  out << YAML::EndMap;
+  out << YAML::Key << "checkpoint" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "every_seconds" << YAML::Value << c.checkpoint.every_seconds;
+  out << YAML::Key << "replay" << YAML::Value << c.checkpoint.replay;
+  out << YAML::Key << "keep" << YAML::Value << c.checkpoint.keep;
   out << YAML::EndMap;
   out << YAML::EndMap;
   return std::string(out.c_str()) + "\n";

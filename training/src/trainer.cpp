@@ -32,7 +32,7 @@ namespace fs = std::filesystem;
 // Replay insertion plus the episode statistics the progress line shows.
 class ReplaySink final : public actors::TransitionSink {
  public:
-  explicit ReplaySink(learner::ReplayBuffer& replay) : replay_(replay) {}
+  ReplaySink(learner::ReplayBuffer& replay, EpisodeLog& log) : replay_(replay), log_(log) {}
 
   void add(const learner::NStepTransition& t) override {
     replay_.add(t.obs, t.action, t.reward, t.next_obs, t.discount);
@@ -40,9 +40,22 @@ class ReplaySink final : public actors::TransitionSink {
 
   void episode_end(const actors::EpisodeSummary& s) override {
     ++episodes_;
+    log_.append({.env_steps = env_steps_after_step,
+                 .actor = 0,
+                 .episode_return = s.episode_return,
+                 .length = s.length,
+                 .success = s.success,
+                 .capture_avoid = s.capture_avoid,
+                 .wall_seconds = wall_seconds,
+                 .min_d = s.min_d,
+                 .min_theta_deg = s.min_theta * 180.0 / M_PI});
     recent_.push_back(s);
     if (recent_.size() > kWindow) recent_.pop_front();
   }
+
+  // Set by the loop before each step: what episodes.jsonl records.
+  std::int64_t env_steps_after_step = 0;
+  double wall_seconds = 0.0;
 
   std::int64_t episodes() const { return episodes_; }
   // Over the last kWindow training episodes (with exploration noise).
@@ -66,6 +79,7 @@ class ReplaySink final : public actors::TransitionSink {
     return sum / static_cast<double>(recent_.size());
   }
   learner::ReplayBuffer& replay_;
+  EpisodeLog& log_;
   std::deque<actors::EpisodeSummary> recent_;
   std::int64_t episodes_ = 0;
 };
@@ -89,7 +103,8 @@ RunSummary train_single_process(const TrainConfig& config, const std::string& ru
   const int act_dim = collector.action_size();
   learner::Ddpg ddpg(obs_dim, act_dim, config.learner);
   learner::ReplayBuffer replay(obs_dim, act_dim, replay_options(config.learner));
-  ReplaySink sink(replay);
+  EpisodeLog episode_log(run_dir);
+  ReplaySink sink(replay, episode_log);
   const envs::ModelDescription& model = collector.pool().env(0).model();
   const envs::ObservationLayout& layout = collector.pool().observation_layout();
 
@@ -186,7 +201,10 @@ RunSummary train_single_process(const TrainConfig& config, const std::string& ru
       break;
     }
     if (config.learner.normalize_observations) ddpg.observe(collector.observations().transpose());
+    sink.env_steps_after_step = collector.env_steps() + collector.envs();
+    sink.wall_seconds = elapsed();
     collector.step(act, sink);
+    episode_log.flush();
     if (replay.size() >= config.learning_starts) {
       owed_updates += config.updates_per_env_step * collector.envs();
       while (owed_updates >= 1.0) {

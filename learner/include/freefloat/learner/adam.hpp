@@ -36,6 +36,12 @@ class BasicAdam {
   const AdamOptions& options() const { return options_; }
   std::int64_t size() const { return static_cast<std::int64_t>(m_.size()); }
 
+  // Moments and step counter, for checkpoints (training/checkpoint.hpp).
+  const std::vector<Scalar>& first_moment() const { return m_; }
+  const std::vector<Scalar>& second_moment() const { return v_; }
+  // Throws std::invalid_argument unless both have size() entries and step >= 0.
+  void restore(std::int64_t step, const std::vector<Scalar>& m, const std::vector<Scalar>& v);
+
  private:
   AdamOptions options_;
   std::vector<Scalar> m_;

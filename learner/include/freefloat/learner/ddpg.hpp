@@ -29,6 +29,7 @@
 #include <freefloat/policy/network.hpp>
 
 #include <memory>
+#include <string>
 #include <vector>
 
 namespace freefloat::learner {
@@ -42,6 +43,27 @@ struct UpdateStats {
   double mean_q = 0.0;       // mean Q1(s, a) before the step
   double actor_loss = 0.0;   // -mean Q1(s, mu(s)) before the actor step (0 if none)
   bool actor_updated = false;
+};
+
+// Everything an update depends on besides the replay, for checkpoints
+// (training/checkpoint.hpp): restoring it into a Ddpg built with the same
+// dims and options continues the run bit for bit (same samples, same noise).
+struct AdamMoments {
+  std::int64_t step = 0;
+  std::vector<float> m, v;
+};
+struct DdpgState {
+  std::int64_t updates = 0;
+  std::vector<float> actor, actor_target;
+  std::vector<std::vector<float>> critics, critic_targets;  // 1 (DDPG) or 2 (TD3)
+  AdamMoments actor_adam;
+  std::vector<AdamMoments> critic_adam;
+  bool has_normalizer = false;
+  double normalizer_count = 0.0;
+  std::vector<double> normalizer_mean, normalizer_m2;
+  // The two random streams (replay sampling, TD3 smoothing) as opaque bytes
+  // of common::Rng: valid for this build's Rng layout only.
+  std::string rng, noise_rng;
 };
 
 class Ddpg {
@@ -68,6 +90,12 @@ class Ddpg {
 
   // Feeds observations into the running normaliser (no-op when it is off).
   void observe(const Eigen::Ref<const Eigen::MatrixXf>& observations);
+
+  // Checkpoint support (see DdpgState). restore_state throws
+  // std::invalid_argument naming the first part whose size differs from this
+  // learner's (another config), leaving the learner unchanged.
+  DdpgState save_state() const;
+  void restore_state(const DdpgState& state);
 
   policy::NetworkWeights export_actor() const;
   policy::NormalizerState export_normalizer() const;  // identity when off

@@ -21,7 +21,12 @@ class RunningNormalizer {
   int dim() const { return static_cast<int>(mean_.size()); }
   double count() const { return count_; }
   const Eigen::VectorXd& mean() const { return mean_; }
-  Eigen::VectorXd variance() const;  // population variance; 0 before two samples
+  Eigen::VectorXd variance() const;                  // population variance; 0 before two samples
+  const Eigen::VectorXd& m2() const { return m2_; }  // sum of squared deviations
+
+  // Sets the statistics as saved (checkpoints). Throws std::invalid_argument
+  // on a size mismatch, a negative count or non-finite values.
+  void restore(double count, const Eigen::VectorXd& mean, const Eigen::VectorXd& m2);
 
   // Adds the columns of `batch` (dim x n). Throws std::invalid_argument on a
   // dimension mismatch or a non-finite value.

@@ -43,6 +43,16 @@ struct ReplayOptions {
   double priority_epsilon = 1e-6;  // keeps every transition sampleable
 };
 
+// The buffer's contents for checkpoints: the first `size` slots of each
+// array (slot-major, as stored), the ring position and, when prioritised,
+// the sum tree.
+struct ReplayState {
+  std::int64_t size = 0, next = 0, inserted = 0;
+  std::vector<float> obs, action, next_obs, reward, discount;
+  std::vector<double> tree;  // empty unless prioritised
+  double max_priority = 1.0;
+};
+
 class ReplayBuffer {
  public:
   // Throws std::invalid_argument for non-positive sizes or out-of-range options.
@@ -74,6 +84,11 @@ class ReplayBuffer {
   double probability(std::int64_t slot) const;
 
   void set_beta(double beta) { options_.beta = beta; }
+
+  ReplayState save_state() const;
+  // Throws std::invalid_argument (naming the part) if the state does not fit
+  // this buffer's dims, capacity and prioritisation; the buffer is unchanged then.
+  void restore_state(const ReplayState& state);
 
  private:
   void set_priority(std::int64_t slot, double priority);

@@ -20,6 +20,7 @@
 #include "freefloat/training/train_config.hpp"
 
 #include <cstdint>
+#include <fstream>
 #include <string>
 
 namespace freefloat::training {
@@ -66,5 +67,40 @@ void write_evaluation(const std::string& run_dir, std::uint64_t version,
 // "policy_version", "env_steps", "updates", "wall_s", "eval": {...}} (no newline).
 std::string evaluation_jsonl(std::uint64_t version, std::int64_t env_steps, std::int64_t updates,
                              double wall_seconds, const evaluator::EvalSummary& eval);
+
+// One finished training episode, as a line of RUN_DIR/episodes.jsonl:
+//   {"env_steps":N,"actor":I,"return":R,"length":L,"success":true,
+//    "capture_avoid":false,"wall_seconds":S,"min_d":D,"min_theta_deg":T}
+// env_steps is the learner's (or trainer's) total env steps when the episode
+// arrived; wall_seconds the learner's wall time then (summed over resumes);
+// actor is the actor id (0 in the single-process trainer). The report
+// (issue 7) reads these keys for the training curve: keep them.
+struct EpisodeRecord {
+  std::int64_t env_steps = 0;
+  std::uint32_t actor = 0;
+  double episode_return = 0.0;
+  int length = 0;
+  bool success = false;
+  bool capture_avoid = false;
+  double wall_seconds = 0.0;
+  double min_d = 0.0;          // m
+  double min_theta_deg = 0.0;  // degrees
+};
+
+// Appends EpisodeRecords to RUN_DIR/episodes.jsonl (created if missing; a
+// resumed run appends). Formats into a fixed buffer: no allocation per line.
+// flush() after each batch so readers see whole lines.
+class EpisodeLog {
+ public:
+  // Throws std::runtime_error naming the file if it cannot be opened.
+  explicit EpisodeLog(const std::string& run_dir);
+  void append(const EpisodeRecord& record);
+  void flush();
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
+  std::ofstream out_;
+};
 
 }  // namespace freefloat::training

@@ -13,6 +13,7 @@
 //   learner: {batch_size: 128, normalize_observations: true}
 //   exploration: {noise: gaussian, sigma: 0.2, random_steps: 5000}
 //   evaluation: {every_env_steps: 20000, episodes: 20, seed: 1000}
+//   checkpoint: {every_seconds: 60, replay: false, keep: 2}
 #pragma once
 
 #include "freefloat/actors/collector.hpp"
@@ -28,6 +29,14 @@ struct EvaluationOptions {
   std::int64_t every_env_steps = 20000;  // evaluate (and snapshot) this often; 0 = only at the end
   int episodes = 20;                     // episodes per evaluation suite
   std::uint64_t seed = 1000;  // suite seed, fixed for the whole run (comparable snapshots)
+};
+
+// Learner checkpoints (training/checkpoint.hpp, docs/operations.md).
+struct CheckpointOptions {
+  double every_seconds =
+      60.0;             // wall-clock interval of the cluster learner; 0 = only at a clean stop
+  bool replay = false;  // include the replay buffer (large: capacity x (2 obs + act + 2) floats)
+  int keep = 2;         // newest checkpoints kept (>= 2 so a torn newest has a fallback)
 };
 
 struct TrainConfig {
@@ -46,6 +55,7 @@ struct TrainConfig {
   actors::CollectorOptions collector;  // envs, threads, noise, n-step, random warm-up
   learner::LearnerOptions learner;     // networks, DDPG/TD3, replay (spec §6)
   EvaluationOptions evaluation;
+  CheckpointOptions checkpoint;
 
   std::string source;  // where it was read from
 };

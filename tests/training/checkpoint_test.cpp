@@ -1,0 +1,245 @@
+// Learner checkpoints (issue 4, "Reliability"): a restored learner continues
+// bit for bit; a torn or modified checkpoint is refused with a clear error and
+// the previous good one is used; and RUN_DIR/episodes.jsonl has the keys the
+// report (issue 7) reads.
+#include "freefloat/training/checkpoint.hpp"
+#include "freefloat/training/run_files.hpp"
+
+#include "freefloat/common/atomic_file.hpp"
+#include "freefloat/common/random.hpp"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+
+namespace freefloat::training {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+
+constexpr int kObs = 5, kAct = 2;
+
+learner::LearnerOptions small_options(bool td3, bool per) {
+  learner::LearnerOptions o;
+  o.hidden = {16, 8};
+  o.batch_size = 8;
+  o.algorithm = td3 ? learner::Algorithm::kTd3 : learner::Algorithm::kDdpg;
+  o.normalize_observations = true;
+  o.prioritized_replay = per;
+  o.replay_capacity = 64;
+  o.seed = 11;
+  return o;
+}
+
+void fill(learner::ReplayBuffer& replay, learner::Ddpg& ddpg, int n, std::uint64_t seed) {
+  common::Rng rng(seed);
+  float s[kObs], s2[kObs], a[kAct];
+  Eigen::MatrixXf obs(kObs, n);
+  for (int i = 0; i < n; ++i) {
+    for (int k = 0; k < kObs; ++k) s[k] = obs(k, i) = static_cast<float>(rng.normal());
+    for (int k = 0; k < kObs; ++k) s2[k] = static_cast<float>(rng.normal());
+    for (int k = 0; k < kAct; ++k) a[k] = static_cast<float>(rng.uniform(-1, 1));
+    replay.add(s, a, static_cast<float>(rng.normal()), s2, i % 7 == 0 ? 0.0f : 0.99f);
+  }
+  ddpg.observe(obs);
+}
+
+class TempDir {
+ public:
+  explicit TempDir(const std::string& name)
+      : path_(fs::temp_directory_path() /
+              ("freefloat-ckpt-" + name + "-" + std::to_string(::getpid()))) {
+    fs::remove_all(path_);
+    fs::create_directories(path_);
+  }
+  ~TempDir() { fs::remove_all(path_); }
+  std::string str() const { return path_.string(); }
+  const fs::path& path() const { return path_; }
+
+ private:
+  fs::path path_;
+};
+
+LearnerCheckpoint make_checkpoint(learner::Ddpg& ddpg, learner::ReplayBuffer* replay,
+                                  std::int64_t env_steps) {
+  LearnerCheckpoint c;
+  c.run_id = "r1";
+  c.config_hash = "0123456789abcdef";
+  c.obs_dim = kObs;
+  c.act_dim = kAct;
+  c.counters.env_steps = env_steps;
+  c.counters.weights_version = 17;
+  c.counters.recent_success = {true, false, true};
+  c.counters.limiter_inserts = 100;
+  c.counters.limiter_updates = 42;
+  c.learner = ddpg.save_state();
+  if (replay) c.replay = replay->save_state();
+  return c;
+}
+
+class RestoreContinues : public ::testing::TestWithParam<std::tuple<bool, bool>> {};
+
+TEST_P(RestoreContinues, BitForBitThroughACheckpointFile) {
+  const auto [td3, per] = GetParam();
+  const auto opts = small_options(td3, per);
+  learner::Ddpg a(kObs, kAct, opts);
+  learner::ReplayBuffer ra(kObs, kAct, replay_options(opts));
+  fill(ra, a, 40, 3);
+  for (int i = 0; i < 30; ++i) a.update_from(ra);
+
+  TempDir dir("restore");
+  write_checkpoint(dir.str(), make_checkpoint(a, &ra, 40), 2);
+  const LoadedCheckpoint loaded = load_latest_checkpoint(dir.str());
+  EXPECT_TRUE(loaded.refused.empty());
+  EXPECT_EQ(loaded.checkpoint.counters.weights_version, 17u);
+  EXPECT_EQ(loaded.checkpoint.counters.recent_success, (std::vector<bool>{true, false, true}));
+  EXPECT_EQ(loaded.checkpoint.counters.limiter_updates, 42);
+
+  // A fresh learner of the same config, restored, continues exactly as the
+  // original does: same replay samples, same TD3 noise, same Adam steps.
+  learner::Ddpg b(kObs, kAct, opts);
+  learner::ReplayBuffer rb(kObs, kAct, replay_options(opts));
+  ASSERT_TRUE(loaded.checkpoint.replay.has_value());
+  b.restore_state(loaded.checkpoint.learner);
+  rb.restore_state(*loaded.checkpoint.replay);
+  EXPECT_EQ(b.updates(), 30);
+  fill(ra, a, 30, 9);  // wraps the 64-slot ring
+  fill(rb, b, 30, 9);
+  for (int i = 0; i < 25; ++i) {
+    const auto sa = a.update_from(ra);
+    const auto sb = b.update_from(rb);
+    ASSERT_EQ(sa.critic_loss, sb.critic_loss) << "update " << i;
+  }
+  EXPECT_EQ(a.actor_params(), b.actor_params());
+  EXPECT_EQ(a.actor_target_params(), b.actor_target_params());
+  EXPECT_EQ(a.critic_params(a.critic_count() - 1), b.critic_params(b.critic_count() - 1));
+  EXPECT_EQ(a.export_normalizer().mean, b.export_normalizer().mean);
+}
+
+INSTANTIATE_TEST_SUITE_P(DdpgTd3UniformPer, RestoreContinues,
+                         ::testing::Combine(::testing::Bool(), ::testing::Bool()));
+
+TEST(Checkpoint, StateOfAnotherConfigIsRefusedAndLeavesTheLearnerUnchanged) {
+  learner::Ddpg a(kObs, kAct, small_options(false, false));
+  auto other = small_options(false, false);
+  other.hidden = {16, 16};
+  learner::Ddpg b(kObs, kAct, other);
+  const auto before = b.actor_params();
+  try {
+    b.restore_state(a.save_state());
+    FAIL() << "restored a state of other networks";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_THAT(e.what(), HasSubstr("actor has"));
+  }
+  EXPECT_EQ(b.actor_params(), before);
+  auto no_norm = small_options(false, false);
+  no_norm.normalize_observations = false;
+  learner::Ddpg c(kObs, kAct, no_norm);
+  EXPECT_THROW(c.restore_state(a.save_state()), std::invalid_argument);
+
+  learner::ReplayBuffer r(kObs, kAct, replay_options(small_options(false, false)));
+  learner::ReplayBuffer per(kObs, kAct, replay_options(small_options(false, true)));
+  EXPECT_THROW(per.restore_state(r.save_state()), std::invalid_argument);
+}
+
+TEST(Checkpoint, TornOrModifiedNewestIsRefusedAndThePreviousOneUsed) {
+  learner::Ddpg ddpg(kObs, kAct, small_options(false, false));
+  TempDir dir("torn");
+  write_checkpoint(dir.str(), make_checkpoint(ddpg, nullptr, 100), 3);
+  const std::string newest = write_checkpoint(dir.str(), make_checkpoint(ddpg, nullptr, 200), 3);
+  EXPECT_THAT(newest, HasSubstr("checkpoint-000000000200.pb"));
+  const std::string bytes = common::read_file(newest);
+
+  const auto expect_refused = [&](const std::string& damaged, const std::string& why) {
+    { std::ofstream(newest, std::ios::binary | std::ios::trunc) << damaged; }
+    try {
+      read_checkpoint(newest);
+      FAIL() << "accepted a damaged checkpoint (" << why << ")";
+    } catch (const CheckpointError& e) {
+      EXPECT_THAT(e.what(), HasSubstr(newest));
+      EXPECT_THAT(e.what(), HasSubstr(why));
+    }
+  };
+  std::string flipped = bytes;
+  flipped[flipped.size() - 10] ^= 0x01;
+  expect_refused(flipped, "checksum");
+  expect_refused(bytes.substr(0, bytes.size() / 2), "");
+  expect_refused("not a checkpoint at all", "not a freefloat learner checkpoint");
+
+  // Torn: the loader falls back to the previous one and moves the bad file aside.
+  {
+    std::ofstream(newest, std::ios::binary | std::ios::trunc) << bytes.substr(0, bytes.size() - 3);
+  }
+  const LoadedCheckpoint l = load_latest_checkpoint(dir.str());
+  EXPECT_EQ(l.checkpoint.counters.env_steps, 100);
+  ASSERT_EQ(l.refused.size(), 1u);
+  EXPECT_THAT(l.refused[0], HasSubstr("checkpoint-000000000200.pb"));
+  EXPECT_TRUE(fs::exists(newest + ".refused"));
+  EXPECT_EQ(list_checkpoints(dir.str()).size(), 1u);
+
+  // Nothing good left: a clear error listing why.
+  { std::ofstream(l.path, std::ios::binary | std::ios::trunc) << "x"; }
+  try {
+    load_latest_checkpoint(dir.str());
+    FAIL();
+  } catch (const CheckpointError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("no checkpoint of"));
+  }
+  TempDir empty("empty");
+  EXPECT_THROW(load_latest_checkpoint(empty.str()), CheckpointError);
+}
+
+TEST(Checkpoint, KeepsOnlyTheNewest) {
+  learner::Ddpg ddpg(kObs, kAct, small_options(false, false));
+  TempDir dir("keep");
+  for (int i = 1; i <= 5; ++i)
+    write_checkpoint(dir.str(), make_checkpoint(ddpg, nullptr, i * 10), 2);
+  const auto all = list_checkpoints(dir.str());
+  ASSERT_EQ(all.size(), 2u);
+  EXPECT_THAT(all[0], HasSubstr("000000000040"));
+  EXPECT_THAT(all[1], HasSubstr("000000000050"));
+  EXPECT_THROW(write_checkpoint(dir.str(), make_checkpoint(ddpg, nullptr, 60), 0),
+               std::invalid_argument);
+}
+
+TEST(EpisodeLog, OneJsonLinePerEpisodeWithTheReportKeys) {
+  TempDir dir("episodes");
+  {
+    EpisodeLog log(dir.str());
+    log.append({.env_steps = 400,
+                .actor = 3,
+                .episode_return = -12.5,
+                .length = 400,
+                .success = true,
+                .capture_avoid = false,
+                .wall_seconds = 1.25,
+                .min_d = 0.1,
+                .min_theta_deg = 7.5});
+    log.append({.env_steps = 800, .actor = 0, .episode_return = std::nan(""), .length = 12});
+    log.flush();
+  }
+  std::ifstream in(dir.path() / "episodes.jsonl");
+  std::string line;
+  ASSERT_TRUE(std::getline(in, line));
+  const auto j = nlohmann::json::parse(line);
+  EXPECT_EQ(j.at("env_steps").get<std::int64_t>(), 400);
+  EXPECT_EQ(j.at("actor").get<int>(), 3);
+  EXPECT_DOUBLE_EQ(j.at("return").get<double>(), -12.5);
+  EXPECT_EQ(j.at("length").get<int>(), 400);
+  EXPECT_TRUE(j.at("success").get<bool>());
+  EXPECT_FALSE(j.at("capture_avoid").get<bool>());
+  EXPECT_DOUBLE_EQ(j.at("wall_seconds").get<double>(), 1.25);
+  EXPECT_DOUBLE_EQ(j.at("min_theta_deg").get<double>(), 7.5);
+  ASSERT_TRUE(std::getline(in, line));
+  EXPECT_TRUE(nlohmann::json::parse(line).at("return").is_null()) << line;
+  EXPECT_FALSE(std::getline(in, line));
+}
+
+}  // namespace
+}  // namespace freefloat::training

@@ -5,7 +5,7 @@
 # Run with `freefloat reproduce --cases s5.3.3-reach-heavy-coupling --budget-minutes M`
 # (docs/results.md); the wall-clock budget, not max_env_steps, ends the run.
 #
-# Learner: TD3 (twin critics, delayed actor) with smaller networks and a
+# Learner: TD3 (twin critics, delayed actor) with smaller networks (128, 128) and a
 # faster target update than spec §6's DDPG (400, 300), tau 0.001, because the
 # budgets here are minutes on 2 cores, not the dissertation's hours; TD3 was
 # the variant that learned reliably in the learning check (docs/learning.md).
@@ -24,7 +24,7 @@ updates_per_env_step: 0.5
 report_seconds: 5
 learner:
   algorithm: td3
-  hidden: [256, 256]
+  hidden: [128, 128]
   tau: 0.005
   actor_lr: 0.0003
   critic_lr: 0.001

@@ -75,7 +75,7 @@ Planned plan_robot_impl(const std::vector<Eigen::Isometry3d>& flange_path, const
     const bool far = r && (r.best() - previous).cwiseAbs().maxCoeff() > 0.2 && k > 0;
     if (!r || far || k == 0) {
       IkResult full = robot.inverse(flange_path[k], previous, options.ik);
-      if (full) r = std::move(full);
+      if (full || !r) r = std::move(full);
     }
     if (!r) {
       throw MissionError(

@@ -35,7 +35,7 @@ RobotModel parse_robot_model(const common::ConfigMap& map) {
   const common::Range positive = common::Range::positive();
   for (int i = 0; i < kRobotJoints; ++i) {
     const common::ConfigMap& j = joints[static_cast<std::size_t>(i)];
-    const std::string expected = "J" + std::to_string(i + 1);
+    const std::string expected = std::string("J").append(std::to_string(i + 1));
     const std::string name = j.required_string("name");
     if (name != expected)
       j.fail("name",

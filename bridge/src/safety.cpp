@@ -62,9 +62,10 @@ Peaks finite_difference_peaks(const std::vector<JointVector>& q, const JointVect
 }
 
 std::string describe(const Violation& w, const char* unit) {
-  return "sample " + std::to_string(w.sample) + ", J" + std::to_string(w.joint + 1) + " " +
-         w.quantity + " " + num(std::abs(w.value) * kDeg) + " " + unit + " exceeds the limit " +
-         num(w.limit * kDeg) + " " + unit + " (margin included)";
+  return std::string("sample ").append(std::to_string(w.sample)) + ", J" +
+         std::to_string(w.joint + 1) + " " + w.quantity + " " + num(std::abs(w.value) * kDeg) +
+         " " + unit + " exceeds the limit " + num(w.limit * kDeg) + " " + unit +
+         " (margin included)";
 }
 
 void check_positions(const std::vector<JointVector>& q, const JointLimits& lim, const char* what) {
@@ -99,7 +100,7 @@ SafetyLimits safety_limits(const JointLimits& robot, double margin, double margi
   s.margin = margin;
   s.margin_position_rad = margin_position_rad;
   for (int i = 0; i < kRobotJoints; ++i) {
-    const std::string J = "J" + std::to_string(i + 1);
+    const std::string J = std::string("J").append(std::to_string(i + 1));
     if (!std::isfinite(robot.lower[i]) || !std::isfinite(robot.upper[i]) ||
         !(robot.upper[i] - robot.lower[i] > 2.0 * margin_position_rad)) {
       throw std::invalid_argument(
@@ -222,7 +223,7 @@ bool CommandGuard::would_pass(const JointVector& next, std::string* why) const {
   const JointVector a = (v - v1_) / dt_;
   const JointVector j = (a - a1_) / dt_;
   for (int i = 0; i < kRobotJoints; ++i) {
-    const std::string J = "J" + std::to_string(i + 1);
+    const std::string J = std::string("J").append(std::to_string(i + 1));
     std::string reason;
     if (!std::isfinite(next[i])) {
       reason = J + " is not finite";

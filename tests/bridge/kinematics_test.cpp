@@ -229,3 +229,12 @@ TEST(Kinematics, LocalSolveWithoutAnalyticSeedsStaysOnTheBranch) {
     EXPECT_LT((r.best() - q).cwiseAbs().maxCoeff(), 1e-5);
   }
 }
+
+TEST(Kinematics, PoseReachableOnlyOutsideTheLimitsIsRefused) {
+  // J2 = 165° is beyond its -100..160° range, and no other branch reaches
+  // this pose (the arm leaning far forward and down) inside the limits.
+  const JointVector q = deg(0, 165, 0, 0, 0, 0);
+  const fb::IkResult r = kin().inverse(kin().forward(q), JointVector::Zero());
+  ASSERT_FALSE(r) << "solution found: " << r.best().transpose();
+  EXPECT_NE(r.error.find("only outside the joint limits"), std::string::npos) << r.error;
+}

@@ -144,17 +144,42 @@ bool eventually(F&& f, std::chrono::seconds timeout) {
   return f();
 }
 
-TEST(ComposeTopology, LearnerThreeActorsAndEvaluatorRunAsTheComposeFileSays) {
+// `docker-compose -f docker-compose.yml [-f OVERRIDE]`: an override's
+// command and healthcheck replace the base file's, as compose merges them.
+Compose compose_with(const std::map<std::string, std::string>& vars,
+                     const std::string& override_file) {
+  Compose c = load_compose(vars);
+  if (override_file.empty()) return c;
+  const Compose o = load_compose(vars, deploy_dir() / override_file);
+  for (const auto& [name, s] : o.services) {
+    if (!s.command.empty()) c.services.at(name).command = s.command;
+    if (!s.healthcheck.empty()) c.services.at(name).healthcheck = s.healthcheck;
+  }
+  return c;
+}
+
+void run_topology(const std::string& override_file) {
   TempDir tmp("ff-topology");
   const fs::path bin = binary_dir(tmp.path());
   const int base = free_base_port();
   const int metrics_port = free_port();
   // The e2e script's knobs (scripts/e2e-docker.sh), as shell variables.
-  const Compose c = load_compose({{"TRAIN_CONFIG", "./config/smoke.yaml"},
+  const Compose c = compose_with({{"TRAIN_CONFIG", "./config/smoke.yaml"},
                                   {"RUN_NAME", "topo"},
                                   {"ENVS_PER_ACTOR", "2"},
                                   {"ACTOR_BATCH", "128"},
-                                  {"PUBLISH_EVERY", "50"}});
+                                  {"PUBLISH_EVERY", "50"}},
+                                 override_file);
+  // Compose secrets (/run/secrets/NAME), made as docs/deployment.md says.
+  const fs::path keys = tmp.path() / "keys";
+  for (const char* name : {"learner", "actor"}) {
+    Process kg({(bin / "freefloat").string(), "keygen", "--out", keys.string(), "--name", name}, {},
+               tmp.path() / "keygen.log");
+    ASSERT_EQ(kg.wait_for(std::chrono::seconds(10)).exit_code, 0)
+        << read_text(tmp.path() / "keygen.log");
+  }
+  std::ofstream(keys / "authorized")
+      << read_text(keys / "learner.public") << read_text(keys / "actor.public");
   // The learner's config mount, resolved as compose does (relative to deploy/).
   std::string config_mount;
   for (const auto& v : c.services.at("learner").node["volumes"]) {
@@ -166,6 +191,10 @@ TEST(ComposeTopology, LearnerThreeActorsAndEvaluatorRunAsTheComposeFileSays) {
   const fs::path config = fs::canonical(deploy_dir() / config_mount);
   const std::string b = "127.0.0.1:" + std::to_string(base);
   const std::vector<std::pair<std::string, std::string>> repl{
+      {"/run/secrets/learner_secret", (keys / "learner.secret").string()},
+      {"/run/secrets/learner_public", (keys / "learner.public").string()},
+      {"/run/secrets/actor_secret", (keys / "actor.secret").string()},
+      {"/run/secrets/curve_authorized", (keys / "authorized").string()},
       {"/config/train.yaml", config.string()},
       {"/runs/", (tmp.path() / "runs").string() + "/"},
       {"0.0.0.0:5555", b},
@@ -221,6 +250,15 @@ TEST(ComposeTopology, LearnerThreeActorsAndEvaluatorRunAsTheComposeFileSays) {
       << log_of("evaluator.log");
   // The healthcheck command passes against a running learner.
   EXPECT_EQ(status().exit_code, 0);
+  if (!override_file.empty()) {
+    // With CURVE on, a client without keys gets no answer.
+    Argv plain = localize(load_compose().services.at("learner").healthcheck, repl);
+    plain[0] = (bin / "freefloat").string();
+    Process p(plain, {}, tmp.path() / "plain-status.log");
+    const ProcessResult r = p.wait_for(std::chrono::seconds(30));
+    EXPECT_EQ(r.exit_code, 1) << r.output;
+    EXPECT_NE(r.output.find("freefloat: error:"), std::string::npos) << r.output;
+  }
   std::cerr << "[topology] 3 actors, a snapshot and an evaluation after "
             << std::chrono::duration_cast<std::chrono::seconds>(std::chrono::steady_clock::now() -
                                                                 t0)
@@ -253,6 +291,14 @@ TEST(ComposeTopology, LearnerThreeActorsAndEvaluatorRunAsTheComposeFileSays) {
     EXPECT_FALSE(ar.timed_out) << ar.output;
   }
   EXPECT_FALSE(evaluator->wait_for(std::chrono::seconds(60)).timed_out);
+}
+
+TEST(ComposeTopology, LearnerThreeActorsAndEvaluatorRunAsTheComposeFileSays) { run_topology(""); }
+
+// The same fleet with the CURVE override: keys from `freefloat keygen` as the
+// secrets, every socket encrypted, the healthcheck a CURVE client too.
+TEST(ComposeTopology, TheSameFleetRunsWithTheCurveOverride) {
+  run_topology("docker-compose.curve.yml");
 }
 
 }  // namespace

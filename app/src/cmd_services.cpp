@@ -7,8 +7,19 @@
 #include "freefloat/services/client.hpp"
 #include "freefloat/services/evaluator_service.hpp"
 #include "freefloat/services/learner_service.hpp"
+#include "freefloat/services/local_cluster.hpp"
 #include "freefloat/training/train_config.hpp"
 #include "freefloat/transport/address.hpp"
+#include "freefloat/transport/curve.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <thread>
+#include <vector>
 
 #include <csignal>
 #include <iostream>
@@ -57,16 +68,92 @@ services::ClusterAddresses resolve(const AddressArgs& a, bool bind) {
   return r;
 }
 
+// CURVE flags of the connecting tools (actor, status, pull): both or none.
+struct ClientCurveArgs {
+  std::string client_key;  // this client's .secret file
+  std::string server_key;  // the learner's .public file
+};
+
+void add_client_curve_options(CLI::App* cmd, ClientCurveArgs& c) {
+  cmd->add_option("--curve-client-key", c.client_key,
+                  "CURVE: this client's secret key file (freefloat keygen; mode 0600)")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--curve-server-key", c.server_key,
+                  "CURVE: the learner's public key file (NAME.public)")
+      ->check(CLI::ExistingFile);
+}
+
+transport::SocketOptions client_socket(const ClientCurveArgs& c) {
+  transport::SocketOptions s;
+  if (c.client_key.empty() != c.server_key.empty()) {
+    throw std::invalid_argument(
+        "CURVE needs both --curve-client-key (this client's .secret) and --curve-server-key (the "
+        "learner's .public); got only " +
+        std::string(c.client_key.empty() ? "--curve-server-key" : "--curve-client-key"));
+  }
+  if (!c.client_key.empty()) {
+    s.curve_client = transport::CurveClientKeys{transport::read_keypair(c.client_key),
+                                                transport::read_public_key(c.server_key)};
+  }
+  return s;
+}
+
+// --curve-authorized: an allow-list file (one key per line) or a directory
+// whose *.public files are the admitted keys.
+std::vector<std::string> authorized_keys(const std::string& path) {
+  namespace fs = std::filesystem;
+  if (!fs::is_directory(path)) return transport::read_key_list(path);
+  std::vector<std::string> files, keys;
+  for (const auto& e : fs::directory_iterator(path))
+    if (e.path().extension() == ".public") files.push_back(e.path().string());
+  std::sort(files.begin(), files.end());
+  for (const auto& f : files) keys.push_back(transport::read_public_key(f));
+  if (keys.empty())
+    throw std::invalid_argument("--curve-authorized " + path +
+                                ": the directory holds no *.public key file");
+  return keys;
+}
+
 struct LearnerArgs {
   std::string config_path, run_dir, metrics = "127.0.0.1:0";
   AddressArgs addr;
   bool allow_remote = false;
+  bool resume = false;
   std::int64_t publish_every = 100;
+  std::string curve_server_key, curve_authorized;
 };
 
 void run_learner_cmd(const LearnerArgs& a) {
   services::LearnerServiceOptions o;
-  o.config = training::load_train_config(a.config_path);
+  namespace fs = std::filesystem;
+  if (a.resume) {
+    // A resumed run keeps its own config: the hash in every header and checkpoint.
+    const std::string own = (fs::path(a.run_dir) / "config.yaml").string();
+    if (!fs::exists(own))
+      throw std::invalid_argument("--resume " + a.run_dir +
+                                  ": no config.yaml there (is it a run directory?)");
+    o.config = training::load_train_config(own);
+    if (!a.config_path.empty() && training::config_hash(training::load_train_config(
+                                      a.config_path)) != training::config_hash(o.config)) {
+      throw std::invalid_argument("--config " + a.config_path + " differs from the run's own " +
+                                  own + "; a resumed run keeps its config (leave --config out)");
+    }
+  } else {
+    if (a.config_path.empty())
+      throw std::invalid_argument(
+          "learner: --config FILE is required (or --resume a run directory)");
+    o.config = training::load_train_config(a.config_path);
+  }
+  o.resume = a.resume;
+  if (a.curve_server_key.empty() != a.curve_authorized.empty()) {
+    throw std::invalid_argument(
+        "CURVE on the learner needs both --curve-server-key (its .secret file) and "
+        "--curve-authorized (allow-list file or directory of client .public files)");
+  }
+  if (!a.curve_server_key.empty()) {
+    o.curve = transport::read_keypair(a.curve_server_key);
+    o.curve_authorized = authorized_keys(a.curve_authorized);
+  }
   o.run_dir = a.run_dir;
   o.bind = resolve(a.addr, true);
   const auto colon = a.metrics.rfind(':');
@@ -90,12 +177,83 @@ void run_learner_cmd(const LearnerArgs& a) {
 
 struct ActorArgs {
   AddressArgs addr;
+  ClientCurveArgs curve;
   std::uint32_t id = 0;
+  int fleet_size = 1;
   int envs = 0;
   std::size_t batch = 256;
   std::size_t queue = 64;
   std::int64_t max_env_steps = 0;
 };
+
+struct BenchClusterArgs {
+  std::string config_path;
+  std::vector<int> actors;  // empty: 1 .. hardware threads
+  int envs = 0;             // per actor; 0: the config's envs / K
+  double seconds = 10.0;
+  double warmup = 3.0;
+  bool learn = false;
+  std::string work_dir;
+};
+
+void register_bench_cluster(CLI::App& bench) {
+  auto a = std::make_shared<BenchClusterArgs>();
+  CLI::App* b = bench.add_subcommand(
+      "cluster", "Env steps/s of a local learner + K actors, one JSON line per K");
+  b->add_option("--config", a->config_path,
+                "Training config (default: configs/random-target-learning.yaml if present, else "
+                "the built-in default)")
+      ->check(CLI::ExistingFile);
+  b->add_option("--actors", a->actors, "Actor counts to measure (default 1 .. cores)")
+      ->check(CLI::Range(1, 1024));
+  b->add_option("--envs", a->envs, "Envs per actor (default: config envs / K)")
+      ->check(CLI::Range(1, 4096));
+  b->add_option("--seconds", a->seconds, "Measured window per actor count")
+      ->check(CLI::Range(0.5, 3600.0));
+  b->add_option("--warmup", a->warmup, "Seconds after every actor has joined, before measuring")
+      ->check(CLI::Range(0.0, 600.0));
+  b->add_flag("--learn", a->learn,
+              "Run updates at the config's ratio (default: ingest only, collection throughput)");
+  b->add_option("--work-dir", a->work_dir, "Run directories go here (default: a temp dir)");
+  b->callback([a] {
+    namespace fs = std::filesystem;
+    services::LocalClusterOptions o;
+    std::string config_path = a->config_path;
+    if (config_path.empty() && fs::exists("configs/random-target-learning.yaml"))
+      config_path = "configs/random-target-learning.yaml";
+    o.config = config_path.empty() ? training::default_train_config()
+                                   : training::load_train_config(config_path);
+    std::vector<int> counts = a->actors;
+    if (counts.empty()) {
+      const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+      for (int k = 1; k <= cores; ++k) counts.push_back(k);
+    }
+    const fs::path root =
+        a->work_dir.empty()
+            ? fs::temp_directory_path() / ("freefloat-bench-cluster-" + std::to_string(::getpid()))
+            : fs::path(a->work_dir);
+    for (const int k : counts) {
+      o.actors = k;
+      o.envs_per_actor = a->envs;
+      o.run_dir = (root / ("k" + std::to_string(k))).string();
+      const services::ClusterRate r = services::measure_cluster(o, a->warmup, a->seconds, a->learn);
+      nlohmann::json j;
+      j["bench"] = "cluster";
+      j["config"] = config_path.empty() ? "default" : config_path;
+      j["scenario"] = o.config.scenario.name;
+      j["actors"] = r.actors;
+      j["envs_per_actor"] = r.envs_per_actor;
+      j["learn"] = a->learn;
+      j["seconds"] = r.seconds;
+      j["env_steps"] = r.env_steps;
+      j["env_steps_per_s"] = r.env_steps_per_s;
+      j["updates_per_s"] = r.updates_per_s;
+      j["hardware_threads"] = std::thread::hardware_concurrency();
+      std::cout << j.dump() << std::endl;
+    }
+    if (a->work_dir.empty()) fs::remove_all(root);
+  });
+}
 
 }  // namespace
 
@@ -104,11 +262,20 @@ void register_services_commands(CLI::App& app) {
     auto a = std::make_shared<LearnerArgs>();
     CLI::App* cmd = app.add_subcommand(
         "learner", "Cluster learner: replay + DDPG/TD3 behind ingest/broadcast/request sockets");
-    cmd->add_option("--config", a->config_path, "Training config YAML (docs/configuration.md)")
-        ->required()
+    cmd->add_option("--config", a->config_path,
+                    "Training config YAML (docs/configuration.md); required unless --resume")
         ->check(CLI::ExistingFile);
     cmd->add_option("--run-dir", a->run_dir, "Run directory (snapshots, metrics, eval)")
         ->required();
+    cmd->add_flag("--resume", a->resume,
+                  "Continue RUN_DIR from its newest good checkpoint (its own config.yaml, the "
+                  "same ports)");
+    cmd->add_option("--curve-server-key", a->curve_server_key,
+                    "CURVE: the learner's secret key file (freefloat keygen; mode 0600)")
+        ->check(CLI::ExistingFile);
+    cmd->add_option("--curve-authorized", a->curve_authorized,
+                    "CURVE: admitted client keys, an allow-list file or a directory of *.public")
+        ->check(CLI::ExistingPath);
     cmd->add_option("--learner", a->addr.learner,
                     "Bind HOST[:BASE]: ingest BASE, broadcast BASE+1, requests BASE+2 (default "
                     "127.0.0.1:5555)");
@@ -128,6 +295,10 @@ void register_services_commands(CLI::App& app) {
                     "Learner HOST[:BASE] (ports BASE..BASE+2, default 5555)");
     add_address_options(cmd, a->addr, false);
     cmd->add_option("--id", a->id, "Actor id (seed stream derive_seed(run seed, id))")->required();
+    cmd->add_option("--fleet-size", a->fleet_size,
+                    "Actors in the run (K): this one does random_steps / K of the warm-up")
+        ->check(CLI::Range(1, 100000));
+    add_client_curve_options(cmd, a->curve);
     cmd->add_option("--envs", a->envs, "Environments (default: the run config's)")
         ->check(CLI::Range(1, 4096));
     cmd->add_option("--batch", a->batch, "Transitions per batch")->check(CLI::Range(1, 65536));
@@ -138,6 +309,8 @@ void register_services_commands(CLI::App& app) {
     cmd->callback([a] {
       services::ActorServiceOptions o;
       o.learner = resolve(a->addr, false);
+      o.socket = client_socket(a->curve);
+      o.fleet_size = a->fleet_size;
       o.actor_id = a->id;
       o.envs = a->envs;
       o.batch_transitions = a->batch;
@@ -163,28 +336,34 @@ void register_services_commands(CLI::App& app) {
   }
   {
     auto addr = std::make_shared<AddressArgs>();
+    auto curve = std::make_shared<ClientCurveArgs>();
     CLI::App* cmd = app.add_subcommand("status", "A running learner's state, as a table");
     cmd->add_option("--learner", addr->learner, "Learner HOST[:BASE] (requests at BASE+2)");
     cmd->add_option("--requests", addr->requests, "The learner's request address (overrides)");
-    cmd->callback([addr] {
-      std::cout << services::status_table(services::query_status(resolve(*addr, false).requests));
+    add_client_curve_options(cmd, *curve);
+    cmd->callback([addr, curve] {
+      std::cout << services::status_table(services::query_status(
+          resolve(*addr, false).requests, std::chrono::milliseconds(1000), client_socket(*curve)));
     });
   }
   {
     auto addr = std::make_shared<AddressArgs>();
     auto out = std::make_shared<std::string>();
     auto version = std::make_shared<std::uint64_t>(0);
+    auto curve = std::make_shared<ClientCurveArgs>();
     CLI::App* cmd = app.add_subcommand("pull", "Fetch a snapshot from a running learner");
+    add_client_curve_options(cmd, *curve);
     cmd->add_option("--learner", addr->learner, "Learner HOST[:BASE] (requests at BASE+2)");
     cmd->add_option("--requests", addr->requests, "The learner's request address (overrides)");
     cmd->add_option("--out", *out, "Snapshot file to write")->required();
     cmd->add_option("--version", *version, "Snapshot version (default: the latest)");
-    cmd->callback([addr, out, version] {
-      const std::uint64_t v =
-          services::pull_snapshot(resolve(*addr, false).requests, *out, *version);
+    cmd->callback([addr, out, version, curve] {
+      const std::uint64_t v = services::pull_snapshot(resolve(*addr, false).requests, *out,
+                                                      *version, client_socket(*curve));
       std::cout << "wrote " << *out << " (policy version " << v << ")\n";
     });
   }
+  register_bench_cluster(*app.get_subcommand("bench"));
 }
 
 }  // namespace freefloat::app

@@ -79,7 +79,13 @@ void run_train(const TrainArgs& args) {
     std::cout << "run directory:   " << run_dir << "\n"
               << "env steps:       " << s.env_steps << "\n"
               << "updates:         " << s.updates << "\n"
-              << "final policy:    " << run_dir << "/snapshots/latest\n"
+              << "episodes:        " << s.episodes << "\n"
+              << "counts from:     "
+              << (s.from_learner_summary ? run_dir + "/summary.json"
+                                         : std::string("the last status poll (no summary.json)"))
+              << "\n"
+              << "final policy:    " << run_dir << "/snapshots/latest (version "
+              << s.weights_version << ")\n"
               << "evaluations:     " << s.evaluations << " in " << run_dir << "/eval\n";
     return;
   }

@@ -71,7 +71,7 @@ std::vector<std::string> make_frames(const IngestOptions& o, const transport::Ex
       for (float& v : next) v = static_cast<float>(rng.normal());
       for (float& v : act) v = static_cast<float>(rng.uniform(-1.0, 1.0));
       b.add(obs, act, static_cast<float>(rng.normal()), next, rng.uniform() < 0.001,
-            i + 1 == o.batch);
+            i + 1 == o.batch, 0.99f);
     }
     b.finish(f);
   }

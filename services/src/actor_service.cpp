@@ -57,7 +57,8 @@ class BatchSink final : public actors::TransitionSink {
   void add(const learner::NStepTransition& t) override {
     builder_.add({t.obs, static_cast<std::size_t>(obs_dim_)},
                  {t.action, static_cast<std::size_t>(act_dim_)}, t.reward,
-                 {t.next_obs, static_cast<std::size_t>(obs_dim_)}, t.discount == 0.0f, false);
+                 {t.next_obs, static_cast<std::size_t>(obs_dim_)}, t.discount == 0.0f, false,
+                 t.discount);
     if (builder_.full()) ready = true;
   }
   void episode_end(const actors::EpisodeSummary& s) override {
@@ -65,7 +66,10 @@ class BatchSink final : public actors::TransitionSink {
     summary_.set_episode_return(s.episode_return);
     summary_.set_length(static_cast<std::uint32_t>(s.length));
     summary_.set_success(s.success);
+    // The collector reports capture_avoid = success and no contact; contact
+    // alone is not kept, so it is known only for successful episodes.
     summary_.set_obstacle_contact(s.success && !s.capture_avoid);
+    summary_.set_capture_avoid(s.capture_avoid);
     summary_.set_min_distance_m(static_cast<float>(s.min_d));
     summary_.set_min_orientation_deg(static_cast<float>(s.min_theta * 180.0 / M_PI));
     summary_.set_env_index(static_cast<std::uint32_t>(s.env));
@@ -85,12 +89,15 @@ ActorSummary run_actor(const ActorServiceOptions& o) {
   std::ostream& log = o.log ? *o.log : std::cerr;
   if (o.batch_transitions < 1 || o.queue_frames < 1)
     throw std::invalid_argument("actor batch_transitions and queue_frames must be >= 1");
+  if (o.fleet_size < 1)
+    throw std::invalid_argument("actor fleet size must be >= 1, got " +
+                                std::to_string(o.fleet_size));
   transport::Context context;
   // Subscribe before joining: no version published after the join is missed.
-  transport::Subscriber weights_sub(context, o.learner.broadcast, true);
+  transport::Subscriber weights_sub(context, o.learner.broadcast, true, o.socket);
   transport::RequestClient req(
       context, o.learner.requests,
-      {.timeout = std::chrono::milliseconds(1000), .attempts = 1, .socket = {}});
+      {.timeout = std::chrono::milliseconds(1000), .attempts = 1, .socket = o.socket});
 
   // ---- join -----------------------------------------------------------------
   // Two steps: a discovery join (dims and hash 0: "tell me the run") returns
@@ -115,7 +122,11 @@ ActorSummary run_actor(const ActorServiceOptions& o) {
       if (!answer) {
         if (!warned)
           log << "[actor " << o.actor_id << "] learner at " << o.learner.requests
-              << " does not answer; retrying with back-off\n"
+              << " does not answer; retrying with back-off"
+              << (o.socket.curve_client ? " (with CURVE: is this actor's public key on the "
+                                          "learner's --curve-authorized list?)"
+                                        : "")
+              << "\n"
               << std::flush;
         warned = true;
         std::this_thread::sleep_for(backoff);
@@ -147,6 +158,8 @@ ActorSummary run_actor(const ActorServiceOptions& o) {
   }
   config.collector.seed = common::derive_seed(reply.join().run_seed(), o.actor_id);
   if (o.envs > 0) config.collector.envs = o.envs;
+  // random_steps is the run's total warm-up: each of K actors does its share.
+  config.collector.random_steps = (config.collector.random_steps + o.fleet_size - 1) / o.fleet_size;
   config.collector.threads = 1;
 
   actors::Collector collector(config.scenario, config.collector);
@@ -168,6 +181,7 @@ ActorSummary run_actor(const ActorServiceOptions& o) {
       std::make_unique<policy::Policy>(from_wire(joined.weights().policy(), "join weights"));
   policy::PolicyWorkspace ws = policy->make_workspace(collector.envs());
   summary.weights_version = joined.weights().version();
+  std::uint64_t instance = joined.weights().learner_instance();
   log << "[actor " << o.actor_id << "] joined run " << joined.run_id() << " with weights version "
       << summary.weights_version << ": " << collector.envs() << " envs of " << config.scenario.name
       << "\n"
@@ -179,7 +193,7 @@ ActorSummary run_actor(const ActorServiceOptions& o) {
       o.batch_transitions);
   builder.set_policy_version(summary.weights_version);
   BatchSink sink(builder, obs_dim, act_dim);
-  transport::PushSender push(context, o.learner.ingest);
+  transport::PushSender push(context, o.learner.ingest, o.socket);
   FrameRing ring(o.queue_frames);
   proto::PolicyWeights incoming;
 
@@ -209,10 +223,18 @@ ActorSummary run_actor(const ActorServiceOptions& o) {
     // Newest weights first (the SUB socket keeps only the latest frame).
     if (const auto w = weights_sub.receive(std::chrono::milliseconds(0))) {
       const transport::Status s = transport::decode_weights(*w, want, incoming);
-      if (s && incoming.version() > summary.weights_version) {
+      const bool newer =
+          incoming.learner_instance() != instance || incoming.version() > summary.weights_version;
+      if (s && newer) {
         try {
           policy = std::make_unique<policy::Policy>(
               from_wire(incoming.policy(), "weights v" + std::to_string(incoming.version())));
+          if (incoming.learner_instance() != instance) {
+            log << "[actor " << o.actor_id << "] the learner restarted (resumed); following its "
+                << "weights from version " << incoming.version() << "\n"
+                << std::flush;
+          }
+          instance = incoming.learner_instance();
           summary.weights_version = incoming.version();
           ++summary.weight_updates;
           builder.set_policy_version(summary.weights_version);

@@ -14,17 +14,20 @@ namespace freefloat::services {
 namespace {
 
 proto::Reply ask(const std::string& endpoint, proto::Request& request,
-                 std::chrono::milliseconds timeout) {
+                 std::chrono::milliseconds timeout, const transport::SocketOptions& socket) {
   transport::Context context;
   transport::RequestClient client(context, endpoint,
-                                  {.timeout = timeout, .attempts = 3, .socket = {}});
+                                  {.timeout = timeout, .attempts = 3, .socket = socket});
   *request.mutable_header() = transport::make_header("", 0);
   const std::string frame = transport::encode(request);
   const auto answer = client.request(frame);
   if (!answer) {
-    throw std::runtime_error("no answer from a learner at " + endpoint + " (3 attempts of " +
-                             std::to_string(timeout.count()) +
-                             " ms); is it running, and is this its requests address?");
+    throw std::runtime_error(
+        "no answer from a learner at " + endpoint + " (3 attempts of " +
+        std::to_string(timeout.count()) + " ms); is it running, is this its requests address" +
+        (socket.curve_client ? ", and is this key on its --curve-authorized list?"
+                             : "? (a learner with CURVE answers only clients "
+                               "with --curve-client-key and --curve-server-key)"));
   }
   proto::Reply reply;
   const transport::Status s = transport::decode_reply(*answer, transport::Expectations{}, reply);
@@ -36,10 +39,11 @@ proto::Reply ask(const std::string& endpoint, proto::Request& request,
 
 }  // namespace
 
-proto::StatusReply query_status(const std::string& endpoint, std::chrono::milliseconds timeout) {
+proto::StatusReply query_status(const std::string& endpoint, std::chrono::milliseconds timeout,
+                                const transport::SocketOptions& socket) {
   proto::Request request;
   request.mutable_status();
-  proto::Reply reply = ask(endpoint, request, timeout);
+  proto::Reply reply = ask(endpoint, request, timeout, socket);
   if (!reply.has_status()) throw std::runtime_error("learner answered status with another body");
   return reply.status();
 }
@@ -73,10 +77,10 @@ std::string status_table(const proto::StatusReply& s) {
 }
 
 std::uint64_t pull_snapshot(const std::string& endpoint, const std::string& out,
-                            std::uint64_t version) {
+                            std::uint64_t version, const transport::SocketOptions& socket) {
   proto::Request request;
   request.mutable_snapshot()->set_version(version);
-  proto::Reply reply = ask(endpoint, request, std::chrono::milliseconds(5000));
+  proto::Reply reply = ask(endpoint, request, std::chrono::milliseconds(5000), socket);
   if (!reply.has_snapshot())
     throw std::runtime_error("learner answered the snapshot request with another body");
   const std::string& bytes = reply.snapshot().snapshot_file();

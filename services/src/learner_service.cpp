@@ -1,10 +1,12 @@
 #include "freefloat/services/learner_service.hpp"
 
 #include "freefloat/common/atomic_file.hpp"
+#include "freefloat/common/random.hpp"
 #include "freefloat/envs/env.hpp"
 #include "freefloat/learner/ddpg.hpp"
 #include "freefloat/learner/rate_limiter.hpp"
 #include "freefloat/learner/replay.hpp"
+#include "freefloat/training/checkpoint.hpp"
 #include "freefloat/training/run_files.hpp"
 #include "freefloat/transport/codec.hpp"
 #include "freefloat/transport/endpoints.hpp"
@@ -22,6 +24,7 @@
 #include <fstream>
 #include <iostream>
 #include <map>
+#include <optional>
 #include <stdexcept>
 
 namespace freefloat::services {
@@ -44,6 +47,58 @@ struct ActorState {
   transport::Gauge* last_seen_gauge = nullptr;
   transport::Counter* transitions_counter = nullptr;
 };
+
+// Highest N of RUN_DIR/snapshots/policy-N.pb (0 if none).
+std::uint64_t newest_snapshot_on_disk(const std::string& run_dir) {
+  std::uint64_t best = 0;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(fs::path(run_dir) / "snapshots", ec)) {
+    const std::string n = e.path().filename().string();
+    if (!n.starts_with("policy-") || !n.ends_with(".pb")) continue;
+    try {
+      best = std::max<std::uint64_t>(best, std::stoull(n.substr(7, n.size() - 10)));
+    } catch (const std::exception&) {
+    }
+  }
+  return best;
+}
+
+// "tcp://127.0.0.1:*" -> the same host with the port the previous learner of
+// this run bound (from its endpoints.json), so actors find the resumed one.
+std::string reuse_port(const std::string& bind, const std::string& previous) {
+  if (!bind.ends_with(":*")) return bind;
+  const auto colon = previous.rfind(':');
+  if (colon == std::string::npos) return bind;
+  return bind.substr(0, bind.size() - 1) + previous.substr(colon + 1);
+}
+
+// The newest RUN_DIR/eval/policy-<N>.json with N > `after`, parsed; nullopt
+// if none (or it does not parse yet: it is written atomically, so that means
+// not ours).
+std::optional<std::pair<std::uint64_t, nlohmann::json>> newest_evaluation(
+    const std::string& run_dir, std::uint64_t after) {
+  std::uint64_t best = after;
+  fs::path file;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(fs::path(run_dir) / "eval", ec)) {
+    const std::string n = e.path().filename().string();
+    if (!n.starts_with("policy-") || !n.ends_with(".json")) continue;
+    try {
+      const std::uint64_t v = std::stoull(n.substr(7, n.size() - 12));
+      if (v > best) {
+        best = v;
+        file = e.path();
+      }
+    } catch (const std::exception&) {
+    }
+  }
+  if (best == after) return std::nullopt;
+  try {
+    return std::make_pair(best, nlohmann::json::parse(common::read_file(file.string())));
+  } catch (const std::exception&) {
+    return std::nullopt;
+  }
+}
 
 }  // namespace
 
@@ -73,26 +128,76 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
   learner::RateLimiter limiter({.updates_per_insert = r,
                                 .min_size_to_update = config.learning_starts,
                                 .error_buffer = std::max(100.0, 2.0 * r)});
-  // n-step returns are summed on the actor; the wire carries only
-  // `terminated`, so the bootstrap discount is gamma^n (exact for n = 1; an
-  // n-step tail cut by a time limit gets gamma^n instead of gamma^m).
-  const float bootstrap_discount =
-      static_cast<float>(std::pow(config.collector.gamma, config.collector.n_step));
+  // n-step returns are summed on the actor, which sends each transition's
+  // bootstrap discount (gamma^m, m < n for the tails an episode end flushes).
+
+  // ---- resume ---------------------------------------------------------------
+  std::optional<training::LoadedCheckpoint> resumed;
+  ClusterAddresses bind = o.bind;
+  std::string metrics_host = o.metrics_host;
+  std::uint16_t metrics_port = o.metrics_port;
+  if (o.resume) {
+    resumed = training::load_latest_checkpoint(o.run_dir);
+    for (const auto& r : resumed->refused)
+      log << "[learner] refused a checkpoint: " << r << "; using an older one\n";
+    const training::LearnerCheckpoint& c = resumed->checkpoint;
+    if (c.run_id != run_id || c.config_hash != training::config_hash(config) ||
+        c.obs_dim != obs_dim || c.act_dim != act_dim) {
+      throw std::runtime_error(resumed->path + " belongs to run '" + c.run_id + "' (config " +
+                               c.config_hash + ", " + std::to_string(c.obs_dim) + " obs, " +
+                               std::to_string(c.act_dim) + " actions), not to this run '" + run_id +
+                               "' (config " + training::config_hash(config) + ", " +
+                               std::to_string(obs_dim) + " obs, " + std::to_string(act_dim) +
+                               " actions): resume with the run's own RUN_DIR/config.yaml");
+    }
+    ddpg.restore_state(c.learner);
+    if (c.replay) {
+      replay.restore_state(*c.replay);
+      limiter.restore(
+          {.inserts = c.counters.limiter_inserts, .updates = c.counters.limiter_updates});
+    }
+    // Without replay in the checkpoint the limiter starts afresh: updates wait
+    // for learning_starts new transitions, then keep the ratio again.
+    std::error_code ec;
+    if (fs::exists(fs::path(o.run_dir) / "endpoints.json", ec)) {
+      const LearnerEndpoints old = read_endpoints(o.run_dir);
+      bind.ingest = reuse_port(bind.ingest, old.addresses.ingest);
+      bind.broadcast = reuse_port(bind.broadcast, old.addresses.broadcast);
+      bind.requests = reuse_port(bind.requests, old.addresses.requests);
+      if (metrics_port == 0) {
+        const auto colon = old.metrics_url.rfind(':');
+        try {
+          if (colon != std::string::npos)
+            metrics_port =
+                static_cast<std::uint16_t>(std::stoul(old.metrics_url.substr(colon + 1)));
+        } catch (const std::exception&) {
+        }
+      }
+    }
+  }
 
   // ---- sockets and metrics --------------------------------------------------
   transport::SocketOptions sock;
-  sock.allow_remote = o.allow_remote;
+  // With CURVE every peer must hold an admitted key, so remote binds are
+  // allowed; without it the sockets stay on loopback unless --allow-remote.
+  sock.allow_remote = o.allow_remote || o.curve.has_value();
+  if (o.curve) sock.curve_server = transport::CurveServerKeys{*o.curve};
   transport::Context context;
-  transport::PullReceiver ingest(context, o.bind.ingest, sock);
-  transport::Publisher broadcast(context, o.bind.broadcast, sock);
-  transport::ReplyServer requests(context, o.bind.requests, sock);
+  // Before any socket binds: libzmq consults ZAP only if a handler is there.
+  std::optional<transport::ZapHandler> zap;
+  if (o.curve) zap.emplace(context, o.curve_authorized);
+  transport::PullReceiver ingest(context, bind.ingest, sock);
+  transport::Publisher broadcast(context, bind.broadcast, sock);
+  transport::ReplyServer requests(context, bind.requests, sock);
 
   transport::MetricsRegistry m;
-  auto& m_env_steps = m.gauge("freefloat_learner_env_steps", "Env steps reported by actors.");
+  auto& m_env_steps =
+      m.counter("freefloat_learner_env_steps_total", "Env steps reported by actors (whole run).");
   auto& m_received =
       m.counter("freefloat_learner_transitions_received_total", "Transitions accepted at ingest.");
   auto& m_frames = m.counter("freefloat_learner_frames_received_total", "Frames read at ingest.");
-  auto& m_updates = m.gauge("freefloat_learner_updates", "Learner updates applied.");
+  auto& m_updates =
+      m.counter("freefloat_learner_updates_total", "Learner updates applied (whole run).");
   auto& m_episodes =
       m.counter("freefloat_learner_episodes_total", "Training episodes reported by actors.");
   auto& m_replay = m.gauge("freefloat_learner_replay_size", "Transitions in the replay buffer.");
@@ -105,6 +210,22 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
   auto& m_actors = m.gauge("freefloat_learner_actors", "Actors seen in the last 10 s.");
   auto& m_lost = m.counter("freefloat_learner_batches_lost_total",
                            "Gaps in actors' batch sequence numbers (dropped on the way).");
+  auto& m_checkpoints =
+      m.counter("freefloat_learner_checkpoints_total", "Checkpoints written by this process.");
+  auto& m_zap_denied = m.counter("freefloat_learner_curve_denied_total",
+                                 "CURVE handshakes refused by the ZAP allow-list.");
+  auto& m_eval_version =
+      m.gauge("freefloat_eval_policy_version", "Weights version of the newest evaluated snapshot.");
+  auto& m_eval_success = m.gauge("freefloat_eval_success_ratio",
+                                 "Success rate of the newest evaluated snapshot (spec §6).");
+  auto& m_eval_capture_avoid = m.gauge("freefloat_eval_capture_avoid_ratio",
+                                       "Capture + avoid rate of the newest evaluation.");
+  auto& m_eval_min_d = m.gauge("freefloat_eval_min_distance_meters",
+                               "Mean over episodes of min d, newest evaluation.");
+  auto& m_eval_min_theta = m.gauge("freefloat_eval_min_orientation_degrees",
+                                   "Mean over episodes of min theta, newest evaluation.");
+  auto& m_eval_episodes =
+      m.gauge("freefloat_eval_episodes", "Episodes in the newest evaluation suite.");
   std::array<transport::Counter*, transport::kRejectReasonCount> m_rejected{};
   for (std::size_t i = 0; i < transport::kRejectReasonCount; ++i) {
     m_rejected[i] = &m.counter(
@@ -112,8 +233,8 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
         {{"reason", std::string(transport::reason_label(static_cast<RejectReason>(i)))}});
   }
   transport::MetricsServerOptions http_opts;
-  http_opts.host = o.metrics_host;
-  http_opts.port = o.metrics_port;
+  http_opts.host = metrics_host;
+  http_opts.port = metrics_port;
   http_opts.allow_remote = o.allow_remote;
   transport::MetricsHttpServer http(m, http_opts);
   transport::MetricsJsonlWriter jsonl(
@@ -127,6 +248,8 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
   log << "[learner] run " << run_id << " (" << config.scenario.name << ", " << obs_dim << " obs, "
       << act_dim << " actions): ingest " << ingest.endpoint() << ", broadcast "
       << broadcast.endpoint() << ", requests " << requests.endpoint() << ", metrics " << http.url()
+      << (o.curve ? ", CURVE on (" + std::to_string(o.curve_authorized.size()) + " keys admitted)"
+                  : std::string(", no CURVE"))
       << "\n"
       << std::flush;
 
@@ -150,6 +273,69 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
   std::int64_t next_snapshot =
       config.evaluation.every_env_steps > 0 ? config.evaluation.every_env_steps : -1;
   std::int64_t last_publish_updates = 0;
+  double wall_offset = 0.0;  // wall time of earlier runs of this run (resumes)
+  std::uint32_t resumes = 0;
+  // Random per process (docs/protocol.md, PolicyWeights.learner_instance).
+  const std::uint64_t instance = common::derive_seed(
+      static_cast<std::uint64_t>(std::chrono::system_clock::now().time_since_epoch().count()),
+      static_cast<std::uint64_t>(::getpid()));
+  if (resumed) {
+    const training::CheckpointCounters& k = resumed->checkpoint.counters;
+    env_steps = k.env_steps;
+    transitions = k.transitions;
+    episodes = k.episodes;
+    // Versions only grow: above the checkpoint's and every snapshot on disk
+    // (the killed learner may have written some after its last checkpoint).
+    version = std::max(k.weights_version, newest_snapshot_on_disk(o.run_dir));
+    latest_snapshot = k.latest_snapshot_version;
+    if (k.next_snapshot_env_steps > 0) next_snapshot = k.next_snapshot_env_steps;
+    wall_offset = k.wall_seconds;
+    resumes = k.resumes + 1;
+    for (bool b : k.recent_success) recent_success.push_back(b);
+    last_publish_updates = ddpg.updates();
+    m_env_steps.inc(static_cast<double>(env_steps));
+    m_received.inc(static_cast<double>(transitions));
+    m_episodes.inc(static_cast<double>(episodes));
+    m_updates.inc(static_cast<double>(ddpg.updates()));
+    log << "[learner] resumed from " << resumed->path << " (resume " << resumes
+        << "): " << env_steps << " env steps, " << ddpg.updates() << " updates, weights version "
+        << version << ", replay "
+        << (resumed->checkpoint.replay ? "restored" : "empty (not in the checkpoint)") << "\n"
+        << std::flush;
+  }
+  training::EpisodeLog episode_log(o.run_dir);
+  const auto wall_now = [&] { return wall_offset + seconds_since(start); };
+  std::string last_checkpoint_path;
+  auto last_checkpoint = Clock::now();
+  const auto checkpoint = [&] {
+    training::LearnerCheckpoint c;
+    c.run_id = run_id;
+    c.config_hash = training::config_hash(config);
+    c.obs_dim = obs_dim;
+    c.act_dim = act_dim;
+    training::CheckpointCounters& k = c.counters;
+    k.env_steps = env_steps;
+    k.transitions = transitions;
+    k.episodes = episodes;
+    k.weights_version = version;
+    k.latest_snapshot_version = latest_snapshot;
+    k.next_snapshot_env_steps = next_snapshot;
+    k.wall_seconds = wall_now();
+    const auto counts = limiter.counts();
+    k.limiter_inserts = counts.inserts;
+    k.limiter_updates = counts.updates;
+    k.recent_success.assign(recent_success.begin(), recent_success.end());
+    k.resumes = resumes;
+    c.learner = ddpg.save_state();
+    if (config.checkpoint.replay) c.replay = replay.save_state();
+    last_checkpoint_path = training::write_checkpoint(o.run_dir, c, config.checkpoint.keep);
+    last_checkpoint = Clock::now();
+    m_checkpoints.inc();
+  };
+  std::uint64_t last_eval_seen = 0;
+  auto last_eval_poll = Clock::now() - std::chrono::hours(1);
+  std::uint64_t zap_denied_seen = 0;
+  std::int64_t env_steps_reported = env_steps, updates_reported = ddpg.updates();
 
   const auto current_snapshot = [&] {
     return training::build_snapshot(
@@ -160,6 +346,7 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
     ++version;
     *weights_msg.mutable_header() = transport::make_header(run_id, hash);
     weights_msg.set_version(version);
+    weights_msg.set_learner_instance(instance);
     *weights_msg.mutable_policy() = to_wire(current_snapshot());
     transport::encode(weights_msg, weights_frame);
     broadcast.publish(weights_frame);
@@ -190,7 +377,7 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
     for (std::int64_t i = 0; i < n; ++i) {
       const auto k = static_cast<std::size_t>(i);
       replay.add(decoder.obs(k).data(), decoder.action(k).data(), decoder.reward(k),
-                 decoder.next_obs(k).data(), decoder.terminated(k) ? 0.0f : bootstrap_discount);
+                 decoder.next_obs(k).data(), decoder.discount(k));
     }
     if (n > 0) limiter.try_insert(n);
     transitions += n;
@@ -200,13 +387,23 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
       ++episodes;
       recent_success.push_back(e.success());
       if (recent_success.size() > 100) recent_success.pop_front();
+      episode_log.append({.env_steps = env_steps,
+                          .actor = b.actor_id(),
+                          .episode_return = e.episode_return(),
+                          .length = static_cast<int>(e.length()),
+                          .success = e.success(),
+                          .capture_avoid = e.capture_avoid(),
+                          .wall_seconds = wall_now(),
+                          .min_d = e.min_distance_m(),
+                          .min_theta_deg = e.min_orientation_deg()});
     }
+    if (b.episodes_size() > 0) episode_log.flush();
     m_episodes.inc(b.episodes_size());
     auto [it, fresh] = actors.try_emplace(b.actor_id());
     ActorState& a = it->second;
     if (fresh) {
       const transport::Labels labels{{"actor", std::to_string(b.actor_id())}};
-      a.last_seen_gauge = &m.gauge("freefloat_learner_actor_last_seen_seconds",
+      a.last_seen_gauge = &m.gauge("freefloat_learner_actor_last_seen_timestamp_seconds",
                                    "Unix time of the last accepted batch from each actor.", labels);
       a.transitions_counter = &m.counter("freefloat_learner_actor_transitions_total",
                                          "Transitions accepted from each actor.", labels);
@@ -269,6 +466,9 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
       st->set_weights_version(version);
       st->set_latest_snapshot_version(latest_snapshot);
       st->set_uptime_seconds(seconds_since(start));
+      st->set_resumes(resumes);
+      st->set_eval_policy_version(last_eval_seen);
+      st->set_eval_success_rate(m_eval_success.value());
       st->set_recent_success_rate(success_rate());
       for (const auto& [id, a] : actors) {
         auto* as = st->add_actors();
@@ -343,8 +543,31 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
       while (next_snapshot <= env_steps) next_snapshot += config.evaluation.every_env_steps;
     }
     requests.serve_once(handle, std::chrono::milliseconds(busy ? 0 : 2));
-    m_env_steps.set(static_cast<double>(env_steps));
-    m_updates.set(static_cast<double>(ddpg.updates()));
+    if (config.checkpoint.every_seconds > 0 &&
+        seconds_since(last_checkpoint) >= config.checkpoint.every_seconds) {
+      checkpoint();
+    }
+    if (seconds_since(last_eval_poll) >= 1.0) {
+      last_eval_poll = Clock::now();
+      if (auto e = newest_evaluation(o.run_dir, last_eval_seen)) {
+        last_eval_seen = e->first;
+        const nlohmann::json& j = e->second;
+        m_eval_version.set(static_cast<double>(e->first));
+        m_eval_success.set(j.value("success_rate", 0.0));
+        m_eval_capture_avoid.set(j.value("capture_avoid_rate", 0.0));
+        m_eval_min_d.set(j.value("min_d_mean", 0.0));
+        m_eval_min_theta.set(j.value("min_theta_deg_mean", 0.0));
+        m_eval_episodes.set(j.value("episodes", 0.0));
+      }
+    }
+    if (zap && zap->denied() > zap_denied_seen) {
+      m_zap_denied.inc(static_cast<double>(zap->denied() - zap_denied_seen));
+      zap_denied_seen = zap->denied();
+    }
+    m_env_steps.inc(static_cast<double>(env_steps - env_steps_reported));
+    env_steps_reported = env_steps;
+    m_updates.inc(static_cast<double>(ddpg.updates() - updates_reported));
+    updates_reported = ddpg.updates();
     m_replay.set(static_cast<double>(replay.size()));
     m_critic.set(stats.critic_loss);
     m_actor_loss.set(stats.actor_loss);
@@ -357,6 +580,10 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
   }
   limiter.close();
   snapshot();
+  checkpoint();
+  episode_log.flush();
+  m_env_steps.inc(static_cast<double>(env_steps - env_steps_reported));
+  m_updates.inc(static_cast<double>(ddpg.updates() - updates_reported));
   jsonl.write();
   summary.env_steps = env_steps;
   summary.transitions = transitions;
@@ -364,6 +591,8 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
   summary.updates = ddpg.updates();
   summary.weights_version = version;
   summary.final_snapshot = last_snapshot_path;
+  summary.final_checkpoint = last_checkpoint_path;
+  summary.resumes = resumes;
   const nlohmann::json final_json = {{"run_dir", o.run_dir},
                                      {"env_steps", env_steps},
                                      {"transitions", transitions},
@@ -372,6 +601,10 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
                                      {"updates", ddpg.updates()},
                                      {"episodes", episodes},
                                      {"wall_s", seconds_since(start)},
+                                     {"wall_s_total", wall_now()},
+                                     {"resumes", resumes},
+                                     {"final_checkpoint", last_checkpoint_path},
+                                     {"eval_policy_version", last_eval_seen},
                                      {"stopped_early", summary.stopped_early},
                                      {"final_policy_version", version},
                                      {"final_snapshot", last_snapshot_path}};

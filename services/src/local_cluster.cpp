@@ -4,6 +4,8 @@
 #include "freefloat/services/client.hpp"
 #include "freefloat/training/run_files.hpp"
 
+#include <nlohmann/json.hpp>
+
 #include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
@@ -123,11 +125,12 @@ LocalClusterSummary run_local_cluster(const LocalClusterOptions& o) {
   std::vector<Child> actors;
   for (int i = 0; i < o.actors; ++i) {
     const std::string name = "actor-" + std::to_string(i);
-    actors.push_back(spawn(o.binary, name,
-                           {"actor", "--ingest", ep.addresses.ingest, "--broadcast",
-                            ep.addresses.broadcast, "--requests", ep.addresses.requests, "--id",
-                            std::to_string(i), "--envs", std::to_string(envs)},
-                           logfile(name)));
+    actors.push_back(
+        spawn(o.binary, name,
+              {"actor", "--ingest", ep.addresses.ingest, "--broadcast", ep.addresses.broadcast,
+               "--requests", ep.addresses.requests, "--id", std::to_string(i), "--envs",
+               std::to_string(envs), "--fleet-size", std::to_string(o.actors)},
+              logfile(name)));
   }
   Child evaluator =
       spawn(o.binary, "evaluator", {"evaluator", "--run-dir", o.run_dir}, logfile("evaluator"));
@@ -189,10 +192,17 @@ LocalClusterSummary run_local_cluster(const LocalClusterOptions& o) {
   for (auto& a : actors) stop_and_wait(a, std::chrono::seconds(10));
   stop_and_wait(evaluator, std::chrono::seconds(600));
 
+  // The final counts are the learner's own (summary.json), not the last poll.
   try {
-    const auto j = common::read_file((root / "summary.json").string());
-    (void)j;
-  } catch (const std::exception&) {
+    const auto j = nlohmann::json::parse(common::read_file((root / "summary.json").string()));
+    summary.env_steps = j.at("env_steps").get<std::int64_t>();
+    summary.updates = j.at("updates").get<std::int64_t>();
+    summary.episodes = j.at("episodes").get<std::int64_t>();
+    summary.weights_version = j.at("final_policy_version").get<std::uint64_t>();
+    summary.from_learner_summary = true;
+  } catch (const std::exception& e) {
+    out << "[train] could not read the learner's summary.json (" << e.what()
+        << "); the counts below are from its last status reply\n";
   }
   for (const auto& entry : fs::directory_iterator(root / "eval", ec)) {
     (void)entry;
@@ -204,6 +214,89 @@ LocalClusterSummary run_local_cluster(const LocalClusterOptions& o) {
       << "\n[train] summary: " << (root / "summary.json").string() << "\n"
       << std::flush;
   return summary;
+}
+
+}  // namespace freefloat::services
+
+namespace freefloat::services {
+
+ClusterRate measure_cluster(const LocalClusterOptions& o, double warmup_seconds, double seconds,
+                            bool learn) {
+  if (o.actors < 1) throw std::invalid_argument("bench cluster: actors must be >= 1");
+  if (!(seconds > 0) || warmup_seconds < 0)
+    throw std::invalid_argument("bench cluster: need seconds > 0 and warm-up >= 0");
+  training::TrainConfig config = o.config;
+  config.max_env_steps = 0;
+  config.max_minutes = 0;
+  config.evaluation.every_env_steps = 0;
+  config.checkpoint.every_seconds = 0;
+  // Far beyond any run: the learner only ingests (see the header).
+  if (!learn) config.learning_starts = std::int64_t{1} << 50;
+  const fs::path root(o.run_dir);
+  training::prepare_run_dir(config, o.run_dir);
+  std::error_code ec;
+  fs::create_directories(root / "logs", ec);
+  fs::remove(root / "endpoints.json", ec);
+  const int envs =
+      o.envs_per_actor > 0 ? o.envs_per_actor : std::max(1, config.collector.envs / o.actors);
+  const auto logfile = [&](const std::string& n) {
+    return (root / "logs" / (n + ".log")).string();
+  };
+  Child learner = spawn(
+      o.binary, "learner",
+      {"learner", "--config", (root / "config.yaml").string(), "--run-dir", o.run_dir, "--ingest",
+       "tcp://127.0.0.1:*", "--broadcast", "tcp://127.0.0.1:*", "--requests", "tcp://127.0.0.1:*"},
+      logfile("learner"));
+  std::vector<Child> actors;
+  const auto stop_all = [&] {
+    for (auto& a : actors) stop_and_wait(a, std::chrono::seconds(10));
+    stop_and_wait(learner, std::chrono::seconds(30));
+  };
+  try {
+    const auto t0 = Clock::now();
+    while (!fs::exists(root / "endpoints.json")) {
+      if (reap(learner) || Clock::now() - t0 > std::chrono::seconds(60))
+        throw std::runtime_error("bench cluster: the learner did not start; see " +
+                                 logfile("learner"));
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    const LearnerEndpoints ep = read_endpoints(o.run_dir);
+    for (int i = 0; i < o.actors; ++i) {
+      const std::string name = "actor-" + std::to_string(i);
+      actors.push_back(
+          spawn(o.binary, name,
+                {"actor", "--ingest", ep.addresses.ingest, "--broadcast", ep.addresses.broadcast,
+                 "--requests", ep.addresses.requests, "--id", std::to_string(i), "--envs",
+                 std::to_string(envs), "--fleet-size", std::to_string(o.actors)},
+                logfile(name)));
+    }
+    // Warm-up: every actor has joined and sent, then the clocks settle.
+    const auto joined_by = Clock::now() + std::chrono::seconds(60);
+    while (query_status(ep.addresses.requests).actors_size() < o.actors) {
+      if (Clock::now() > joined_by)
+        throw std::runtime_error("bench cluster: not every actor sent data within 60 s; see " +
+                                 (root / "logs").string());
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    std::this_thread::sleep_for(std::chrono::duration<double>(warmup_seconds));
+    const proto::StatusReply a = query_status(ep.addresses.requests);
+    const auto ta = Clock::now();
+    std::this_thread::sleep_for(std::chrono::duration<double>(seconds));
+    const proto::StatusReply b = query_status(ep.addresses.requests);
+    const double dt = std::chrono::duration<double>(Clock::now() - ta).count();
+    stop_all();
+    ClusterRate r;
+    r.actors = o.actors;
+    r.envs_per_actor = envs;
+    r.seconds = dt;
+    r.env_steps = static_cast<std::int64_t>(b.env_steps() - a.env_steps());
+    r.env_steps_per_s = static_cast<double>(r.env_steps) / dt;
+    r.updates_per_s = static_cast<double>(b.updates() - a.updates()) / dt;
+    return r;
+  } catch (...) {
+    stop_all();
+    throw;
+  }
 }
 
 }  // namespace freefloat::services

@@ -3,7 +3,9 @@
 // processes, bounded in time.
 #include "freefloat/services/cluster.hpp"
 #include "freefloat/services/client.hpp"
+#include "freefloat/training/checkpoint.hpp"
 #include "freefloat/transport/codec.hpp"
+#include "freefloat/transport/curve.hpp"
 #include "freefloat/transport/endpoints.hpp"
 
 #include <gtest/gtest.h>
@@ -19,6 +21,7 @@
 #include <filesystem>
 #include <fstream>
 #include <random>
+#include <set>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -46,6 +49,9 @@ evaluation:
   every_env_steps: 1500
   episodes: 2
   seed: 1000
+checkpoint:
+  every_seconds: 0.5
+  keep: 2
 )";
 
 class TempDir {
@@ -210,6 +216,38 @@ TEST(LocalCluster, TwoActorRunProducesSnapshotsEvaluationsAndDataFromBoth) {
   const auto j = nlohmann::json::parse(last);
   EXPECT_GT(j.value("freefloat_learner_actor_transitions_total{actor=\"0\"}", 0.0), 0.0);
   EXPECT_GT(j.value("freefloat_learner_actor_transitions_total{actor=\"1\"}", 0.0), 0.0);
+  // Prometheus conventions: counters end in _total, gauges do not.
+  EXPECT_GE(j.value("freefloat_learner_env_steps_total", 0.0), 3000.0);
+  EXPECT_GT(j.value("freefloat_learner_updates_total", 0.0), 0.0);
+  EXPECT_FALSE(j.contains("freefloat_learner_updates"));
+
+  // One episodes.jsonl line per finished actor episode, with the report's keys.
+  std::ifstream episodes(run / "episodes.jsonl");
+  int lines = 0;
+  std::set<int> actors_seen;
+  std::int64_t last_steps = 0;
+  for (std::string line; std::getline(episodes, line); ++lines) {
+    const auto e = nlohmann::json::parse(line);
+    for (const char* key :
+         {"env_steps", "actor", "return", "length", "success", "capture_avoid", "wall_seconds"})
+      ASSERT_TRUE(e.contains(key)) << key << " missing in " << line;
+    EXPECT_EQ(e.at("length").get<int>(), 400) << line;  // spec §3: 400-step episodes
+    EXPECT_GE(e.at("env_steps").get<std::int64_t>(), last_steps);
+    last_steps = e.at("env_steps").get<std::int64_t>();
+    actors_seen.insert(e.at("actor").get<int>());
+  }
+  EXPECT_EQ(lines, summary.at("episodes").get<int>());
+  EXPECT_GE(lines, 2);  // 3000 steps of 4 envs: about one 400-step episode each
+  EXPECT_FALSE(actors_seen.empty());
+  for (int a : actors_seen) EXPECT_TRUE(a == 0 || a == 1) << a;
+  // The final counts come from summary.json, and Ctrl-C or the budget leave a checkpoint.
+  const std::string out = read_text(dir.path() / "train.log");
+  EXPECT_NE(out.find("counts from:     " + (run / "summary.json").string()), std::string::npos)
+      << out;
+  EXPECT_NE(out.find("env steps:       " + std::to_string(summary.at("env_steps").get<int>())),
+            std::string::npos)
+      << out;
+  EXPECT_FALSE(freefloat::training::list_checkpoints(run.string()).empty());
 }
 
 TEST(LearnerService, KilledActorDoesNotStopTrainingAndARestartedOneRejoins) {
@@ -231,14 +269,31 @@ TEST(LearnerService, KilledActorDoesNotStopTrainingAndARestartedOneRejoins) {
       ep.addresses.requests, [&](const auto& st) { return st.updates() > updates_at_kill + 50; },
       60s);
   EXPECT_GT(s.updates(), updates_at_kill + 50) << "learner stopped training after kill -9";
-  // Restart: it joins and sends again, with the newest weights.
+  // Restart: it joins and sends again, with the current weights, within a
+  // second of starting (issue 4), measured from the spawn to its join line.
+  const std::uint64_t version_before = query_status(ep.addresses.requests).weights_version();
   const auto restart = std::chrono::steady_clock::now();
   a1 = std::make_unique<Process>(actor_args(ep, 1), dir.path() / "a1b.log");
+  std::string log;
+  while (std::chrono::steady_clock::now() - restart < 30s &&
+         (log = read_text(dir.path() / "a1b.log")).find("joined run") == std::string::npos)
+    std::this_thread::sleep_for(5ms);
+  const double join_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - restart).count();
+#if defined(__SANITIZE_ADDRESS__)
+  constexpr double kJoinLimit = 5.0;  // ASan+UBSan build (CI step 1): everything is ~3x slower
+#else
+  constexpr double kJoinLimit = 1.0;
+#endif
+  EXPECT_LT(join_s, kJoinLimit) << log;
+  const auto at = log.find("with weights version ");
+  ASSERT_NE(at, std::string::npos) << log;
+  const std::uint64_t joined_version = std::stoull(log.substr(at + 21));
+  EXPECT_GE(joined_version, version_before)
+      << "restarted actor got older weights than the learner's current ones: " << log;
+  EXPECT_GT(joined_version, 1u) << log;
   // Frames the killed actor left in the learner's socket queue still arrive,
-  // so first wait for the new process's join.
-  for (int i = 0;
-       i < 600 && read_text(dir.path() / "a1b.log").find("joined run") == std::string::npos; ++i)
-    std::this_thread::sleep_for(50ms);
+  // so compare with the count at the new process's join.
   s = query_status(ep.addresses.requests);
   const std::uint64_t sent_at_join = find_actor(s, 1)->transitions();
   s = wait_status(
@@ -252,13 +307,6 @@ TEST(LearnerService, KilledActorDoesNotStopTrainingAndARestartedOneRejoins) {
   ASSERT_NE(a, nullptr);
   EXPECT_GT(a->transitions(), sent_at_join);
   EXPECT_LT(a->last_seen_seconds_ago(), 1.0);
-  const double rejoin_s =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - restart).count();
-  EXPECT_LT(rejoin_s, 30.0);
-  const std::string log = read_text(dir.path() / "a1b.log");
-  EXPECT_NE(log.find("joined run"), std::string::npos) << log;
-  EXPECT_EQ(log.find("weights version 1:"), std::string::npos)
-      << "restarted actor got the initial weights, not the current ones: " << log;
   learner.kill(SIGTERM);
   EXPECT_EQ(learner.wait(60s), 0);
   EXPECT_TRUE(fs::exists(run / "summary.json"));
@@ -283,7 +331,7 @@ TEST(LearnerService, HostileIngestFramesAreRejectedByReasonWhileValidTrafficCont
   freefloat::proto::Header header = freefloat::transport::make_header("another-run", 1);
   freefloat::transport::TransitionBatchBuilder builder(header, 99, 10, 3, 4);
   std::vector<float> o(10, 0.5f), act(3, 0.1f);
-  for (int i = 0; i < 4; ++i) builder.add(o, act, 1.0f, o, false, false);
+  for (int i = 0; i < 4; ++i) builder.add(o, act, 1.0f, o, false, false, 0.99f);
   std::string valid;
   builder.finish(valid);
 
@@ -342,4 +390,222 @@ TEST(LearnerService, HostileIngestFramesAreRejectedByReasonWhileValidTrafficCont
     ++lines;
   EXPECT_LE(lines, freefloat::transport::kRejectReasonCount) << log;
   EXPECT_GE(lines, 2u);
+}
+
+namespace {
+
+// The newest checkpoint's counters (what a resume must continue from).
+freefloat::training::CheckpointCounters newest_checkpoint(const fs::path& run,
+                                                          std::int64_t* updates) {
+  const auto files = freefloat::training::list_checkpoints(run.string());
+  if (files.empty()) return {};
+  const auto c = freefloat::training::read_checkpoint(files.back());
+  if (updates) *updates = c.learner.updates;
+  return c.counters;
+}
+
+std::string metrics_value_line(const fs::path& run) {
+  std::string last;
+  std::ifstream metrics(run / "metrics.jsonl");
+  for (std::string line; std::getline(metrics, line);)
+    if (line.find("freefloat_learner_env_steps_total") != std::string::npos) last = line;
+  return last;
+}
+
+}  // namespace
+
+TEST(LearnerService, KilledLearnerResumesFromItsCheckpointAndActorsReconnectOnTheirOwn) {
+  TempDir dir("resume");
+  const fs::path config = write_config(dir.path());
+  const fs::path run = dir.path() / "run";
+  auto learner = std::make_unique<Process>(learner_args(config, run), dir.path() / "learner.log");
+  const auto ep = wait_for_endpoints(run);
+  Process actor(actor_args(ep, 0), dir.path() / "a0.log");
+  const auto s0 = wait_status(
+      ep.addresses.requests, [](const auto& st) { return st.updates() > 200; }, 90s);
+  ASSERT_GT(s0.updates(), 200u) << read_text(dir.path() / "learner.log");
+  // Let a periodic checkpoint (every 0.5 s) land after some training.
+  std::int64_t ckpt_updates = 0;
+  for (int i = 0; i < 200 && ckpt_updates < 100; ++i) {
+    std::this_thread::sleep_for(50ms);
+    newest_checkpoint(run, &ckpt_updates);
+  }
+  ASSERT_GE(ckpt_updates, 100) << "no periodic checkpoint after 100 updates";
+  learner->kill(SIGKILL);
+  learner->wait(5s);
+  std::int64_t u = 0;
+  const auto k = newest_checkpoint(run, &u);
+  ASSERT_GT(u, 0);
+
+  // Resume: its own config, the same ports (the actor keeps its addresses).
+  learner = std::make_unique<Process>(
+      std::vector<std::string>{"learner", "--resume", "--run-dir", run.string(), "--ingest",
+                               "tcp://127.0.0.1:*", "--broadcast", "tcp://127.0.0.1:*",
+                               "--requests", "tcp://127.0.0.1:*", "--publish-every", "20"},
+      dir.path() / "learner2.log");
+  std::this_thread::sleep_for(200ms);
+  freefloat::proto::StatusReply s;
+  for (int i = 0; i < 100; ++i) {
+    try {
+      s = query_status(ep.addresses.requests);
+      if (s.resumes() == 1) break;
+    } catch (const std::exception&) {
+    }
+    std::this_thread::sleep_for(100ms);
+  }
+  ASSERT_EQ(s.resumes(), 1u) << read_text(dir.path() / "learner2.log");
+  EXPECT_EQ(freefloat::services::read_endpoints(run.string()).addresses.requests,
+            ep.addresses.requests);
+  // Counters continue from the checkpoint, not from zero.
+  EXPECT_GE(s.updates(), static_cast<std::uint64_t>(u));
+  EXPECT_GE(s.env_steps(), static_cast<std::uint64_t>(k.env_steps));
+  EXPECT_GT(s.weights_version(), k.weights_version);
+  // The same actor process (never restarted) reconnects and delivers again,
+  // and the learner trains on (replay is not checkpointed: a fresh warm-up).
+  s = wait_status(
+      ep.addresses.requests,
+      [&](const auto& st) {
+        const auto* a = find_actor(st, 0);
+        return a && a->transitions() > 0 && st.updates() > static_cast<std::uint64_t>(u) + 50;
+      },
+      90s);
+  const auto* a = find_actor(s, 0);
+  ASSERT_NE(a, nullptr) << "the actor did not reconnect: " << read_text(dir.path() / "a0.log");
+  EXPECT_GT(s.updates(), static_cast<std::uint64_t>(u) + 50);
+  EXPECT_EQ(actor.wait(0ms), -1) << "the actor exited";
+  // It follows the resumed learner's weights although their version may be
+  // below one the killed learner broadcast after its checkpoint.
+  for (int i = 0;
+       i < 100 && read_text(dir.path() / "a0.log").find("learner restarted") == std::string::npos;
+       ++i)
+    std::this_thread::sleep_for(100ms);
+  EXPECT_NE(read_text(dir.path() / "a0.log").find("learner restarted"), std::string::npos)
+      << read_text(dir.path() / "a0.log");
+  EXPECT_NE(read_text(dir.path() / "learner2.log").find("resumed from"), std::string::npos);
+
+  // A clean stop writes a final checkpoint with the counters of the end.
+  learner->kill(SIGTERM);
+  EXPECT_EQ(learner->wait(60s), 0);
+  const auto summary = nlohmann::json::parse(read_text(run / "summary.json"));
+  EXPECT_EQ(summary.at("resumes").get<int>(), 1);
+  std::int64_t final_updates = 0;
+  newest_checkpoint(run, &final_updates);
+  EXPECT_EQ(final_updates, summary.at("updates").get<std::int64_t>());
+
+  // Resuming with another config is refused, naming both.
+  const fs::path other = dir.path() / "other.yaml";
+  std::ofstream(other) << std::string(kTinyConfig) << "max_minutes: 5\n";
+  Process bad({"learner", "--resume", "--config", other.string(), "--run-dir", run.string()},
+              dir.path() / "bad.log");
+  EXPECT_EQ(bad.wait(60s), 1);
+  EXPECT_NE(read_text(dir.path() / "bad.log").find("differs from the run's own"), std::string::npos)
+      << read_text(dir.path() / "bad.log");
+}
+
+TEST(LearnerService, CurveAdmitsOnlyListedActorKeys) {
+  if (!freefloat::transport::curve_available()) GTEST_SKIP() << "libzmq without CURVE";
+  TempDir dir("curve");
+  const fs::path config = write_config(dir.path());
+  const fs::path run = dir.path() / "run";
+  const fs::path keys = dir.path() / "keys";
+  using freefloat::transport::generate_keypair;
+  using freefloat::transport::write_keypair;
+  const auto learner_keys = generate_keypair();
+  const auto listed = generate_keypair();
+  const auto tool = generate_keypair();
+  write_keypair(learner_keys, keys.string(), "learner");
+  write_keypair(listed, keys.string(), "listed");
+  write_keypair(generate_keypair(), keys.string(), "unlisted");
+  const fs::path allow = dir.path() / "authorized.txt";
+  std::ofstream(allow) << "# admitted actors\n"
+                       << listed.public_key << "\n"
+                       << tool.public_key << "\n";
+
+  auto args = learner_args(config, run);
+  args.insert(args.end(), {"--curve-server-key", (keys / "learner.secret").string(),
+                           "--curve-authorized", allow.string()});
+  Process learner(args, dir.path() / "learner.log");
+  const auto ep = wait_for_endpoints(run);
+  const auto curve_actor = [&](int id, const std::string& name) {
+    auto a = actor_args(ep, id);
+    a.insert(a.end(), {"--curve-client-key", (keys / (name + ".secret")).string(),
+                       "--curve-server-key", (keys / "learner.public").string()});
+    return a;
+  };
+  Process good(curve_actor(0, "listed"), dir.path() / "good.log");
+  Process bad(curve_actor(1, "unlisted"), dir.path() / "bad.log");
+  // An actor without keys at all is refused too.
+  Process plain(actor_args(ep, 2), dir.path() / "plain.log");
+
+  freefloat::transport::SocketOptions tool_socket;
+  tool_socket.curve_client = freefloat::transport::CurveClientKeys{tool, learner_keys.public_key};
+  freefloat::proto::StatusReply s;
+  const auto deadline = std::chrono::steady_clock::now() + 90s;
+  while (std::chrono::steady_clock::now() < deadline) {
+    s = query_status(ep.addresses.requests, 1000ms, tool_socket);
+    const auto* g = find_actor(s, 0);
+    if (g && g->transitions() > 2000) break;
+    std::this_thread::sleep_for(100ms);
+  }
+  const auto* g = find_actor(s, 0);
+  ASSERT_NE(g, nullptr) << read_text(dir.path() / "good.log")
+                        << read_text(dir.path() / "learner.log");
+  EXPECT_GT(g->transitions(), 2000u);
+  // The unlisted ones: no weights (never joined), no transitions delivered.
+  EXPECT_EQ(find_actor(s, 1), nullptr);
+  EXPECT_EQ(find_actor(s, 2), nullptr);
+  EXPECT_EQ(read_text(dir.path() / "bad.log").find("joined run"), std::string::npos)
+      << read_text(dir.path() / "bad.log");
+  EXPECT_EQ(read_text(dir.path() / "plain.log").find("joined run"), std::string::npos);
+  EXPECT_NE(read_text(dir.path() / "good.log").find("joined run"), std::string::npos);
+  // A tool without an admitted key gets no status either.
+  EXPECT_THROW(query_status(ep.addresses.requests, 300ms), std::runtime_error);
+  learner.kill(SIGTERM);
+  EXPECT_EQ(learner.wait(60s), 0);
+  const auto j = nlohmann::json::parse(metrics_value_line(run));
+  EXPECT_GT(j.value("freefloat_learner_curve_denied_total", 0.0), 0.0);
+}
+
+TEST(LearnerService, WithoutKeysOrAllowRemoteItBindsOnlyLoopback) {
+  TempDir dir("loopback");
+  const fs::path config = write_config(dir.path());
+  Process learner({"learner", "--config", config.string(), "--run-dir",
+                   (dir.path() / "run").string(), "--ingest", "tcp://0.0.0.0:*"},
+                  dir.path() / "learner.log");
+  EXPECT_EQ(learner.wait(60s), 1);
+  const std::string log = read_text(dir.path() / "learner.log");
+  EXPECT_NE(log.find("--allow-remote"), std::string::npos) << log;
+  // Half a CURVE configuration is an error, not a silently open learner.
+  Process half({"learner", "--config", config.string(), "--run-dir", (dir.path() / "run2").string(),
+                "--curve-authorized", config.string()},
+               dir.path() / "half.log");
+  EXPECT_EQ(half.wait(60s), 1);
+  EXPECT_NE(read_text(dir.path() / "half.log").find("--curve-server-key"), std::string::npos);
+}
+
+TEST(LearnerService, NewestEvaluationAppearsInTheLearnersMetrics) {
+  TempDir dir("evalmetrics");
+  const fs::path config = write_config(dir.path());
+  const fs::path run = dir.path() / "run";
+  Process learner(learner_args(config, run), dir.path() / "learner.log");
+  const auto ep = wait_for_endpoints(run);
+  // What the evaluator writes (training::write_evaluation), for two snapshots.
+  std::ofstream(run / "eval" / "policy-3.json")
+      << R"({"episodes":4,"success_rate":0.25,"capture_avoid_rate":0.25,"min_d_mean":0.3,)"
+      << R"("min_theta_deg_mean":20.0})";
+  std::ofstream(run / "eval" / "policy-12.json")
+      << R"({"episodes":4,"success_rate":0.75,"capture_avoid_rate":0.5,"min_d_mean":0.05,)"
+      << R"("min_theta_deg_mean":4.5})";
+  const auto s = wait_status(
+      ep.addresses.requests, [](const auto& st) { return st.eval_policy_version() == 12; }, 30s);
+  EXPECT_EQ(s.eval_policy_version(), 12u);
+  EXPECT_DOUBLE_EQ(s.eval_success_rate(), 0.75);
+  learner.kill(SIGTERM);
+  EXPECT_EQ(learner.wait(60s), 0);
+  const auto j = nlohmann::json::parse(metrics_value_line(run));
+  EXPECT_DOUBLE_EQ(j.value("freefloat_eval_policy_version", 0.0), 12.0);
+  EXPECT_DOUBLE_EQ(j.value("freefloat_eval_success_ratio", 0.0), 0.75);
+  EXPECT_DOUBLE_EQ(j.value("freefloat_eval_capture_avoid_ratio", 0.0), 0.5);
+  EXPECT_DOUBLE_EQ(j.value("freefloat_eval_min_distance_meters", 0.0), 0.05);
+  EXPECT_DOUBLE_EQ(j.value("freefloat_eval_min_orientation_degrees", 0.0), 4.5);
 }

@@ -31,9 +31,9 @@ TEST(Codec, BuilderRoundTripThroughDecoder) {
   const Expectations e = test_expectations();
   TransitionBatchBuilder builder(make_header(e.run_id, e.config_hash), 9, e.obs_dim, e.act_dim, 2);
   std::vector<float> obs(43, 0.25f), next(43, -0.5f), act{0.1f, -0.2f, 0.3f, -0.4f, 0.5f, -1.0f};
-  builder.add(obs, act, 1.5f, next, false, true);
+  builder.add(obs, act, 1.5f, next, false, true, 0.9801f);
   obs[42] = 7.0f;
-  builder.add(obs, act, -2.0f, next, true, false);
+  builder.add(obs, act, -2.0f, next, true, false, 0.5f);
   EXPECT_TRUE(builder.full());
   builder.set_policy_version(4);
   std::string frame;
@@ -58,9 +58,13 @@ TEST(Codec, BuilderRoundTripThroughDecoder) {
   EXPECT_TRUE(decoder.truncated(0));
   EXPECT_FALSE(decoder.terminated(0));
   EXPECT_TRUE(decoder.terminated(1));
+  // The n-step discount travels per transition (a short tail's gamma^m), and
+  // a terminal transition never bootstraps whatever the sender passed.
+  EXPECT_FLOAT_EQ(decoder.discount(0), 0.9801f);
+  EXPECT_FLOAT_EQ(decoder.discount(1), 0.0f);
 
   // The builder is reusable and the sequence advances.
-  builder.add(obs, act, 0.0f, next, false, false);
+  builder.add(obs, act, 0.0f, next, false, false, 0.99f);
   builder.finish(frame);
   ASSERT_TRUE(decoder.decode(frame).ok());
   EXPECT_EQ(decoder.batch().sequence(), 1u);
@@ -74,10 +78,10 @@ TEST(Codec, BuilderRefusesWrongSizesAndOverflow) {
   EXPECT_THROW(TransitionBatchBuilder(make_header("r", 1), 0, 0, 6, 4), std::invalid_argument);
   TransitionBatchBuilder builder(make_header("r", 1), 0, 43, 6, 1);
   std::vector<float> obs(43), act(6), short_obs(42);
-  EXPECT_THROW(builder.add(short_obs, act, 0, obs, false, false), std::invalid_argument);
-  EXPECT_THROW(builder.add(obs, short_obs, 0, obs, false, false), std::invalid_argument);
-  builder.add(obs, act, 0, obs, false, false);
-  EXPECT_THROW(builder.add(obs, act, 0, obs, false, false), std::invalid_argument);
+  EXPECT_THROW(builder.add(short_obs, act, 0, obs, false, false, 0.99f), std::invalid_argument);
+  EXPECT_THROW(builder.add(obs, short_obs, 0, obs, false, false, 0.99f), std::invalid_argument);
+  builder.add(obs, act, 0, obs, false, false, 0.99f);
+  EXPECT_THROW(builder.add(obs, act, 0, obs, false, false, 0.99f), std::invalid_argument);
 }
 
 TEST(Codec, EachInvalidBatchVariantHasItsReason) {
@@ -91,8 +95,9 @@ TEST(Codec, EachInvalidBatchVariantHasItsReason) {
     return decode(b, e);
   };
   expect_rejected(variant([](auto& b) { b.clear_header(); }), RejectReason::kMalformed);
-  expect_rejected(variant([](auto& b) { b.mutable_header()->set_schema_version(2); }),
-                  RejectReason::kSchemaVersion);
+  expect_rejected(
+      variant([](auto& b) { b.mutable_header()->set_schema_version(kClusterSchemaVersion + 1); }),
+      RejectReason::kSchemaVersion);
   expect_rejected(variant([](auto& b) { b.mutable_header()->set_run_id("run-8"); }),
                   RejectReason::kRunId);
   expect_rejected(variant([](auto& b) { b.mutable_header()->set_run_id(""); }),
@@ -286,6 +291,29 @@ TEST(RejectReason, LabelsAreDistinctPrometheusLabelValues) {
   }
   std::sort(labels.begin(), labels.end());
   EXPECT_EQ(std::unique(labels.begin(), labels.end()), labels.end());
+}
+
+TEST(Codec, DiscountIsRequiredFiniteAndInUnitRange) {
+  const Expectations e = test_expectations();
+  TransitionBatchBuilder builder(make_header(e.run_id, e.config_hash), 1, e.obs_dim, e.act_dim, 1);
+  std::vector<float> obs(e.obs_dim, 0.0f), act(e.act_dim, 0.0f);
+  builder.add(obs, act, 0.0f, obs, false, false, 0.97f);
+  std::string frame;
+  builder.finish(frame);
+  proto::TransitionBatch batch;
+  ASSERT_TRUE(decode_batch(frame, e, batch).ok());
+  const auto reason_with = [&](auto mutate) {
+    proto::TransitionBatch b = batch;
+    b.set_crc32c(0);
+    mutate(b);
+    const Status s = decode_batch(encode(b), e, b);
+    return s.ok() ? std::string("accepted") : std::string(reason_label(s.reason()));
+  };
+  EXPECT_EQ(reason_with([](auto& b) { b.clear_discount(); }), "lengths");
+  EXPECT_EQ(reason_with([](auto& b) { b.set_discount(0, NAN); }), "non_finite");
+  EXPECT_EQ(reason_with([](auto& b) { b.set_discount(0, 1.5f); }), "out_of_range");
+  EXPECT_EQ(reason_with([](auto& b) { b.set_discount(0, -0.1f); }), "out_of_range");
+  EXPECT_EQ(reason_with([](auto& b) { b.set_discount(0, 1.0f); }), "accepted");
 }
 
 }  // namespace

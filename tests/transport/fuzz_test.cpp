@@ -36,7 +36,9 @@ std::vector<Variant> invalid_variants(const Expectations& e) {
   return {
       {RejectReason::kMalformed, [](auto& b, auto&) { b.clear_header(); }},
       {RejectReason::kSchemaVersion,
-       [](auto& b, auto& r) { b.mutable_header()->set_schema_version(2 + r.below(1000)); }},
+       [](auto& b, auto& r) {
+         b.mutable_header()->set_schema_version(kClusterSchemaVersion + 1 + r.below(1000));
+       }},
       {RejectReason::kRunId, [](auto& b, auto&) { b.mutable_header()->set_run_id("run-x"); }},
       {RejectReason::kConfigHash,
        [](auto& b, auto& r) { b.mutable_header()->set_config_hash(r.next_u64() | 1u << 31); }},

@@ -33,7 +33,7 @@ inline proto::TransitionBatch valid_batch(const Expectations& e, std::uint32_t n
     for (std::uint32_t k = 0; k < e.act_dim; ++k) {
       act[k] = -1.0f + 2.0f * static_cast<float>((i + k) % 7) / 6.0f;
     }
-    b.add(obs, act, -0.1f * static_cast<float>(i), next, i + 1 == n, false);
+    b.add(obs, act, -0.1f * static_cast<float>(i), next, i + 1 == n, false, 0.99f);
   }
   proto::EpisodeSummary ep;
   ep.set_episode_return(-12.5);

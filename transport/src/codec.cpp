@@ -188,16 +188,18 @@ Status validate_batch(const proto::TransitionBatch& b, const Expectations& want)
       static_cast<std::uint64_t>(b.next_obs_size()) != obs_len ||
       static_cast<std::uint64_t>(b.action_size()) != act_len ||
       static_cast<std::uint64_t>(b.terminated_size()) != n ||
-      static_cast<std::uint64_t>(b.truncated_size()) != n) {
+      static_cast<std::uint64_t>(b.truncated_size()) != n ||
+      static_cast<std::uint64_t>(b.discount_size()) != n) {
     return reject(RejectReason::kInconsistentLengths,
                   "batch of " + num(n) + " rewards has " + num(b.obs_size()) + " obs, " +
                       num(b.next_obs_size()) + " next_obs, " + num(b.action_size()) + " action, " +
                       num(b.terminated_size()) + " terminated, " + num(b.truncated_size()) +
-                      " truncated values; expected " + num(obs_len) + ", " + num(obs_len) + ", " +
-                      num(act_len) + ", " + num(n) + ", " + num(n));
+                      " truncated, " + num(b.discount_size()) + " discount values; expected " +
+                      num(obs_len) + ", " + num(obs_len) + ", " + num(act_len) + ", " + num(n) +
+                      ", " + num(n) + ", " + num(n));
   }
   if (!all_finite(b.obs()) || !all_finite(b.next_obs()) || !all_finite(b.action()) ||
-      !all_finite(b.reward())) {
+      !all_finite(b.reward()) || !all_finite(b.discount())) {
     return reject(RejectReason::kNonFinite,
                   "batch from actor " + num(b.actor_id()) + " contains NaN or Inf values");
   }
@@ -206,6 +208,13 @@ Status validate_batch(const proto::TransitionBatch& b, const Expectations& want)
         !finite(e.min_orientation_deg())) {
       return reject(RejectReason::kNonFinite, "episode summary from actor " + num(b.actor_id()) +
                                                   " contains NaN or Inf values");
+    }
+  }
+  for (const float d : b.discount()) {
+    if (!(d >= 0.0f && d <= 1.0f)) {
+      return reject(RejectReason::kOutOfRange,
+                    "batch from actor " + num(b.actor_id()) +
+                        " has a discount outside [0, 1]: " + std::to_string(d));
     }
   }
   if (!all_in_unit_range(b.action())) {
@@ -397,11 +406,12 @@ TransitionBatchBuilder::TransitionBatchBuilder(const proto::Header& header, std:
   batch_.mutable_reward()->Reserve(c);
   batch_.mutable_terminated()->Reserve(c);
   batch_.mutable_truncated()->Reserve(c);
+  batch_.mutable_discount()->Reserve(c);
 }
 
 void TransitionBatchBuilder::add(std::span<const float> obs, std::span<const float> action,
                                  float reward, std::span<const float> next_obs, bool terminated,
-                                 bool truncated) {
+                                 bool truncated, float discount) {
   if (obs.size() != obs_dim_ || next_obs.size() != obs_dim_ || action.size() != act_dim_) {
     throw std::invalid_argument("TransitionBatchBuilder::add: got obs " + num(obs.size()) +
                                 ", next_obs " + num(next_obs.size()) + ", action " +
@@ -418,6 +428,7 @@ void TransitionBatchBuilder::add(std::span<const float> obs, std::span<const flo
   batch_.add_reward(reward);
   batch_.add_terminated(terminated);
   batch_.add_truncated(truncated);
+  batch_.add_discount(terminated ? 0.0f : discount);
   ++size_;
 }
 
@@ -433,6 +444,7 @@ void TransitionBatchBuilder::clear_payload() {
   batch_.mutable_reward()->Clear();
   batch_.mutable_terminated()->Clear();
   batch_.mutable_truncated()->Clear();
+  batch_.mutable_discount()->Clear();
   batch_.mutable_episodes()->Clear();
   size_ = 0;
 }

@@ -12,6 +12,7 @@
 #pragma once
 
 #include "freefloat/services/cluster.hpp"
+#include "freefloat/transport/endpoints.hpp"
 
 #include <cstdint>
 #include <iosfwd>
@@ -25,7 +26,13 @@ struct ActorServiceOptions {
   std::size_t batch_transitions = 256;
   std::size_t queue_frames = 64;
   std::int64_t max_env_steps = 0;  // this actor's own limit; 0 = until stopped
-  double report_seconds = 5.0;     // log line interval
+  // Actors of the run (K): each does random_steps / K of the config's
+  // uniform-random warm-up, so the fleet's total matches the config.
+  int fleet_size = 1;
+  // CURVE client keys (curve_client) for a learner that uses CURVE; applied
+  // to all three sockets.
+  transport::SocketOptions socket;
+  double report_seconds = 5.0;  // log line interval
   const StopFlag* stop = nullptr;
   std::ostream* log = nullptr;  // std::cerr when null
 };

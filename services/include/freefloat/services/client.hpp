@@ -7,6 +7,7 @@
 #pragma once
 
 #include "freefloat/proto/cluster.pb.h"
+#include "freefloat/transport/endpoints.hpp"
 
 #include <chrono>
 #include <cstdint>
@@ -14,16 +15,18 @@
 
 namespace freefloat::services {
 
-// Throws std::runtime_error when the learner does not answer within
-// `timeout` (x3 attempts) or answers with an error (its message).
-proto::StatusReply query_status(
-    const std::string& requests_endpoint,
-    std::chrono::milliseconds timeout = std::chrono::milliseconds(1000));
+// `socket` carries CURVE client keys for a learner that uses CURVE
+// (docs/operations.md, "Security"). Throws std::runtime_error when the
+// learner does not answer within `timeout` (x3 attempts) or answers with an
+// error (its message).
+proto::StatusReply query_status(const std::string& requests_endpoint,
+                                std::chrono::milliseconds timeout = std::chrono::milliseconds(1000),
+                                const transport::SocketOptions& socket = {});
 // A human-readable table of the learner's state and its actors.
 std::string status_table(const proto::StatusReply& status);
 // Fetches a snapshot (0: the latest), verifies it like a file read from disk
 // and writes it atomically to `out`; returns its version.
 std::uint64_t pull_snapshot(const std::string& requests_endpoint, const std::string& out,
-                            std::uint64_t version = 0);
+                            std::uint64_t version = 0, const transport::SocketOptions& socket = {});
 
 }  // namespace freefloat::services

@@ -10,7 +10,24 @@
 // published every `publish_every_updates` updates with a version that only
 // grows; snapshots (+ snapshots/latest) every evaluation.every_env_steps env
 // steps and at the end. Stops at the config's env-step / time budget or when
-// `stop` turns true; then writes a final snapshot and summary.json.
+// `stop` turns true; then writes a final snapshot, a final checkpoint and
+// summary.json.
+//
+// Also: RUN_DIR/episodes.jsonl (one line per finished actor episode,
+// training::EpisodeLog), a checkpoint every checkpoint.every_seconds
+// (training/checkpoint.hpp), and the newest evaluation the evaluator wrote to
+// RUN_DIR/eval/ as freefloat_eval_* gauges in /metrics.
+//
+// Resume (`resume`): the newest checkpoint that verifies is loaded (a torn
+// one is refused and the previous used); counters, weights version, networks,
+// optimiser, normaliser, RNG streams and rate limiter continue. Sockets bound
+// to "tcp://HOST:*" reuse the ports in the old endpoints.json, so running
+// actors reconnect on their own. Lost: the updates since that checkpoint,
+// and the replay unless checkpoint.replay is on (then the learner warms up
+// again on learning_starts fresh transitions).
+//
+// CURVE (`curve`): every socket is a CURVE server with that key pair, and a
+// ZAP handler admits only the public keys in `curve_authorized`.
 //
 //   LearnerServiceOptions o{.config = cfg, .run_dir = "runs/r1"};
 //   LearnerSummary s = run_learner(o);
@@ -19,9 +36,13 @@
 #include "freefloat/services/cluster.hpp"
 #include "freefloat/training/train_config.hpp"
 
+#include "freefloat/transport/curve.hpp"
+
 #include <cstdint>
 #include <iosfwd>
+#include <optional>
 #include <string>
+#include <vector>
 
 namespace freefloat::services {
 
@@ -30,9 +51,12 @@ struct LearnerServiceOptions {
   std::string run_dir;
   ClusterAddresses bind;  // "tcp://127.0.0.1:*" for ephemeral ports
   std::string metrics_host = "127.0.0.1";
-  std::uint16_t metrics_port = 0;            // 0: ephemeral (see endpoints.json)
-  bool allow_remote = false;                 // bind non-loopback addresses
-  std::int64_t publish_every_updates = 100;  // weights broadcast interval, >= 1
+  std::uint16_t metrics_port = 0;             // 0: ephemeral (see endpoints.json)
+  bool allow_remote = false;                  // bind non-loopback addresses
+  std::int64_t publish_every_updates = 100;   // weights broadcast interval, >= 1
+  bool resume = false;                        // continue RUN_DIR from its newest checkpoint
+  std::optional<transport::KeyPair> curve;    // learner's CURVE key pair
+  std::vector<std::string> curve_authorized;  // admitted client public keys (Z85)
   const StopFlag* stop = nullptr;
   std::ostream* log = nullptr;  // std::cerr when null
 };
@@ -45,6 +69,8 @@ struct LearnerSummary {
   std::uint64_t weights_version = 0;
   std::string final_snapshot;
   bool stopped_early = false;  // by `stop`, not a budget
+  std::string final_checkpoint;
+  std::uint32_t resumes = 0;  // how many times this run has been resumed
 };
 
 // Throws std::invalid_argument / common::ConfigError for a bad config or

@@ -28,11 +28,29 @@ struct LocalClusterOptions {
 struct LocalClusterSummary {
   std::int64_t env_steps = 0;
   std::int64_t updates = 0;
+  std::int64_t episodes = 0;
+  bool from_learner_summary = false;  // counts read from RUN_DIR/summary.json
   std::uint64_t weights_version = 0;
   int evaluations = 0;
   bool stopped_early = false;
 };
 
 LocalClusterSummary run_local_cluster(const LocalClusterOptions& options);
+
+// `freefloat bench cluster`: env steps per second of a learner + K actors on
+// this machine (no evaluator), measured from the learner's status over
+// `seconds` after `warmup_seconds`. With `learn` false, learning_starts is
+// set beyond reach so the learner only ingests (collection throughput);
+// with it, the config's rate limiter ties env steps to updates.
+struct ClusterRate {
+  int actors = 0;
+  int envs_per_actor = 0;
+  double seconds = 0.0;
+  double env_steps_per_s = 0.0;
+  double updates_per_s = 0.0;
+  std::int64_t env_steps = 0;  // during the measured window
+};
+ClusterRate measure_cluster(const LocalClusterOptions& options, double warmup_seconds,
+                            double seconds, bool learn);
 
 }  // namespace freefloat::services

@@ -34,7 +34,8 @@ namespace freefloat::transport {
 
 // Schema version of proto/cluster.proto written into every Header. Bumped on
 // every incompatible change (docs/protocol.md, "Versioning").
-inline constexpr std::uint32_t kClusterSchemaVersion = 1;
+// 2: TransitionBatch.discount (per-transition bootstrap discount) is required.
+inline constexpr std::uint32_t kClusterSchemaVersion = 2;
 
 // Why a frame was refused. The label is the value of the `reason` label of
 // freefloat_*_rejected_total metrics.
@@ -154,6 +155,10 @@ class TransitionDecoder {
   float reward(std::size_t i) const { return batch_.reward(static_cast<int>(i)); }
   bool terminated(std::size_t i) const { return batch_.terminated(static_cast<int>(i)); }
   bool truncated(std::size_t i) const { return batch_.truncated(static_cast<int>(i)); }
+  // Bootstrap discount of transition i (gamma^m; 0 when terminated).
+  float discount(std::size_t i) const {
+    return terminated(i) ? 0.0f : batch_.discount(static_cast<int>(i));
+  }
 
  private:
   Expectations want_;
@@ -169,10 +174,12 @@ class TransitionBatchBuilder {
   TransitionBatchBuilder(const proto::Header& header, std::uint32_t actor_id, std::uint32_t obs_dim,
                          std::uint32_t act_dim, std::size_t capacity);
 
-  // Throws std::invalid_argument (naming the sizes) if a span has the wrong
-  // length or the batch is already full().
+  // `discount` multiplies the bootstrapped value of next_obs (gamma^m of an
+  // m-step return; 0 for a terminal next_obs). Throws std::invalid_argument
+  // (naming the sizes) if a span has the wrong length or the batch is
+  // already full().
   void add(std::span<const float> obs, std::span<const float> action, float reward,
-           std::span<const float> next_obs, bool terminated, bool truncated);
+           std::span<const float> next_obs, bool terminated, bool truncated, float discount);
   void add_episode(const proto::EpisodeSummary& summary);
   void set_policy_version(std::uint64_t version) { batch_.set_policy_version(version); }
 

@@ -4,8 +4,12 @@
 // long-running service).
 #include "commands.hpp"
 
+#include "freefloat/bridge/bridge_service.hpp"
+#include "freefloat/bridge/mission_runner.hpp"
 #include "freefloat/bridge/robot_model.hpp"
 #include "freefloat/bridge/robot_sim.hpp"
+#include "freefloat/policy/policy.hpp"
+#include "freefloat/policy/snapshot.hpp"
 
 #include <atomic>
 #include <cctype>
@@ -137,6 +141,154 @@ void run_robot_sim(const RobotSimArgs& a, const CLI::App& cmd) {
     std::cout << "robot-sim: alarm " << al.code << " " << al.message << "\n";
 }
 
+// Options shared by `bridge` and `bridge serve`.
+struct MissionArgs {
+  std::string testbed = "configs/testbed/testbed.yaml";
+  std::string robot_a, robot_b;
+  int mode = 1;
+  bool dry_run = false;
+  std::string out;
+  int cycle_ms = 8;
+  int protocol = 1;
+  std::string scenario;  // "": the snapshot's scenario
+  int max_steps = 0;
+  int watchdog_ms = 100;
+  std::uint64_t seed = 0;
+};
+
+void add_mission_options(CLI::App* cmd, MissionArgs& a) {
+  cmd->add_option("--testbed", a.testbed,
+                  "Testbed layout (robot bases, tools; default configs/testbed/testbed.yaml)");
+  cmd->add_option("--robot-a", a.robot_a, "Robot A's controller, udp://HOST:PORT (port 60015)");
+  cmd->add_option("--robot-b", a.robot_b, "Robot B's controller, udp://HOST:PORT");
+  cmd->add_option("--mode", a.mode, "Kinematic equivalence mode (spec §8): 1 or 2")
+      ->check(CLI::IsMember({1, 2}));
+  cmd->add_flag("--dry-run", a.dry_run, "Plan and write the joint streams to CSV; send nothing");
+  cmd->add_option("--out", a.out, "Directory for packet logs, joint streams and mission.json");
+  cmd->add_option("--cycle-ms", a.cycle_ms, "Controller cycle: 8 (default) or 4 ms")
+      ->check(CLI::IsMember({8, 4}));
+  cmd->add_option("--protocol", a.protocol, "Stream Motion protocol version 1..3")
+      ->check(CLI::Range(1, 3));
+  cmd->add_option("--scenario", a.scenario,
+                  "Scenario the policy runs in (default: the one in the snapshot)");
+  cmd->add_option("--max-steps", a.max_steps, "Simulated control steps (0: the episode length)")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--watchdog-ms", a.watchdog_ms,
+                  "Stop streaming if a robot's status is missing this long (default 100)")
+      ->check(CLI::Range(10, 5000));
+  cmd->add_option("--seed", a.seed, "Environment reset seed");
+}
+
+bridge::MissionRunOptions run_options(const MissionArgs& a, const std::string& snapshot_scenario) {
+  bridge::MissionRunOptions o;
+  o.robot_a = a.robot_a;
+  o.robot_b = a.robot_b;
+  o.dry_run = a.dry_run;
+  o.out_dir = a.out;
+  o.mission.mode =
+      a.mode == 1 ? bridge::EquivalenceMode::kInertial : bridge::EquivalenceMode::kBaseRelative;
+  // A snapshot names the scenario it was trained on; random (untrained)
+  // snapshots carry the placeholder "none", which falls back to "reach".
+  const bool named = !snapshot_scenario.empty() && snapshot_scenario != "none";
+  o.mission.scenario = !a.scenario.empty() ? a.scenario
+                       : named             ? snapshot_scenario
+                                           : o.mission.scenario;
+  o.mission.max_steps = a.max_steps;
+  o.mission.seed = a.seed;
+  o.mission.shaping.cycle_s = a.cycle_ms / 1000.0;
+  o.client.version = static_cast<std::uint32_t>(a.protocol);
+  o.client.status_timeout = std::chrono::milliseconds(a.watchdog_ms);
+  return o;
+}
+
+struct BridgeArgs {
+  std::string policy;
+  std::string target_pose;
+  MissionArgs mission;
+};
+
+void run_bridge(const BridgeArgs& a) {
+  if (a.policy.empty()) throw std::invalid_argument("bridge: --policy FILE is required");
+  if (a.target_pose.empty()) {
+    throw std::invalid_argument(
+        "bridge: --target-pose x,y,z,roll,pitch,yaw is required (m, rad), e.g. "
+        "1.0950,0.1510,0.6384,0,0,0");
+  }
+  const bridge::TargetEstimate target = bridge::parse_target_pose(a.target_pose);
+  require_file(a.mission.testbed, "--testbed");
+  const policy::PolicySnapshot snap = policy::load_snapshot(a.policy);
+  const policy::Policy pol(snap);
+  bridge::MissionRunOptions o = run_options(a.mission, snap.metadata.scenario_name);
+  o.progress = [](const std::string& line) { std::cout << "bridge: " << line << std::endl; };
+  install_bridge_stop_handlers();
+  bridge::MissionRunner runner(bridge::load_testbed_config(a.mission.testbed), o);
+  // SIGINT/SIGTERM: slow both robots to rest along their paths, then stop.
+  std::atomic<bool> done{false};
+  std::thread watcher([&] {
+    while (!done.load()) {
+      if (bridge_stop_flag().load()) {
+        runner.request_abort();
+        break;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+  });
+  bridge::MissionResult r;
+  try {
+    r = runner.run(pol, target);
+  } catch (...) {
+    done.store(true);
+    watcher.join();
+    throw;
+  }
+  done.store(true);
+  watcher.join();
+  if (!a.mission.out.empty()) std::cout << "bridge: wrote " << a.mission.out << "/mission.json\n";
+  if (!r.ok) throw std::runtime_error("mission stopped at " + r.stage + ": " + r.fault);
+  std::cout << "bridge: " << (r.dry_run ? "dry run complete" : "mission complete") << std::endl;
+}
+
+struct ServeArgs {
+  std::string listen = "tcp://127.0.0.1:5590";
+  std::string policy;
+  std::string learner;
+  int metrics_port = -1;
+  std::string metrics_host = "127.0.0.1";
+  MissionArgs mission;
+};
+
+void run_serve(const ServeArgs& a) {
+  if (a.policy.empty() && a.learner.empty()) {
+    throw std::invalid_argument(
+        "bridge serve: give --policy FILE (a snapshot) or --learner ENDPOINT (pull the newest)");
+  }
+  require_file(a.mission.testbed, "--testbed");
+  bridge::BridgeServiceOptions o;
+  o.listen = a.listen;
+  o.policy_path = a.policy;
+  o.learner = a.learner;
+  o.testbed_path = a.mission.testbed;
+  o.metrics_port = a.metrics_port;
+  o.metrics_host = a.metrics_host;
+  std::string scenario;
+  if (!a.policy.empty() && std::filesystem::exists(a.policy)) {
+    scenario = policy::load_snapshot(a.policy).metadata.scenario_name;
+  }
+  o.run = run_options(a.mission, scenario);
+  o.run.progress = [](const std::string& line) {
+    std::cout << "bridge serve: " << line << std::endl;
+  };
+  install_bridge_stop_handlers();
+  bridge::BridgeService svc(o);
+  std::cout << "bridge serve: listening on " << svc.endpoint();
+  if (svc.metrics_port() != 0) {
+    std::cout << ", metrics http://" << a.metrics_host << ":" << svc.metrics_port() << "/metrics";
+  }
+  std::cout << (a.mission.dry_run ? " (dry run: nothing is sent to robots)" : "") << std::endl;
+  svc.serve(bridge_stop_flag());
+  std::cout << "bridge serve: stopped (state " << svc.state() << ")" << std::endl;
+}
+
 }  // namespace
 
 void register_bridge_commands(CLI::App& app) {
@@ -162,6 +314,36 @@ void register_bridge_commands(CLI::App& app) {
   sim->add_option("--servo-tau", sim_args->servo_tau_s, "Servo lag time constant in s (0: none)");
   sim->add_option("--seconds", sim_args->seconds, "Stop after this many seconds (0: on SIGINT)");
   sim->callback([sim_args, sim] { run_robot_sim(*sim_args, *sim); });
+
+  auto bridge_args = std::make_shared<BridgeArgs>();
+  CLI::App* br = app.add_subcommand(
+      "bridge",
+      "Run a capture mission (§7.6) on the HIL testbed: plan with the policy, stream robots A and "
+      "B (docs/stream-motion.md)");
+  br->add_option("--policy", bridge_args->policy, "Policy snapshot file");
+  br->add_option("--target-pose", bridge_args->target_pose,
+                 "Camera's target estimate x,y,z,roll,pitch,yaw (m, rad)");
+  add_mission_options(br, bridge_args->mission);
+  auto serve_args = std::make_shared<ServeArgs>();
+  CLI::App* serve = br->add_subcommand(
+      "serve",
+      "The testbed's long-running service: ZeroMQ REP, JSON requests (docs/stream-motion.md)");
+  serve->add_option("--listen", serve_args->listen,
+                    "REP bind address (default tcp://127.0.0.1:5590; port * = any)");
+  serve->add_option("--policy", serve_args->policy, "Policy snapshot file");
+  serve->add_option("--learner", serve_args->learner,
+                    "Learner request endpoint to pull the newest snapshot from (tcp://HOST:PORT)");
+  serve
+      ->add_option("--metrics-port", serve_args->metrics_port,
+                   "Prometheus /metrics port (0: any free; default: none)")
+      ->check(CLI::Range(0, 65535));
+  serve->add_option("--metrics-host", serve_args->metrics_host, "Metrics bind address");
+  add_mission_options(serve, serve_args->mission);
+  serve->callback([serve_args] { run_serve(*serve_args); });
+  br->callback([bridge_args, serve] {
+    if (serve->parsed()) return;
+    run_bridge(*bridge_args);
+  });
 }
 
 }  // namespace freefloat::app

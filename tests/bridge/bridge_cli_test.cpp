@@ -1,0 +1,107 @@
+// `freefloat bridge` and `freefloat robot-sim` as a user runs them, end to
+// end on loopback: the §7.6 mission (target pose (1.0950, 0.1510, 0.6384,
+// 0, 0, 0)) planned with a policy snapshot and streamed to two simulated
+// controllers; the logged joint streams must reproduce the simulated EE and
+// target paths mapped through kinematic equivalence, and no alarm may fire.
+#include "bridge_e2e_util.hpp"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+namespace freefloat::bridge {
+namespace {
+
+using namespace freefloat::bridge::testing;
+using ::testing::HasSubstr;
+
+const std::string kTargetPose = "1.0950,0.1510,0.6384,0,0,0";
+
+TEST(BridgeCli, DryRunWritesTheJointStreamsWithoutSending) {
+  const TempDir dir("bridge-dry");
+  const std::string policy = write_test_policy(dir.path + "/policy.pb");
+  const CommandResult r =
+      run_freefloat("bridge --policy " + policy + " --target-pose " + kTargetPose +
+                    " --dry-run --max-steps 40 --testbed " + testbed_path() + " --out " + dir.path);
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("dry run complete"));
+  for (const char* f :
+       {"robot_a_joints.csv", "robot_b_joints.csv", "simulation.csv", "mission.json"}) {
+    EXPECT_TRUE(std::filesystem::exists(dir.path + "/" + f)) << f;
+  }
+  const auto rows = read_csv(dir.path + "/robot_a_joints.csv");
+  ASSERT_GT(rows.size(), 40U * 3);  // 25 ms steps in 8 ms cycles, plus the approach
+  EXPECT_EQ(rows[0][0], "sample");
+  EXPECT_EQ(rows[0][2], "j1_deg");
+  EXPECT_FALSE(std::filesystem::exists(dir.path + "/robot_a_packets.csv"));  // nothing sent
+}
+
+TEST(BridgeCli, ClearErrorsForBadInput) {
+  const TempDir dir("bridge-bad");
+  const std::string policy = write_test_policy(dir.path + "/policy.pb");
+  CommandResult r =
+      run_freefloat("bridge --policy " + policy +
+                    " --target-pose 1.0,0.2,zz,0,0,0 --dry-run --testbed " + testbed_path());
+  EXPECT_EQ(r.status, 1);
+  EXPECT_THAT(r.output, HasSubstr("freefloat: error:"));
+  EXPECT_THAT(r.output, HasSubstr("1.0,0.2,zz,0,0,0"));
+
+  r = run_freefloat("bridge --policy " + policy + " --target-pose " + kTargetPose + " --testbed " +
+                    testbed_path());
+  EXPECT_EQ(r.status, 1);
+  EXPECT_THAT(r.output, HasSubstr("--robot-a udp://HOST:PORT --robot-b udp://HOST:PORT"));
+
+  r = run_freefloat("bridge --policy " + policy + " --target-pose " + kTargetPose +
+                    " --robot-a udp://127.0.0.1:0 --robot-b udp://127.0.0.1:5 --testbed " +
+                    testbed_path());
+  EXPECT_EQ(r.status, 1);
+  EXPECT_THAT(r.output, HasSubstr("outside 1..65535"));
+
+  // A target robot B cannot reach: IK fails and nothing is streamed.
+  r = run_freefloat("bridge --policy " + policy +
+                    " --target-pose 9.0,0.0,0.6,0,0,0 --dry-run --max-steps 10 --testbed " +
+                    testbed_path());
+  EXPECT_EQ(r.status, 1);
+  EXPECT_THAT(r.output, HasSubstr("mission stopped at plan"));
+  EXPECT_THAT(r.output, HasSubstr("robot B"));
+
+  // Nobody listening: the probe times out with the robot's name.
+  UdpSocket silent("127.0.0.1", 0);
+  const std::string url = "udp://127.0.0.1:" + std::to_string(silent.local_port());
+  r = run_freefloat("bridge --policy " + policy + " --target-pose " + kTargetPose + " --robot-a " +
+                    url + " --robot-b " + url + " --testbed " + testbed_path());
+  EXPECT_EQ(r.status, 1);
+  EXPECT_THAT(r.output, HasSubstr("mission stopped at probe: robot A"));
+}
+
+TEST(BridgeCli, RobotSimCommandListensAndReports) {
+  const CommandResult r =
+      run_freefloat("robot-sim --port 0 --cycle-ms 4 --version 2 --seconds 0.2 --model " +
+                    source_path("configs/testbed/m20id25.yaml"));
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("robot-sim: listening on udp://127.0.0.1:"));
+  EXPECT_THAT(r.output, HasSubstr("cycle 4 ms, protocol version 2"));
+  EXPECT_THAT(r.output, HasSubstr("0 alarm(s)"));
+  const CommandResult bad = run_freefloat("robot-sim --port 0 --cycle-ms 5");
+  EXPECT_NE(bad.status, 0);
+}
+
+// The end-to-end check of issue 6 with an untrained (but gentle) snapshot:
+// the plumbing, the no-alarm guarantee and the path reproduction. The slow
+// test (bridge_e2e_slowtest.cpp) repeats it with a briefly trained policy.
+TEST(BridgeCli, MissionOnTwoRobotSimsReproducesTheSimulatedPaths) {
+  const TempDir dir("bridge-e2e");
+  const std::string policy = write_test_policy(dir.path + "/policy.pb");
+  E2eOptions e;
+  e.policy = policy;
+  e.out = dir.path;
+  e.max_steps = 80;
+  const E2eResult r = run_e2e(e);
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("mission complete"));
+  check_e2e(r, e);
+}
+
+}  // namespace
+}  // namespace freefloat::bridge

@@ -1,0 +1,230 @@
+// `bridge serve` as a block: the request API, the state machine, refusal
+// while a mission streams, faults (unreachable robot, controller alarm)
+// reported and kept until reset, abort -> holding, ZeroMQ and /metrics.
+#include "freefloat/bridge/bridge_service.hpp"
+
+#include "bridge_e2e_util.hpp"
+
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+#include <zmq.h>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <thread>
+
+namespace freefloat::bridge {
+namespace {
+
+using namespace freefloat::bridge::testing;
+using ::testing::HasSubstr;
+
+BridgeServiceOptions service_options(const std::string& policy, const std::string& out) {
+  BridgeServiceOptions o;
+  o.listen = "tcp://127.0.0.1:*";
+  o.policy_path = policy;
+  o.testbed_path = testbed_path();
+  o.run.out_dir = out;
+  o.run.mission.max_steps = 40;
+  o.run.client.status_timeout = std::chrono::milliseconds(300);
+  return o;
+}
+
+bool state_becomes(BridgeService& s, const std::string& want,
+                   std::chrono::milliseconds timeout = std::chrono::milliseconds(30000)) {
+  return eventually([&] { return s.state() == want; }, timeout);
+}
+
+TEST(BridgeService, RequestsAreValidatedAndObservationsKept) {
+  const TempDir dir("svc-api");
+  BridgeServiceOptions o = service_options("", dir.path);
+  BridgeService svc(o);
+  EXPECT_EQ(svc.state(), "idle");
+  EXPECT_THAT(svc.handle("not json"), HasSubstr("not valid JSON"));
+  EXPECT_THAT(svc.handle("[1,2]"), HasSubstr("a request is a JSON object with \\\"op\\\""));
+  EXPECT_THAT(svc.handle(R"({"op":"fly"})"), HasSubstr("unknown op 'fly'"));
+  EXPECT_THAT(svc.handle(R"({"op":"observe","target_pose":[1,2,3]})"),
+              HasSubstr("array of six numbers"));
+  EXPECT_THAT(svc.handle(R"({"op":"observe","target_pose":[1,2,3,0,0,"x"]})"),
+              HasSubstr("target_pose[5] is not a finite number"));
+  EXPECT_THAT(svc.handle(R"({"op":"observe","target_pose":[1.095,0.151,0.6384,0,0,0]})"),
+              HasSubstr(R"("observations":1,"ok":true)"));
+  const std::string st = svc.handle(R"({"op":"status"})");
+  EXPECT_THAT(st, HasSubstr(R"("last_observation":[1.095,0.151,0.6384,0.0,0.0,0.0])"));
+  EXPECT_THAT(st, HasSubstr(R"("policy":null)"));
+  // No policy loaded: a mission is refused, with what to do.
+  EXPECT_THAT(svc.handle(R"({"op":"mission"})"), HasSubstr("no policy loaded"));
+  EXPECT_THAT(svc.handle(R"({"op":"abort"})"), HasSubstr("nothing to abort"));
+  EXPECT_THAT(svc.handle(R"({"op":"load_policy","path":"/nonexistent.pb"})"),
+              HasSubstr("/nonexistent.pb"));
+  EXPECT_THAT(svc.handle(R"({"op":"pull_policy"})"), HasSubstr("no learner configured"));
+  EXPECT_EQ(svc.state(), "idle");
+}
+
+TEST(BridgeService, DryRunMissionGoesPlanningToIdleWithAResult) {
+  const TempDir dir("svc-dry");
+  const std::string policy = write_test_policy(dir.path + "/p.pb");
+  BridgeServiceOptions o = service_options(policy, dir.path);
+  o.run.dry_run = true;
+  BridgeService svc(o);
+  EXPECT_THAT(svc.handle(R"({"op":"mission"})"), HasSubstr("no target pose"));
+  const std::string r = svc.handle(R"({"op":"mission","target_pose":[1.095,0.151,0.6384,0,0,0]})");
+  EXPECT_THAT(r, HasSubstr(R"("mission":1)"));
+  EXPECT_THAT(r, HasSubstr(R"("ok":true)"));
+  ASSERT_TRUE(state_becomes(svc, "idle"));
+  const std::string st = svc.handle(R"({"op":"status"})");
+  EXPECT_THAT(st, HasSubstr(R"("dry_run":true)"));
+  EXPECT_THAT(st, HasSubstr(R"("stage":"done")"));
+  EXPECT_TRUE(std::filesystem::exists(dir.path + "/mission-1/robot_a_joints.csv"));
+}
+
+TEST(BridgeService, RefusesASecondMissionWhileStreamingThenCompletes) {
+  const TempDir dir("svc-stream");
+  const TestbedConfig tb = load_testbed_config(testbed_path());
+  RobotSimOptions sa = sim_options(), sb = sim_options();
+  sa.initial = tb.home_A;
+  sb.initial = tb.home_B;
+  RobotSim a(sa), b(sb);
+  const std::string policy = write_test_policy(dir.path + "/p.pb");
+  BridgeServiceOptions o = service_options(policy, dir.path);
+  o.run.robot_a = a.url();
+  o.run.robot_b = b.url();
+  o.metrics_port = 0;
+  BridgeService svc(o);
+  svc.handle(R"({"op":"observe","target_pose":[1.095,0.151,0.6384,0,0,0]})");
+  EXPECT_THAT(svc.handle(R"({"op":"mission"})"), HasSubstr(R"("ok":true)"));
+  ASSERT_TRUE(state_becomes(svc, "streaming"));
+  const std::string refused = svc.handle(R"({"op":"mission"})");
+  EXPECT_THAT(refused, HasSubstr("one mission at a time"));
+  EXPECT_THAT(refused, HasSubstr(R"("state":"streaming")"));
+  EXPECT_THAT(svc.handle(R"({"op":"load_policy","path":"x.pb"})"),
+              HasSubstr("refused while a mission runs"));
+  ASSERT_TRUE(state_becomes(svc, "idle"));
+  EXPECT_THAT(svc.handle(R"({"op":"status"})"), HasSubstr(R"("stage":"done")"));
+  EXPECT_TRUE(a.alarms().empty());
+  EXPECT_TRUE(b.alarms().empty());
+  EXPECT_EQ(a.sessions_completed(), 1U);
+  EXPECT_EQ(b.sessions_completed(), 1U);
+  // A second mission after the first one is accepted.
+  EXPECT_THAT(svc.handle(R"({"op":"mission"})"), HasSubstr(R"("mission":2)"));
+  ASSERT_TRUE(state_becomes(svc, "idle"));
+  EXPECT_EQ(a.sessions_completed(), 2U);
+
+  // Prometheus metrics over HTTP.
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_port = htons(svc.metrics_port());
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  ASSERT_EQ(::connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
+  const std::string req = "GET /metrics HTTP/1.1\r\nHost: x\r\n\r\n";
+  ASSERT_EQ(::send(fd, req.data(), req.size(), 0), static_cast<ssize_t>(req.size()));
+  std::string body;
+  char buf[4096];
+  for (ssize_t n; (n = ::recv(fd, buf, sizeof buf, 0)) > 0;) body.append(buf, std::size_t(n));
+  ::close(fd);
+  EXPECT_THAT(body, HasSubstr("freefloat_bridge_state{state=\"idle\"} 1"));
+  EXPECT_THAT(body, HasSubstr("freefloat_bridge_missions_total{result=\"done\"} 2"));
+  EXPECT_THAT(body, HasSubstr("freefloat_bridge_missions_refused_total 1"));
+  EXPECT_THAT(body, HasSubstr("freefloat_bridge_last_mission_success 1"));
+}
+
+TEST(BridgeService, AFaultIsReportedKeptAndNeverRetried) {
+  const TempDir dir("svc-fault");
+  const std::string policy = write_test_policy(dir.path + "/p.pb");
+  UdpSocket nobody("127.0.0.1", 0);  // robot A does not answer
+  const TestbedConfig tb = load_testbed_config(testbed_path());
+  RobotSimOptions sb = sim_options();
+  sb.initial = tb.home_B;
+  RobotSim b(sb);
+  BridgeServiceOptions o = service_options(policy, dir.path);
+  o.run.robot_a = "udp://127.0.0.1:" + std::to_string(nobody.local_port());
+  o.run.robot_b = b.url();
+  o.run.client.connect_timeout = std::chrono::milliseconds(300);
+  BridgeService svc(o);
+  svc.handle(R"({"op":"observe","target_pose":[1.095,0.151,0.6384,0,0,0]})");
+  EXPECT_THAT(svc.handle(R"({"op":"mission"})"), HasSubstr(R"("ok":true)"));
+  ASSERT_TRUE(state_becomes(svc, "fault"));
+  const std::string st = svc.handle(R"({"op":"status"})");
+  EXPECT_THAT(st, HasSubstr(R"("stage":"probe")"));
+  EXPECT_THAT(st, HasSubstr("robot A"));
+  EXPECT_THAT(st, HasSubstr("did not answer the limit request"));
+  EXPECT_THAT(svc.handle(R"({"op":"mission"})"), HasSubstr("in fault"));
+  EXPECT_EQ(b.commands_accepted(), 0U);  // nothing moved
+  EXPECT_THAT(svc.handle(R"({"op":"reset"})"), HasSubstr(R"("state":"idle")"));
+}
+
+TEST(BridgeService, ControllerAlarmStopsBothRobotsAsAFault) {
+  const TempDir dir("svc-alarm");
+  const TestbedConfig tb = load_testbed_config(testbed_path());
+  RobotSimOptions sa = sim_options(), sb = sim_options();
+  sa.initial = tb.home_A;
+  sb.initial = tb.home_B;
+  sb.limit_scale = 0.001;  // robot B's controller alarms on any real motion...
+  RobotSim a(sa), b(sb);
+  const std::string policy = write_test_policy(dir.path + "/p.pb");
+  BridgeServiceOptions o = service_options(policy, dir.path);
+  o.run.robot_a = a.url();
+  o.run.robot_b = b.url();
+  o.run.client.read_limits = false;  // ... which the client does not know
+  BridgeService svc(o);
+  EXPECT_THAT(svc.handle(R"({"op":"mission","target_pose":[1.095,0.151,0.6384,0,0,0]})"),
+              HasSubstr(R"("ok":true)"));
+  ASSERT_TRUE(state_becomes(svc, "fault"));
+  ASSERT_FALSE(b.alarms().empty());
+  EXPECT_THAT(b.alarms().front().code, ::testing::StartsWith("MOTN-72"));
+  EXPECT_TRUE(a.alarms().empty());  // robot A was slowed to rest, not cut off
+  const std::string st = svc.handle(R"({"op":"status"})");
+  EXPECT_THAT(st, HasSubstr("robot B: the controller left the ready state"));
+  EXPECT_TRUE(eventually([&] { return a.state() == SimState::kIdle; }));
+}
+
+TEST(BridgeService, AbortHoldsAndServesOverZeroMq) {
+  const TempDir dir("svc-abort");
+  const TestbedConfig tb = load_testbed_config(testbed_path());
+  RobotSimOptions sa = sim_options(), sb = sim_options();
+  sa.initial = tb.home_A;
+  sb.initial = tb.home_B;
+  RobotSim a(sa), b(sb);
+  const std::string policy = write_test_policy(dir.path + "/p.pb");
+  BridgeServiceOptions o = service_options(policy, dir.path);
+  o.run.robot_a = a.url();
+  o.run.robot_b = b.url();
+  o.run.mission.max_steps = 200;
+  BridgeService svc(o);
+  std::atomic<bool> stop{false};
+  std::thread server([&] { svc.serve(stop); });
+  void* ctx = zmq_ctx_new();
+  void* req = zmq_socket(ctx, ZMQ_REQ);
+  int timeout = 5000;
+  zmq_setsockopt(req, ZMQ_RCVTIMEO, &timeout, sizeof timeout);
+  ASSERT_EQ(zmq_connect(req, svc.endpoint().c_str()), 0);
+  auto ask = [&](const std::string& m) {
+    zmq_send(req, m.data(), m.size(), 0);
+    char buf[65536];
+    const int n = zmq_recv(req, buf, sizeof buf, 0);
+    return n < 0 ? std::string("(no reply)") : std::string(buf, std::size_t(std::min(n, 65536)));
+  };
+  EXPECT_THAT(ask(R"({"op":"status"})"), HasSubstr(R"("state":"idle")"));
+  EXPECT_THAT(ask(R"({"op":"mission","target_pose":[1.095,0.151,0.6384,0,0,0]})"),
+              HasSubstr(R"("ok":true)"));
+  ASSERT_TRUE(state_becomes(svc, "streaming"));
+  ASSERT_TRUE(eventually([&] { return a.commands_accepted() > 50; }));
+  EXPECT_THAT(ask(R"({"op":"abort"})"), HasSubstr(R"("ok":true)"));
+  ASSERT_TRUE(state_becomes(svc, "holding"));
+  EXPECT_TRUE(a.alarms().empty());
+  EXPECT_TRUE(b.alarms().empty());
+  const std::string st = ask(R"({"op":"status"})");
+  EXPECT_THAT(st, HasSubstr(R"("aborted":true)"));
+  EXPECT_THAT(st, HasSubstr(R"("state":"holding")"));
+  zmq_close(req);
+  zmq_ctx_term(ctx);
+  stop.store(true);
+  server.join();
+}
+
+}  // namespace
+}  // namespace freefloat::bridge

@@ -609,3 +609,25 @@ TEST(LearnerService, NewestEvaluationAppearsInTheLearnersMetrics) {
   EXPECT_DOUBLE_EQ(j.value("freefloat_eval_min_distance_meters", 0.0), 0.05);
   EXPECT_DOUBLE_EQ(j.value("freefloat_eval_min_orientation_degrees", 0.0), 4.5);
 }
+
+TEST(BenchCluster, PrintsOneJsonLinePerActorCount) {
+  TempDir dir("bench");
+  const fs::path config = write_config(dir.path());
+  const std::string cmd =
+      std::string("timeout 120 ") + FREEFLOAT_BINARY + " bench cluster --config " +
+      config.string() + " --actors 1 2 --envs 2 --seconds 1 --warmup 0.2 --work-dir " +
+      (dir.path() / "work").string() + " > " + (dir.path() / "bench.out").string() + " 2> " +
+      (dir.path() / "bench.err").string();
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << read_text(dir.path() / "bench.err");
+  std::ifstream out(dir.path() / "bench.out");
+  std::vector<nlohmann::json> lines;
+  for (std::string line; std::getline(out, line);) lines.push_back(nlohmann::json::parse(line));
+  ASSERT_EQ(lines.size(), 2u);
+  for (std::size_t i = 0; i < lines.size(); ++i) {
+    EXPECT_EQ(lines[i].at("bench"), "cluster");
+    EXPECT_EQ(lines[i].at("actors").get<int>(), static_cast<int>(i) + 1);
+    EXPECT_EQ(lines[i].at("envs_per_actor").get<int>(), 2);
+    EXPECT_GT(lines[i].at("env_steps_per_s").get<double>(), 0.0);
+    EXPECT_FALSE(lines[i].at("learn").get<bool>());
+  }
+}

@@ -10,6 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdint>
 #include <iostream>
@@ -49,28 +50,42 @@ envs::ScenarioConfig resolve(const std::string& name, const std::string& model,
 void run_bench_env(const BenchEnvOptions& o) {
   const envs::ScenarioConfig scenario = resolve(o.scenario, o.model, o.physics, o.overrides);
   envs::EnvPool pool(scenario, {.num_envs = o.envs, .threads = o.threads, .seed = o.seed});
-  // A bank of random actions (uniform in [-1, 1]) drawn up front so that the
-  // timed loop measures the environment only.
-  constexpr int kBank = 64;
-  std::vector<envs::RowMatrixXf> bank;
+  // Uniform random actions in [-1, 1], drawn fresh every step as a random
+  // policy would (~20 ns per env step, under 0.1 % of it). An earlier
+  // version cycled a bank of 64 draws: that repeats a non-zero mean torque
+  // and spins the wrist up far faster than any policy.
   common::Rng rng(o.seed);
-  for (int b = 0; b < kBank; ++b) {
-    envs::RowMatrixXf a(pool.size(), pool.action_size());
-    for (Eigen::Index i = 0; i < a.size(); ++i)
-      a.data()[i] = static_cast<float>(rng.uniform(-1, 1));
-    bank.push_back(std::move(a));
-  }
+  envs::RowMatrixXf actions(pool.size(), pool.action_size());
+  const auto draw = [&] {
+    for (Eigen::Index i = 0; i < actions.size(); ++i)
+      actions.data()[i] = static_cast<float>(rng.uniform(-1, 1));
+  };
   pool.reset();
-  for (int w = 0; w < 20; ++w) pool.step(bank[static_cast<std::size_t>(w % kBank)]);  // warm-up
+  for (int w = 0; w < 20; ++w) {  // warm-up
+    draw();
+    pool.step(actions);
+  }
   using Clock = std::chrono::steady_clock;
   const auto start = Clock::now();
   const auto until = start + std::chrono::duration<double>(o.seconds);
   std::int64_t batches = 0;
   std::int64_t episodes_before = 0;
   for (int i = 0; i < pool.size(); ++i) episodes_before += pool.episodes_done(i);
+  const std::int64_t diverged_before = pool.diverged_episodes();
+  // Substeps actually used: the adaptive split (PhysicsOptions) raises them
+  // when a link spins fast, which random torques do.
+  std::int64_t substeps = 0;
+  int max_substeps = 0;
   auto now = start;
   while (now < until) {
-    for (int k = 0; k < 10; ++k) pool.step(bank[static_cast<std::size_t>((batches + k) % kBank)]);
+    for (int k = 0; k < 10; ++k) {
+      draw();
+      pool.step(actions);
+      for (const envs::StepInfo& info : pool.infos()) {
+        substeps += info.physics_substeps;
+        max_substeps = std::max(max_substeps, info.physics_substeps);
+      }
+    }
     batches += 10;
     now = Clock::now();
   }
@@ -90,6 +105,10 @@ void run_bench_env(const BenchEnvOptions& o) {
   j["seconds"] = elapsed;
   j["env_steps"] = static_cast<std::int64_t>(steps);
   j["episodes"] = episodes;
+  // Episodes the physics ended by divergence (Physics::diverged); never silent.
+  j["diverged_episodes"] = pool.diverged_episodes() - diverged_before;
+  j["mean_physics_substeps"] = static_cast<double>(substeps) / steps;
+  j["max_physics_substeps"] = max_substeps;
   j["env_steps_per_s"] = steps / elapsed;
   j["us_per_env_step_per_thread"] = 1e6 * elapsed * pool.threads() / steps;
   std::cout << j.dump() << std::endl;

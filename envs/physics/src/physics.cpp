@@ -41,6 +41,7 @@ PhysicsOptions PhysicsOptions::preset(const std::string& name) {
   if (name == "default") return o;
   if (name == "fast") {
     o.substeps = 4;
+    o.max_substep_rotation = 0.5;
     return o;
   }
   throw std::invalid_argument("unknown physics preset '" + name + "'; allowed: default, fast");
@@ -57,6 +58,15 @@ void PhysicsOptions::validate() const {
   }
   if (!(erp >= 0.0 && erp <= 1.0)) {
     throw std::invalid_argument("physics erp = " + fmt(erp) + " is invalid; allowed: [0, 1]");
+  }
+  if (!(max_substep_rotation == 0.0 ||
+        (max_substep_rotation >= 0.01 && max_substep_rotation <= 1.0))) {
+    throw std::invalid_argument("physics max_substep_rotation = " + fmt(max_substep_rotation) +
+                                " rad is invalid; allowed: 0 (fixed substeps) or [0.01, 1]");
+  }
+  if (max_substeps < 1 || max_substeps > 100000) {
+    throw std::invalid_argument("physics max_substeps = " + std::to_string(max_substeps) +
+                                " is invalid; allowed: 1 to 100000");
   }
   if (!(cfm >= 0.0) || !std::isfinite(cfm)) {
     throw std::invalid_argument("physics cfm = " + fmt(cfm) + " is invalid; allowed: >= 0");
@@ -81,6 +91,9 @@ struct Physics::Impl {
   // extrapolated gyroscopic term.
   std::array<Eigen::Vector3d, detail::kMaxParts> v_last{}, w_last{}, v_prev{}, w_prev{};
   long step_count = 0;
+  int current_substeps = 1;  // substeps of the last control step (the leapfrog spacing)
+  bool diverged = false;
+  std::string divergence;
 
   Impl(const ModelDescription& m, const PhysicsOptions& o) : model(m), options(o) {
     options.validate();
@@ -217,6 +230,9 @@ struct Physics::Impl {
     w_prev = w_last;
     if (options.leapfrog && has_velocity()) start_leapfrog();
     step_count = 0;
+    current_substeps = options.substeps;
+    diverged = false;
+    divergence.clear();
   }
 
   // Raw joint angle in [-pi, pi] from the relative orientation of the two bodies.
@@ -318,6 +334,91 @@ struct Physics::Impl {
     }
   }
 
+  // Fastest body rate now (rad/s), from the leapfrog estimate at the step boundary.
+  double fastest_rate() const {
+    double r = 0.0;
+    for (int g = 0; g < chain.group_count; ++g) {
+      r = std::max(r, (1.5 * w_last[g] - 0.5 * w_prev[g]).norm());
+    }
+    return r;
+  }
+
+  // Relative rate of joint j now (rad/s), for unwrapping fast joints.
+  double joint_rate(int j) const {
+    const int k = chain.part_of_joint[j];
+    const int gc = chain.group_of_part[k];
+    const int gp = chain.group_of_part[k - 1];
+    dVector3 a;
+    dJointGetHingeAxis(joint[j], a);
+    const Eigen::Vector3d w = 1.5 * (w_last[gc] - w_last[gp]) - 0.5 * (w_prev[gc] - w_prev[gp]);
+    return w.dot(vec3(a));
+  }
+
+  // Substeps for the next control step (PhysicsOptions::max_substep_rotation).
+  int substeps_for_next_step() const {
+    if (options.max_substep_rotation <= 0.0) return options.substeps;
+    const double need =
+        std::ceil(fastest_rate() * options.control_dt / options.max_substep_rotation);
+    if (!(need > options.substeps)) return options.substeps;  // also for NaN: the guard reports it
+    const int cap = std::max(options.max_substeps, options.substeps);
+    return need >= cap ? cap : static_cast<int>(need);
+  }
+
+  // Leapfrog keeps the velocities half a substep early. When the substep
+  // changes from h_old to h, move them along the velocity's own slope
+  // (second order) to half of the new substep before the boundary.
+  void respace_leapfrog(int from, int to) {
+    const double h_old = options.control_dt / from;
+    const double h = options.control_dt / to;
+    for (int g = 0; g < chain.group_count; ++g) {
+      if (g == 0 && model.base.fixed) continue;
+      const Eigen::Vector3d av = (v_last[g] - v_prev[g]) / h_old;
+      const Eigen::Vector3d aw = (w_last[g] - w_prev[g]) / h_old;
+      v_last[g] += 0.5 * (h_old - h) * av;
+      w_last[g] += 0.5 * (h_old - h) * aw;
+      v_prev[g] = v_last[g] - h * av;
+      w_prev[g] = w_last[g] - h * aw;
+      dBodySetLinearVel(body[g], v_last[g].x(), v_last[g].y(), v_last[g].z());
+      dBodySetAngularVel(body[g], w_last[g].x(), w_last[g].y(), w_last[g].z());
+    }
+  }
+
+  // True when the bodies can safely go into dWorldStep(h); otherwise records why.
+  bool state_is_sane(double h, int substep) {
+    for (int g = 0; g < chain.group_count; ++g) {
+      const dBodyID b = body[g];
+      const Eigen::Vector3d p = vec3(dBodyGetPosition(b));
+      const dReal* q4 = dBodyGetQuaternion(b);
+      const Eigen::Vector3d v = vec3(dBodyGetLinearVel(b));
+      const Eigen::Vector3d w = vec3(dBodyGetAngularVel(b));
+      const bool finite = p.allFinite() && v.allFinite() && w.allFinite() && std::isfinite(q4[0]) &&
+                          std::isfinite(q4[1]) && std::isfinite(q4[2]) && std::isfinite(q4[3]);
+      const double turn = w.norm() * h;
+      if (finite && turn <= Physics::kDivergedRotation) continue;
+      const std::string who = g == 0 ? std::string("the base")
+                                     : "body " + std::to_string(g) + " (" + group_name(g) + ")";
+      divergence = "model '" + model.name + "': the motion ran away at t = " +
+                   fmt(static_cast<double>(step_count) * options.control_dt) + " s, substep " +
+                   std::to_string(substep + 1) + " of " + std::to_string(current_substeps) + ": " +
+                   who +
+                   (finite ? " turns " + fmt(turn) + " rad per substep (|w| = " + fmt(w.norm()) +
+                                 " rad/s, h = " + fmt(h) +
+                                 " s; allowed <= " + fmt(Physics::kDivergedRotation) + ")"
+                           : " has a non-finite state") +
+                   "; the integration stopped there. Raise max_substeps (or substeps), or keep "
+                   "the torques from spinning a light link up for this long";
+      return false;
+    }
+    return true;
+  }
+
+  std::string group_name(int g) const {
+    for (int k = 1; k < chain.part_count; ++k) {
+      if (chain.group_of_part[k] == g) return model.links[k - 1].name;
+    }
+    return "?";
+  }
+
   void step(const JointVector& u) {
     const int n = chain.joint_count;
     if (u.size() != n) {
@@ -325,9 +426,32 @@ struct Physics::Impl {
                                   " torques given, model '" + model.name + "' has " +
                                   std::to_string(n) + " revolute joints");
     }
+    for (int j = 0; j < n; ++j) {
+      if (!std::isfinite(u[j])) {
+        throw std::invalid_argument("Physics::step: torque " + std::to_string(j + 1) + " = " +
+                                    fmt(u[j]) + " N·m is not finite (model '" + model.name + "')");
+      }
+    }
+    if (diverged) {
+      throw std::logic_error("Physics::step: the simulation diverged (" + divergence +
+                             "); call reset() first");
+    }
     detail::ensure_ode_ready();
-    const double h = options.control_dt / options.substeps;
-    for (int s = 0; s < options.substeps; ++s) {
+    const int substeps = substeps_for_next_step();
+    if (options.leapfrog && substeps != current_substeps) {
+      respace_leapfrog(current_substeps, substeps);
+    }
+    current_substeps = substeps;
+    // Unwrapping needs the angle travelled, which exceeds pi per control step
+    // above ~125 rad/s: predict it from the rates at both ends.
+    JointVector rate0(n);
+    for (int j = 0; j < n; ++j) rate0[j] = joint_rate(j);
+    const double h = options.control_dt / substeps;
+    for (int s = 0; s < substeps; ++s) {
+      if (!state_is_sane(h, s)) {
+        diverged = true;
+        break;
+      }
       if (s == 0 && options.leapfrog) {
         for (int j = 0; j < n; ++j) dJointAddHingeTorque(joint[j], 0.5 * (last_torque[j] + u[j]));
       } else {
@@ -339,7 +463,10 @@ struct Physics::Impl {
       save_velocities();
     }
     last_torque = u;
-    for (int j = 0; j < n; ++j) q[j] += std::remainder(raw_angle(j) - q[j], 2.0 * std::numbers::pi);
+    for (int j = 0; j < n; ++j) {
+      const double predicted = q[j] + 0.5 * (rate0[j] + joint_rate(j)) * options.control_dt;
+      q[j] = predicted + std::remainder(raw_angle(j) - predicted, 2.0 * std::numbers::pi);
+    }
     ++step_count;
   }
 
@@ -407,6 +534,9 @@ const PhysicsOptions& Physics::options() const { return impl_->options; }
 int Physics::joint_count() const { return impl_->chain.joint_count; }
 void Physics::reset(const InitialState& initial) { impl_->reset(initial); }
 void Physics::step(const JointVector& torques) { impl_->step(torques); }
+bool Physics::diverged() const { return impl_->diverged; }
+const std::string& Physics::divergence_message() const { return impl_->divergence; }
+int Physics::last_substeps() const { return impl_->current_substeps; }
 void Physics::read_state(ArmState& out) const { impl_->read_state(out); }
 double Physics::constraint_violation() const {
   double worst = 0.0;

@@ -3,12 +3,14 @@
 #include "chain.hpp"
 #include "freefloat/common/random.hpp"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <numbers>
 #include <sstream>
+#include <stdexcept>
 
 namespace freefloat::envs {
 
@@ -215,6 +217,11 @@ std::string rollout_csv(Physics& physics, const TorqueTable& table) {
   out += '\n';
   for (std::size_t k = 0; k < table.u.size(); ++k) {
     physics.step(table.u[k]);
+    if (physics.diverged()) {
+      throw std::runtime_error("rollout: torque row " + std::to_string(k + 1) +
+                               " (t = " + g17(table.t[k]) + "): " + physics.divergence_message() +
+                               " (e.g. --substeps)");
+    }
     physics.read_state(s);
     append_rollout_row(s, t0 + static_cast<double>(k + 1) * dt, out);
     out += '\n';
@@ -223,7 +230,7 @@ std::string rollout_csv(Physics& physics, const TorqueTable& table) {
 }
 
 TorqueTable moderate_torques(const ModelDescription& model, std::uint64_t seed, int steps,
-                             double control_dt) {
+                             double control_dt, double peak_rate) {
   const detail::Chain chain = detail::build_chain(model);
   const int n = chain.joint_count;
   const JointVector limits = model.torque_limits();
@@ -251,16 +258,44 @@ TorqueTable moderate_torques(const ModelDescription& model, std::uint64_t seed, 
     p1[j] = rng.uniform(0.0, 2.0 * std::numbers::pi);
     p2[j] = rng.uniform(0.0, 2.0 * std::numbers::pi);
   }
-  TorqueTable table;
-  for (int k = 0; k < steps; ++k) {
-    const double t = k * control_dt;
-    JointVector u(n);
-    for (int j = 0; j < n; ++j) {
-      u[j] = amp[j] * (0.6 * std::sin(2.0 * std::numbers::pi * f1[j] * t + p1[j]) +
-                       0.4 * std::sin(2.0 * std::numbers::pi * f2[j] * t + p2[j]));
+  const auto build = [&](double scale) {
+    TorqueTable table;
+    for (int k = 0; k < steps; ++k) {
+      const double t = k * control_dt;
+      JointVector u(n);
+      for (int j = 0; j < n; ++j) {
+        u[j] = scale * amp[j] *
+               (0.6 * std::sin(2.0 * std::numbers::pi * f1[j] * t + p1[j]) +
+                0.4 * std::sin(2.0 * std::numbers::pi * f2[j] * t + p2[j]));
+      }
+      table.t.push_back(t);
+      table.u.push_back(u);
     }
-    table.t.push_back(t);
-    table.u.push_back(u);
+    return table;
+  };
+  // The inertia rule alone lets a light arm on a light base go far faster
+  // (ffsm3: 21 rad/s, the joints' reactions swing the links before them), so
+  // the profile is simulated once at the default preset and scaled down
+  // until its peak joint rate is within 5 % of peak_rate (rates scale about
+  // linearly with the torque; a few rounds settle it). Profiles already
+  // below are left as they are (ffsm6: 8-9.8 rad/s).
+  double scale = 1.0;
+  TorqueTable table = build(scale);
+  PhysicsOptions o;
+  o.control_dt = control_dt;
+  for (int round = 0; round < 8; ++round) {
+    Physics sim(model, o);
+    ArmState s;
+    double peak = 0.0;
+    for (const JointVector& u : table.u) {
+      sim.step(u);
+      if (sim.diverged()) break;
+      sim.read_state(s);
+      peak = std::max(peak, s.dq.cwiseAbs().maxCoeff());
+    }
+    if (!sim.diverged() && peak <= 1.05 * peak_rate) break;
+    scale *= sim.diverged() ? 0.5 : peak_rate / peak;
+    table = build(scale);
   }
   return table;
 }

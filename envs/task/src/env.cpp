@@ -123,6 +123,7 @@ const ModelDescription& Env::model() const { return impl_->model; }
 const ArmState& Env::arm_state() const { return impl_->arm; }
 const InitialConditions& Env::initial_conditions() const { return impl_->ic; }
 int Env::physics_substeps() const { return impl_->physics.options().substeps; }
+const std::string& Env::divergence_message() const { return impl_->physics.divergence_message(); }
 
 void Env::reset(std::uint64_t seed, Eigen::Ref<Eigen::VectorXf> obs, StepInfo& info) {
   Impl& m = *impl_;
@@ -184,6 +185,8 @@ void Env::step(const Eigen::Ref<const Eigen::VectorXf>& action, Eigen::Ref<Eigen
   m.update_terms(e);
   ++e.step;
   e.clamped_actions = clamped;
+  e.diverged = m.physics.diverged();
+  e.physics_substeps = m.physics.last_substeps();
   e.reward = e.terms.total;
   e.min_d = std::min(e.min_d, e.terms.d);
   e.min_theta = std::min(e.min_theta, e.terms.theta);
@@ -195,7 +198,7 @@ void Env::step(const Eigen::Ref<const Eigen::VectorXf>& action, Eigen::Ref<Eigen
                  (t.base_contact && e.terms.base_contact_flag) ||
                  (t.obstacle_collision && e.terms.obstacle_flag) ||
                  (t.outside_cone && e.terms.outside_cone_flag) || (t.success && e.terms.success);
-  e.truncated = !e.terminated && e.step >= m.scenario.episode_steps;
+  e.truncated = !e.terminated && (e.step >= m.scenario.episode_steps || e.diverged);
   m.active = !(e.terminated || e.truncated);
   info = e;
   m.write_observation(obs);

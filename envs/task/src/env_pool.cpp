@@ -3,10 +3,9 @@
 #include "freefloat/common/random.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
-#include <condition_variable>
 #include <exception>
-#include <mutex>
 #include <stdexcept>
 #include <string>
 #include <thread>
@@ -19,6 +18,7 @@ struct EnvPool::Impl {
   std::vector<Env> envs;
   std::vector<std::uint64_t> env_seeds;
   std::vector<std::int64_t> episodes;  // index of the running episode per env
+  std::vector<std::int64_t> diverged;  // per env, so that workers never share a counter
   RowMatrixXf obs;
   RowMatrixXf final_obs;
   Eigen::VectorXf rewards;
@@ -27,89 +27,112 @@ struct EnvPool::Impl {
   std::vector<StepInfo> infos;
   std::vector<StepInfo> reset_infos;  // scratch for auto-resets
   int thread_count = 1;
-  std::vector<int> slice_begin;  // slice t = [slice_begin[t], slice_begin[t+1])
 
-  // Persistent workers (thread t >= 1 runs slice t; the caller runs slice 0).
+  // Persistent workers: threads - 1 of them plus the calling thread share the
+  // envs of each call through an atomic cursor (env by env, so a slow env,
+  // e.g. one whose wrist spins and needs many substeps, does not hold up a
+  // fixed slice). Each env's result depends on nothing but that env, so the
+  // results are the same whichever thread runs it. Hand-off: the caller bumps
+  // `generation`; waiting threads spin briefly (a control step is ~20-100
+  // µs, a futex wake-up on this VM costs about as much) and then block in
+  // atomic wait. session 1's mutex + condition variable hand-off paid a
+  // wake-up per step and gave 1.2x on 2 cores.
   std::vector<std::thread> workers;
-  std::mutex mutex;
-  std::condition_variable start_cv;
-  std::condition_variable done_cv;
-  std::uint64_t generation = 0;
-  int remaining = 0;
-  bool stopping = false;
+  std::atomic<int> generation{0};
+  std::atomic<int> next_env{0};
+  std::atomic<int> busy{0};  // threads still working on this generation
+  std::atomic<bool> stopping{false};
   Op op = Op::kStep;
   const Eigen::Ref<const RowMatrixXf>* actions = nullptr;
-  std::vector<std::exception_ptr> errors;  // one per slice
+  std::vector<std::exception_ptr> errors;  // one per env (no sharing between threads)
 
   std::uint64_t episode_seed(int i) const {
     return common::derive_seed(env_seeds[static_cast<std::size_t>(i)],
                                static_cast<std::uint64_t>(episodes[static_cast<std::size_t>(i)]));
   }
 
-  void run_slice(int t) {
-    const auto ti = static_cast<std::size_t>(t);
+  void run_env(int i) {
+    const auto ui = static_cast<std::size_t>(i);
     try {
-      for (int i = slice_begin[ti]; i < slice_begin[ti + 1]; ++i) {
-        const auto ui = static_cast<std::size_t>(i);
-        Env& env = envs[ui];
-        if (op == Op::kReset) {
-          episodes[ui] = 0;
-          env.reset(episode_seed(i), obs.row(i).transpose(), infos[ui]);
-          final_obs.row(i) = obs.row(i);
-          rewards[i] = 0.0f;
-          terminated[ui] = 0;
-          truncated[ui] = 0;
-          continue;
-        }
-        StepInfo& info = infos[ui];
-        env.step(actions->row(i).transpose(), final_obs.row(i).transpose(), info);
-        rewards[i] = static_cast<float>(info.reward);
-        terminated[ui] = info.terminated ? 1 : 0;
-        truncated[ui] = info.truncated ? 1 : 0;
-        if (info.terminated || info.truncated) {
-          ++episodes[ui];
-          env.reset(episode_seed(i), obs.row(i).transpose(), reset_infos[ui]);
-        } else {
-          obs.row(i) = final_obs.row(i);
-        }
+      Env& env = envs[ui];
+      if (op == Op::kReset) {
+        episodes[ui] = 0;
+        env.reset(episode_seed(i), obs.row(i).transpose(), infos[ui]);
+        final_obs.row(i) = obs.row(i);
+        rewards[i] = 0.0f;
+        terminated[ui] = 0;
+        truncated[ui] = 0;
+        return;
+      }
+      StepInfo& info = infos[ui];
+      env.step(actions->row(i).transpose(), final_obs.row(i).transpose(), info);
+      rewards[i] = static_cast<float>(info.reward);
+      terminated[ui] = info.terminated ? 1 : 0;
+      truncated[ui] = info.truncated ? 1 : 0;
+      if (info.terminated || info.truncated) {
+        ++episodes[ui];
+        if (info.diverged) ++diverged[ui];
+        env.reset(episode_seed(i), obs.row(i).transpose(), reset_infos[ui]);
+      } else {
+        obs.row(i) = final_obs.row(i);
       }
     } catch (...) {
-      errors[ti] = std::current_exception();
+      errors[ui] = std::current_exception();
     }
   }
 
-  void worker_loop(int t) {
-    std::uint64_t seen = 0;
+  void drain() {
+    const int n = static_cast<int>(envs.size());
+    for (int i = next_env.fetch_add(1, std::memory_order_relaxed); i < n;
+         i = next_env.fetch_add(1, std::memory_order_relaxed)) {
+      run_env(i);
+    }
+  }
+
+  static void pause() {
+#if defined(__x86_64__) || defined(__i386__)
+    __builtin_ia32_pause();
+#endif
+  }
+
+  // Spins up to kSpins rounds for `value` to leave `old`, then blocks.
+  static constexpr int kSpins = 4000;  // ~50-100 µs of pause instructions
+  template <typename T>
+  static void wait_while_equal(const std::atomic<T>& value, T old) {
+    for (int k = 0; k < kSpins; ++k) {
+      if (value.load(std::memory_order_acquire) != old) return;
+      pause();
+    }
+    while (value.load(std::memory_order_acquire) == old) value.wait(old, std::memory_order_acquire);
+  }
+
+  void worker_loop() {
+    int seen = 0;
     for (;;) {
-      {
-        std::unique_lock lock(mutex);
-        start_cv.wait(lock, [&] { return stopping || generation != seen; });
-        if (stopping) return;
-        seen = generation;
-      }
-      run_slice(t);
-      {
-        std::lock_guard lock(mutex);
-        if (--remaining == 0) done_cv.notify_one();
-      }
+      wait_while_equal(generation, seen);
+      if (stopping.load(std::memory_order_acquire)) return;
+      seen = generation.load(std::memory_order_acquire);
+      drain();
+      if (busy.fetch_sub(1, std::memory_order_acq_rel) == 1) busy.notify_one();
     }
   }
 
   void run(Op what) {
     op = what;
     std::fill(errors.begin(), errors.end(), nullptr);
-    if (thread_count > 1) {
-      {
-        std::lock_guard lock(mutex);
-        remaining = thread_count - 1;
-        ++generation;
-      }
-      start_cv.notify_all();
+    next_env.store(0, std::memory_order_relaxed);
+    const int helpers = static_cast<int>(workers.size());
+    if (helpers > 0) {
+      busy.store(helpers, std::memory_order_relaxed);
+      generation.fetch_add(1, std::memory_order_release);
+      generation.notify_all();
     }
-    run_slice(0);
-    if (thread_count > 1) {
-      std::unique_lock lock(mutex);
-      done_cv.wait(lock, [&] { return remaining == 0; });
+    drain();
+    if (helpers > 0) {
+      for (int b = busy.load(std::memory_order_acquire); b != 0;
+           b = busy.load(std::memory_order_acquire)) {
+        wait_while_equal(busy, b);
+      }
     }
     for (auto& e : errors) {
       if (e) std::rethrow_exception(e);
@@ -135,6 +158,7 @@ EnvPool::EnvPool(const ScenarioConfig& scenario, const EnvPoolOptions& options)
     m.env_seeds.push_back(common::derive_seed(options.seed, static_cast<std::uint64_t>(i)));
   }
   m.episodes.assign(static_cast<std::size_t>(n), 0);
+  m.diverged.assign(static_cast<std::size_t>(n), 0);
   const int obs_size = m.envs.front().observation_size();
   m.obs = RowMatrixXf::Zero(n, obs_size);
   m.final_obs = RowMatrixXf::Zero(n, obs_size);
@@ -144,21 +168,16 @@ EnvPool::EnvPool(const ScenarioConfig& scenario, const EnvPoolOptions& options)
   m.infos.resize(static_cast<std::size_t>(n));
   m.reset_infos.resize(static_cast<std::size_t>(n));
   m.thread_count = std::min(options.threads, n);
-  m.errors.resize(static_cast<std::size_t>(m.thread_count));
-  for (int t = 0; t <= m.thread_count; ++t) {
-    m.slice_begin.push_back(static_cast<int>(static_cast<long>(n) * t / m.thread_count));
-  }
+  m.errors.resize(static_cast<std::size_t>(n));
   for (int t = 1; t < m.thread_count; ++t) {
-    m.workers.emplace_back([this, t] { impl_->worker_loop(t); });
+    m.workers.emplace_back([this] { impl_->worker_loop(); });
   }
 }
 
 EnvPool::~EnvPool() {
-  {
-    std::lock_guard lock(impl_->mutex);
-    impl_->stopping = true;
-  }
-  impl_->start_cv.notify_all();
+  impl_->stopping.store(true, std::memory_order_release);
+  impl_->generation.fetch_add(1, std::memory_order_release);
+  impl_->generation.notify_all();
   for (auto& w : impl_->workers) w.join();
 }
 
@@ -200,6 +219,11 @@ const std::vector<std::uint8_t>& EnvPool::truncated() const { return impl_->trun
 const std::vector<StepInfo>& EnvPool::infos() const { return impl_->infos; }
 std::int64_t EnvPool::episodes_done(int env) const {
   return impl_->episodes.at(static_cast<std::size_t>(env));
+}
+std::int64_t EnvPool::diverged_episodes() const {
+  std::int64_t total = 0;
+  for (const std::int64_t d : impl_->diverged) total += d;
+  return total;
 }
 const Env& EnvPool::env(int i) const { return impl_->envs.at(static_cast<std::size_t>(i)); }
 

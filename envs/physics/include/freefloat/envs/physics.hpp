@@ -40,6 +40,15 @@ struct PhysicsOptions {
   // velocities to the end of the step: second order instead of first.
   bool leapfrog = true;
   bool finite_rotation = true;  // dBodySetFiniteRotationMode: exact exp-map attitude update
+  // Adaptive substeps. A light link under full torque spins up to hundreds of
+  // rad/s (ffsm6's wrist roll: ~480 rad/s per second at 3 N·m), and ODE's
+  // maximal-coordinate step loses the hinged chain once a body turns by a
+  // large angle per substep. A control step is therefore split into
+  // ceil(max|w| dt / max_substep_rotation) substeps when that exceeds
+  // `substeps` (never fewer), at most max(max_substeps, substeps). 0 = fixed substeps.
+  // At the rates of the accuracy study (~10 rad/s) it never engages.
+  double max_substep_rotation = 0.25;  // rad per substep, 0 or [0.01, 1]; preset fast: 0.5
+  int max_substeps = 256;              // [1, 100000]
   // Named presets: "default" (accuracy of docs/physics.md) and "fast" (training).
   // Throws std::invalid_argument naming the allowed names.
   static PhysicsOptions preset(const std::string& name);
@@ -102,8 +111,22 @@ class Physics {
   // rates), time 0. Throws std::invalid_argument on a wrong joint count.
   void reset(const InitialState& initial);
   // Integrates one control step with the torques (N·m) held constant.
-  // Torques are applied as given: limits are the caller's business.
+  // Torques are applied as given: limits are the caller's business; a
+  // non-finite torque throws std::invalid_argument (nothing moves).
+  // Before every ODE substep the state is checked: a non-finite value, or a
+  // body turning more than kDivergedRotation rad in one substep (the motion
+  // outran even max_substeps), stops the integration before ODE sees it
+  // (ODE would abort the process). The state then stays at the last good
+  // substep, diverged() turns true and further step() calls throw
+  // std::logic_error until reset().
   void step(const JointVector& torques);
+  bool diverged() const;
+  // What ran away (body, rate, substep), empty unless diverged().
+  const std::string& divergence_message() const;
+  // ODE substeps used by the last step() (> options().substeps when the
+  // adaptive split engaged).
+  int last_substeps() const;
+  static constexpr double kDivergedRotation = 1.5;  // rad per substep
   // Writes the current state; allocates nothing.
   void read_state(ArmState& out) const;
   ArmState state() const;

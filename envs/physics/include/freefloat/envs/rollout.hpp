@@ -50,15 +50,18 @@ void append_rollout_row(const ArmState& state, double t, std::string& out);
 
 // Runs the table from the physics' current state; returns the OUT.csv text
 // (header + t0 row + one row per step). Torques are checked by the parser,
-// not here.
+// not here. Throws std::runtime_error naming the row if the physics diverges
+// (Physics::diverged), rather than writing a truncated or garbage file.
 std::string rollout_csv(Physics& physics, const TorqueTable& table);
 
 // Smooth "moderate" open-loop torques for tests and the accuracy study: per
 // joint, a seeded sum of two sines (0.1-0.3 Hz and 0.3-0.8 Hz) whose
 // amplitude is min(0.8 * limit, 10 s^-2 * I_j), I_j the inertia about joint j
-// of everything distal to it at home. Peak joint rates stay around 10 rad/s
-// (docs/physics.md gives the measured peaks).
+// of everything distal to it at home; then, if a simulation at the default
+// preset peaks above 1.05 * peak_rate on any joint, all amplitudes are
+// scaled down until it does not (the issue's "peak joint rates up to about
+// 10 rad/s"; docs/physics.md gives the measured peaks per model).
 TorqueTable moderate_torques(const ModelDescription& model, std::uint64_t seed, int steps,
-                             double control_dt);
+                             double control_dt, double peak_rate = 10.0);
 
 }  // namespace freefloat::envs

@@ -13,6 +13,10 @@
 // StepInfo::clamped_actions; NaN (or a wrong size) throws std::invalid_argument.
 // The episode-step limit truncates (truncated = true, terminated = false).
 // Termination only on the scenario's terminate_on flags (default none).
+// If the physics runs away (Physics::diverged: a non-finite state, or a body
+// turning faster than even the adaptive substeps can follow), the episode
+// ends there with truncated = true and info.diverged = true; the state and
+// reward are those of the last good substep. Callers should count these.
 // The same seed gives the same episode in any process.
 #pragma once
 
@@ -25,6 +29,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <string>
 
 namespace freefloat::envs {
 
@@ -34,8 +39,10 @@ struct StepInfo {
   bool truncated = false;
   RewardTerms terms;  // every term, true d and ϑ, collision flags, success now
 
-  int step = 0;             // control steps taken in this episode
-  int clamped_actions = 0;  // action components clamped to [-1, 1] in this step
+  int step = 0;              // control steps taken in this episode
+  bool diverged = false;     // the physics ran away in this step (then truncated too)
+  int physics_substeps = 0;  // ODE substeps of this step (more than the preset's when adaptive)
+  int clamped_actions = 0;   // action components clamped to [-1, 1] in this step
   std::uint64_t episode_seed = 0;
   int reset_redraws = 0;  // initial draws rejected at this episode's reset
 
@@ -89,8 +96,11 @@ class Env {
   // The true (noise-free) state after the last reset/step.
   const ArmState& arm_state() const;
   const InitialConditions& initial_conditions() const;
-  // Physics substeps per control step (for benchmarks).
+  // Physics substeps per control step of the preset (for benchmarks); the
+  // adaptive split can use more, see StepInfo::physics_substeps.
   int physics_substeps() const;
+  // Why the physics diverged in the last step (empty unless info.diverged).
+  const std::string& divergence_message() const;
 
  private:
   struct Impl;

@@ -15,8 +15,10 @@
 // did not finish the two rows are equal. infos()[i] is the info of the step
 // (with the finished episode's statistics), not of the reset.
 // With threads > 1 the pool runs threads - 1 persistent workers plus the
-// calling thread, each on a fixed slice of envs; results are bit-identical to
-// threads = 1. step() allocates nothing.
+// calling thread; they take envs one by one from a shared cursor (no fixed
+// slices, so envs that need many adaptive substeps balance out). Results are
+// bit-identical to threads = 1; an exception of an env step is rethrown from
+// step() (the lowest env index first). step() allocates nothing.
 #pragma once
 
 #include "freefloat/envs/env.hpp"
@@ -65,6 +67,9 @@ class EnvPool {
   const std::vector<StepInfo>& infos() const;
   // Episodes finished so far by env i.
   std::int64_t episodes_done(int env) const;
+  // Episodes ended by a physics divergence (StepInfo::diverged), all envs,
+  // since construction; reset() does not clear it.
+  std::int64_t diverged_episodes() const;
   const Env& env(int i) const;
 
  private:

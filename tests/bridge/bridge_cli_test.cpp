@@ -8,7 +8,14 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdio>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 
 namespace freefloat::bridge {
 namespace {
@@ -85,6 +92,43 @@ TEST(BridgeCli, RobotSimCommandListensAndReports) {
   EXPECT_THAT(r.output, HasSubstr("0 alarm(s)"));
   const CommandResult bad = run_freefloat("robot-sim --port 0 --cycle-ms 5");
   EXPECT_NE(bad.status, 0);
+}
+
+TEST(BridgeCli, ServeShutsDownCleanlyOnSigterm) {
+  const TempDir dir("bridge-serve");
+  const std::string policy = write_test_policy(dir.path + "/policy.pb");
+  const std::string log = dir.path + "/serve.log";
+  const std::string tb = testbed_path();
+  const pid_t pid = ::fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    if (std::freopen(log.c_str(), "w", stdout) == nullptr) ::_exit(126);
+    ::dup2(::fileno(stdout), 2);
+    ::execl(FREEFLOAT_BINARY, "freefloat", "bridge", "serve", "--policy", policy.c_str(),
+            "--listen", "tcp://127.0.0.1:*", "--dry-run", "--testbed", tb.c_str(),
+            static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  auto log_text = [&] {
+    std::ifstream in(log);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  };
+  EXPECT_TRUE(
+      eventually([&] { return log_text().find("listening on tcp://") != std::string::npos; },
+                 std::chrono::milliseconds(10000)))
+      << log_text();
+  ::kill(pid, SIGTERM);
+  int status = -1;
+  const bool exited = eventually([&] { return ::waitpid(pid, &status, WNOHANG) == pid; },
+                                 std::chrono::milliseconds(5000));
+  if (!exited) {
+    ::kill(pid, SIGKILL);
+    ::waitpid(pid, &status, 0);
+  }
+  ASSERT_TRUE(exited) << log_text();
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << log_text();
+  EXPECT_THAT(log_text(), HasSubstr("bridge serve: stopped (state idle)"));
+  EXPECT_THAT(log_text(), HasSubstr("dry run: nothing is sent to robots"));
 }
 
 // The end-to-end check of issue 6 with an untrained (but gentle) snapshot:

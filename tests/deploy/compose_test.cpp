@@ -68,6 +68,40 @@ TEST(Compose, DockerComposeConfigValidatesTheFileWithEveryProfile) {
   EXPECT_NE(bad.exit_code, 0) << bad.output;
 }
 
+TEST(Swarm, StackDeployRendersTheComposeFileWithoutWhatSwarmRefuses) {
+  if (!on_path("docker-compose"))
+    GTEST_SKIP() << "docker-compose not installed: deploy/stack-deploy.sh cannot render";
+  TempDir tmp("ff-stack");
+  for (const bool monitoring : {false, true}) {
+    Argv argv{"bash", (deploy_dir() / "stack-deploy.sh").string(), "--print"};
+    if (monitoring) argv.insert(argv.end(), {"--profile", "monitoring"});
+    Process p(argv, {{"DOCKER_HOST", "unix://" + (tmp.path() / "none.sock").string()}},
+              tmp.path() / "stack.log");
+    const ProcessResult r = p.wait_for(std::chrono::seconds(60));
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    const YAML::Node doc = YAML::Load(r.output.substr(r.output.find("services:")));
+    std::set<std::string> names;
+    for (const auto& kv : doc["services"]) {
+      names.insert(kv.first.as<std::string>());
+      EXPECT_FALSE(kv.second["profiles"]) << kv.first.as<std::string>();
+      EXPECT_FALSE(kv.second["build"]) << kv.first.as<std::string>();
+    }
+    std::set<std::string> want{"learner", "actor", "evaluator"};
+    if (monitoring) want.insert("prometheus");
+    EXPECT_EQ(names, want);
+    const YAML::Node learner = doc["services"]["learner"];
+    EXPECT_EQ(learner["deploy"]["endpoint_mode"].as<std::string>(), "dnsrr");
+    std::set<int> published;
+    for (const auto& port : learner["ports"]) {
+      EXPECT_EQ(port["mode"].as<std::string>(), "host");
+      published.insert(port["target"].as<int>());
+    }
+    EXPECT_EQ(published, (std::set<int>{5555, 5556, 5557, 9100}));
+    EXPECT_EQ(doc["services"]["actor"]["environment"]["FREEFLOAT_ACTOR_ID"].as<std::string>(),
+              "{{.Task.Slot}}");
+  }
+}
+
 TEST(Compose, EnvExampleHoldsEveryKnobWithTheComposeDefault) {
   const auto env = read_env_file(deploy_dir() / ".env.example");
   auto vars = interpolations(read_text(deploy_dir() / "docker-compose.yml"));

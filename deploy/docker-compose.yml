@@ -108,8 +108,6 @@ services:
         constraints: ["node.labels.freefloat.learner == true"]
 
   # --- hardware-in-the-loop (spec §8): `docker-compose --profile hil up` ---
-  # The bridge service (`freefloat bridge serve`, issue 6) joins this profile
-  # when that command exists; until then the simulated controllers run alone.
   robot-sim-a:
     <<: *freefloat
     profiles: [hil]
@@ -136,6 +134,38 @@ services:
       - "60015"
       - --model
       - /opt/freefloat/configs/testbed/m20id25.yaml
+  bridge:
+    <<: *freefloat
+    profiles: [hil]
+    # The testbed service (spec §8, docs/stream-motion.md): JSON mission
+    # requests on a ZeroMQ REP socket, the newest snapshot pulled from the
+    # learner's request port, robots A and B streamed over Stream Motion. For
+    # the real testbed point --robot-a/--robot-b at the controllers.
+    command:
+      - freefloat
+      - bridge
+      - serve
+      - --listen
+      - tcp://0.0.0.0:5590
+      - --learner
+      - tcp://learner:5557
+      - --robot-a
+      - udp://robot-sim-a:60015
+      - --robot-b
+      - udp://robot-sim-b:60015
+      - --testbed
+      - /opt/freefloat/configs/testbed/testbed.yaml
+      - --metrics-host
+      - 0.0.0.0
+      - --metrics-port
+      - "9101"
+    ports:
+      - "${BRIDGE_PUBLISH:-127.0.0.1}:${BRIDGE_PORT:-5590}:5590"
+      - "${BRIDGE_PUBLISH:-127.0.0.1}:${BRIDGE_METRICS_PORT:-9101}:9101"
+    depends_on: [learner, robot-sim-a, robot-sim-b]
+    # It pulls a snapshot at start: retried until the learner has one.
+    restart: on-failure
+
   # --- monitoring: `docker-compose --profile monitoring up` ---
   prometheus:
     image: ${PROMETHEUS_IMAGE:-freefloat/prometheus:latest}

@@ -51,7 +51,7 @@ TEST(Compose, DockerComposeConfigValidatesTheFileWithEveryProfile) {
     for (const char* s : {"learner:", "actor:", "evaluator:"})
       EXPECT_NE(r.output.find(s), std::string::npos) << s;
     if (!profiles.empty()) {
-      for (const char* s : {"robot-sim-a:", "robot-sim-b:", "prometheus:"})
+      for (const char* s : {"bridge:", "robot-sim-a:", "robot-sim-b:", "prometheus:"})
         EXPECT_NE(r.output.find(s), std::string::npos) << s;
     }
   }
@@ -119,7 +119,7 @@ TEST(Compose, EnvExampleHoldsEveryKnobWithTheComposeDefault) {
 TEST(Compose, ServicesHaveTheShapeTheIssueAsksFor) {
   const Compose c = load_compose();
   for (const char* s :
-       {"learner", "actor", "evaluator", "robot-sim-a", "robot-sim-b", "prometheus"})
+       {"learner", "actor", "evaluator", "bridge", "robot-sim-a", "robot-sim-b", "prometheus"})
     ASSERT_EQ(c.services.count(s), 1u) << s;
   const auto& learner = c.services.at("learner");
   EXPECT_FALSE(learner.healthcheck.empty());
@@ -130,7 +130,7 @@ TEST(Compose, ServicesHaveTheShapeTheIssueAsksFor) {
   EXPECT_EQ(actor.node["deploy"]["replicas"].as<std::string>(), "${ACTORS:-3}");
   EXPECT_EQ(std::count(actor.command.begin(), actor.command.end(), "--id"), 0);
   EXPECT_EQ(actor.command.at(3), "learner:5555");
-  for (const char* s : {"robot-sim-a", "robot-sim-b"})
+  for (const char* s : {"bridge", "robot-sim-a", "robot-sim-b"})
     EXPECT_EQ(c.services.at(s).profiles, Argv{"hil"}) << s;
   EXPECT_EQ(c.services.at("prometheus").profiles, Argv{"monitoring"});
   // Learner and evaluator share the run directory.

@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <iostream>
 #include <memory>
 #include <optional>
@@ -50,16 +51,20 @@ class FrameRing {
   std::size_t head_ = 0, size_ = 0;
 };
 
+// One control step can emit more transitions than a batch has room for (E
+// envs, and up to n each when n-step episodes end), so a full batch is
+// handed to `seal` before the next transition goes in.
 class BatchSink final : public actors::TransitionSink {
  public:
-  BatchSink(transport::TransitionBatchBuilder& builder, int obs_dim, int act_dim)
-      : builder_(builder), obs_dim_(obs_dim), act_dim_(act_dim) {}
+  BatchSink(transport::TransitionBatchBuilder& builder, int obs_dim, int act_dim,
+            std::function<void()> seal)
+      : builder_(builder), obs_dim_(obs_dim), act_dim_(act_dim), seal_(std::move(seal)) {}
   void add(const learner::NStepTransition& t) override {
+    if (builder_.full()) seal_();
     builder_.add({t.obs, static_cast<std::size_t>(obs_dim_)},
                  {t.action, static_cast<std::size_t>(act_dim_)}, t.reward,
                  {t.next_obs, static_cast<std::size_t>(obs_dim_)}, t.discount == 0.0f, false,
                  t.discount);
-    if (builder_.full()) ready = true;
   }
   void episode_end(const actors::EpisodeSummary& s) override {
     summary_.Clear();
@@ -75,12 +80,12 @@ class BatchSink final : public actors::TransitionSink {
     summary_.set_env_index(static_cast<std::uint32_t>(s.env));
     builder_.add_episode(summary_);
   }
-  bool ready = false;
 
  private:
   transport::TransitionBatchBuilder& builder_;
   proto::EpisodeSummary summary_;
   int obs_dim_, act_dim_;
+  std::function<void()> seal_;
 };
 
 }  // namespace
@@ -192,9 +197,19 @@ ActorSummary run_actor(const ActorServiceOptions& o) {
       static_cast<std::uint32_t>(obs_dim), static_cast<std::uint32_t>(act_dim),
       o.batch_transitions);
   builder.set_policy_version(summary.weights_version);
-  BatchSink sink(builder, obs_dim, act_dim);
   transport::PushSender push(context, o.learner.ingest, o.socket);
   FrameRing ring(o.queue_frames);
+  const auto seal = [&] {
+    if (ring.full()) {
+      // Learner away for long: drop the oldest (its sequence number is
+      // already spent, so the learner sees the gap).
+      ring.pop();
+      ++summary.batches_dropped;
+    }
+    builder.finish(ring.back_slot());
+    ring.push();
+  };
+  BatchSink sink(builder, obs_dim, act_dim, seal);
   proto::PolicyWeights incoming;
 
   const auto act = [&](const envs::RowMatrixXf& obs, envs::RowMatrixXf& actions) {
@@ -246,17 +261,7 @@ ActorSummary run_actor(const ActorServiceOptions& o) {
       }
     }
     collector.step(act, sink);
-    if (sink.ready) {
-      sink.ready = false;
-      if (ring.full()) {
-        // Learner away for long: drop the oldest (its sequence number is
-        // already spent, so the learner sees the gap).
-        ring.pop();
-        ++summary.batches_dropped;
-      }
-      builder.finish(ring.back_slot());
-      ring.push();
-    }
+    if (builder.full()) seal();
     flush();
     if (o.report_seconds > 0 &&
         std::chrono::duration<double>(Clock::now() - last_report).count() >= o.report_seconds) {

@@ -2,8 +2,12 @@
 // "Reliability" and "Bad input"): real `freefloat learner|actor|train`
 // processes, bounded in time.
 #include "freefloat/services/cluster.hpp"
+#include "freefloat/envs/env.hpp"
+#include "freefloat/learner/ddpg.hpp"
 #include "freefloat/services/client.hpp"
 #include "freefloat/training/checkpoint.hpp"
+#include "freefloat/training/run_files.hpp"
+#include "freefloat/training/train_config.hpp"
 #include "freefloat/transport/codec.hpp"
 #include "freefloat/transport/curve.hpp"
 #include "freefloat/transport/endpoints.hpp"
@@ -630,4 +634,73 @@ TEST(BenchCluster, PrintsOneJsonLinePerActorCount) {
     EXPECT_GT(lines[i].at("env_steps_per_s").get<double>(), 0.0);
     EXPECT_FALSE(lines[i].at("learn").get<bool>());
   }
+}
+
+// n-step returns (issue 4): the actor sends each transition's bootstrap
+// discount, so the short tails an episode end flushes carry gamma^m (m < n),
+// not gamma^n. This test plays the learner itself to see the frames.
+TEST(ActorService, SendsTheNStepDiscountOfEachTransitionIncludingShortTails) {
+  namespace svc = freefloat::services;
+  namespace tr = freefloat::transport;
+  TempDir dir("nstep");
+  freefloat::training::TrainConfig config = freefloat::training::parse_train_config(
+      std::string(kTinyConfig) + "scenario_overrides: {episode_steps: 7}\n", "nstep.yaml");
+  config.learner.n_step = 3;
+  freefloat::training::resolve_scenario(config);
+  config = freefloat::training::parse_train_config(freefloat::training::to_yaml(config), "again");
+  ASSERT_EQ(config.collector.n_step, 3);
+  const std::uint64_t hash = svc::wire_config_hash(config);
+  const freefloat::envs::Env env(config.scenario);
+  freefloat::learner::Ddpg ddpg(env.observation_size(), env.action_size(), config.learner);
+  freefloat::proto::PolicyWeights weights;
+  *weights.mutable_header() = tr::make_header("nstep", hash);
+  weights.set_version(1);
+  weights.set_learner_instance(1);
+  *weights.mutable_policy() = svc::to_wire(freefloat::training::build_snapshot(
+      ddpg, env.model(), env.observation_layout(), config, {.version = 1, .run_id = "nstep"}));
+
+  tr::Context ctx;
+  tr::PullReceiver ingest(ctx, "tcp://127.0.0.1:*");
+  tr::Publisher pub(ctx, "tcp://127.0.0.1:*");
+  tr::ReplyServer rep(ctx, "tcp://127.0.0.1:*");
+  Process actor({"actor", "--ingest", ingest.endpoint(), "--broadcast", pub.endpoint(),
+                 "--requests", rep.endpoint(), "--id", "0", "--envs", "1", "--batch", "16"},
+                dir.path() / "actor.log");
+  const auto answer_join = [&](std::string_view, std::string& out) {
+    freefloat::proto::Reply reply;
+    *reply.mutable_header() = tr::make_header("nstep", hash);
+    auto* j = reply.mutable_join();
+    *j->mutable_weights() = weights;
+    j->set_run_id("nstep");
+    j->set_config_yaml(freefloat::training::to_yaml(config));
+    j->set_config_hash(hash);
+    j->set_run_seed(config.seed);
+    tr::encode(reply, out);
+  };
+  tr::TransitionDecoder decoder({.run_id = "nstep",
+                                 .config_hash = hash,
+                                 .obs_dim = static_cast<std::uint32_t>(env.observation_size()),
+                                 .act_dim = static_cast<std::uint32_t>(env.action_size())});
+  std::vector<float> discounts;
+  int episodes = 0;
+  const auto deadline = std::chrono::steady_clock::now() + 60s;
+  while (discounts.size() < 70 && std::chrono::steady_clock::now() < deadline) {
+    rep.serve_once(answer_join, 10ms);
+    if (const auto f = ingest.receive(10ms)) {
+      const tr::Status s = decoder.decode(*f);
+      ASSERT_TRUE(s.ok()) << s.detail();
+      for (std::size_t i = 0; i < decoder.size(); ++i) discounts.push_back(decoder.discount(i));
+      episodes += decoder.batch().episodes_size();
+    }
+  }
+  ASSERT_GE(discounts.size(), 70u) << read_text(dir.path() / "actor.log");
+  // Per 7-step episode (truncated, never terminal): 5 x gamma^3, then the
+  // tail gamma^2, gamma^1, in order.
+  const float g = static_cast<float>(config.learner.gamma);
+  for (std::size_t i = 0; i < 70; ++i) {
+    const std::size_t k = i % 7;
+    const float want = k < 5 ? g * g * g : (k == 5 ? g * g : g);
+    EXPECT_FLOAT_EQ(discounts[i], want) << "transition " << i;
+  }
+  EXPECT_GE(episodes, 9);
 }

@@ -189,7 +189,8 @@ ActorSummary run_actor(const ActorServiceOptions& o) {
   std::uint64_t instance = joined.weights().learner_instance();
   log << "[actor " << o.actor_id << "] joined run " << joined.run_id() << " with weights version "
       << summary.weights_version << ": " << collector.envs() << " envs of " << config.scenario.name
-      << "\n"
+      << ", random warm-up " << config.collector.random_steps << " env steps (1/" << o.fleet_size
+      << " of the run's)\n"
       << std::flush;
 
   transport::TransitionBatchBuilder builder(

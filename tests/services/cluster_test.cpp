@@ -252,6 +252,9 @@ TEST(LocalCluster, TwoActorRunProducesSnapshotsEvaluationsAndDataFromBoth) {
             std::string::npos)
       << out;
   EXPECT_FALSE(freefloat::training::list_checkpoints(run.string()).empty());
+  // The config's random_steps (256) is the fleet's total: 128 for each of 2.
+  const std::string actor_log = read_text(run / "logs" / "actor-0.log");
+  EXPECT_NE(actor_log.find("random warm-up 128 env steps (1/2"), std::string::npos) << actor_log;
 }
 
 TEST(LearnerService, KilledActorDoesNotStopTrainingAndARestartedOneRejoins) {

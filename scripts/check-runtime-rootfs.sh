@@ -48,6 +48,7 @@ fi
 
 start=$(date +%s)
 root=$(mktemp -d /tmp/freefloat-rootfs.XXXXXX)
+chmod 0755 "$root"  # the tree's / : mktemp's 0700 would lock the unprivileged user out
 cleanup() {
   for m in proc dev; do umount "$root/$m" 2>/dev/null || true; done
   rm -rf --one-file-system "$root"

@@ -11,10 +11,12 @@
 #   6. tears everything down (containers, network, volumes), and prints how
 #      long each phase took.
 #
-# Usage: scripts/e2e-docker.sh [--from-head] [--rebuild-base] [--keep] [--timeout S]
+# Usage: scripts/e2e-docker.sh [--from-head] [--rebuild-base] [--image TAG] [--keep] [--timeout S]
 #   --from-head     build the project image from `git archive HEAD` (the committed
 #                   tree) instead of the working tree
 #   --rebuild-base  rebuild the base image even when freefloat/bookworm-base exists
+#   --image TAG     skip steps 1-2 and run the fleet on this existing image (a
+#                   rerun of the fleet checks without the long image build)
 #   --keep          leave the fleet running at the end (tear down by hand:
 #                   docker-compose -p freefloat-e2e -f deploy/docker-compose.yml down -v)
 #   --timeout S     seconds to wait for each check (default 300)
@@ -28,14 +30,15 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 repo=$(pwd)
 
-from_head=0 rebuild_base=0 keep=0 timeout=300
+from_head=0 rebuild_base=0 keep=0 timeout=300 given_image=
 while [ $# -gt 0 ]; do
   case "$1" in
     --from-head) from_head=1; shift ;;
     --rebuild-base) rebuild_base=1; shift ;;
     --keep) keep=1; shift ;;
+    --image) given_image="$2"; shift 2 ;;
     --timeout) timeout="$2"; shift 2 ;;
-    -h|--help) sed -n '2,26p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,28p' "$0"; exit 0 ;;
     *) echo "e2e-docker: unknown argument '$1' (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -105,6 +108,12 @@ fi
 echo "e2e-docker: engine $(docker version --format '{{.Server.Version}}' 2>/dev/null), $(docker-compose version --short 2>/dev/null || echo compose)"
 phase "engine"
 
+if [ -n "$given_image" ]; then
+  image=$given_image
+  base=freefloat/bookworm-base:latest
+  docker image inspect "$image" >/dev/null 2>&1 || fail "--image $image: no such image"
+  echo "e2e-docker: --image $image: base and project image builds skipped"
+else
 # --- 1. base image, offline ------------------------------------------------
 base=freefloat/bookworm-base:latest
 if [ "$rebuild_base" = 1 ] || ! docker image inspect "$base" >/dev/null 2>&1; then
@@ -127,6 +136,7 @@ docker build -f "$context/docker/Dockerfile" --build-arg BASE_IMAGE="$base" -t "
 docker run --rm "$image" freefloat --version || fail "the image does not run freefloat --version"
 [ "$(docker run --rm "$image" id -u)" != 0 ] || fail "the image runs as root"
 phase "project image"
+fi
 
 # --- 3. the fleet ------------------------------------------------------------
 # Free host ports for the learner (3 consecutive) and /metrics.
@@ -192,6 +202,8 @@ learner_exec sh -c 'ls -l /runs/e2e /runs/e2e/snapshots /runs/e2e/eval'
 # Pull the newest snapshot out of the running cluster and verify it.
 learner_exec freefloat pull --learner 127.0.0.1:5555 --out /tmp/pulled.pb || fail "freefloat pull"
 docker cp "$(dc ps -q learner):/tmp/pulled.pb" "$work/pulled.pb" || fail "docker cp of the pulled snapshot"
+# The image's user (uid 10001) reads it through the bind mount.
+chmod 0755 "$work" && chmod 0644 "$work/pulled.pb"
 docker run --rm -v "$work:/w:ro" "$image" freefloat policy-info --policy /w/pulled.pb || fail "policy-info on the pulled snapshot"
 phase "fleet checks"
 

@@ -54,6 +54,8 @@ services:
       - "${ENVS_PER_ACTOR:-4}"
       - --batch
       - "${ACTOR_BATCH:-256}"
+      - --fleet-size
+      - "${ACTORS:-3}"
       - --curve-client-key
       - /run/secrets/actor_secret
       - --curve-server-key

@@ -76,6 +76,8 @@ services:
     # No --id: the entrypoint (docker/entrypoint.sh) gives each replica a
     # distinct one, from FREEFLOAT_ACTOR_ID ({{.Task.Slot}} under swarm) or the
     # container's address. ZeroMQ reconnects by name if the learner restarts.
+    # --fleet-size: each actor does random_steps / K of the warm-up; keep it
+    # equal to the replica count (ACTORS) when scaling with --scale.
     command:
       - freefloat
       - actor
@@ -85,6 +87,8 @@ services:
       - "${ENVS_PER_ACTOR:-4}"
       - --batch
       - "${ACTOR_BATCH:-256}"
+      - --fleet-size
+      - "${ACTORS:-3}"
     environment:
       FREEFLOAT_ACTOR_ID: "{{.Task.Slot}}"
     depends_on: [learner]

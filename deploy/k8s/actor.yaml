@@ -33,5 +33,7 @@ spec:
             - "4"
             - --batch
             - "256"
+            - --fleet-size
+            - "3"   # = replicas: each actor does random_steps / K of the warm-up
           resources:
             requests: {cpu: "1", memory: 256Mi}

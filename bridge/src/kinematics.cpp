@@ -315,8 +315,6 @@ IkResult Kinematics::inverse(const Eigen::Isometry3d& target, const JointVector&
           }
         }
       }
-    } else if (!options.analytic_seeds) {
-      continue;
     }
   }
   // An analytic branch that reaches the pose only outside the limits tells

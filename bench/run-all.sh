@@ -10,15 +10,14 @@ ff="$build/app/freefloat"
 printf '{"machine":"%s","cores":%s,"load_1min":%s,"commit":"%s"}\n' \
   "$(lscpu | sed -n 's/^Model name: *//p' | head -1)" "$(nproc)" \
   "$(cut -d' ' -f1 /proc/loadavg)" "$(git rev-parse --short HEAD 2>/dev/null || echo unknown)"
-for threads in 1 2; do
-  "$ff" bench env --model ffsm6 --scenario reach --seconds "$secs" --physics default \
-    --threads "$threads" --envs "$((2 * threads))"
-done
-# Two envs for `fast`: with four, one env's wrist spins up past what 4 substeps
-# integrate and ODE aborts (open bug, docs/physics.md "Known limit of fast").
-for threads in 1 2; do
-  "$ff" bench env --model ffsm6 --scenario reach --seconds "$secs" --physics fast \
-    --threads "$threads" --envs 2
+# Environment: 4 envs at 1 and 2 threads (same work, so the ratio is the
+# thread scaling), both presets; the JSON reports diverged_episodes and the
+# adaptive substeps used (docs/physics.md "Runaway rates").
+for physics in default fast; do
+  for threads in 1 2; do
+    "$ff" bench env --model ffsm6 --scenario reach --seconds "$secs" --physics "$physics" \
+      --threads "$threads" --envs 4
+  done
 done
 for threads in 1 2; do
   "$ff" bench learner --obs-dim 32 --act-dim 6 --batch 128 --threads "$threads" --seconds "$secs"

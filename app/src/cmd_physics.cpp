@@ -32,8 +32,9 @@ struct RolloutArgs {
   std::string physics = "default";
 };
 
-envs::PhysicsOptions physics_options(const std::string& preset, double dt, int substeps) {
-  envs::PhysicsOptions o = envs::PhysicsOptions::preset(preset);
+envs::PhysicsOptions physics_options(const std::string& preset, const envs::ModelDescription& model,
+                                     double dt, int substeps) {
+  envs::PhysicsOptions o = envs::PhysicsOptions::preset(preset, model);
   if (dt != 0.0) o.control_dt = dt;
   if (substeps != 0) o.substeps = substeps;
   o.validate();
@@ -42,7 +43,7 @@ envs::PhysicsOptions physics_options(const std::string& preset, double dt, int s
 
 void run_rollout(const RolloutArgs& a) {
   const envs::ModelDescription model = envs::load_model(a.model);
-  const envs::PhysicsOptions options = physics_options(a.physics, a.dt, a.substeps);
+  const envs::PhysicsOptions options = physics_options(a.physics, model, a.dt, a.substeps);
   const envs::TorqueTable table = envs::read_torque_csv(a.torques, model, options.control_dt);
   envs::Physics physics(model, options);
   common::write_file_atomically(a.out, envs::rollout_csv(physics, table));
@@ -187,7 +188,7 @@ void run_bench_physics(const BenchArgs& a) {
   if (!a.study) {
     // Speed of the presets: the same 10 s rollouts, stepping time only.
     for (const char* preset : {"default", "fast"}) {
-      const envs::PhysicsOptions o = envs::PhysicsOptions::preset(preset);
+      const envs::PhysicsOptions o = envs::PhysicsOptions::preset(preset, model);
       double seconds = 0.0, cpu_seconds = 0.0;
       long steps = 0;
       for (const auto& t : tables) {
@@ -220,6 +221,11 @@ void run_bench_physics(const BenchArgs& a) {
     envs::PhysicsOptions half = ref_options;
     half.substeps = a.reference_substeps / 2;
     study_line("reference-check", model, half, tables, refs);
+  }
+  // The presets as this model gets them (default_substeps of the model file).
+  for (const char* preset : {"default", "fast"}) {
+    study_line(std::string("preset-") + preset, model, envs::PhysicsOptions::preset(preset, model),
+               tables, refs);
   }
   // The default scheme (as PhysicsOptions{} has it) over substeps ...
   for (const int n : {2, 4, 5, 6, 8, 10, 12, 16, 20, 25, 50, 100}) {

@@ -6,6 +6,11 @@
 # world (scenario `reach3-fixed-base`; in code `with_fixed_base`).
 # Format: docs/physics.md.
 name: ffsm3
+# 12 substeps for the default physics preset (8 for the others): at 8 this
+# light arm on a light base misses the 0.02 rad target (0.039 rad / 8.5 mm);
+# 12 gives 0.0175 rad / 3.8 mm (`freefloat bench physics --model ffsm3
+# --study`, docs/physics.md §3).
+default_substeps: 12
 base:
   mass: 100                        # kg
   size: 0.75                       # m, cube edge

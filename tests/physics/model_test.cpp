@@ -231,6 +231,28 @@ INSTANTIATE_TEST_SUITE_P(
       return n;
     });
 
+TEST(Model, DefaultSubstepsPerModel) {
+  // ffsm3 needs 12 substeps at the default preset for 0.02 rad (docs/physics.md §3).
+  const ModelDescription m3 = load_model("ffsm3");
+  EXPECT_EQ(m3.default_substeps, 12);
+  EXPECT_EQ(PhysicsOptions::preset("default", m3).substeps, 12);
+  EXPECT_EQ(PhysicsOptions::preset("fast", m3).substeps, PhysicsOptions::preset("fast").substeps);
+  EXPECT_EQ(PhysicsOptions::preset("default", with_fixed_base(m3)).substeps, 12);
+  const ModelDescription m6 = load_model("ffsm6");
+  EXPECT_EQ(m6.default_substeps, 0);
+  EXPECT_EQ(PhysicsOptions::preset("default", m6).substeps, PhysicsOptions{}.substeps);
+  try {
+    parse_model(
+        "name: x\ndefault_substeps: -2\nbase: {mass: 1, size: 1, inertia: [1, 1, 1]}\n"
+        "links:\n  - {mass: 1, length: 1, inertia: [1, 1, 1], axis: [0, 0, 1], "
+        "torque_limit: 1}\n",
+        "bad.yaml");
+    ADD_FAILURE() << "expected an error";
+  } catch (const common::ConfigError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("default_substeps"));
+  }
+}
+
 TEST(Model, UnknownNameListsTheBuiltins) {
   try {
     load_model("ffsm7");

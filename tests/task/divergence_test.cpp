@@ -65,6 +65,14 @@ TEST(EnvRunaway, SessionOneBenchReproductionRunsThrough) {
   EXPECT_GT(most_substeps, 20) << "the wrist spun up; the adaptive split must have engaged";
 }
 
+TEST(EnvRunaway, PresetSubstepsFollowTheModel) {
+  EXPECT_EQ(Env(load_scenario("reach3")).physics_substeps(), 12);  // ffsm3: default_substeps
+  EXPECT_EQ(Env(load_scenario("reach")).physics_substeps(), 8);
+  ScenarioConfig fast3 = load_scenario("reach3");
+  fast3.physics = "fast";
+  EXPECT_EQ(Env(fast3).physics_substeps(), 4);
+}
+
 struct CliResult {
   int status;
   std::string output;

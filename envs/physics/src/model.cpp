@@ -128,6 +128,7 @@ ModelDescription parse_model(const std::string& yaml_text, const std::string& so
   model.name = map.required_string("name");
   if (model.name.empty()) map.fail("name", "must not be empty");
   model.base = parse_base(map.child("base"));
+  model.default_substeps = static_cast<int>(map.integer("default_substeps", 0, {0, 100000}));
   const std::vector<ConfigMap> links = map.list("links");
   if (links.empty()) map.fail("links", "needs at least one link");
   if (static_cast<int>(links.size()) > kMaxLinks) {

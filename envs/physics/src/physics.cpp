@@ -47,6 +47,12 @@ PhysicsOptions PhysicsOptions::preset(const std::string& name) {
   throw std::invalid_argument("unknown physics preset '" + name + "'; allowed: default, fast");
 }
 
+PhysicsOptions PhysicsOptions::preset(const std::string& name, const ModelDescription& model) {
+  PhysicsOptions o = preset(name);
+  if (name == "default" && model.default_substeps > 0) o.substeps = model.default_substeps;
+  return o;
+}
+
 void PhysicsOptions::validate() const {
   if (!(control_dt > 0.0) || !std::isfinite(control_dt) || control_dt > 10.0) {
     throw std::invalid_argument("physics control_dt = " + fmt(control_dt) +

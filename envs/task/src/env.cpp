@@ -42,7 +42,7 @@ struct Env::Impl {
   Impl(const ScenarioConfig& s, ModelDescription m)
       : scenario(s),
         model(std::move(m)),
-        physics(model, PhysicsOptions::preset(s.physics)),
+        physics(model, PhysicsOptions::preset(s.physics, model)),
         layout(make_observation_layout(model.joint_count(), s.has_obstacle)),
         sampler(s, model),
         torque_limits(model.torque_limits()) {

@@ -28,20 +28,22 @@ struct EnvPool::Impl {
   std::vector<StepInfo> reset_infos;  // scratch for auto-resets
   int thread_count = 1;
 
-  // Persistent workers: threads - 1 of them plus the calling thread share the
-  // envs of each call through an atomic cursor (env by env, so a slow env,
-  // e.g. one whose wrist spins and needs many substeps, does not hold up a
-  // fixed slice). Each env's result depends on nothing but that env, so the
-  // results are the same whichever thread runs it. Hand-off: the caller bumps
-  // `generation`; waiting threads spin briefly (a control step is ~20-100
-  // µs, a futex wake-up on this VM costs about as much) and then block in
-  // atomic wait. session 1's mutex + condition variable hand-off paid a
-  // wake-up per step and gave 1.2x on 2 cores.
+  // Persistent workers: threads - 1 of them plus the calling thread claim
+  // the envs of each call one by one from `work` = (generation << 32 | next
+  // env), by compare-and-swap, so a claim of a stale generation fails. The
+  // caller counts finished envs in `done` and returns when all n are, so a
+  // worker that wakes late costs nothing (the caller ran its envs), and a
+  // slow env (one that needs many adaptive substeps) does not hold up a
+  // fixed slice. Each env's result depends on nothing but that env: results
+  // are the same whichever thread ran it. Session 1's mutex + condition
+  // variable hand-off put a futex wake-up of the worker on every step's
+  // critical path and gave 1.2x on 2 cores.
   std::vector<std::thread> workers;
-  std::atomic<int> generation{0};
-  std::atomic<int> next_env{0};
-  std::atomic<int> busy{0};  // threads still working on this generation
+  std::atomic<std::uint64_t> work{0};
+  std::atomic<int> wake{0};  // bumped with each generation; workers block on it
+  std::atomic<int> done{0};
   std::atomic<bool> stopping{false};
+  std::uint32_t gen = 0;
   Op op = Op::kStep;
   const Eigen::Ref<const RowMatrixXf>* actions = nullptr;
   std::vector<std::exception_ptr> errors;  // one per env (no sharing between threads)
@@ -81,11 +83,21 @@ struct EnvPool::Impl {
     }
   }
 
-  void drain() {
-    const int n = static_cast<int>(envs.size());
-    for (int i = next_env.fetch_add(1, std::memory_order_relaxed); i < n;
-         i = next_env.fetch_add(1, std::memory_order_relaxed)) {
-      run_env(i);
+  // Runs envs of generation g until none is left to claim.
+  void drain(std::uint32_t g) {
+    const auto n = static_cast<std::uint64_t>(envs.size());
+    std::uint64_t w = work.load(std::memory_order_acquire);
+    for (;;) {
+      if ((w >> 32) != g || (w & 0xffffffffu) >= n) return;
+      if (!work.compare_exchange_weak(w, w + 1, std::memory_order_acq_rel,
+                                      std::memory_order_acquire)) {
+        continue;
+      }
+      run_env(static_cast<int>(w & 0xffffffffu));
+      if (done.fetch_add(1, std::memory_order_acq_rel) + 1 == static_cast<int>(n)) {
+        done.notify_one();
+      }
+      w = work.load(std::memory_order_acquire);
     }
   }
 
@@ -95,44 +107,43 @@ struct EnvPool::Impl {
 #endif
   }
 
-  // Spins up to kSpins rounds for `value` to leave `old`, then blocks.
-  static constexpr int kSpins = 4000;  // ~50-100 µs of pause instructions
-  template <typename T>
-  static void wait_while_equal(const std::atomic<T>& value, T old) {
+  // Brief spin (a control step is 20-100 µs; on a busy host spinning longer
+  // only steals the core the other threads need), then block.
+  static constexpr int kSpins = 256;
+  template <typename Done>
+  static void spin_then_wait(const std::atomic<int>& value, int old, Done&& finished) {
     for (int k = 0; k < kSpins; ++k) {
-      if (value.load(std::memory_order_acquire) != old) return;
+      if (finished()) return;
       pause();
     }
-    while (value.load(std::memory_order_acquire) == old) value.wait(old, std::memory_order_acquire);
+    while (!finished()) value.wait(old, std::memory_order_acquire), old = value.load();
   }
 
   void worker_loop() {
     int seen = 0;
     for (;;) {
-      wait_while_equal(generation, seen);
+      spin_then_wait(wake, seen, [&] { return wake.load(std::memory_order_acquire) != seen; });
+      seen = wake.load(std::memory_order_acquire);
       if (stopping.load(std::memory_order_acquire)) return;
-      seen = generation.load(std::memory_order_acquire);
-      drain();
-      if (busy.fetch_sub(1, std::memory_order_acq_rel) == 1) busy.notify_one();
+      drain(static_cast<std::uint32_t>(work.load(std::memory_order_acquire) >> 32));
     }
   }
 
   void run(Op what) {
     op = what;
     std::fill(errors.begin(), errors.end(), nullptr);
-    next_env.store(0, std::memory_order_relaxed);
-    const int helpers = static_cast<int>(workers.size());
-    if (helpers > 0) {
-      busy.store(helpers, std::memory_order_relaxed);
-      generation.fetch_add(1, std::memory_order_release);
-      generation.notify_all();
+    done.store(0, std::memory_order_relaxed);
+    ++gen;
+    work.store(static_cast<std::uint64_t>(gen) << 32, std::memory_order_release);
+    if (!workers.empty()) {
+      wake.fetch_add(1, std::memory_order_release);
+      wake.notify_all();
     }
-    drain();
-    if (helpers > 0) {
-      for (int b = busy.load(std::memory_order_acquire); b != 0;
-           b = busy.load(std::memory_order_acquire)) {
-        wait_while_equal(busy, b);
-      }
+    drain(gen);
+    const int n = static_cast<int>(envs.size());
+    for (int d = done.load(std::memory_order_acquire); d != n;
+         d = done.load(std::memory_order_acquire)) {
+      spin_then_wait(done, d, [&] { return done.load(std::memory_order_acquire) != d; });
     }
     for (auto& e : errors) {
       if (e) std::rethrow_exception(e);
@@ -176,8 +187,8 @@ EnvPool::EnvPool(const ScenarioConfig& scenario, const EnvPoolOptions& options)
 
 EnvPool::~EnvPool() {
   impl_->stopping.store(true, std::memory_order_release);
-  impl_->generation.fetch_add(1, std::memory_order_release);
-  impl_->generation.notify_all();
+  impl_->wake.fetch_add(1, std::memory_order_release);
+  impl_->wake.notify_all();
   for (auto& w : impl_->workers) w.join();
 }
 

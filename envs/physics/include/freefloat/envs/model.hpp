@@ -49,6 +49,10 @@ struct ModelDescription {
   std::string source;  // where it was read from, for messages and snapshots
   BaseDescription base;
   std::vector<LinkDescription> links;  // proximal to distal; the EE is the distal end of the last
+  // Substeps of the "default" physics preset for this model; 0 = the preset's
+  // own (8). For arms that need more to meet the accuracy target (ffsm3: 12,
+  // docs/physics.md). The "fast" preset is not affected.
+  int default_substeps = 0;
 
   int joint_count() const;            // number of revolute (actuated) joints
   JointVector torque_limits() const;  // of the revolute joints, in order

@@ -52,6 +52,8 @@ struct PhysicsOptions {
   // Named presets: "default" (accuracy of docs/physics.md) and "fast" (training).
   // Throws std::invalid_argument naming the allowed names.
   static PhysicsOptions preset(const std::string& name);
+  // The same for `model`: "default" takes the model's default_substeps when set.
+  static PhysicsOptions preset(const std::string& name, const ModelDescription& model);
   // Throws std::invalid_argument naming the field, the value and the allowed range.
   void validate() const;
 };

@@ -2,7 +2,7 @@
 // policy trained briefly with `freefloat train --single-process` on `reach`
 // (the default config, the joint-velocity penalty variant p_j = 0.005 of
 // spec §4 to discourage wrist spin, 20 000 env steps: a short run, not a
-// converged one — about 8 min on the shared 2-core VM), then the whole §7.6
+// converged one — 175 s to 8 min on the shared 2-core VM, by its load), then the whole §7.6
 // mission (target pose (1.0950, 0.1510, 0.6384, 0, 0, 0), a 400-step episode)
 // on two simulated controllers.
 //

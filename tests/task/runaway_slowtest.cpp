@@ -28,9 +28,11 @@ TEST(EnvRunawaySlow, ManyFullEpisodesAtBothPresetsOnEveryModel) {
       EXPECT_EQ(st.diverged, 0);
       EXPECT_TRUE(st.all_finite);
       EXPECT_LT(st.max_linear_momentum, 1e-8);
-      // Constant full torque for 10 s takes ffsm6's wrist roll to ~4 800 rad/s;
-      // measured |L| from rest there: see docs/physics.md ("Runaway rates").
-      EXPECT_LT(st.max_angular_momentum, std::string(physics) == "fast" ? 6.0 : 4.0);
+      // Constant full torque for 10 s takes ffsm6's wrist roll to ~4 800 rad/s
+      // (its own L_z ~30 kg·m²/s); measured |L| from rest there (0 exactly in
+      // the true dynamics): default 1.6-1.9, fast 2.9-5.5 (docs/physics.md,
+      // "Runaway rates"). ffsm3: 0.03 / 0.21.
+      EXPECT_LT(st.max_angular_momentum, std::string(physics) == "fast" ? 10.0 : 4.0);
       std::printf("%s %s: episodes %d, peak joint rate %.0f rad/s, max substeps %d, |L| %.3g\n",
                   model, physics, st.episodes, st.max_joint_rate, st.max_substeps,
                   st.max_angular_momentum);

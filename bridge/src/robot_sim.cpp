@@ -1,5 +1,6 @@
 #include "freefloat/bridge/robot_sim.hpp"
 
+#include "freefloat/bridge/kinematics.hpp"
 #include "freefloat/bridge/udp_socket.hpp"
 #include "freefloat/common/config.hpp"
 
@@ -109,7 +110,10 @@ struct RobotSim::Impl {
   int end_cycles = 0;        // cycles spent in finished/alarm without a stop
   JointVector q1, v1, a1;    // deg, last accepted command and its rates
 
-  explicit Impl(RobotSimOptions opt) : o(std::move(opt)), socket(o.host, o.port) {
+  Kinematics kinematics;  // for the status's Cartesian flange pose
+
+  explicit Impl(RobotSimOptions opt)
+      : o(std::move(opt)), socket(o.host, o.port), kinematics(o.model) {
     actual = o.initial;
     cmd = o.initial;
   }
@@ -191,6 +195,16 @@ struct RobotSim::Impl {
       if ((cmd - actual).cwiseAbs().maxCoeff() > 1e-6) st.status |= kStatusInMotion;
       const WireJoints w = to_wire(actual);
       for (std::size_t i = 0; i < 9; ++i) st.joint[i] = w[i];
+      // Flange in the robot base frame: x, y, z in mm, then FANUC's W, P, R
+      // in degrees (R = Rz(R) Ry(P) Rx(W)).
+      const Eigen::Isometry3d T = kinematics.forward(actual);
+      const Eigen::Vector3d rpw = T.rotation().eulerAngles(2, 1, 0);
+      for (int i = 0; i < 3; ++i) {
+        st.cartesian[static_cast<std::size_t>(i)] = static_cast<float>(T.translation()[i] * 1000.0);
+      }
+      st.cartesian[3] = static_cast<float>(rpw[2] / kDeg);
+      st.cartesian[4] = static_cast<float>(rpw[1] / kDeg);
+      st.cartesian[5] = static_cast<float>(rpw[0] / kDeg);
       ++statuses;
     }
     got_command = false;

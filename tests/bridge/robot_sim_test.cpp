@@ -1,6 +1,7 @@
 // The simulated controller: status stream, limit requests, servo following,
 // and each alarm raised for a client that provokes it (and only then).
 #include "bridge_test_util.hpp"
+#include "freefloat/bridge/kinematics.hpp"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -50,6 +51,16 @@ TEST(RobotSim, SendsAStatusEveryCycleWithConsecutiveSequences) {
   StatusPacket s = begin(c);
   EXPECT_TRUE(s.has(kStatusReady | kStatusSysReady));
   EXPECT_NEAR(joints_of(s)[3], 0.3, 1e-6);
+  // The Cartesian fields: the flange by forward kinematics, mm and W, P, R degrees.
+  const Kinematics kin(m20id25());
+  const Eigen::Isometry3d T = kin.forward(joints_of(s));
+  EXPECT_NEAR(s.cartesian[0], T.translation().x() * 1000, 0.05);
+  EXPECT_NEAR(s.cartesian[2], T.translation().z() * 1000, 0.05);
+  const Eigen::Matrix3d R = (Eigen::AngleAxisd(s.cartesian[5] * kDeg, Eigen::Vector3d::UnitZ()) *
+                             Eigen::AngleAxisd(s.cartesian[4] * kDeg, Eigen::Vector3d::UnitY()) *
+                             Eigen::AngleAxisd(s.cartesian[3] * kDeg, Eigen::Vector3d::UnitX()))
+                                .toRotationMatrix();
+  EXPECT_LT((R - T.rotation()).norm(), 1e-5);
   const auto t0 = std::chrono::steady_clock::now();
   for (int i = 0; i < 20; ++i) {
     const auto n = c.status();

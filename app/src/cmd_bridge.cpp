@@ -250,6 +250,7 @@ void run_bridge(const BridgeArgs& a) {
 
 struct ServeArgs {
   std::string listen = "tcp://127.0.0.1:5590";
+  bool allow_remote = false;
   std::string policy;
   std::string learner;
   int metrics_port = -1;
@@ -265,6 +266,7 @@ void run_serve(const ServeArgs& a) {
   require_file(a.mission.testbed, "--testbed");
   bridge::BridgeServiceOptions o;
   o.listen = a.listen;
+  o.allow_remote = a.allow_remote;
   o.policy_path = a.policy;
   o.learner = a.learner;
   o.testbed_path = a.mission.testbed;
@@ -330,6 +332,8 @@ void register_bridge_commands(CLI::App& app) {
       "The testbed's long-running service: ZeroMQ REP, JSON requests (docs/stream-motion.md)");
   serve->add_option("--listen", serve_args->listen,
                     "REP bind address (default tcp://127.0.0.1:5590; port * = any)");
+  serve->add_flag("--allow-remote", serve_args->allow_remote,
+                  "Permit a non-loopback --listen address (camera pipeline on another host)");
   serve->add_option("--policy", serve_args->policy, "Policy snapshot file");
   serve->add_option("--learner", serve_args->learner,
                     "Learner request endpoint to pull the newest snapshot from (tcp://HOST:PORT)");

@@ -48,6 +48,12 @@ json pose_to_json(const TargetEstimate& t) {
       {t.position.x(), t.position.y(), t.position.z(), t.rpy.x(), t.rpy.y(), t.rpy.z()});
 }
 
+transport::SocketOptions socket_options(const BridgeServiceOptions& o) {
+  transport::SocketOptions s;
+  s.allow_remote = o.allow_remote;
+  return s;
+}
+
 }  // namespace
 
 struct BridgeService::Impl {
@@ -72,7 +78,9 @@ struct BridgeService::Impl {
   Clock::time_point mission_start;
 
   explicit Impl(BridgeServiceOptions opt)
-      : o(std::move(opt)), testbed(load_testbed_config(o.testbed_path)), rep(context, o.listen) {
+      : o(std::move(opt)),
+        testbed(load_testbed_config(o.testbed_path)),
+        rep(context, o.listen, socket_options(o)) {
     for (const char* s : kStates) {
       metrics.gauge("freefloat_bridge_state", "1 for the bridge's current state, else 0.",
                     {{"state", s}});

@@ -31,11 +31,12 @@
 namespace freefloat::bridge {
 
 struct BridgeServiceOptions {
-  std::string listen = "tcp://127.0.0.1:5590";  // REP bind address (port 0 / "*": any free)
-  std::string policy_path;   // snapshot file (pull_policy writes the pulled one here too)
-  std::string learner;       // learner request endpoint for pull_policy ("" = none)
-  std::string testbed_path;  // configs/testbed/testbed.yaml
-  MissionRunOptions run;     // robots, dry run, mission and client options
+  std::string listen = "tcp://127.0.0.1:5590";  // REP bind address (port "*": any free)
+  bool allow_remote = false;  // permit a non-loopback listen address (camera on another host)
+  std::string policy_path;    // snapshot file (pull_policy writes the pulled one here too)
+  std::string learner;        // learner request endpoint for pull_policy ("" = none)
+  std::string testbed_path;   // configs/testbed/testbed.yaml
+  MissionRunOptions run;      // robots, dry run, mission and client options
   std::string metrics_host = "127.0.0.1";
   int metrics_port = -1;  // -1: no metrics server; 0: any free port
   // Each mission writes its files to out_dir/mission-N when run.out_dir is set.

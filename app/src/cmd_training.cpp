@@ -1,6 +1,7 @@
 // `freefloat train`: a local training run on this machine.
 #include "commands.hpp"
 
+#include "freefloat/report/report.hpp"
 #include "freefloat/services/local_cluster.hpp"
 #include "freefloat/training/train_config.hpp"
 #include "freefloat/training/trainer.hpp"
@@ -40,6 +41,7 @@ struct TrainArgs {
   int actors = 0;
   int envs = 0;
   bool single_process = false;
+  bool no_report = false;
 };
 
 std::string default_run_dir(const std::string& scenario) {
@@ -49,6 +51,21 @@ std::string default_run_dir(const std::string& scenario) {
   std::ostringstream name;
   name << "runs/" << scenario << "-" << std::put_time(&tm, "%Y%m%d-%H%M%S");
   return name.str();
+}
+
+// The end-of-run report (docs/reports.md). A report that cannot be written
+// (e.g. no snapshot after an immediate Ctrl-C) is said, not fatal: the run's
+// results are already on disk.
+void write_final_report(const std::string& run_dir) {
+  try {
+    std::cerr << "[train] writing the run report (one more pass over the evaluation suite)\n";
+    const report::ReportFiles files = report::write_run_report(run_dir);
+    std::cout << "report:          " << files.html << "\n";
+    for (const auto& m : files.messages) std::cout << "report note:     " << m << "\n";
+  } catch (const std::exception& e) {
+    std::cout << "report:          not written (" << e.what() << "); retry with `freefloat report "
+              << run_dir << "`\n";
+  }
 }
 
 void run_train(const TrainArgs& args) {
@@ -87,6 +104,7 @@ void run_train(const TrainArgs& args) {
               << "final policy:    " << run_dir << "/snapshots/latest (version "
               << s.weights_version << ")\n"
               << "evaluations:     " << s.evaluations << " in " << run_dir << "/eval\n";
+    if (!args.no_report) write_final_report(run_dir);
     return;
   }
   training::TrainerHooks hooks;
@@ -102,6 +120,7 @@ void run_train(const TrainArgs& args) {
             << std::fixed << std::setprecision(1) << "final evaluation: success "
             << 100.0 * e.success_rate << " %, capture+avoid " << 100.0 * e.capture_avoid_rate
             << " % over " << e.episodes << " episodes of " << e.scenario << "\n";
+  if (!args.no_report) write_final_report(summary.run_dir);
 }
 
 }  // namespace
@@ -126,6 +145,9 @@ void register_training_commands(CLI::App& app) {
       ->check(CLI::Range(1, 4096));
   cmd->add_option("--actors", args->actors, "Actor processes of the local cluster (default 2)")
       ->check(CLI::Range(1, 1024));
+  cmd->add_flag(
+      "--no-report", args->no_report,
+      "Skip the end-of-run HTML report (RUN_DIR/report.html; `freefloat report` makes it later)");
   cmd->add_flag("--single-process", args->single_process,
                 "Env pool + learner + evaluation in this one process (debugging, tests)");
   cmd->callback([args] { run_train(*args); });

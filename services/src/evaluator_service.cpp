@@ -1,6 +1,7 @@
 #include "freefloat/services/evaluator_service.hpp"
 
 #include "freefloat/common/atomic_file.hpp"
+#include "freefloat/report/report.hpp"
 #include "freefloat/training/run_files.hpp"
 
 #include <chrono>
@@ -60,6 +61,14 @@ EvaluatorSummary run_evaluator(const EvaluatorServiceOptions& o) {
     if (version <= summary.last_version) return;
     const evaluator::EvalSummary eval = training::evaluate_snapshot(snapshot, config);
     training::write_evaluation(o.run_dir, version, eval);
+    // The per-snapshot report (docs/reports.md) must never stop evaluation.
+    try {
+      const report::ReportFiles files = report::write_snapshot_report(o.run_dir, snapshot, eval);
+      log << "[evaluator] report: " << files.html << "\n" << std::flush;
+    } catch (const std::exception& e) {
+      log << "[evaluator] report for policy " << version << " not written: " << e.what() << "\n"
+          << std::flush;
+    }
     {
       std::ofstream metrics((root / "metrics.jsonl").string(), std::ios::app);
       // One write per line: the learner appends to the same file.

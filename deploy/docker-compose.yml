@@ -149,8 +149,11 @@ services:
       - freefloat
       - bridge
       - serve
+      # Loopback only (requests and /metrics): `bridge serve` has no
+      # --allow-remote yet and refuses a non-loopback bind; reach it with
+      # `docker-compose exec bridge ...` until it has.
       - --listen
-      - tcp://0.0.0.0:5590
+      - tcp://127.0.0.1:5590
       - --learner
       - tcp://learner:5557
       - --robot-a
@@ -160,12 +163,9 @@ services:
       - --testbed
       - /opt/freefloat/configs/testbed/testbed.yaml
       - --metrics-host
-      - 0.0.0.0
+      - 127.0.0.1
       - --metrics-port
       - "9101"
-    ports:
-      - "${BRIDGE_PUBLISH:-127.0.0.1}:${BRIDGE_PORT:-5590}:5590"
-      - "${BRIDGE_PUBLISH:-127.0.0.1}:${BRIDGE_METRICS_PORT:-9101}:9101"
     depends_on: [learner, robot-sim-a, robot-sim-b]
     # It pulls a snapshot at start: retried until the learner has one.
     restart: on-failure

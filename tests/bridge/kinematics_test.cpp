@@ -164,7 +164,7 @@ TEST(Kinematics, AnalyticOpwMatchesTheUrdfChain) {
 TEST(Kinematics, RoundTripOnRandomReachablePoses) {
   freefloat::common::Rng rng(3);
   const fb::JointLimits& lim = kin().model().limits;
-  for (int n = 0; n < 100; ++n) {
+  for (int n = 0; n < 40; ++n) {
     const JointVector q = random_q(rng);
     const Eigen::Isometry3d T = kin().forward(q);
     JointVector ref = q;

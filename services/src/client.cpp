@@ -53,8 +53,8 @@ std::string status_table(const proto::StatusReply& s) {
   const auto row = [&](const char* k, auto v) {
     t << std::left << std::setw(26) << k << v << "\n";
   };
-  t << std::left << std::setw(26) << "uptime (s)" << std::setprecision(1) << s.uptime_seconds()
-    << "\n";
+  t << std::left << std::setw(26) << "uptime (s)" << std::fixed << std::setprecision(1)
+    << s.uptime_seconds() << "\n";
   row("env steps", s.env_steps());
   row("transitions received", s.transitions_received());
   row("frames rejected", s.transitions_rejected());

@@ -125,7 +125,9 @@ TEST(StreamClient, StreamsEverySampleAnsweringEachStatusOnceWithoutAlarm) {
     if (row[3] == "start") seen_start = true;
     if (!seen_start || row[3] == "limit_request" || row[3] == "limit_reply") continue;
     if (row[3] == "status" && commands < t.size()) {
-      if (commands > 0) EXPECT_TRUE(answered) << "status " << last_status_seq << " unanswered";
+      if (commands > 0) {
+        EXPECT_TRUE(answered) << "status " << last_status_seq << " unanswered";
+      }
       last_status_seq = row[5];
       answered = false;
     }

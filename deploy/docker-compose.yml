@@ -149,11 +149,11 @@ services:
       - freefloat
       - bridge
       - serve
-      # Loopback only (requests and /metrics): `bridge serve` has no
-      # --allow-remote yet and refuses a non-loopback bind; reach it with
-      # `docker-compose exec bridge ...` until it has.
+      # Reachable from the fleet network (camera pipeline, Prometheus):
+      # a non-loopback bind needs --allow-remote.
       - --listen
-      - tcp://127.0.0.1:5590
+      - tcp://0.0.0.0:5590
+      - --allow-remote
       - --learner
       - tcp://learner:5557
       - --robot-a
@@ -163,7 +163,7 @@ services:
       - --testbed
       - /opt/freefloat/configs/testbed/testbed.yaml
       - --metrics-host
-      - 127.0.0.1
+      - 0.0.0.0
       - --metrics-port
       - "9101"
     depends_on: [learner, robot-sim-a, robot-sim-b]

@@ -19,6 +19,7 @@ packages=(
   clang-format
   python3-onnx python3-opencv python3-numpy  # policy export tests (ONNX checker, OpenCV evaluator)
   libjs-chart.js libjs-three chromium  # reports: Chart.js + three.js embedded at build time (MIT); headless browser test
+  docker-compose           # deploy tests: `docker-compose config` validates deploy/docker-compose.yml (no engine needed)
 )
 
 missing=()

@@ -36,6 +36,12 @@ endif()
 if(FREEFLOAT_SANITIZE)
   target_compile_options(freefloat_flags INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   target_link_options(freefloat_flags INTERFACE -fsanitize=address,undefined)
+  # Sanitizer instrumentation defeats GCC's flow analysis: it reports
+  # -Wmaybe-uninitialized inside libstdc++'s <regex>/<functional> that the
+  # Release build does not (GCC documents such false positives under -fsanitize).
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    target_compile_options(freefloat_flags INTERFACE -Wno-maybe-uninitialized)
+  endif()
 endif()
 
 # ---- dependencies (Debian packages, see scripts/install-deps.sh) -----------

@@ -15,6 +15,12 @@ std::atomic<bool> counting{false};
 std::atomic<long> allocations{0};
 }  // namespace
 
+// These replacements count allocations and pair malloc with free; GCC 12
+// cannot see that pairing through gtest's inlined `new TestClass` and warns
+// (-Wmismatched-new-delete, a known false positive for replaced operators).
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+#endif
 void* operator new(std::size_t n) {
   if (counting.load(std::memory_order_relaxed)) allocations.fetch_add(1);
   if (void* p = std::malloc(n ? n : 1)) return p;

@@ -24,6 +24,12 @@ void* ode_realloc(void* p, dsizeint, dsizeint size) {
 void ode_free(void* p, dsizeint) { std::free(p); }
 }  // namespace
 
+// These replacements count allocations and pair malloc with free; GCC 12
+// cannot see that pairing through gtest's inlined `new TestClass` and warns
+// (-Wmismatched-new-delete, a known false positive for replaced operators).
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+#endif
 void* operator new(std::size_t size) {
   ++g_allocations;
   if (void* p = std::malloc(size == 0 ? 1 : size)) return p;

@@ -14,6 +14,12 @@ namespace {
 std::atomic<long> g_allocations{0};
 }  // namespace
 
+// These replacements count allocations and pair malloc with free; GCC 12
+// cannot see that pairing through gtest's inlined `new TestClass` and warns
+// (-Wmismatched-new-delete, a known false positive for replaced operators).
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+#endif
 void* operator new(std::size_t size) {
   g_allocations.fetch_add(1, std::memory_order_relaxed);
   if (void* p = std::malloc(size == 0 ? 1 : size)) return p;

@@ -58,6 +58,7 @@ struct Collector::Impl {
   common::Rng random_rng;
   std::int64_t env_steps = 0;
   std::int64_t episodes = 0;
+  std::int64_t diverged_episodes = 0;
 };
 
 Collector::Collector(const envs::ScenarioConfig& scenario, const CollectorOptions& options) {
@@ -78,6 +79,7 @@ int Collector::action_size() const { return impl_->pool.action_size(); }
 const envs::EnvPool& Collector::pool() const { return impl_->pool; }
 std::int64_t Collector::env_steps() const { return impl_->env_steps; }
 std::int64_t Collector::episodes() const { return impl_->episodes; }
+std::int64_t Collector::diverged_episodes() const { return impl_->diverged_episodes; }
 const envs::RowMatrixXf& Collector::observations() const { return impl_->pool.observations(); }
 
 void Collector::step(const ActFunction& act, TransitionSink& sink) {
@@ -125,10 +127,12 @@ void Collector::step(const ActFunction& act, TransitionSink& sink) {
       summary.min_d = info.min_d;
       summary.min_theta = info.min_theta;
       summary.final_d = info.terms.d;
+      summary.diverged = info.diverged;
       sink.episode_end(summary);
       s.returns[idx] = 0.0;
       s.noise[idx]->reset();
       ++s.episodes;
+      if (info.diverged) ++s.diverged_episodes;
     }
   }
 }

@@ -133,6 +133,7 @@ EpisodeResult run_episode(const policy::Policy& policy, policy::PolicyWorkspace&
   result.success = info.terms.success;
   result.obstacle_contact = info.obstacle_contact_in_episode;
   result.self_collision = info.self_collision_in_episode;
+  result.diverged = info.diverged;
   result.capture_avoid = result.success && !result.obstacle_contact;
   result.final_d = info.terms.d;
   result.final_theta = info.terms.theta;
@@ -159,6 +160,7 @@ nlohmann::json episode_json(const EpisodeResult& r) {
       {"capture_avoid", r.capture_avoid},
       {"obstacle_contact", r.obstacle_contact},
       {"self_collision", r.self_collision},
+      {"diverged", r.diverged},
       {"final_d", r.final_d},
       {"final_theta_deg", r.final_theta * kRadToDeg},
       {"min_d", r.min_d},
@@ -198,6 +200,7 @@ EvalSummary evaluate(const policy::Policy& policy, const envs::ScenarioConfig& s
     EpisodeResult r = detail::run_episode(policy, workspace, env, seed, obs, action, nullptr);
     successes += r.success ? 1 : 0;
     captures += r.capture_avoid ? 1 : 0;
+    summary.diverged_episodes += r.diverged ? 1 : 0;
     if (r.success && r.time_to_capture >= 0.0) capture_time_sum += r.time_to_capture;
     summary.min_d_mean += r.min_d;
     summary.min_theta_deg_mean += r.min_theta * kRadToDeg;
@@ -231,6 +234,7 @@ std::string to_json(const EvalSummary& s, bool with_episodes) {
   j["return_mean"] = s.return_mean;
   j["joint_rate_sq_mean"] = s.joint_rate_sq_mean;
   j["time_to_capture_mean"] = s.time_to_capture_mean;
+  j["diverged_episodes"] = s.diverged_episodes;
   if (with_episodes) {
     nlohmann::json list = nlohmann::json::array();
     for (const auto& r : s.results) list.push_back(detail::episode_json(r));
@@ -254,6 +258,9 @@ std::string to_text(const EvalSummary& s) {
   if (s.time_to_capture_mean >= 0.0) {
     out << "time to capture     " << s.time_to_capture_mean << " s (successful episodes)\n";
   }
+  // Always printed: "0" says the physics held for the whole suite.
+  out << "diverged            " << s.diverged_episodes << " of " << s.episodes
+      << " episodes (physics ran away; cut short)\n";
   return out.str();
 }
 

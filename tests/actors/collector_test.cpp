@@ -5,7 +5,10 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 #include <vector>
+
+#include "featherweight_model.hpp"
 
 namespace freefloat::actors {
 namespace {
@@ -122,6 +125,51 @@ TEST(Collector, NStepSumsRewards) {
   EXPECT_NEAR(s3.discounts[0], g * g * g, 1e-6);
   EXPECT_NEAR(s3.rewards[9], s1.rewards[9], 1e-6);  // last step: a 1-step horizon
   EXPECT_NEAR(s3.discounts[9], g, 1e-6);
+}
+
+// Only env 1 drives the featherweight wrist at its limit: its episodes, and
+// only its, end diverged (truncated within a few steps), are summarised as
+// such and counted; the transitions keep bootstrapping (truncation).
+TEST(Collector, DivergedEpisodesAreFlaggedInTheSummaryAndCounted) {
+  const auto scenario = testing_support::featherweight_reach(
+      std::filesystem::path(::testing::TempDir()) / "collector-feather");
+  CollectorOptions options;
+  options.envs = 3;
+  options.seed = 4;
+  options.noise_sigma = 0.0;
+  Collector collector(scenario, options);
+  RecordingSink sink;
+  sink.obs_dim = collector.observation_size();
+  sink.act_dim = collector.action_size();
+  const ActFunction spin_env1 = [](const envs::RowMatrixXf&, envs::RowMatrixXf& a) {
+    a.setZero();
+    a(1, 5) = 1.0f;
+  };
+  for (int i = 0; i < 20; ++i) collector.step(spin_env1, sink);
+  ASSERT_GE(sink.episodes.size(), 2u);
+  for (const auto& e : sink.episodes) {
+    EXPECT_EQ(e.env, 1);
+    EXPECT_TRUE(e.diverged);
+    EXPECT_LT(e.length, 5);
+    EXPECT_TRUE(std::isfinite(e.episode_return));
+  }
+  EXPECT_EQ(collector.episodes(), static_cast<std::int64_t>(sink.episodes.size()));
+  EXPECT_EQ(collector.diverged_episodes(), collector.episodes());
+  EXPECT_EQ(collector.diverged_episodes(), collector.pool().diverged_episodes());
+  for (float d : sink.discounts) EXPECT_FLOAT_EQ(d, 0.99f);
+}
+
+TEST(Collector, EpisodesThatEndAtTheTimeLimitAreNotDiverged) {
+  CollectorOptions options;
+  options.envs = 2;
+  Collector collector(short_reach3(), options);
+  RecordingSink sink;
+  sink.obs_dim = collector.observation_size();
+  sink.act_dim = collector.action_size();
+  for (int i = 0; i < 10; ++i) collector.step(zero_policy, sink);
+  ASSERT_EQ(sink.episodes.size(), 2u);
+  for (const auto& e : sink.episodes) EXPECT_FALSE(e.diverged);
+  EXPECT_EQ(collector.diverged_episodes(), 0);
 }
 
 }  // namespace

@@ -8,7 +8,13 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <sys/wait.h>
 #include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+
+#include "../actors/featherweight_model.hpp"
 
 namespace freefloat::evaluator {
 namespace {
@@ -27,6 +33,82 @@ policy::Policy still_policy(int obs, int act) {
     layer.bias.setZero();
   }
   return policy::Policy(snapshot);
+}
+
+// Zero torques on every joint but the last, which it drives at +1 (tanh(20)):
+// on the featherweight wrist every episode diverges within a few steps.
+policy::PolicySnapshot spinning_wrist_snapshot(int obs, int act) {
+  policy::RandomPolicyOptions options;
+  options.observation_size = obs;
+  options.action_size = act;
+  options.hidden = {8};
+  options.normalizer = false;
+  policy::PolicySnapshot snapshot = policy::make_random_snapshot(options);
+  for (auto& layer : snapshot.network.layers) {
+    layer.weight.setZero();
+    layer.bias.setZero();
+  }
+  snapshot.network.layers.back().bias[act - 1] = 20.0f;
+  return snapshot;
+}
+
+TEST(Evaluate, DivergedEpisodesAreFlaggedCountedAndReported) {
+  const auto scenario = testing_support::featherweight_reach(
+      std::filesystem::path(::testing::TempDir()) / "evaluate-feather");
+  const envs::Env probe(scenario);
+  const policy::Policy spinning(
+      spinning_wrist_snapshot(probe.observation_size(), probe.action_size()));
+  SuiteOptions suite;
+  suite.episodes = 3;
+  const EvalSummary s = evaluate(spinning, scenario, suite);
+  EXPECT_EQ(s.diverged_episodes, 3);
+  ASSERT_EQ(s.results.size(), 3u);
+  for (const auto& r : s.results) {
+    EXPECT_TRUE(r.diverged);
+    EXPECT_LT(r.steps, 5);  // cut short, not the 400-step limit
+    EXPECT_TRUE(std::isfinite(r.episode_return));
+  }
+  EXPECT_EQ(s.success_rate, 0.0);
+  const auto j = nlohmann::json::parse(to_json(s, true));
+  EXPECT_EQ(j.at("diverged_episodes").get<int>(), 3);
+  EXPECT_TRUE(j.at("per_episode").at(0).at("diverged").get<bool>());
+  EXPECT_THAT(to_text(s), ::testing::HasSubstr("diverged            3 of 3 episodes"));
+
+  // The same model at rest never diverges: the count is the physics', not the model's.
+  const EvalSummary still =
+      evaluate(still_policy(probe.observation_size(), probe.action_size()), scenario, suite);
+  EXPECT_EQ(still.diverged_episodes, 0);
+  for (const auto& r : still.results) EXPECT_FALSE(r.diverged);
+  EXPECT_EQ(nlohmann::json::parse(to_json(still)).at("diverged_episodes").get<int>(), 0);
+  EXPECT_THAT(to_text(still), ::testing::HasSubstr("diverged            0 of 3 episodes"));
+}
+
+// `freefloat evaluate --json` keeps the contract keys and adds diverged_episodes.
+TEST(EvaluateCli, JsonCountsDivergedEpisodes) {
+  const std::filesystem::path dir =
+      std::filesystem::path(::testing::TempDir()) / "evaluate-cli-feather";
+  const auto scenario = testing_support::featherweight_reach(dir);
+  const envs::Env probe(scenario);
+  const std::string policy_path = (dir / "spin.pb").string();
+  policy::save_snapshot(spinning_wrist_snapshot(probe.observation_size(), probe.action_size()),
+                        policy_path);
+  const std::string cmd = std::string(FREEFLOAT_BINARY) + " evaluate --policy " + policy_path +
+                          " --scenario reach --set model=" + scenario.model +
+                          " --set physics=fast --episodes 2 --json 2>&1";
+  std::string out;
+  FILE* pipe = ::popen(cmd.c_str(), "r");
+  ASSERT_NE(pipe, nullptr);
+  char buf[4096];
+  while (std::fgets(buf, sizeof buf, pipe)) out += buf;
+  const int status = ::pclose(pipe);
+  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << out;
+  const auto j = nlohmann::json::parse(out);
+  for (const char* key : {"episodes", "success_rate", "capture_avoid_rate", "min_d_mean",
+                          "min_theta_deg_mean", "diverged_episodes"}) {
+    EXPECT_TRUE(j.contains(key)) << key << " in " << out;
+  }
+  EXPECT_EQ(j.at("episodes").get<int>(), 2);
+  EXPECT_EQ(j.at("diverged_episodes").get<int>(), 2);
 }
 
 TEST(Evaluate, StillArmOnReachGivesHandComputedErrors) {

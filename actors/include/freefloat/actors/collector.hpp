@@ -50,6 +50,10 @@ struct EpisodeSummary {
   double min_d = 0.0;          // m
   double min_theta = 0.0;      // rad
   double final_d = 0.0;        // m
+  // The physics ran away in the last step (envs::StepInfo::diverged): the
+  // env cut the episode short (truncated), so its figures are not a policy's
+  // result but a sign of torques or rates beyond what the physics integrates.
+  bool diverged = false;
 };
 
 class TransitionSink {
@@ -79,8 +83,9 @@ class Collector {
   // One control step of every env (see the file comment).
   void step(const ActFunction& act, TransitionSink& sink);
 
-  std::int64_t env_steps() const;  // all envs together
-  std::int64_t episodes() const;   // finished episodes, all envs together
+  std::int64_t env_steps() const;          // all envs together
+  std::int64_t episodes() const;           // finished episodes, all envs together
+  std::int64_t diverged_episodes() const;  // of those, ended by a physics divergence
   // The observations the next step() acts on (envs x obs).
   const envs::RowMatrixXf& observations() const;
 

@@ -17,6 +17,11 @@
 //                   to the end of the episode; only for successful episodes.
 //   target_position where the episode's target started (drawn at reset), for
 //                   "success by region" (docs/reports.md).
+//   diverged        the physics ran away (envs::StepInfo::diverged) and the env
+//                   cut the episode short, truncated: its figures are those
+//                   of the step it stopped at. Counted in diverged_episodes
+//                   (and still in the rates' denominators: a policy that
+//                   drives the physics beyond what it integrates has failed).
 // A full per-step recording of one suite episode (for plots and the 3-D
 // replay) is in freefloat/evaluator/trace.hpp; evaluate() records none.
 #pragma once
@@ -46,6 +51,7 @@ struct EpisodeResult {
   bool capture_avoid = false;
   bool obstacle_contact = false;
   bool self_collision = false;
+  bool diverged = false;     // the physics ran away: the episode was cut short
   double final_d = 0.0;      // m
   double final_theta = 0.0;  // rad
   double min_d = 0.0;        // m
@@ -68,6 +74,7 @@ struct EvalSummary {
   double return_mean = 0.0;
   double joint_rate_sq_mean = 0.0;
   double time_to_capture_mean = -1.0;  // s, over successful episodes; -1 if none
+  int diverged_episodes = 0;           // episodes cut short by a physics divergence
   std::vector<EpisodeResult> results;
 };
 
@@ -79,11 +86,12 @@ using Progress = std::function<void(int, int)>;
 EvalSummary evaluate(const policy::Policy& policy, const envs::ScenarioConfig& scenario,
                      const SuiteOptions& suite, const Progress& progress = {});
 
-// One JSON object (keys as the fields above; `per_episode` lists results when
-// with_episodes, each with "target": [x, y, z] and, with an obstacle,
-// "obstacle": [x, y, z]), e.g. for `freefloat evaluate --json`.
+// One JSON object (keys as the fields above, diverged_episodes included;
+// `per_episode` lists results when with_episodes, each with "diverged",
+// "target": [x, y, z] and, with an obstacle, "obstacle": [x, y, z]), e.g. for
+// `freefloat evaluate --json`.
 std::string to_json(const EvalSummary& summary, bool with_episodes = false);
-// A short human-readable table.
+// A short human-readable table (its last line: the diverged episodes).
 std::string to_text(const EvalSummary& summary);
 
 }  // namespace freefloat::evaluator

@@ -1,5 +1,6 @@
 // Env: Gymnasium-shaped API, truncation, success, observation layout, noise.
 #include "freefloat/envs/env.hpp"
+#include "freefloat/common/config.hpp"
 #include "freefloat/envs/noise.hpp"
 
 #include <gtest/gtest.h>
@@ -189,6 +190,45 @@ TEST(Env, ObservationContentAndQuaternionSign) {
     EXPECT_GE(s.obs[L.index("ee_qw")], 0.0f);
     EXPECT_GE(s.obs[L.index("target_qw")], 0.0f);
   }
+}
+
+TEST(Env, LearningFeaturesAreAppendedAndConsistent) {
+  const ScenarioConfig plain = load_scenario("random-joints");
+  const ScenarioConfig rich =
+      with("random-joints", "observation: {joint_sincos: true, orientation_error: true}");
+  Env a(plain);
+  Env b(rich);
+  const auto& L = b.observation_layout();
+  ASSERT_EQ(b.observation_size(), a.observation_size() + 2 * 6 + 3);
+  // The dissertation-style entries keep their indices.
+  for (int i = 0; i < a.observation_size(); ++i) {
+    EXPECT_EQ(a.observation_layout().entries[static_cast<std::size_t>(i)].name,
+              L.entries[static_cast<std::size_t>(i)].name);
+  }
+  b.reset(7);
+  a.reset(7);
+  for (int k = 0; k < 40; ++k) {
+    const auto sa = a.step(Eigen::VectorXf::Constant(6, 0.7f));
+    const auto sb = b.step(Eigen::VectorXf::Constant(6, 0.7f));
+    for (int i = 0; i < a.observation_size(); ++i) ASSERT_EQ(sa.obs[i], sb.obs[i]) << i;
+    for (int j = 1; j <= 6; ++j) {
+      const double q = sb.obs[L.index("q" + std::to_string(j))];
+      EXPECT_NEAR(sb.obs[L.index("sin_q" + std::to_string(j))], std::sin(q), 1e-5);
+      EXPECT_NEAR(sb.obs[L.index("cos_q" + std::to_string(j))], std::cos(q), 1e-5);
+    }
+    // |ϑ-vector| = ϑ, and rotating the EE quaternion by it gives the target's.
+    const Eigen::Vector3d v(sb.obs[L.index("theta_vx")], sb.obs[L.index("theta_vy")],
+                            sb.obs[L.index("theta_vz")]);
+    EXPECT_NEAR(v.norm(), sb.obs[L.index("theta")], 1e-5);
+    const Eigen::Quaterniond ee(sb.obs[L.index("ee_qw")], sb.obs[L.index("ee_qx")],
+                                sb.obs[L.index("ee_qy")], sb.obs[L.index("ee_qz")]);
+    const Eigen::Quaterniond target(sb.obs[L.index("target_qw")], sb.obs[L.index("target_qx")],
+                                    sb.obs[L.index("target_qy")], sb.obs[L.index("target_qz")]);
+    const Eigen::Quaterniond turned =
+        Eigen::Quaterniond(Eigen::AngleAxisd(v.norm(), v.normalized())) * ee.normalized();
+    EXPECT_NEAR(std::abs(turned.dot(target.normalized())), 1.0, 1e-4);
+  }
+  EXPECT_THROW(with("reach", "observation: {joint_sin: true}"), common::ConfigError);
 }
 
 TEST(Env, SameSeedSameEpisode) {

@@ -43,7 +43,7 @@ struct Env::Impl {
       : scenario(s),
         model(std::move(m)),
         physics(model, PhysicsOptions::preset(s.physics, model)),
-        layout(make_observation_layout(model.joint_count(), s.has_obstacle)),
+        layout(make_observation_layout(model.joint_count(), s.has_obstacle, s.observation)),
         sampler(s, model),
         torque_limits(model.torque_limits()) {
     for (const auto& link : model.links) radii.push_back(link.radius);
@@ -89,6 +89,16 @@ struct Env::Impl {
     for (int i = 0; i < 3; ++i) put(target_p[i] - arm.ee.position[i]);
     put(noisy(episode.terms.d));
     put(noisy(episode.terms.theta));
+    if (scenario.observation.joint_sincos) {
+      for (int i = 0; i < n; ++i) put(std::sin(arm.q[i]));
+      for (int i = 0; i < n; ++i) put(std::cos(arm.q[i]));
+    }
+    if (scenario.observation.orientation_error) {
+      // From the (noisy) observed target attitude, like ϑ's other inputs.
+      const Eigen::AngleAxisd error(sign_fixed(nq * ee_q.conjugate()));
+      const Eigen::Vector3d v = error.angle() * error.axis();
+      for (int i = 0; i < 3; ++i) put(v[i]);
+    }
   }
 
   void check_obs(const Eigen::Ref<Eigen::VectorXf>& obs) const {

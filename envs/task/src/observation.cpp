@@ -18,7 +18,8 @@ std::vector<std::string> ObservationLayout::names() const {
   return out;
 }
 
-ObservationLayout make_observation_layout(int joint_count, bool has_obstacle) {
+ObservationLayout make_observation_layout(int joint_count, bool has_obstacle,
+                                          const ObservationOptions& options) {
   ObservationLayout layout;
   auto add = [&](std::string name, std::string units, bool noisy) {
     layout.entries.push_back({std::move(name), std::move(units), noisy});
@@ -45,6 +46,13 @@ ObservationLayout make_observation_layout(int joint_count, bool has_obstacle) {
   add3("rel_", "m", true);
   add("d", "m", true);
   add("theta", "rad", true);
+  if (options.joint_sincos) {
+    for (int i = 1; i <= joint_count; ++i)
+      add(std::string("sin_q").append(std::to_string(i)), "1", false);
+    for (int i = 1; i <= joint_count; ++i)
+      add(std::string("cos_q").append(std::to_string(i)), "1", false);
+  }
+  if (options.orientation_error) add3("theta_v", "rad", true);
   return layout;
 }
 

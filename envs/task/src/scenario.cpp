@@ -167,6 +167,14 @@ void read_scenario(const ConfigMap& map, ScenarioConfig& s) {
     n.finish();
   }
 
+  if (map.has("observation")) {
+    const ConfigMap o = map.child("observation");
+    s.observation.joint_sincos = o.boolean("joint_sincos", s.observation.joint_sincos);
+    s.observation.orientation_error =
+        o.boolean("orientation_error", s.observation.orientation_error);
+    o.finish();
+  }
+
   if (map.has("terminate_on")) {
     const ConfigMap t = map.child("terminate_on");
     auto& f = s.terminate_on;

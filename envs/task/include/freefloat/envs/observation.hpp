@@ -8,6 +8,14 @@
 //   velocity (noisy), [obstacle position (m, noisy)], target - EE (m, from the
 //   noisy target), d (m, noisy), ϑ (rad, noisy).
 // Sizes: 6 joints: 43, 46 with obstacle; 3 joints: 37, 40 with obstacle.
+//
+// Optional learning features (ObservationOptions, scenario key `observation:`)
+// are appended after ϑ, so the indices above never move:
+//   sin q[n], cos q[n]   (joint_sincos: the unwrapped angles grow without bound
+//                         when a joint spins; a network generalises over sin/cos)
+//   ϑ-vector (3)         (orientation_error: the rotation vector of ξ_T ⊗ ξ_e*,
+//                         inertial frame, |v| = ϑ; says which way to turn, which
+//                         two raw quaternions leave the network to compute)
 #pragma once
 
 #include <string>
@@ -29,6 +37,15 @@ struct ObservationLayout {
   std::vector<std::string> names() const;
 };
 
-ObservationLayout make_observation_layout(int joint_count, bool has_obstacle);
+// Appended learning features (see the top of this file); all off = the
+// dissertation-style vector of docs/observation.md.
+struct ObservationOptions {
+  bool joint_sincos = false;
+  bool orientation_error = false;
+  bool operator==(const ObservationOptions&) const = default;
+};
+
+ObservationLayout make_observation_layout(int joint_count, bool has_obstacle,
+                                          const ObservationOptions& options = {});
 
 }  // namespace freefloat::envs

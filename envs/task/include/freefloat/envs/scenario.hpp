@@ -15,6 +15,7 @@
 
 #include "freefloat/envs/model.hpp"
 #include "freefloat/envs/noise.hpp"
+#include "freefloat/envs/observation.hpp"
 #include "freefloat/envs/physics.hpp"
 #include "freefloat/envs/reward.hpp"
 
@@ -67,6 +68,7 @@ struct ScenarioConfig {
 
   RewardConfig reward;
   NoiseConfig noise;
+  ObservationOptions observation;  // appended learning features (observation.hpp)
   TerminationConfig terminate_on;
   int max_redraws = 1000;  // a reset in collision is redrawn at most this often
 };

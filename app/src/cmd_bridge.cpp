@@ -10,7 +10,9 @@
 #include "freefloat/bridge/robot_sim.hpp"
 #include "freefloat/policy/policy.hpp"
 #include "freefloat/policy/snapshot.hpp"
+#include "freefloat/transport/curve.hpp"
 
+#include <algorithm>
 #include <atomic>
 #include <cctype>
 #include <chrono>
@@ -248,9 +250,26 @@ void run_bridge(const BridgeArgs& a) {
   std::cout << "bridge: " << (r.dry_run ? "dry run complete" : "mission complete") << std::endl;
 }
 
+// --curve-authorized: an allow-list file (one key per line) or a directory
+// whose *.public files are the admitted keys (as the learner's flag).
+std::vector<std::string> authorized_keys(const std::string& path) {
+  namespace fs = std::filesystem;
+  if (!fs::is_directory(path)) return transport::read_key_list(path);
+  std::vector<std::string> files, keys;
+  for (const auto& e : fs::directory_iterator(path))
+    if (e.path().extension() == ".public") files.push_back(e.path().string());
+  std::sort(files.begin(), files.end());
+  for (const auto& f : files) keys.push_back(transport::read_public_key(f));
+  if (keys.empty())
+    throw std::invalid_argument("--curve-authorized " + path +
+                                ": the directory holds no *.public key file");
+  return keys;
+}
+
 struct ServeArgs {
   std::string listen = "tcp://127.0.0.1:5590";
   bool allow_remote = false;
+  std::string curve_server_key, curve_authorized;
   std::string policy;
   std::string learner;
   int metrics_port = -1;
@@ -267,6 +286,15 @@ void run_serve(const ServeArgs& a) {
   bridge::BridgeServiceOptions o;
   o.listen = a.listen;
   o.allow_remote = a.allow_remote;
+  if (a.curve_server_key.empty() != a.curve_authorized.empty()) {
+    throw std::invalid_argument(
+        "CURVE on bridge serve needs both --curve-server-key (its .secret file) and "
+        "--curve-authorized (allow-list file or directory of client .public files)");
+  }
+  if (!a.curve_server_key.empty()) {
+    o.curve = transport::read_keypair(a.curve_server_key);
+    o.curve_authorized = authorized_keys(a.curve_authorized);
+  }
   o.policy_path = a.policy;
   o.learner = a.learner;
   o.testbed_path = a.mission.testbed;
@@ -283,6 +311,9 @@ void run_serve(const ServeArgs& a) {
   install_bridge_stop_handlers();
   bridge::BridgeService svc(o);
   std::cout << "bridge serve: listening on " << svc.endpoint();
+  if (o.curve) {
+    std::cout << " (CURVE on, " << o.curve_authorized.size() << " client key(s) admitted)";
+  }
   if (svc.metrics_port() != 0) {
     std::cout << ", metrics http://" << a.metrics_host << ":" << svc.metrics_port() << "/metrics";
   }
@@ -333,7 +364,16 @@ void register_bridge_commands(CLI::App& app) {
   serve->add_option("--listen", serve_args->listen,
                     "REP bind address (default tcp://127.0.0.1:5590; port * = any)");
   serve->add_flag("--allow-remote", serve_args->allow_remote,
-                  "Permit a non-loopback --listen address (camera pipeline on another host)");
+                  "Permit a non-loopback --listen address (camera pipeline on another host; "
+                  "use CURVE then)");
+  serve
+      ->add_option("--curve-server-key", serve_args->curve_server_key,
+                   "CURVE: this service's secret key file (freefloat keygen; mode 0600)")
+      ->check(CLI::ExistingFile);
+  serve
+      ->add_option("--curve-authorized", serve_args->curve_authorized,
+                   "CURVE: admitted client keys, an allow-list file or a directory of *.public")
+      ->check(CLI::ExistingPath);
   serve->add_option("--policy", serve_args->policy, "Policy snapshot file");
   serve->add_option("--learner", serve_args->learner,
                     "Learner request endpoint to pull the newest snapshot from (tcp://HOST:PORT)");

@@ -51,7 +51,26 @@ json pose_to_json(const TargetEstimate& t) {
 transport::SocketOptions socket_options(const BridgeServiceOptions& o) {
   transport::SocketOptions s;
   s.allow_remote = o.allow_remote;
+  if (o.curve) s.curve_server = transport::CurveServerKeys{*o.curve};
   return s;
+}
+
+// Without an allow-list libzmq would admit every client that knows the
+// server's public key; an allow-list without keys would be silently inert.
+std::unique_ptr<transport::ZapHandler> make_zap(transport::Context& context,
+                                                const BridgeServiceOptions& o) {
+  if (o.curve.has_value() == o.curve_authorized.empty()) {
+    throw std::invalid_argument(
+        "bridge serve: CURVE needs both the server key (--curve-server-key FILE) and at least one "
+        "admitted client key (--curve-authorized FILE|DIR)");
+  }
+  if (!o.curve) return nullptr;
+  if (!transport::curve_available()) {
+    throw std::runtime_error(
+        "bridge serve: this libzmq has no CURVE support (built without libsodium); install a "
+        "libzmq with CURVE or drop --curve-server-key");
+  }
+  return std::make_unique<transport::ZapHandler>(context, o.curve_authorized);
 }
 
 }  // namespace
@@ -60,6 +79,7 @@ struct BridgeService::Impl {
   BridgeServiceOptions o;
   TestbedConfig testbed;
   transport::Context context;
+  std::unique_ptr<transport::ZapHandler> zap;  // before rep: it must serve ZAP before the bind
   transport::ReplyServer rep;
   transport::MetricsRegistry metrics;
   std::unique_ptr<transport::MetricsHttpServer> http;
@@ -80,6 +100,7 @@ struct BridgeService::Impl {
   explicit Impl(BridgeServiceOptions opt)
       : o(std::move(opt)),
         testbed(load_testbed_config(o.testbed_path)),
+        zap(make_zap(context, o)),
         rep(context, o.listen, socket_options(o)) {
     for (const char* s : kStates) {
       metrics.gauge("freefloat_bridge_state", "1 for the bridge's current state, else 0.",

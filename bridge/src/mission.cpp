@@ -266,9 +266,17 @@ MissionPlan plan_mission(const policy::Policy& policy, const TargetEstimate& tar
                          const TestbedConfig& testbed, const Kinematics& robot_a,
                          const Kinematics& robot_b, const JointVector& live_a,
                          const JointVector& live_b, const MissionOptions& options) {
+  return plan_mission(simulate_mission(policy, target, testbed, options), testbed, robot_a, robot_b,
+                      live_a, live_b, options);
+}
+
+MissionPlan plan_mission(SimulatedMission simulation, const TestbedConfig& testbed,
+                         const Kinematics& robot_a, const Kinematics& robot_b,
+                         const JointVector& live_a, const JointVector& live_b,
+                         const MissionOptions& options) {
   MissionPlan plan;
   plan.cycle_s = options.shaping.cycle_s;
-  plan.simulation = simulate_mission(policy, target, testbed, options);
+  plan.simulation = std::move(simulation);
   const SimulatedMission& sim = plan.simulation;
   std::vector<Eigen::Isometry3d> path_a, path_b;
   for (std::size_t k = 0; k < sim.ee.size(); ++k) {

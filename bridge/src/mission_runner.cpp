@@ -182,8 +182,17 @@ MissionResult MissionRunner::run(const policy::Policy& policy, const TargetEstim
   const auto t_plan = Clock::now();
   MissionPlan plan;
   try {
+    SimulatedMission sim = simulate_mission(policy, target, testbed_, options_.mission);
+    res.sim_success = sim.success;
+    res.sim_final_distance_m = sim.final_d;
+    res.sim_min_distance_m = sim.min_d;
+    res.sim_steps = sim.ee.empty() ? 0 : sim.ee.size() - 1;
+    // Written before IK: when planning refuses, the path it refused is on record.
+    if (!options_.out_dir.empty()) {
+      common::write_file_atomically((out / "simulation.csv").string(), simulation_csv(sim));
+    }
     const Kinematics kin_a(model_a), kin_b(model_b);
-    plan = plan_mission(policy, target, testbed_, kin_a, kin_b, live_a, live_b, options_.mission);
+    plan = plan_mission(std::move(sim), testbed_, kin_a, kin_b, live_a, live_b, options_.mission);
   } catch (const std::exception& e) {
     res.plan_seconds = seconds_since(t_plan);
     res.fault = e.what();
@@ -203,8 +212,6 @@ MissionResult MissionRunner::run(const policy::Policy& policy, const TargetEstim
                                   joints_csv(plan.robot_a.trajectory));
     common::write_file_atomically((out / "robot_b_joints.csv").string(),
                                   joints_csv(plan.robot_b.trajectory));
-    common::write_file_atomically((out / "simulation.csv").string(),
-                                  simulation_csv(plan.simulation));
   }
   {
     std::ostringstream s;

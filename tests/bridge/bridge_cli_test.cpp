@@ -131,6 +131,26 @@ TEST(BridgeCli, ServeShutsDownCleanlyOnSigterm) {
   EXPECT_THAT(log_text(), HasSubstr("dry run: nothing is sent to robots"));
 }
 
+TEST(BridgeCli, ServeCurveFlagsComeInPairs) {
+  const TempDir dir("bridge-serve-curve");
+  const std::string policy = write_test_policy(dir.path + "/policy.pb");
+  const std::string keys = dir.path + "/keys";
+  CommandResult r = run_freefloat("keygen --out " + keys + " --name bridge");
+  if (r.status != 0) GTEST_SKIP() << "keygen unavailable: " << r.output;
+  const std::string common = "bridge serve --policy " + policy +
+                             " --listen tcp://127.0.0.1:* --dry-run --testbed " + testbed_path();
+  r = run_freefloat(common + " --curve-server-key " + keys + "/bridge.secret");
+  EXPECT_EQ(r.status, 1);
+  EXPECT_THAT(r.output, HasSubstr("needs both --curve-server-key"));
+  // A directory without *.public files admits nobody: refused, not run open.
+  const std::string empty = dir.path + "/none";
+  std::filesystem::create_directories(empty);
+  r = run_freefloat(common + " --curve-server-key " + keys + "/bridge.secret --curve-authorized " +
+                    empty);
+  EXPECT_EQ(r.status, 1);
+  EXPECT_THAT(r.output, HasSubstr("holds no *.public key file"));
+}
+
 // The end-to-end check of issue 6 with an untrained (but gentle) snapshot:
 // the plumbing, the no-alarm guarantee and the path reproduction. The slow
 // test (bridge_e2e_slowtest.cpp) repeats it with a briefly trained policy.

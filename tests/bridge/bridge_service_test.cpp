@@ -226,5 +226,73 @@ TEST(BridgeService, AbortHoldsAndServesOverZeroMq) {
   server.join();
 }
 
+// A REQ client with its own CURVE key pair (or none) asking once; "(no reply)"
+// after the timeout. Raw libzmq, so the test does not lean on the service's
+// own transport code for the client side.
+std::string ask_once(const std::string& endpoint, const std::string& request,
+                     const transport::KeyPair* client, const std::string& server_public,
+                     int timeout_ms) {
+  void* ctx = zmq_ctx_new();
+  void* req = zmq_socket(ctx, ZMQ_REQ);
+  zmq_setsockopt(req, ZMQ_RCVTIMEO, &timeout_ms, sizeof timeout_ms);
+  const int linger = 0;
+  zmq_setsockopt(req, ZMQ_LINGER, &linger, sizeof linger);
+  if (client != nullptr) {
+    // Z85 keys: 40 characters plus the terminating NUL.
+    zmq_setsockopt(req, ZMQ_CURVE_SERVERKEY, server_public.c_str(), 41);
+    zmq_setsockopt(req, ZMQ_CURVE_PUBLICKEY, client->public_key.c_str(), 41);
+    zmq_setsockopt(req, ZMQ_CURVE_SECRETKEY, client->secret_key.c_str(), 41);
+  }
+  std::string out = "(no reply)";
+  if (zmq_connect(req, endpoint.c_str()) == 0) {
+    zmq_send(req, request.data(), request.size(), 0);
+    char buf[65536];
+    const int n = zmq_recv(req, buf, sizeof buf, 0);
+    if (n >= 0) out.assign(buf, std::size_t(std::min(n, 65536)));
+  }
+  zmq_close(req);
+  zmq_ctx_term(ctx);
+  return out;
+}
+
+TEST(BridgeService, CurveAdmitsOnlyListedClients) {
+  if (!transport::curve_available()) GTEST_SKIP() << "libzmq without CURVE";
+  const TempDir dir("svc-curve");
+  const transport::KeyPair server = transport::generate_keypair();
+  const transport::KeyPair listed = transport::generate_keypair();
+  const transport::KeyPair unlisted = transport::generate_keypair();
+  BridgeServiceOptions o = service_options("", dir.path);
+  o.curve = server;
+  o.curve_authorized = {listed.public_key};
+  BridgeService svc(o);
+  std::atomic<bool> stop{false};
+  std::thread serving([&] { svc.serve(stop); });
+  const std::string status = R"({"op":"status"})";
+  EXPECT_THAT(ask_once(svc.endpoint(), status, &listed, server.public_key, 3000),
+              HasSubstr(R"("state":"idle")"));
+  // Refused in the handshake (ZAP): the request never reaches the service.
+  EXPECT_EQ(ask_once(svc.endpoint(), status, &unlisted, server.public_key, 500), "(no reply)");
+  EXPECT_EQ(ask_once(svc.endpoint(), status, nullptr, "", 500), "(no reply)");
+  // A listed client still works after the refusals.
+  EXPECT_THAT(ask_once(svc.endpoint(), status, &listed, server.public_key, 3000),
+              HasSubstr(R"("ok":true)"));
+  stop.store(true);
+  serving.join();
+
+  // Half a CURVE configuration is refused, not silently run open.
+  BridgeServiceOptions half = service_options("", dir.path);
+  half.curve = server;
+  EXPECT_THROW(
+      {
+        try {
+          BridgeService bad(half);
+        } catch (const std::invalid_argument& e) {
+          EXPECT_THAT(e.what(), HasSubstr("--curve-authorized"));
+          throw;
+        }
+      },
+      std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace freefloat::bridge

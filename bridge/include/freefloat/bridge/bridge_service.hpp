@@ -14,6 +14,11 @@
 // A mission request is refused unless the state is idle or holding.
 // Metrics (Prometheus, transport/metrics.hpp) on metrics_port: the state,
 // missions by result, observations, last mission's success and duration.
+// CURVE (transport/curve.hpp), as the learner's: with `curve` set the socket
+// is a CURVE server and a ZAP handler admits only the `curve_authorized`
+// client keys; any other client's request is dropped by libzmq before it
+// reaches the service (the client gets no reply). The socket binds loopback
+// only unless allow_remote.
 //
 //   BridgeServiceOptions o;  o.listen = "tcp://127.0.0.1:5590";  o.policy_path = "p.pb";
 //   BridgeService svc(o);                  // binds, loads the policy
@@ -22,21 +27,28 @@
 #pragma once
 
 #include "freefloat/bridge/mission_runner.hpp"
+#include "freefloat/transport/curve.hpp"
 
 #include <atomic>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
+#include <vector>
 
 namespace freefloat::bridge {
 
 struct BridgeServiceOptions {
   std::string listen = "tcp://127.0.0.1:5590";  // REP bind address (port "*": any free)
   bool allow_remote = false;  // permit a non-loopback listen address (camera on another host)
-  std::string policy_path;    // snapshot file (pull_policy writes the pulled one here too)
-  std::string learner;        // learner request endpoint for pull_policy ("" = none)
-  std::string testbed_path;   // configs/testbed/testbed.yaml
-  MissionRunOptions run;      // robots, dry run, mission and client options
+  // CURVE server keys (`--curve-server-key FILE`) and the admitted clients'
+  // public keys (`--curve-authorized`); both or neither (else invalid_argument).
+  std::optional<transport::KeyPair> curve;
+  std::vector<std::string> curve_authorized;
+  std::string policy_path;   // snapshot file (pull_policy writes the pulled one here too)
+  std::string learner;       // learner request endpoint for pull_policy ("" = none)
+  std::string testbed_path;  // configs/testbed/testbed.yaml
+  MissionRunOptions run;     // robots, dry run, mission and client options
   std::string metrics_host = "127.0.0.1";
   int metrics_port = -1;  // -1: no metrics server; 0: any free port
   // Each mission writes its files to out_dir/mission-N when run.out_dir is set.

@@ -132,6 +132,13 @@ MissionPlan plan_mission(const policy::Policy& policy, const TargetEstimate& tar
                          const Kinematics& robot_b, const JointVector& live_a,
                          const JointVector& live_b, const MissionOptions& options);
 
+// Steps 2-5 from a simulation already run (simulate_mission), e.g. to keep
+// the simulated path for the record when planning fails.
+MissionPlan plan_mission(SimulatedMission simulation, const TestbedConfig& testbed,
+                         const Kinematics& robot_a, const Kinematics& robot_b,
+                         const JointVector& live_a, const JointVector& live_b,
+                         const MissionOptions& options);
+
 // Steps 2-5 for one robot from flange poses already mapped (e.g. to replay a path).
 RobotPlan plan_robot(const std::vector<Eigen::Isometry3d>& flange_path, const Kinematics& robot,
                      const JointVector& live, const MissionOptions& options,

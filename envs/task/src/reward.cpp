@@ -150,11 +150,10 @@ double min_base_clearance(const ArmState& arm, const double* radii, double base_
   return best;
 }
 
-void evaluate_reward(const RewardConfig& c, const TaskGeometry& g, const ArmState& arm,
-                     const double* radii, double previous_d, RewardTerms& out) {
-  out = RewardTerms{};
-  out.d = (g.target.position - arm.ee.position).norm();
-  out.theta = orientation_error(g.target.orientation, arm.ee.orientation);
+void evaluate_goal_terms(const RewardConfig& c, const Pose& target, const Pose& ee,
+                         double previous_d, RewardTerms& out) {
+  out.d = (target.position - ee.position).norm();
+  out.theta = orientation_error(target.orientation, ee.orientation);
 
   out.position = -c.k_d * out.d;
   out.orientation = -c.k_theta * out.theta * kRadToDeg;
@@ -164,6 +163,23 @@ void evaluate_reward(const RewardConfig& c, const TaskGeometry& g, const ArmStat
   const bool aligned = out.theta < c.theta0;
   out.position_bonus = near ? c.r_d : 0.0;
   out.orientation_bonus = (near && aligned) ? c.r_theta : 0.0;
+
+  const double activation =
+      c.cone.activation_distance < 0.0 ? c.cone.height : c.cone.activation_distance;
+  out.outside_cone_flag = out.d < activation && !inside_cone(c.cone, target, ee.position);
+  out.cone = out.outside_cone_flag ? -c.p_cone : 0.0;
+  out.success = near && (!c.success_needs_orientation || aligned);
+}
+
+double goal_reward(const RewardTerms& t) {
+  return t.position + t.orientation + t.distance_change + t.position_bonus + t.orientation_bonus +
+         t.cone;
+}
+
+void evaluate_reward(const RewardConfig& c, const TaskGeometry& g, const ArmState& arm,
+                     const double* radii, double previous_d, RewardTerms& out) {
+  out = RewardTerms{};
+  evaluate_goal_terms(c, g.target, arm.ee, previous_d, out);
 
   out.min_self_distance = min_self_distance(c.self_measure, arm, radii);
   out.self_collision_flag = out.min_self_distance < c.d_l;
@@ -178,19 +194,12 @@ void evaluate_reward(const RewardConfig& c, const TaskGeometry& g, const ArmStat
   out.obstacle_flag = g.has_obstacle && out.min_obstacle_distance < c.d_ob;
   out.obstacle = out.obstacle_flag ? -c.p_ob : 0.0;
 
-  const double activation =
-      c.cone.activation_distance < 0.0 ? c.cone.height : c.cone.activation_distance;
-  out.outside_cone_flag = out.d < activation && !inside_cone(c.cone, g.target, arm.ee.position);
-  out.cone = out.outside_cone_flag ? -c.p_cone : 0.0;
-
   double rate_sq = 0.0;
   for (Eigen::Index i = 0; i < arm.dq.size(); ++i) rate_sq += arm.dq[i] * arm.dq[i];
   out.joint_velocity = -c.p_j * rate_sq;
 
-  out.success = near && (!c.success_needs_orientation || aligned);
-  out.total = out.position + out.orientation + out.distance_change + out.position_bonus +
-              out.orientation_bonus + out.self_collision + out.base_contact + out.obstacle +
-              out.cone + out.joint_velocity;
+  out.total = goal_reward(out) + out.self_collision + out.base_contact + out.obstacle +
+              out.joint_velocity;
 }
 
 }  // namespace freefloat::envs

@@ -111,6 +111,15 @@ struct RewardTerms {
   bool success = false;            // spec §6 at this instant
 };
 
+// The terms that depend on the goal (the target pose): d, ϑ, the guidance
+// and change-of-distance terms, both bonuses, the cone, and `success`. Sets
+// only those fields of `out`; goal_reward() is their sum. evaluate_reward()
+// uses the same code, so R = goal_reward + the goal-independent terms exactly;
+// hindsight relabelling (hindsight.hpp) swaps the first part for a new goal.
+void evaluate_goal_terms(const RewardConfig& config, const Pose& target, const Pose& ee,
+                         double previous_d, RewardTerms& out);
+double goal_reward(const RewardTerms& terms);
+
 // ϑ = 2·acos(|Re(ξ_T ⊗ ξ_e*)|), in [0, π]; q and -q give the same value.
 double orientation_error(const Eigen::Quaterniond& target, const Eigen::Quaterniond& ee);
 

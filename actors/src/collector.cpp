@@ -1,6 +1,7 @@
 #include "freefloat/actors/collector.hpp"
 
 #include "freefloat/common/random.hpp"
+#include "freefloat/envs/hindsight.hpp"
 #include "freefloat/learner/noise.hpp"
 
 #include <algorithm>
@@ -15,10 +16,68 @@ namespace {
 // Separates the noise seeds from the env seeds derived from the same base.
 constexpr std::uint64_t kNoiseStream = 0x6E6F697365ULL;       // "noise"
 constexpr std::uint64_t kRandomActionStream = 0x72616E64ULL;  // "rand"
+constexpr std::uint64_t kHindsightStream = 0x68657221ULL;     // "her!"
 
 void check(bool ok, const std::string& what) {
   if (!ok) throw std::invalid_argument("collector: " + what);
 }
+
+// One env's current episode of one-step transitions, kept for hindsight
+// relabelling at its end. Sized for the scenario's episode length up front.
+class HindsightEpisode {
+ public:
+  HindsightEpisode(int obs_dim, int act_dim, int steps, std::uint64_t seed)
+      : obs_(steps, obs_dim),
+        next_obs_(steps, obs_dim),
+        actions_(steps, act_dim),
+        rewards_(static_cast<std::size_t>(steps)),
+        scratch_obs_(obs_dim),
+        scratch_next_(obs_dim),
+        rng_(seed) {}
+
+  void push(const float* obs, const float* action, float reward, const float* next_obs) {
+    if (size_ >= obs_.rows()) return;  // longer than the scenario says: keep the first part
+    std::copy_n(obs, obs_.cols(), obs_.row(size_).data());
+    std::copy_n(action, actions_.cols(), actions_.row(size_).data());
+    std::copy_n(next_obs, next_obs_.cols(), next_obs_.row(size_).data());
+    rewards_[static_cast<std::size_t>(size_)] = reward;
+    ++size_;
+  }
+
+  // Emits `goals` relabelled copies of every step; the last step keeps its
+  // termination (it never depends on the goal, GoalRelabeler checks that).
+  template <typename Emit>
+  std::int64_t flush(const envs::GoalRelabeler& relabel, int goals, bool last_terminated,
+                     float gamma, Emit&& emit) {
+    std::int64_t emitted = 0;
+    for (Eigen::Index t = 0; t < size_; ++t) {
+      for (int j = 0; j < goals; ++j) {
+        const auto future =
+            t + static_cast<Eigen::Index>(rng_.below(static_cast<std::uint64_t>(size_ - t)));
+        const envs::Pose goal = relabel.achieved_goal(next_obs_.row(future).data());
+        std::copy_n(obs_.row(t).data(), obs_.cols(), scratch_obs_.data());
+        std::copy_n(next_obs_.row(t).data(), obs_.cols(), scratch_next_.data());
+        const float reward = relabel.relabel(scratch_obs_.data(), scratch_next_.data(),
+                                             rewards_[static_cast<std::size_t>(t)], goal, t == 0);
+        const bool terminal = last_terminated && t == size_ - 1;
+        emit(learner::NStepTransition{scratch_obs_.data(), actions_.row(t).data(), reward,
+                                      scratch_next_.data(), terminal ? 0.0f : gamma, true});
+        ++emitted;
+      }
+    }
+    size_ = 0;
+    return emitted;
+  }
+
+  void clear() { size_ = 0; }
+
+ private:
+  envs::RowMatrixXf obs_, next_obs_, actions_;
+  std::vector<float> rewards_;
+  Eigen::VectorXf scratch_obs_, scratch_next_;
+  common::Rng rng_;
+  Eigen::Index size_ = 0;
+};
 
 }  // namespace
 
@@ -39,7 +98,13 @@ struct Collector::Impl {
             act, o.ou_theta, o.noise_sigma, o.ou_dt, seed));
       }
       nstep.emplace_back(obs, act, o.n_step, o.gamma);
+      if (o.hindsight_goals > 0) {
+        hindsight.emplace_back(obs, act, scenario.episode_steps,
+                               common::derive_seed(o.seed ^ kHindsightStream,
+                                                   static_cast<std::uint64_t>(i)));
+      }
     }
+    if (o.hindsight_goals > 0) relabel = std::make_unique<envs::GoalRelabeler>(scenario);
     actions.resize(o.envs, act);
     obs_before.resize(o.envs, obs);
     noise_sample.resize(act);
@@ -51,6 +116,8 @@ struct Collector::Impl {
   envs::EnvPool pool;
   std::vector<std::unique_ptr<learner::ExplorationNoise>> noise;
   std::vector<learner::NStepAccumulator> nstep;
+  std::vector<HindsightEpisode> hindsight;  // one per env when hindsight_goals > 0
+  std::unique_ptr<envs::GoalRelabeler> relabel;
   envs::RowMatrixXf actions;
   envs::RowMatrixXf obs_before;
   std::vector<float> noise_sample;
@@ -59,6 +126,7 @@ struct Collector::Impl {
   std::int64_t env_steps = 0;
   std::int64_t episodes = 0;
   std::int64_t diverged_episodes = 0;
+  std::int64_t relabelled = 0;
 };
 
 Collector::Collector(const envs::ScenarioConfig& scenario, const CollectorOptions& options) {
@@ -68,6 +136,8 @@ Collector::Collector(const envs::ScenarioConfig& scenario, const CollectorOption
   check(options.n_step >= 1, "n_step must be >= 1, got " + std::to_string(options.n_step));
   check(options.gamma >= 0.0 && options.gamma <= 1.0, "gamma must be in [0, 1]");
   check(options.random_steps >= 0, "random_steps must be >= 0");
+  check(options.hindsight_goals >= 0 && options.hindsight_goals <= 64,
+        "hindsight_goals must be in [0, 64], got " + std::to_string(options.hindsight_goals));
   impl_ = std::make_unique<Impl>(scenario, options);
 }
 
@@ -80,6 +150,7 @@ const envs::EnvPool& Collector::pool() const { return impl_->pool; }
 std::int64_t Collector::env_steps() const { return impl_->env_steps; }
 std::int64_t Collector::episodes() const { return impl_->episodes; }
 std::int64_t Collector::diverged_episodes() const { return impl_->diverged_episodes; }
+std::int64_t Collector::relabelled_transitions() const { return impl_->relabelled; }
 const envs::RowMatrixXf& Collector::observations() const { return impl_->pool.observations(); }
 
 void Collector::step(const ActFunction& act, TransitionSink& sink) {
@@ -115,8 +186,20 @@ void Collector::step(const ActFunction& act, TransitionSink& sink) {
     s.nstep[idx].push(s.obs_before.row(i).data(), s.actions.row(i).data(), rewards[i],
                       final_obs.row(i).data(), terminated[idx] != 0, truncated[idx] != 0,
                       [&sink](const learner::NStepTransition& t) { sink.add(t); });
+    if (s.relabel) {
+      s.hindsight[idx].push(s.obs_before.row(i).data(), s.actions.row(i).data(), rewards[i],
+                            final_obs.row(i).data());
+    }
     if (terminated[idx] || truncated[idx]) {
       const envs::StepInfo& info = s.pool.infos()[idx];
+      if (s.relabel && info.diverged) {
+        s.hindsight[idx].clear();  // states past a divergence teach nothing
+      } else if (s.relabel) {
+        s.relabelled += s.hindsight[idx].flush(
+            *s.relabel, s.options.hindsight_goals, terminated[idx] != 0,
+            static_cast<float>(s.options.gamma),
+            [&sink](const learner::NStepTransition& t) { sink.add(t); });
+      }
       EpisodeSummary summary;
       summary.env = i;
       summary.episode = s.pool.episodes_done(i) - 1;

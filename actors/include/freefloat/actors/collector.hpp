@@ -38,6 +38,12 @@ struct CollectorOptions {
   int n_step = 1;                 // n-step returns; 1 = Table 4.1's one-step transitions
   double gamma = 0.99;            // discount used inside n-step sums (spec §6)
   std::int64_t random_steps = 0;  // env steps (all envs together) with uniform random actions
+  // Hindsight relabelling (envs/hindsight.hpp, the "future" strategy of
+  // Andrychowicz et al.): at each episode's end, every step is also handed to
+  // the sink this many times with the target replaced by the EE pose of a
+  // uniformly drawn later step of the same episode (one-step transitions,
+  // flagged `relabelled`). 0 = off. Not for episodes cut by a divergence.
+  int hindsight_goals = 0;
 };
 
 struct EpisodeSummary {
@@ -86,6 +92,7 @@ class Collector {
   std::int64_t env_steps() const;          // all envs together
   std::int64_t episodes() const;           // finished episodes, all envs together
   std::int64_t diverged_episodes() const;  // of those, ended by a physics divergence
+  std::int64_t relabelled_transitions() const;  // hindsight copies handed to the sink
   // The observations the next step() acts on (envs x obs).
   const envs::RowMatrixXf& observations() const;
 

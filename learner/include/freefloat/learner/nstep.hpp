@@ -23,6 +23,9 @@ struct NStepTransition {
   float reward;
   const float* next_obs;
   float discount;
+  // A hindsight-relabelled copy of a real step (envs/hindsight.hpp): it goes
+  // into the replay but is not an env step of its own (counts, rate limits).
+  bool relabelled = false;
 };
 
 class NStepAccumulator {

@@ -97,6 +97,8 @@ void run_train(const TrainArgs& args) {
               << "env steps:       " << s.env_steps << "\n"
               << "updates:         " << s.updates << "\n"
               << "episodes:        " << s.episodes << "\n"
+              << "diverged:        " << s.episodes_diverged
+              << " episodes (physics ran away; cut short)\n"
               << "counts from:     "
               << (s.from_learner_summary ? run_dir + "/summary.json"
                                          : std::string("the last status poll (no summary.json)"))

@@ -64,7 +64,7 @@ class BatchSink final : public actors::TransitionSink {
     builder_.add({t.obs, static_cast<std::size_t>(obs_dim_)},
                  {t.action, static_cast<std::size_t>(act_dim_)}, t.reward,
                  {t.next_obs, static_cast<std::size_t>(obs_dim_)}, t.discount == 0.0f, false,
-                 t.discount);
+                 t.discount, !t.relabelled);
   }
   void episode_end(const actors::EpisodeSummary& s) override {
     summary_.Clear();
@@ -78,6 +78,7 @@ class BatchSink final : public actors::TransitionSink {
     summary_.set_min_distance_m(static_cast<float>(s.min_d));
     summary_.set_min_orientation_deg(static_cast<float>(s.min_theta * 180.0 / M_PI));
     summary_.set_env_index(static_cast<std::uint32_t>(s.env));
+    summary_.set_diverged(s.diverged);
     builder_.add_episode(summary_);
   }
 
@@ -268,12 +269,15 @@ ActorSummary run_actor(const ActorServiceOptions& o) {
         std::chrono::duration<double>(Clock::now() - last_report).count() >= o.report_seconds) {
       last_report = Clock::now();
       log << "[actor " << o.actor_id << "] " << collector.env_steps() << " env steps, "
-          << summary.batches_sent << " batches sent, " << summary.batches_dropped
-          << " dropped, weights version " << summary.weights_version << "\n"
+          << summary.batches_sent << " batches sent, " << summary.batches_dropped << " dropped, "
+          << collector.diverged_episodes() << " of " << collector.episodes()
+          << " episodes diverged, weights version " << summary.weights_version << "\n"
           << std::flush;
     }
   }
   summary.env_steps = collector.env_steps();
+  summary.episodes = collector.episodes();
+  summary.episodes_diverged = collector.diverged_episodes();
   // Last chance for what is queued; the learner may already be gone.
   const auto deadline = Clock::now() + std::chrono::milliseconds(500);
   while (!ring.empty() && Clock::now() < deadline) {
@@ -283,7 +287,8 @@ ActorSummary run_actor(const ActorServiceOptions& o) {
     }
   }
   log << "[actor " << o.actor_id << "] stopped: " << summary.env_steps << " env steps, "
-      << summary.batches_sent << " batches sent, " << summary.batches_dropped << " dropped\n"
+      << summary.batches_sent << " batches sent, " << summary.batches_dropped << " dropped, "
+      << summary.episodes_diverged << " of " << summary.episodes << " episodes diverged\n"
       << std::flush;
   return summary;
 }

@@ -60,6 +60,7 @@ std::string status_table(const proto::StatusReply& s) {
   row("frames rejected", s.transitions_rejected());
   row("updates", s.updates());
   row("episodes", s.episodes());
+  row("episodes diverged", s.episodes_diverged());
   t << std::left << std::setw(26) << "replay" << s.replay_size() << " / " << s.replay_capacity()
     << "\n";
   row("weights version", s.weights_version());

@@ -87,7 +87,8 @@ EvaluatorSummary run_evaluator(const EvaluatorServiceOptions& o) {
         << " env steps: success " << std::fixed << std::setprecision(1) << 100.0 * eval.success_rate
         << " %, capture+avoid " << 100.0 * eval.capture_avoid_rate << " %, min d "
         << std::setprecision(3) << eval.min_d_mean << " m, min theta " << std::setprecision(1)
-        << eval.min_theta_deg_mean << " deg (" << eval.episodes << " episodes)\n"
+        << eval.min_theta_deg_mean << " deg (" << eval.episodes << " episodes, "
+        << eval.diverged_episodes << " diverged)\n"
         << std::flush;
   };
   while (!stopping()) {

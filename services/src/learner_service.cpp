@@ -46,6 +46,7 @@ struct ActorState {
   std::uint64_t batches_lost = 0;
   transport::Gauge* last_seen_gauge = nullptr;
   transport::Counter* transitions_counter = nullptr;
+  transport::Counter* diverged_counter = nullptr;
 };
 
 // Highest N of RUN_DIR/snapshots/policy-N.pb (0 if none).
@@ -200,6 +201,9 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
       m.counter("freefloat_learner_updates_total", "Learner updates applied (whole run).");
   auto& m_episodes =
       m.counter("freefloat_learner_episodes_total", "Training episodes reported by actors.");
+  auto& m_diverged = m.counter("freefloat_learner_episodes_diverged_total",
+                               "Training episodes the env cut short because the physics ran away "
+                               "(whole run).");
   auto& m_replay = m.gauge("freefloat_learner_replay_size", "Transitions in the replay buffer.");
   auto& m_version = m.gauge("freefloat_learner_weights_version", "Newest published weights.");
   auto& m_critic = m.gauge("freefloat_learner_critic_loss", "Critic loss of the last update.");
@@ -226,6 +230,9 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
                                    "Mean over episodes of min theta, newest evaluation.");
   auto& m_eval_episodes =
       m.gauge("freefloat_eval_episodes", "Episodes in the newest evaluation suite.");
+  auto& m_eval_diverged =
+      m.gauge("freefloat_eval_diverged_episodes",
+              "Episodes of the newest evaluation cut short by a physics divergence.");
   std::array<transport::Counter*, transport::kRejectReasonCount> m_rejected{};
   for (std::size_t i = 0; i < transport::kRejectReasonCount; ++i) {
     m_rejected[i] = &m.counter(
@@ -262,7 +269,7 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
   transport::RejectCounter rejects;
   std::map<std::uint32_t, ActorState> actors;
   std::deque<bool> recent_success;
-  std::int64_t env_steps = 0, transitions = 0, episodes = 0;
+  std::int64_t env_steps = 0, transitions = 0, episodes = 0, episodes_diverged = 0;
   std::uint64_t version = 0, latest_snapshot = 0;
   std::string weights_frame;  // the newest PolicyWeights frame (also for joins)
   proto::PolicyWeights weights_msg;
@@ -284,6 +291,7 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
     env_steps = k.env_steps;
     transitions = k.transitions;
     episodes = k.episodes;
+    episodes_diverged = k.episodes_diverged;
     // Versions only grow: above the checkpoint's and every snapshot on disk
     // (the killed learner may have written some after its last checkpoint).
     version = std::max(k.weights_version, newest_snapshot_on_disk(o.run_dir));
@@ -296,6 +304,7 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
     m_env_steps.inc(static_cast<double>(env_steps));
     m_received.inc(static_cast<double>(transitions));
     m_episodes.inc(static_cast<double>(episodes));
+    m_diverged.inc(static_cast<double>(episodes_diverged));
     m_updates.inc(static_cast<double>(ddpg.updates()));
     log << "[learner] resumed from " << resumed->path << " (resume " << resumes
         << "): " << env_steps << " env steps, " << ddpg.updates() << " updates, weights version "
@@ -317,6 +326,7 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
     k.env_steps = env_steps;
     k.transitions = transitions;
     k.episodes = episodes;
+    k.episodes_diverged = episodes_diverged;
     k.weights_version = version;
     k.latest_snapshot_version = latest_snapshot;
     k.next_snapshot_env_steps = next_snapshot;
@@ -379,12 +389,16 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
       replay.add(decoder.obs(k).data(), decoder.action(k).data(), decoder.reward(k),
                  decoder.next_obs(k).data(), decoder.discount(k));
     }
-    if (n > 0) limiter.try_insert(n);
+    // The limiter ties updates to env steps (updates_per_env_step), not to
+    // transitions: hindsight copies (actors/collector.hpp) ride along free.
+    if (b.env_steps() > 0) limiter.try_insert(static_cast<std::int64_t>(b.env_steps()));
     transitions += n;
     env_steps += static_cast<std::int64_t>(b.env_steps());
     m_received.inc(static_cast<double>(n));
+    std::int64_t diverged_in_batch = 0;
     for (const auto& e : b.episodes()) {
       ++episodes;
+      diverged_in_batch += e.diverged() ? 1 : 0;
       recent_success.push_back(e.success());
       if (recent_success.size() > 100) recent_success.pop_front();
       episode_log.append({.env_steps = env_steps,
@@ -395,8 +409,11 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
                           .capture_avoid = e.capture_avoid(),
                           .wall_seconds = wall_now(),
                           .min_d = e.min_distance_m(),
-                          .min_theta_deg = e.min_orientation_deg()});
+                          .min_theta_deg = e.min_orientation_deg(),
+                          .diverged = e.diverged()});
     }
+    episodes_diverged += diverged_in_batch;
+    m_diverged.inc(static_cast<double>(diverged_in_batch));
     if (b.episodes_size() > 0) episode_log.flush();
     m_episodes.inc(b.episodes_size());
     auto [it, fresh] = actors.try_emplace(b.actor_id());
@@ -407,6 +424,9 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
                                    "Unix time of the last accepted batch from each actor.", labels);
       a.transitions_counter = &m.counter("freefloat_learner_actor_transitions_total",
                                          "Transitions accepted from each actor.", labels);
+      a.diverged_counter =
+          &m.counter("freefloat_learner_actor_episodes_diverged_total",
+                     "Episodes each actor's envs cut short because the physics ran away.", labels);
       log << "[learner] actor " << b.actor_id() << " is sending (sequence " << b.sequence() << ")\n"
           << std::flush;
     } else if (b.sequence() > a.next_sequence) {
@@ -420,6 +440,7 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
     a.last_seen_gauge->set(
         std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count());
     a.transitions_counter->inc(static_cast<double>(n));
+    a.diverged_counter->inc(static_cast<double>(diverged_in_batch));
   };
 
   proto::Request request;
@@ -461,6 +482,7 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
       st->set_transitions_rejected(rejects.total());
       st->set_updates(static_cast<std::uint64_t>(ddpg.updates()));
       st->set_episodes(static_cast<std::uint64_t>(episodes));
+      st->set_episodes_diverged(static_cast<std::uint64_t>(episodes_diverged));
       st->set_replay_size(static_cast<std::uint64_t>(replay.size()));
       st->set_replay_capacity(static_cast<std::uint64_t>(replay.capacity()));
       st->set_weights_version(version);
@@ -558,6 +580,7 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
         m_eval_min_d.set(j.value("min_d_mean", 0.0));
         m_eval_min_theta.set(j.value("min_theta_deg_mean", 0.0));
         m_eval_episodes.set(j.value("episodes", 0.0));
+        m_eval_diverged.set(j.value("diverged_episodes", 0.0));
       }
     }
     if (zap && zap->denied() > zap_denied_seen) {
@@ -600,6 +623,7 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
                                      {"rejected_by_reason", rejects.summary()},
                                      {"updates", ddpg.updates()},
                                      {"episodes", episodes},
+                                     {"episodes_diverged", episodes_diverged},
                                      {"wall_s", seconds_since(start)},
                                      {"wall_s_total", wall_now()},
                                      {"resumes", resumes},

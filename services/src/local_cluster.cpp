@@ -198,6 +198,7 @@ LocalClusterSummary run_local_cluster(const LocalClusterOptions& o) {
     summary.env_steps = j.at("env_steps").get<std::int64_t>();
     summary.updates = j.at("updates").get<std::int64_t>();
     summary.episodes = j.at("episodes").get<std::int64_t>();
+    summary.episodes_diverged = j.value("episodes_diverged", std::int64_t{0});
     summary.weights_version = j.at("final_policy_version").get<std::uint64_t>();
     summary.from_learner_summary = true;
   } catch (const std::exception& e) {

@@ -31,6 +31,8 @@
 #include <thread>
 #include <vector>
 
+#include "../actors/featherweight_model.hpp"
+
 namespace fs = std::filesystem;
 using namespace std::chrono_literals;
 using freefloat::services::query_status;
@@ -192,11 +194,13 @@ freefloat::proto::StatusReply wait_status(const std::string& requests, Pred pred
 }  // namespace
 
 TEST(LocalCluster, TwoActorRunProducesSnapshotsEvaluationsAndDataFromBoth) {
+  // 8000 steps, not 3000: on a loaded host one actor's join can take a second
+  // (REQ timeout, back-off) while the other alone finished 3000 steps.
   TempDir dir("train");
   const fs::path config = write_config(dir.path());
   const fs::path run = dir.path() / "run";
   const std::string cmd = std::string("timeout 240 ") + FREEFLOAT_BINARY + " train --config " +
-                          config.string() + " --actors 2 --envs 2 --max-env-steps 3000 --run-dir " +
+                          config.string() + " --actors 2 --envs 2 --max-env-steps 8000 --run-dir " +
                           run.string() + " > " + (dir.path() / "train.log").string() + " 2>&1";
   ASSERT_EQ(std::system(cmd.c_str()), 0) << read_text(dir.path() / "train.log");
   EXPECT_TRUE(fs::exists(run / "snapshots" / "latest"));
@@ -209,7 +213,7 @@ TEST(LocalCluster, TwoActorRunProducesSnapshotsEvaluationsAndDataFromBoth) {
   }
   EXPECT_GE(evals, 1) << read_text(run / "logs" / "evaluator.log");
   const auto summary = nlohmann::json::parse(read_text(run / "summary.json"));
-  EXPECT_GE(summary.at("env_steps").get<std::int64_t>(), 3000);
+  EXPECT_GE(summary.at("env_steps").get<std::int64_t>(), 8000);
   EXPECT_GT(summary.at("updates").get<std::int64_t>(), 0);
   // Both actors delivered transitions (the learner's per-actor counters).
   std::string last;
@@ -221,7 +225,7 @@ TEST(LocalCluster, TwoActorRunProducesSnapshotsEvaluationsAndDataFromBoth) {
   EXPECT_GT(j.value("freefloat_learner_actor_transitions_total{actor=\"0\"}", 0.0), 0.0);
   EXPECT_GT(j.value("freefloat_learner_actor_transitions_total{actor=\"1\"}", 0.0), 0.0);
   // Prometheus conventions: counters end in _total, gauges do not.
-  EXPECT_GE(j.value("freefloat_learner_env_steps_total", 0.0), 3000.0);
+  EXPECT_GE(j.value("freefloat_learner_env_steps_total", 0.0), 8000.0);
   EXPECT_GT(j.value("freefloat_learner_updates_total", 0.0), 0.0);
   EXPECT_FALSE(j.contains("freefloat_learner_updates"));
 
@@ -241,7 +245,7 @@ TEST(LocalCluster, TwoActorRunProducesSnapshotsEvaluationsAndDataFromBoth) {
     actors_seen.insert(e.at("actor").get<int>());
   }
   EXPECT_EQ(lines, summary.at("episodes").get<int>());
-  EXPECT_GE(lines, 2);  // 3000 steps of 4 envs: about one 400-step episode each
+  EXPECT_GE(lines, 2);  // 8000 steps of 4 envs: about five 400-step episodes each
   EXPECT_FALSE(actors_seen.empty());
   for (int a : actors_seen) EXPECT_TRUE(a == 0 || a == 1) << a;
   // The final counts come from summary.json, and Ctrl-C or the budget leave a checkpoint.
@@ -706,4 +710,111 @@ TEST(ActorService, SendsTheNStepDiscountOfEachTransitionIncludingShortTails) {
     EXPECT_FLOAT_EQ(discounts[i], want) << "transition " << i;
   }
   EXPECT_GE(episodes, 9);
+}
+
+// Issue 2, end to end: on the featherweight wrist (tests/actors/
+// featherweight_model.hpp) the random warm-up alone diverges episode after
+// episode. Every finished episode reaches the learner flagged; its status,
+// /metrics (as metrics.jsonl), episodes.jsonl and summary.json count the same
+// number, and the evaluator's records carry diverged_episodes.
+TEST(LocalCluster, DivergedEpisodesAreCountedFromActorToLearnerAndEvaluator) {
+  TempDir dir("diverged");
+  const std::string model = freefloat::testing_support::write_featherweight_model(dir.path());
+  const fs::path config = dir.path() / "feather.yaml";
+  std::ofstream(config) << "scenario: reach\nscenario_overrides:\n  model: " << model
+                        << "\n  physics: fast\n"
+                        << R"(seed: 3
+envs: 2
+learning_starts: 256
+random_steps: 2000
+updates_per_env_step: 0.1
+report_seconds: 0.5
+learner:
+  hidden: [16, 16]
+  batch_size: 32
+evaluation:
+  every_env_steps: 1000
+  episodes: 2
+  seed: 5
+checkpoint:
+  every_seconds: 0
+  keep: 2
+)";
+  const fs::path run = dir.path() / "run";
+  const std::string cmd = std::string("timeout 240 ") + FREEFLOAT_BINARY + " train --config " +
+                          config.string() +
+                          " --actors 1 --envs 2 --max-env-steps 1500 --no-report --run-dir " +
+                          run.string() + " > " + (dir.path() / "train.log").string() + " 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << read_text(dir.path() / "train.log");
+
+  std::ifstream episodes(run / "episodes.jsonl");
+  int lines = 0, diverged = 0;
+  for (std::string line; std::getline(episodes, line); ++lines) {
+    const auto e = nlohmann::json::parse(line);
+    for (const char* key : {"env_steps", "actor", "return", "length", "success", "capture_avoid",
+                            "wall_seconds", "min_d", "min_theta_deg", "diverged"})
+      ASSERT_TRUE(e.contains(key)) << key << " missing in " << line;
+    if (e.at("diverged").get<bool>()) {
+      ++diverged;
+      EXPECT_LT(e.at("length").get<int>(), 400) << line;  // cut short, not the time limit
+    }
+  }
+  EXPECT_GE(diverged, 10) << "the featherweight warm-up should diverge again and again";
+  const auto summary = nlohmann::json::parse(read_text(run / "summary.json"));
+  EXPECT_EQ(summary.at("episodes").get<int>(), lines);
+  EXPECT_EQ(summary.at("episodes_diverged").get<int>(), diverged);
+  const auto m = nlohmann::json::parse(metrics_value_line(run));
+  EXPECT_DOUBLE_EQ(m.value("freefloat_learner_episodes_diverged_total", -1.0), diverged);
+  EXPECT_DOUBLE_EQ(m.value("freefloat_learner_actor_episodes_diverged_total{actor=\"0\"}", -1.0),
+                   diverged);
+  EXPECT_TRUE(m.contains("freefloat_eval_diverged_episodes"));
+
+  int evals = 0;
+  for (const auto& e : fs::directory_iterator(run / "eval")) {
+    if (e.path().extension() != ".json") continue;
+    const auto j = nlohmann::json::parse(read_text(e.path()));
+    ASSERT_TRUE(j.contains("diverged_episodes")) << e.path();
+    EXPECT_GE(j.at("diverged_episodes").get<int>(), 0);
+    EXPECT_LE(j.at("diverged_episodes").get<int>(), 2);
+    for (const auto& r : j.at("per_episode")) EXPECT_TRUE(r.contains("diverged"));
+    ++evals;
+  }
+  EXPECT_GE(evals, 1) << read_text(run / "logs" / "evaluator.log");
+  std::ifstream jsonl(run / "metrics.jsonl");
+  bool eval_line = false;
+  for (std::string line; std::getline(jsonl, line);) {
+    if (line.find("\"event\":\"evaluation\"") == std::string::npos) continue;
+    eval_line = true;
+    EXPECT_TRUE(nlohmann::json::parse(line).at("eval").contains("diverged_episodes")) << line;
+  }
+  EXPECT_TRUE(eval_line);
+  EXPECT_NE(read_text(run / "logs" / "actor-0.log").find("episodes diverged"), std::string::npos);
+  EXPECT_NE(
+      read_text(dir.path() / "train.log").find("diverged:        " + std::to_string(diverged)),
+      std::string::npos)
+      << read_text(dir.path() / "train.log");
+}
+
+// The learner's status reply carries the same count while it runs.
+TEST(LearnerService, StatusCountsDivergedEpisodesLive) {
+  TempDir dir("diverged-status");
+  const std::string model = freefloat::testing_support::write_featherweight_model(dir.path());
+  const fs::path config = dir.path() / "feather.yaml";
+  std::ofstream(config) << "scenario: reach\nscenario_overrides:\n  model: " << model
+                        << "\n  physics: fast\n"
+                        << "seed: 3\nenvs: 2\nlearning_starts: 256\nrandom_steps: 100000\n"
+                           "updates_per_env_step: 0.1\nlearner:\n  hidden: [16, 16]\n"
+                           "  batch_size: 32\nevaluation:\n  every_env_steps: 0\n";
+  const fs::path run = dir.path() / "run";
+  Process learner(learner_args(config, run), dir.path() / "learner.log");
+  const auto ep = wait_for_endpoints(run);
+  Process actor(actor_args(ep, 0), dir.path() / "actor.log");
+  const auto s = wait_status(
+      ep.addresses.requests, [](const auto& st) { return st.episodes_diverged() >= 5; }, 60s);
+  EXPECT_GE(s.episodes_diverged(), 5u) << read_text(dir.path() / "actor.log");
+  EXPECT_LE(s.episodes_diverged(), s.episodes());
+  EXPECT_NE(freefloat::services::status_table(s).find("episodes diverged"), std::string::npos);
+  actor.kill(SIGTERM);
+  learner.kill(SIGTERM);
+  EXPECT_EQ(learner.wait(60s), 0);
 }

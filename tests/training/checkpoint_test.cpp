@@ -78,6 +78,8 @@ LearnerCheckpoint make_checkpoint(learner::Ddpg& ddpg, learner::ReplayBuffer* re
   c.counters.recent_success = {true, false, true};
   c.counters.limiter_inserts = 100;
   c.counters.limiter_updates = 42;
+  c.counters.episodes = 9;
+  c.counters.episodes_diverged = 4;
   c.learner = ddpg.save_state();
   if (replay) c.replay = replay->save_state();
   return c;
@@ -100,6 +102,8 @@ TEST_P(RestoreContinues, BitForBitThroughACheckpointFile) {
   EXPECT_EQ(loaded.checkpoint.counters.weights_version, 17u);
   EXPECT_EQ(loaded.checkpoint.counters.recent_success, (std::vector<bool>{true, false, true}));
   EXPECT_EQ(loaded.checkpoint.counters.limiter_updates, 42);
+  EXPECT_EQ(loaded.checkpoint.counters.episodes, 9);
+  EXPECT_EQ(loaded.checkpoint.counters.episodes_diverged, 4);
 
   // A fresh learner of the same config, restored, continues exactly as the
   // original does: same replay samples, same TD3 noise, same Adam steps.
@@ -221,7 +225,11 @@ TEST(EpisodeLog, OneJsonLinePerEpisodeWithTheReportKeys) {
                 .wall_seconds = 1.25,
                 .min_d = 0.1,
                 .min_theta_deg = 7.5});
-    log.append({.env_steps = 800, .actor = 0, .episode_return = std::nan(""), .length = 12});
+    log.append({.env_steps = 800,
+                .actor = 0,
+                .episode_return = std::nan(""),
+                .length = 12,
+                .diverged = true});
     log.flush();
   }
   std::ifstream in(dir.path() / "episodes.jsonl");
@@ -236,9 +244,32 @@ TEST(EpisodeLog, OneJsonLinePerEpisodeWithTheReportKeys) {
   EXPECT_FALSE(j.at("capture_avoid").get<bool>());
   EXPECT_DOUBLE_EQ(j.at("wall_seconds").get<double>(), 1.25);
   EXPECT_DOUBLE_EQ(j.at("min_theta_deg").get<double>(), 7.5);
+  EXPECT_FALSE(j.at("diverged").get<bool>());
   ASSERT_TRUE(std::getline(in, line));
   EXPECT_TRUE(nlohmann::json::parse(line).at("return").is_null()) << line;
+  EXPECT_TRUE(nlohmann::json::parse(line).at("diverged").get<bool>()) << line;
   EXPECT_FALSE(std::getline(in, line));
+}
+
+// The report and scripts read these keys: session 2's, in their order, then
+// "diverged" (added last, so a reader of the old keys sees the same line start).
+TEST(EpisodeLog, KeepsTheExistingKeysInOrderAndAddsDivergedLast) {
+  TempDir dir("episode-keys");
+  {
+    EpisodeLog log(dir.str());
+    log.append({.env_steps = 1, .length = 3, .diverged = true});
+  }
+  std::ifstream in(dir.path() / "episodes.jsonl");
+  std::string line;
+  ASSERT_TRUE(std::getline(in, line));
+  std::vector<std::string> keys;
+  const auto j = nlohmann::ordered_json::parse(line);  // outlives items()' proxy
+  for (const auto& [k, v] : j.items()) keys.push_back(k);
+  EXPECT_EQ(keys, (std::vector<std::string>{"env_steps", "actor", "return", "length", "success",
+                                            "capture_avoid", "wall_seconds", "min_d",
+                                            "min_theta_deg", "diverged"}))
+      << line;
+  EXPECT_THAT(line, HasSubstr("\"diverged\":true}"));
 }
 
 }  // namespace

@@ -60,6 +60,7 @@ std::string serialize_checkpoint(const LearnerCheckpoint& c) {
   p.set_limiter_updates(k.limiter_updates);
   for (bool b : k.recent_success) p.add_recent_success(b);
   p.set_resumes(k.resumes);
+  p.set_episodes_diverged(k.episodes_diverged);
   const learner::DdpgState& s = c.learner;
   put(s.actor, p.mutable_actor());
   put(s.actor_target, p.mutable_actor_target());
@@ -145,6 +146,7 @@ LearnerCheckpoint parse_checkpoint(std::string_view bytes, std::string_view sour
   k.limiter_updates = p.limiter_updates();
   k.recent_success = get<bool>(p.recent_success());
   k.resumes = p.resumes();
+  k.episodes_diverged = p.episodes_diverged();
   learner::DdpgState& s = c.learner;
   s.updates = p.updates();
   s.actor = get<float>(p.actor());

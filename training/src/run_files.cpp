@@ -118,12 +118,13 @@ void EpisodeLog::append(const EpisodeRecord& r) {
   num(wall, sizeof wall, r.wall_seconds);
   num(d, sizeof d, r.min_d);
   num(th, sizeof th, r.min_theta_deg);
-  const int n =
-      std::snprintf(line, sizeof line,
-                    "{\"env_steps\":%lld,\"actor\":%u,\"return\":%s,\"length\":%d,\"success\":%s,"
-                    "\"capture_avoid\":%s,\"wall_seconds\":%s,\"min_d\":%s,\"min_theta_deg\":%s}\n",
-                    static_cast<long long>(r.env_steps), r.actor, ret, r.length,
-                    r.success ? "true" : "false", r.capture_avoid ? "true" : "false", wall, d, th);
+  const int n = std::snprintf(
+      line, sizeof line,
+      "{\"env_steps\":%lld,\"actor\":%u,\"return\":%s,\"length\":%d,\"success\":%s,"
+      "\"capture_avoid\":%s,\"wall_seconds\":%s,\"min_d\":%s,\"min_theta_deg\":%s,"
+      "\"diverged\":%s}\n",
+      static_cast<long long>(r.env_steps), r.actor, ret, r.length, r.success ? "true" : "false",
+      r.capture_avoid ? "true" : "false", wall, d, th, r.diverged ? "true" : "false");
   if (n > 0) out_.write(line, std::min<std::streamsize>(n, sizeof line - 1));
 }
 

@@ -52,6 +52,8 @@ TrainConfig parse_train_config(const std::string& yaml_text, const std::string& 
   c.collector.envs = static_cast<int>(map.integer("envs", c.collector.envs, {1, 4096}));
   c.collector.threads = static_cast<int>(map.integer("env_threads", c.collector.threads, {1, 256}));
   c.collector.random_steps = map.integer("random_steps", 5000, Range::at_least(0));
+  c.collector.hindsight_goals =
+      static_cast<int>(map.integer("hindsight_goals", c.collector.hindsight_goals, {0, 64}));
   c.learner = learner::load_learner_options(map.child_or_empty("learner"));
   const ConfigMap eval = map.child_or_empty("evaluation");
   c.evaluation.every_env_steps =
@@ -113,6 +115,7 @@ std::string to_yaml(const TrainConfig& c) {
   out << YAML::Key << "envs" << YAML::Value << c.collector.envs;
   out << YAML::Key << "env_threads" << YAML::Value << c.collector.threads;
   out << YAML::Key << "random_steps" << YAML::Value << c.collector.random_steps;
+  out << YAML::Key << "hindsight_goals" << YAML::Value << c.collector.hindsight_goals;
   const auto& l = c.learner;
   out << YAML::Key << "learner" << YAML::Value << YAML::BeginMap;
   out << YAML::Key << "hidden" << YAML::Value << YAML::Flow << l.hidden;

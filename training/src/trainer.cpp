@@ -36,7 +36,18 @@ class ReplaySink final : public actors::TransitionSink {
 
   void add(const learner::NStepTransition& t) override {
     replay_.add(t.obs, t.action, t.reward, t.next_obs, t.discount);
+    // Hindsight copies carry goals the envs never showed: the normaliser
+    // must see them too, or their target entries are scaled by the (zero)
+    // spread of a fixed target's (the cluster learner observes every
+    // transition it receives, the same rule).
+    if (relabelled_observer != nullptr && t.relabelled) {
+      relabelled_observer->observe(Eigen::Map<const Eigen::MatrixXf>(t.obs, obs_dim, 1));
+    }
   }
+
+  // Set when observations are normalised and the collector relabels.
+  learner::Ddpg* relabelled_observer = nullptr;
+  int obs_dim = 0;
 
   void episode_end(const actors::EpisodeSummary& s) override {
     ++episodes_;
@@ -48,7 +59,8 @@ class ReplaySink final : public actors::TransitionSink {
                  .capture_avoid = s.capture_avoid,
                  .wall_seconds = wall_seconds,
                  .min_d = s.min_d,
-                 .min_theta_deg = s.min_theta * 180.0 / M_PI});
+                 .min_theta_deg = s.min_theta * 180.0 / M_PI,
+                 .diverged = s.diverged});
     recent_.push_back(s);
     if (recent_.size() > kWindow) recent_.pop_front();
   }
@@ -105,6 +117,10 @@ RunSummary train_single_process(const TrainConfig& config, const std::string& ru
   learner::ReplayBuffer replay(obs_dim, act_dim, replay_options(config.learner));
   EpisodeLog episode_log(run_dir);
   ReplaySink sink(replay, episode_log);
+  if (config.learner.normalize_observations && config.collector.hindsight_goals > 0) {
+    sink.relabelled_observer = &ddpg;
+    sink.obs_dim = collector.observation_size();
+  }
   const envs::ModelDescription& model = collector.pool().env(0).model();
   const envs::ObservationLayout& layout = collector.pool().observation_layout();
 

@@ -41,8 +41,10 @@ struct ActorSummary {
   std::int64_t env_steps = 0;
   std::uint64_t batches_sent = 0;
   std::uint64_t batches_dropped = 0;
-  std::uint64_t weights_version = 0;  // newest version acted on
-  std::uint64_t weight_updates = 0;   // policy rebuilds after the join
+  std::uint64_t weights_version = 0;   // newest version acted on
+  std::uint64_t weight_updates = 0;    // policy rebuilds after the join
+  std::int64_t episodes = 0;           // finished episodes
+  std::int64_t episodes_diverged = 0;  // of those, cut short by a physics divergence
 };
 
 // Throws std::runtime_error for a learner that refuses the join (names the

@@ -29,7 +29,8 @@ struct LocalClusterSummary {
   std::int64_t env_steps = 0;
   std::int64_t updates = 0;
   std::int64_t episodes = 0;
-  bool from_learner_summary = false;  // counts read from RUN_DIR/summary.json
+  std::int64_t episodes_diverged = 0;  // of those, cut short by a physics divergence
+  bool from_learner_summary = false;   // counts read from RUN_DIR/summary.json
   std::uint64_t weights_version = 0;
   int evaluations = 0;
   bool stopped_early = false;

@@ -49,6 +49,7 @@ struct CheckpointCounters {
   std::int64_t limiter_updates = 0;
   std::vector<bool> recent_success;  // newest last
   std::uint32_t resumes = 0;
+  std::int64_t episodes_diverged = 0;  // of `episodes`, ended by a physics divergence
 };
 
 struct LearnerCheckpoint {

@@ -70,11 +70,13 @@ std::string evaluation_jsonl(std::uint64_t version, std::int64_t env_steps, std:
 
 // One finished training episode, as a line of RUN_DIR/episodes.jsonl:
 //   {"env_steps":N,"actor":I,"return":R,"length":L,"success":true,
-//    "capture_avoid":false,"wall_seconds":S,"min_d":D,"min_theta_deg":T}
+//    "capture_avoid":false,"wall_seconds":S,"min_d":D,"min_theta_deg":T,
+//    "diverged":false}
 // env_steps is the learner's (or trainer's) total env steps when the episode
 // arrived; wall_seconds the learner's wall time then (summed over resumes);
 // actor is the actor id (0 in the single-process trainer). The report
-// (issue 7) reads these keys for the training curve: keep them.
+// (issue 7) reads these keys for the training curve: keep them. diverged
+// (added last): the physics ran away and the env cut the episode short.
 struct EpisodeRecord {
   std::int64_t env_steps = 0;
   std::uint32_t actor = 0;
@@ -85,6 +87,7 @@ struct EpisodeRecord {
   double wall_seconds = 0.0;
   double min_d = 0.0;          // m
   double min_theta_deg = 0.0;  // degrees
+  bool diverged = false;       // ended by a physics divergence (truncated)
 };
 
 // Appends EpisodeRecords to RUN_DIR/episodes.jsonl (created if missing; a

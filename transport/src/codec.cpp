@@ -411,7 +411,7 @@ TransitionBatchBuilder::TransitionBatchBuilder(const proto::Header& header, std:
 
 void TransitionBatchBuilder::add(std::span<const float> obs, std::span<const float> action,
                                  float reward, std::span<const float> next_obs, bool terminated,
-                                 bool truncated, float discount) {
+                                 bool truncated, float discount, bool counts_as_env_step) {
   if (obs.size() != obs_dim_ || next_obs.size() != obs_dim_ || action.size() != act_dim_) {
     throw std::invalid_argument("TransitionBatchBuilder::add: got obs " + num(obs.size()) +
                                 ", next_obs " + num(next_obs.size()) + ", action " +
@@ -430,6 +430,7 @@ void TransitionBatchBuilder::add(std::span<const float> obs, std::span<const flo
   batch_.add_truncated(truncated);
   batch_.add_discount(terminated ? 0.0f : discount);
   ++size_;
+  if (counts_as_env_step) ++env_steps_;
 }
 
 void TransitionBatchBuilder::add_episode(const proto::EpisodeSummary& summary) {
@@ -447,10 +448,11 @@ void TransitionBatchBuilder::clear_payload() {
   batch_.mutable_discount()->Clear();
   batch_.mutable_episodes()->Clear();
   size_ = 0;
+  env_steps_ = 0;
 }
 
 void TransitionBatchBuilder::finish(std::string& out) {
-  batch_.set_env_steps(size_);
+  batch_.set_env_steps(env_steps_);
   encode(batch_, out);
   discard();
 }

@@ -177,9 +177,12 @@ class TransitionBatchBuilder {
   // `discount` multiplies the bootstrapped value of next_obs (gamma^m of an
   // m-step return; 0 for a terminal next_obs). Throws std::invalid_argument
   // (naming the sizes) if a span has the wrong length or the batch is
-  // already full().
+  // already full(). `counts_as_env_step` false: a hindsight-relabelled copy
+  // (actors/collector.hpp), sent like any transition but not counted in the
+  // batch's env_steps.
   void add(std::span<const float> obs, std::span<const float> action, float reward,
-           std::span<const float> next_obs, bool terminated, bool truncated, float discount);
+           std::span<const float> next_obs, bool terminated, bool truncated, float discount,
+           bool counts_as_env_step = true);
   void add_episode(const proto::EpisodeSummary& summary);
   void set_policy_version(std::uint64_t version) { batch_.set_policy_version(version); }
 
@@ -202,6 +205,7 @@ class TransitionBatchBuilder {
   std::uint32_t act_dim_;
   std::size_t capacity_;
   std::size_t size_ = 0;
+  std::size_t env_steps_ = 0;
 };
 
 // Counts rejections by reason (thread-safe) and says when to log: record()

@@ -346,6 +346,112 @@ IkResult Kinematics::inverse(const Eigen::Isometry3d& target, const JointVector&
   return result;
 }
 
+PathStep Kinematics::continue_path(const Eigen::Isometry3d& target, const JointVector& previous,
+                                   const IkOptions& options) const {
+  PathStep out;
+  const JointLimits& lim = model_.limits;
+  if (!finite_pose(target) || !previous.allFinite()) {
+    out.error = "IK: the target pose or the previous joints are not finite";
+    return out;
+  }
+  const auto move_time = [&](const JointVector& q, int* joint) {
+    double worst = -1.0;
+    int at = 0;
+    for (int j = 0; j < kRobotJoints; ++j) {
+      const double t = std::abs(q[j] - previous[j]) / lim.max_velocity[j];
+      if (t > worst) {
+        worst = t;
+        at = j;
+      }
+    }
+    if (joint != nullptr) *joint = at;
+    return worst;
+  };
+  // Branches: exact OPW solutions (checked by FK), or the Ceres search.
+  std::vector<JointVector> branches;
+  bool limit_free = false;
+  for (const JointVector& q : inverse_analytic(target)) {
+    const Eigen::Isometry3d reached = forward(q);
+    if (position_error(reached, target) <= options.position_tolerance &&
+        orientation_error(reached, target) <= options.orientation_tolerance) {
+      branches.push_back(q);
+      limit_free = true;
+    }
+  }
+  if (branches.empty()) {
+    IkResult r = inverse(target, previous, options);
+    if (!r) {
+      out.error = r.error;
+      return out;
+    }
+    for (const IkSolution& s : r.solutions) branches.push_back(s.q);
+  }
+  const double turn = 2.0 * kPi;
+  double best = std::numeric_limits<double>::infinity();
+  double best_unlimited = std::numeric_limits<double>::infinity();
+  for (const JointVector& b : branches) {
+    // Limit-free continuation: each joint at the whole turn nearest `previous`.
+    JointVector u;
+    for (int j = 0; j < kRobotJoints; ++j) {
+      u[j] = b[j] + turn * std::round((previous[j] - b[j]) / turn);
+    }
+    if (limit_free) {
+      const double tu = move_time(u, nullptr);
+      if (tu < best_unlimited) {
+        best_unlimited = tu;
+        out.unlimited = u;
+      }
+    }
+    // Inside the limits: every whole-turn value of each joint within its range
+    // (at most two for a joint spanning less than two turns), all combinations.
+    std::array<std::array<double, 3>, kRobotJoints> values{};
+    std::array<int, kRobotJoints> count{};
+    bool feasible = true;
+    for (int j = 0; j < kRobotJoints && feasible; ++j) {
+      for (int k = -2; k <= 2; ++k) {
+        const double v = u[j] + turn * k;
+        if (v >= lim.lower[j] && v <= lim.upper[j] && count[j] < 3) {
+          values[j][static_cast<std::size_t>(count[j]++)] = v;
+        }
+      }
+      feasible = count[j] > 0;
+    }
+    if (!feasible) continue;
+    std::array<int, kRobotJoints> pick{};
+    while (true) {
+      JointVector q;
+      for (int j = 0; j < kRobotJoints; ++j) q[j] = values[j][static_cast<std::size_t>(pick[j])];
+      int joint = -1;
+      const double t = move_time(q, &joint);
+      if (t < best) {
+        best = t;
+        out.ok = true;
+        out.q = q;
+        out.move_time_s = t;
+        out.limiting_joint = joint;
+      }
+      int j = 0;
+      while (j < kRobotJoints && ++pick[j] >= count[j]) pick[j++] = 0;
+      if (j == kRobotJoints) break;
+    }
+  }
+  if (limit_free) {
+    out.has_unlimited = true;
+    out.unlimited_move_time_s = best_unlimited;
+  }
+  if (!out.ok) {
+    std::ostringstream msg;
+    msg.precision(4);
+    msg << "IK: flange pose at " << fmt_vec(target.translation()) << " m has no solution of "
+        << model_.name << " inside the joint limits";
+    if (limit_free) {
+      msg << " (it has " << branches.size() << " outside them)";
+    }
+    out.error = msg.str();
+  }
+  return out;
+}
+
 JointVector Kinematics::inverse_or_throw(const Eigen::Isometry3d& target,
                                          const JointVector& reference,
                                          const IkOptions& options) const {

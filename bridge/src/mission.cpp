@@ -47,6 +47,45 @@ std::string num(double v) {
   return buf;
 }
 
+std::string deg(double rad) { return num(rad / kDeg); }
+
+// Why step k of the path cannot be followed: either continuing it would take
+// a joint past its range end (the nearest in-range solution is then a branch
+// or whole-turn jump), or the path itself is faster than the joints.
+std::string cannot_follow(const std::vector<Eigen::Isometry3d>& path, std::size_t k,
+                          const JointVector& previous, const PathStep& c, const JointLimits& lim,
+                          double dt, double max_scale, const std::string& name) {
+  std::string m =
+      "mission: " + name + ": cannot follow the simulated path between simulation steps " +
+      std::to_string(k - 1) + " and " + std::to_string(k) + " (t = " + num(double(k - 1) * dt) +
+      " .. " + num(double(k) * dt) + " s; the simulated flange turns " +
+      deg(orientation_error(path[k - 1], path[k])) + " deg and moves " +
+      num(1000.0 * position_error(path[k - 1], path[k])) + " mm in that step): ";
+  const int j = c.limiting_joint;
+  const std::string J = "J" + std::to_string(j + 1);
+  const double need = std::abs(c.q[j] - previous[j]) / dt;
+  const std::string jump =
+      J + " would move " + deg(c.q[j] - previous[j]) + " deg in " + num(dt * 1000.0) + " ms (" +
+      deg(need) + " deg/s, " + num(need / lim.max_velocity[j]) + " x its " +
+      deg(lim.max_velocity[j]) +
+      " deg/s; the safety layer slows at most max_time_scale = " + num(max_scale) + " x)";
+  if (c.has_unlimited && !within_position_limits(lim, c.unlimited) &&
+      c.unlimited_move_time_s <= max_scale * dt) {
+    int out = 0;
+    for (int i = 0; i < kRobotJoints; ++i) {
+      if (c.unlimited[i] < lim.lower[i] || c.unlimited[i] > lim.upper[i]) out = i;
+    }
+    m += "continuing it needs J" + std::to_string(out + 1) + " at " + deg(c.unlimited[out]) +
+         " deg, outside its range [" + deg(lim.lower[out]) + ", " + deg(lim.upper[out]) +
+         "] deg (the path has wound the joint up: e.g. a policy that spins the simulated wrist, "
+         "see simulation.csv); the nearest solution inside the range is a jump: " +
+         jump;
+  } else {
+    m += "the path is faster than the robot: " + jump;
+  }
+  return m + ". Nothing was sent";
+}
+
 struct Planned {
   RobotPlan plan;
   double approach_s = 0.0;  // approach duration before time scaling
@@ -62,45 +101,80 @@ Planned plan_robot_impl(const std::vector<Eigen::Isometry3d>& flange_path, const
   plan.waypoint_flange = flange_path;
   const JointLimits& lim = robot.model().limits;
 
-  // IK per step, seeded by the previous solution; a local solve first (it
-  // stays on the branch), the full multi-start search only when it fails.
-  IkOptions local = options.ik;
-  local.analytic_seeds = false;
-  local.perturbed_seeds = 0;
-  JointVector previous = live;
-  plan.waypoints.reserve(flange_path.size());
-  const double max_step_rate = options.safety.max_time_scale;
-  for (std::size_t k = 0; k < flange_path.size(); ++k) {
-    IkResult r = robot.inverse(flange_path[k], previous, local);
-    const bool far = r && (r.best() - previous).cwiseAbs().maxCoeff() > 0.2 && k > 0;
-    if (!r || far || k == 0) {
-      IkResult full = robot.inverse(flange_path[k], previous, options.ik);
-      if (full || !r) r = std::move(full);
-    }
-    if (!r) {
-      throw MissionError(
-          "mission: " + name + ": IK failed at simulation step " + std::to_string(k) +
-          " (t = " + num(double(k) * options.shaping.waypoint_dt_s) + " s): " + r.error +
-          ". Check the testbed transforms (configs/testbed/testbed.yaml) place the "
-          "simulated path inside the robot's reach");
-    }
-    const JointVector q = r.best();
-    if (k > 0) {
-      for (int j = 0; j < kRobotJoints; ++j) {
-        const double rate = std::abs(q[j] - previous[j]) / options.shaping.waypoint_dt_s;
-        if (rate > lim.max_velocity[j] * max_step_rate) {
-          throw MissionError("mission: " + name + ": the IK solution jumps " +
-                             num((q[j] - previous[j]) / kDeg) + " deg on J" +
-                             std::to_string(j + 1) + " between simulation steps " +
-                             std::to_string(k - 1) + " and " + std::to_string(k) +
-                             " (a branch change near a singularity or a joint limit); no slowing "
-                             "within max_time_scale can follow it");
-        }
-      }
-    }
-    plan.waypoints.push_back(q);
-    previous = q;
+  // IK per step along the path: the solution that continues from the
+  // previous one (kinematics.hpp continue_path: branch continuity, J3/J4/J6
+  // unwrapped by whole turns within their ranges). The first waypoint's
+  // solution is chosen with the whole path in view: every solution of
+  // step 0 is followed to the end, and the one whose path stays inside the
+  // ranges at the lowest speed wins (e.g. the flipped wrist, J6 shifted
+  // 180 deg, when the path turns the flange more than J6 can from the other).
+  // A step the joints cannot make within max_time_scale x the 25 ms step at
+  // their top speeds is refused, naming why.
+  const double dt_w = options.shaping.waypoint_dt_s;
+  const double max_scale = options.safety.max_time_scale;
+  IkResult first = robot.inverse(flange_path.front(), live, options.ik);
+  if (!first) {
+    throw MissionError("mission: " + name +
+                       ": IK failed at simulation step 0 (t = 0 s): " + first.error +
+                       ". Check the testbed transforms (configs/testbed/testbed.yaml) place the "
+                       "simulated path inside the robot's reach");
   }
+  struct Followed {
+    std::vector<JointVector> q;
+    std::size_t reached = 0;  // steps solved
+    double worst = 0.0;       // largest move time / dt
+    std::string error;
+  };
+  const auto follow = [&](const JointVector& start) {
+    Followed f;
+    f.q.reserve(flange_path.size());
+    f.q.push_back(start);
+    JointVector previous = start;
+    for (std::size_t k = 1; k < flange_path.size(); ++k) {
+      const PathStep c = robot.continue_path(flange_path[k], previous, options.ik);
+      if (!c.ok) {
+        f.error = "mission: " + name + ": IK failed at simulation step " + std::to_string(k) +
+                  " (t = " + num(double(k) * dt_w) + " s): " + c.error +
+                  ". Check the testbed transforms (configs/testbed/testbed.yaml) place the "
+                  "simulated path inside the robot's reach";
+        break;
+      }
+      if (c.move_time_s > max_scale * dt_w) {
+        f.error =
+            cannot_follow(flange_path, k, previous, c, robot.model().limits, dt_w, max_scale, name);
+        break;
+      }
+      f.worst = std::max(f.worst, c.move_time_s / dt_w);
+      f.q.push_back(c.q);
+      previous = c.q;
+    }
+    f.reached = f.q.size();
+    return f;
+  };
+  // The longest followed path wins; among complete ones the start nearest
+  // the live position (the shortest approach, in time at top speed), then
+  // the slowest path.
+  const auto approach_time = [&](const JointVector& q) {
+    return ((q - live).cwiseAbs().array() / lim.max_velocity.array()).maxCoeff();
+  };
+  Followed best;
+  bool have = false;
+  double best_approach = 0.0;
+  for (const IkSolution& s : first.solutions) {
+    Followed f = follow(s.q);
+    const double t = approach_time(s.q);
+    const bool better =
+        !have || f.reached > best.reached ||
+        (f.reached == best.reached &&
+         (t < best_approach - 1e-9 || (t < best_approach + 1e-9 && f.worst < best.worst - 1e-9)));
+    if (better) best_approach = t;
+    if (better) {
+      best = std::move(f);
+      have = true;
+    }
+  }
+  if (best.reached < flange_path.size()) throw MissionError(best.error);
+  plan.waypoints = std::move(best.q);
 
   ShapingOptions shaping = options.shaping;
   shaping.approach_limits = lim;
@@ -129,7 +203,7 @@ Planned plan_robot_impl(const std::vector<Eigen::Isometry3d>& flange_path, const
 
   // What the simulation asks for at each sample's time (in the unscaled
   // timeline: t / time_scale), for verification.
-  const double dt_w = shaping.waypoint_dt_s;
+
   const double T_app = original.waypoint_time.front();
   const std::size_t n = flange_path.size();
   plan.expected_flange.resize(plan.trajectory.size());

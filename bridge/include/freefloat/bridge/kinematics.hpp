@@ -9,6 +9,8 @@
 //   if (!r) throw std::runtime_error(r.error);           // "unreachable: residual 0.21 m ..."
 //   JointVector q_next = r.best();                       // the solution closest to q_previous
 //   JointVector q2 = kin.inverse_or_throw(flange, q_previous);   // IkError on failure
+//   PathStep c = kin.continue_path(flange_next, q_previous);   // along a path (below)
+//   if (c.ok && c.move_time_s <= dt * max_slowing) q_previous = c.q;
 //
 // Thread safety: a Kinematics is immutable; const methods may run in parallel.
 #pragma once
@@ -64,6 +66,25 @@ struct IkResult {
   const JointVector& best() const { return solutions.front().q; }  // only if ok
 };
 
+// One step along a path (Kinematics::continue_path).
+struct PathStep {
+  bool ok = false;                      // a solution inside the position limits exists
+  JointVector q = JointVector::Zero();  // the chosen solution (when ok)
+  // max_j |q_j - previous_j| / max_velocity_j: the shortest time the joints
+  // need to get there at their top speeds, and the joint that sets it (0-based).
+  double move_time_s = 0.0;
+  int limiting_joint = -1;
+  // The branch-continuous solution with position limits ignored: the same
+  // branch choice with each joint at its whole-turn value nearest `previous`.
+  // It differs from q when following the path would take a joint past its
+  // range end (a wrist wound up by a spinning end-effector); has_unlimited is
+  // false when the model has no OPW parameters (no limit-free solver).
+  bool has_unlimited = false;
+  JointVector unlimited = JointVector::Zero();
+  double unlimited_move_time_s = 0.0;
+  std::string error;  // why not ok: inverse()'s message for an unreachable pose
+};
+
 class Kinematics {
  public:
   explicit Kinematics(RobotModel model);
@@ -79,6 +100,17 @@ class Kinematics {
   // previous command) first. Non-finite input gives an error result.
   IkResult inverse(const Eigen::Isometry3d& flange_target, const JointVector& reference,
                    const IkOptions& options = {}) const;
+  // The solution that continues a path from `previous` (the last command):
+  // every IK branch (the OPW branches, or inverse()'s solutions for a model
+  // without OPW), each joint moved by whole turns to its value nearest
+  // `previous` inside the limits (multi-turn unwrapping: J3, J4 and J6 of the
+  // M-20iD/25 span more than a turn), and of all of those the one the joints
+  // reach soonest at their top speeds. A branch change is chosen only when it
+  // is quicker than staying on the branch, which is what a robot can follow;
+  // the caller compares move_time_s with the time it has. Never throws.
+  PathStep continue_path(const Eigen::Isometry3d& flange_target, const JointVector& previous,
+                         const IkOptions& options = {}) const;
+
   // inverse(...).best(), or IkError with inverse's message.
   JointVector inverse_or_throw(const Eigen::Isometry3d& flange_target, const JointVector& reference,
                                const IkOptions& options = {}) const;

@@ -7,4 +7,7 @@ target_include_directories(freefloat_training PUBLIC include PRIVATE src)
 target_link_libraries(freefloat_training
   PUBLIC freefloat::actors freefloat::learner freefloat::evaluator freefloat::policy
          freefloat::envs freefloat::common
-  PRIVATE freefloat::proto freefloat_flags nlohmann_json::nlohmann_json yaml-cpp)
+         # Public for tests/training, which builds checkpoint files of older
+         # formats field by field (proto/checkpoint.proto).
+         freefloat::proto
+  PRIVATE freefloat_flags nlohmann_json::nlohmann_json yaml-cpp)

@@ -1,6 +1,9 @@
 #include "freefloat/common/random.hpp"
 
+#include <bit>
 #include <cmath>
+#include <stdexcept>
+#include <string>
 
 namespace freefloat::common {
 
@@ -90,5 +93,36 @@ double Rng::normal() {
 }
 
 double Rng::normal(double mean, double stddev) { return mean + stddev * normal(); }
+
+RngState Rng::state() const {
+  RngState s;
+  for (int i = 0; i < 4; ++i) s.words[static_cast<std::size_t>(i)] = s_[i];
+  s.has_spare_normal = has_spare_;
+  // A consumed spare leaves its old value behind; it has no meaning then.
+  s.spare_normal_bits = has_spare_ ? std::bit_cast<std::uint64_t>(spare_normal_) : 0;
+  return s;
+}
+
+void Rng::set_state(const RngState& s) {
+  if (s.words[0] == 0 && s.words[1] == 0 && s.words[2] == 0 && s.words[3] == 0) {
+    throw std::invalid_argument(
+        "random stream state: all four xoshiro256++ words are 0 (not a state the generator can "
+        "reach; the saved state is corrupt)");
+  }
+  const double spare = std::bit_cast<double>(s.spare_normal_bits);
+  if (s.has_spare_normal && !std::isfinite(spare)) {
+    throw std::invalid_argument(
+        "random stream state: the cached normal value is not finite (bits " +
+        std::to_string(s.spare_normal_bits) + ")");
+  }
+  if (!s.has_spare_normal && s.spare_normal_bits != 0) {
+    throw std::invalid_argument("random stream state: spare_normal_bits is " +
+                                std::to_string(s.spare_normal_bits) +
+                                " but has_spare_normal is false (must be 0 then)");
+  }
+  for (int i = 0; i < 4; ++i) s_[i] = s.words[static_cast<std::size_t>(i)];
+  has_spare_ = s.has_spare_normal;
+  spare_normal_ = s.has_spare_normal ? spare : 0.0;
+}
 
 }  // namespace freefloat::common

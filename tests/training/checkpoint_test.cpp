@@ -7,6 +7,8 @@
 
 #include "freefloat/common/atomic_file.hpp"
 #include "freefloat/common/random.hpp"
+#include "freefloat/policy/snapshot.hpp"
+#include "freefloat/proto/checkpoint.pb.h"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -14,8 +16,10 @@
 
 #include <unistd.h>
 
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 
 namespace freefloat::training {
 namespace {
@@ -270,6 +274,134 @@ TEST(EpisodeLog, KeepsTheExistingKeysInOrderAndAddsDivergedLast) {
                                             "min_theta_deg", "diverged"}))
       << line;
   EXPECT_THAT(line, HasSubstr("\"diverged\":true}"));
+}
+
+// Re-packs a checkpoint file: `edit` changes the payload message, the
+// envelope gets `format` and a fresh SHA-256 (a well-formed file, as an
+// older or a buggy writer would leave it).
+std::string repack(const std::string& file, std::uint32_t format,
+                   const std::function<void(proto::LearnerCheckpoint&)>& edit) {
+  proto::CheckpointEnvelope env;
+  EXPECT_TRUE(env.ParseFromString(file));
+  proto::LearnerCheckpoint p;
+  EXPECT_TRUE(p.ParseFromString(env.payload()));
+  edit(p);
+  std::string payload = p.SerializeAsString();
+  env.set_format_version(format);
+  env.set_payload_size(payload.size());
+  env.set_payload_sha256(policy::sha256(payload));
+  env.set_payload(std::move(payload));
+  return env.SerializeAsString();
+}
+
+// The random streams are stored as RngState words (format 2), not as the
+// objects' bytes, and a learner restored from them continues bit for bit
+// (TD3 target noise and replay sampling both draw from them).
+TEST(CheckpointRng, StreamsAreStoredAsPortableWords) {
+  const auto opts = small_options(true, false);
+  learner::Ddpg a(kObs, kAct, opts);
+  learner::ReplayBuffer ra(kObs, kAct, replay_options(opts));
+  fill(ra, a, 40, 3);
+  for (int i = 0; i < 7; ++i) a.update_from(ra);
+  const std::string file = serialize_checkpoint(make_checkpoint(a, &ra, 40));
+  proto::CheckpointEnvelope env;
+  ASSERT_TRUE(env.ParseFromString(file));
+  EXPECT_EQ(env.format_version(), 2u);
+  proto::LearnerCheckpoint p;
+  ASSERT_TRUE(p.ParseFromString(env.payload()));
+  EXPECT_TRUE(p.rng().empty());
+  EXPECT_TRUE(p.noise_rng().empty());
+  ASSERT_EQ(p.rng_state().words_size(), 4);
+  ASSERT_EQ(p.noise_rng_state().words_size(), 4);
+  // The words are the stream's own state: a Rng set from them draws what
+  // the learner's replay sampler draws next.
+  common::RngState words;
+  for (int i = 0; i < 4; ++i) words.words[static_cast<std::size_t>(i)] = p.rng_state().words(i);
+  words.has_spare_normal = p.rng_state().has_spare_normal();
+  words.spare_normal_bits = p.rng_state().spare_normal_bits();
+  common::Rng from_file;
+  from_file.set_state(words);
+  common::Rng from_learner;
+  const std::string raw = a.save_state().rng;
+  ASSERT_EQ(raw.size(), sizeof(common::Rng));
+  std::memcpy(static_cast<void*>(&from_learner), raw.data(), sizeof(common::Rng));
+  for (int i = 0; i < 50; ++i) ASSERT_EQ(from_file.next_u64(), from_learner.next_u64());
+
+  learner::Ddpg b(kObs, kAct, opts);
+  learner::ReplayBuffer rb(kObs, kAct, replay_options(opts));
+  const LearnerCheckpoint back = parse_checkpoint(file, "mem");
+  b.restore_state(back.learner);
+  rb.restore_state(*back.replay);
+  for (int i = 0; i < 10; ++i)
+    ASSERT_EQ(a.update_from(ra).critic_loss, b.update_from(rb).critic_loss) << i;
+}
+
+// Format 1 (session 2: raw Rng bytes) is still read when the layout fits.
+TEST(CheckpointRng, FormatOneFilesAreStillReadAndContinue) {
+  const auto opts = small_options(true, false);
+  learner::Ddpg a(kObs, kAct, opts);
+  learner::ReplayBuffer ra(kObs, kAct, replay_options(opts));
+  fill(ra, a, 40, 3);
+  for (int i = 0; i < 5; ++i) a.update_from(ra);
+  const learner::DdpgState state = a.save_state();
+  const std::string v1 = repack(serialize_checkpoint(make_checkpoint(a, &ra, 40)), 1,
+                                [&](proto::LearnerCheckpoint& p) {
+                                  p.clear_rng_state();
+                                  p.clear_noise_rng_state();
+                                  p.set_rng(state.rng);
+                                  p.set_noise_rng(state.noise_rng);
+                                });
+  const LearnerCheckpoint back = parse_checkpoint(v1, "old.pb");
+  // Same streams (the bytes may differ in padding and a consumed spare).
+  const auto words = [](const std::string& bytes) {
+    common::Rng rng;
+    std::memcpy(static_cast<void*>(&rng), bytes.data(), sizeof rng);
+    return rng.state();
+  };
+  EXPECT_EQ(words(back.learner.rng), words(state.rng));
+  EXPECT_EQ(words(back.learner.noise_rng), words(state.noise_rng));
+  learner::Ddpg b(kObs, kAct, opts);
+  learner::ReplayBuffer rb(kObs, kAct, replay_options(opts));
+  b.restore_state(back.learner);
+  rb.restore_state(*back.replay);
+  for (int i = 0; i < 10; ++i)
+    ASSERT_EQ(a.update_from(ra).critic_loss, b.update_from(rb).critic_loss) << i;
+}
+
+TEST(CheckpointRng, BadOrMissingStreamStatesAreRefusedWithTheCause) {
+  learner::Ddpg a(kObs, kAct, small_options(false, false));
+  const std::string good = serialize_checkpoint(make_checkpoint(a, nullptr, 10));
+  const auto refused = [](const std::string& bytes) {
+    try {
+      parse_checkpoint(bytes, "ckpt.pb");
+    } catch (const CheckpointError& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_THAT(refused(repack(good, 2,
+                             [](proto::LearnerCheckpoint& p) {
+                               for (int i = 0; i < 4; ++i) p.mutable_rng_state()->set_words(i, 0);
+                             })),
+              AllOf(HasSubstr("ckpt.pb"), HasSubstr("replay sampling"),
+                    HasSubstr("all four xoshiro256++ words are 0")));
+  EXPECT_THAT(refused(repack(good, 2,
+                             [](proto::LearnerCheckpoint& p) {
+                               p.mutable_noise_rng_state()->mutable_words()->RemoveLast();
+                             })),
+              AllOf(HasSubstr("TD3 noise"), HasSubstr("3 state words, expected 4")));
+  EXPECT_THAT(refused(repack(good, 2, [](proto::LearnerCheckpoint& p) { p.clear_rng_state(); })),
+              HasSubstr("without its random stream states"));
+  // Format 1 from a build whose Rng had another layout: said so, not a crash.
+  EXPECT_THAT(refused(repack(good, 1,
+                             [](proto::LearnerCheckpoint& p) {
+                               p.clear_rng_state();
+                               p.clear_noise_rng_state();
+                               p.set_rng(std::string(12, 'x'));
+                               p.set_noise_rng(std::string(12, 'x'));
+                             })),
+              AllOf(HasSubstr("format 1 checkpoint, written by an older build"),
+                    HasSubstr("12 raw bytes")));
 }
 
 }  // namespace

@@ -28,7 +28,10 @@
 
 namespace freefloat::training {
 
-inline constexpr std::uint32_t kCheckpointFormatVersion = 1;
+// 2: the learner's random streams as portable common::RngState words. Format
+// 1 files (raw Rng object bytes) are still read; they resume only on a build
+// with the same Rng layout, which the learner checks by size.
+inline constexpr std::uint32_t kCheckpointFormatVersion = 2;
 inline constexpr std::string_view kCheckpointMagic = "freefloat.learner-checkpoint";
 
 class CheckpointError : public std::runtime_error {
@@ -64,7 +67,8 @@ struct LearnerCheckpoint {
 
 // Serialises into an envelope / parses and verifies one (`source` names the
 // bytes in errors). parse throws CheckpointError: not a checkpoint (magic),
-// newer format, truncated (payload size), checksum mismatch, unparseable payload.
+// newer format, truncated (payload size), checksum mismatch, unparseable
+// payload, a missing or invalid random stream state (common::Rng::set_state).
 std::string serialize_checkpoint(const LearnerCheckpoint& checkpoint);
 LearnerCheckpoint parse_checkpoint(std::string_view bytes, std::string_view source);
 

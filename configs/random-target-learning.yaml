@@ -10,16 +10,26 @@
 #   observation normalisation: the settings that made the issue 3 learning
 #   check learn within a CI budget (docs/learning.md); the dissertation needed
 #   45 h for 72 % with spec §6's DDPG, far beyond what a 2-core VM shares.
-# - Replay 1 000 000 (spec §6 allows larger) and 0.5 updates per env step, so
-#   an hour of a shared 2-core VM sees ~1 M env steps.
+# - Hindsight relabelling, 4 goals per step (docs/learning.md): every missed
+#   episode still teaches how to reach the poses it passed through.
+# - Learning features sin/cos(q) and the orientation-error vector appended to
+#   the observation (docs/observation.md): bounded inputs for spinning joints
+#   and the direction to turn, which the raw quaternions only imply.
+# - 3-step returns, exploration sigma 0.1 (spec §6 only says "noise on
+#   actions"; 0.2 spins the 0.0063 kg m^2 wrist roll up to tens of rad/s in an
+#   episode), no uniform-random warm-up (it spins every joint).
+# - Replay 1 000 000 (spec §6 allows larger) and 0.5 updates per env step.
 scenario: random-target
+scenario_overrides:
+  observation: {joint_sincos: true, orientation_error: true}
 seed: 1
 envs: 8
-max_env_steps: 2000000
+max_env_steps: 4000000   # the dissertation's 10 000 episodes x 400 steps
 learning_starts: 5000
-random_steps: 0          # uniform random torques make ffsm6 diverge inside ODE (issue 2 open bug)
+random_steps: 0
+hindsight_goals: 4
 updates_per_env_step: 0.5
-report_seconds: 10
+report_seconds: 30
 learner:
   hidden: [128, 128]
   tau: 0.005
@@ -28,8 +38,9 @@ learner:
   replay_capacity: 1000000
   normalize_observations: true
   noise: gaussian
-  noise_sigma: 0.2
+  noise_sigma: 0.1
+  n_step: 3
 evaluation:
-  every_env_steps: 25000
+  every_env_steps: 50000
   episodes: 30
   seed: 1000

@@ -84,6 +84,7 @@ std::string MissionResult::to_json() const {
                       {"dry_run", dry_run},
                       {"sim_success", sim_success},
                       {"sim_final_distance_m", sim_final_distance_m},
+                      {"sim_final_theta_deg", sim_final_theta_deg},
                       {"sim_min_distance_m", sim_min_distance_m},
                       {"sim_steps", sim_steps},
                       {"samples_a", samples_a},
@@ -185,6 +186,7 @@ MissionResult MissionRunner::run(const policy::Policy& policy, const TargetEstim
     SimulatedMission sim = simulate_mission(policy, target, testbed_, options_.mission);
     res.sim_success = sim.success;
     res.sim_final_distance_m = sim.final_d;
+    res.sim_final_theta_deg = sim.final_theta * 180.0 / std::numbers::pi;
     res.sim_min_distance_m = sim.min_d;
     res.sim_steps = sim.ee.empty() ? 0 : sim.ee.size() - 1;
     // Written before IK: when planning refuses, the path it refused is on record.
@@ -201,6 +203,7 @@ MissionResult MissionRunner::run(const policy::Policy& policy, const TargetEstim
   res.plan_seconds = seconds_since(t_plan);
   res.sim_success = plan.simulation.success;
   res.sim_final_distance_m = plan.simulation.final_d;
+  res.sim_final_theta_deg = plan.simulation.final_theta * 180.0 / std::numbers::pi;
   res.sim_min_distance_m = plan.simulation.min_d;
   res.sim_steps = plan.simulation.ee.empty() ? 0 : plan.simulation.ee.size() - 1;
   res.samples_a = plan.robot_a.trajectory.size();
@@ -218,9 +221,9 @@ MissionResult MissionRunner::run(const policy::Policy& policy, const TargetEstim
     s.precision(3);
     s << std::fixed << "planned in " << res.plan_seconds << " s: " << res.sim_steps
       << " simulated steps (success " << (res.sim_success ? "yes" : "no") << ", final distance "
-      << res.sim_final_distance_m << " m); robot A " << res.samples_a << " samples (time scale "
-      << res.time_scale_a << "), robot B " << res.samples_b << " samples (time scale "
-      << res.time_scale_b << ")";
+      << res.sim_final_distance_m << " m, final orientation error " << res.sim_final_theta_deg
+      << " deg); robot A " << res.samples_a << " samples (time scale " << res.time_scale_a
+      << "), robot B " << res.samples_b << " samples (time scale " << res.time_scale_b << ")";
     progress(s.str());
   }
   if (options_.dry_run) {

@@ -135,7 +135,13 @@ LimitRequest decode_limit_request(std::span<const std::uint8_t> b) {
 
 LimitReply decode_limit_reply(std::span<const std::uint8_t> b) {
   const char* name = "limit reply";
-  check_size(b, kLimitReplySize, name);
+  if (b.size() != kLimitReplySize) {
+    throw ProtocolError("limit reply packet: " + std::to_string(b.size()) + " bytes, expected " +
+                        std::to_string(kLimitReplySize) +
+                        " (>IIIIf: type, version, axis, kind, value; this layout is assumed, "
+                        "testbed.md defines only the request: check the controller's J519 "
+                        "manual, docs/stream-motion.md)");
+  }
   Reader r(b);
   check_type(r.u32(), kTypeLimit, name);
   LimitReply p;

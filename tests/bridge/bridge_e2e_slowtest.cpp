@@ -1,60 +1,97 @@
-// The end-to-end check of issue 6 with a trained snapshot (label slow): a
-// policy trained briefly with `freefloat train --single-process` on `reach`
-// (the default config, the joint-velocity penalty variant p_j = 0.005 of
-// spec §4 to discourage wrist spin, 20 000 env steps: a short run, not a
-// converged one — 175 s to 8 min on the shared 2-core VM, by its load), then the whole §7.6
-// mission (target pose (1.0950, 0.1510, 0.6384, 0, 0, 0), a 400-step episode)
-// on two simulated controllers.
+// The end-to-end check of issue 6 with a TRAINED snapshot (label slow): the
+// test trains its own policy with `freefloat train --single-process` on
+// `reach` (seed 3, 60 000 env steps: a fixed budget, not wall time; the
+// joint-velocity penalty variant p_j = 0.005 of spec §4, which calms the
+// simulated wrist), then runs the §7.6 mission (target pose (1.0950, 0.1510,
+// 0.6384, 0, 0, 0)) with it on two simulated controllers. 14-18 min on the
+// shared 2-core VM, nearly all of it training.
 //
-// Two outcomes are possible and both are checked strictly:
-//  - the bridge streams it: no alarm, and FK of the logged joint streams
-//    reproduces the simulated EE and target paths through equivalence;
-//  - the bridge refuses it at planning, because the policy turns the
-//    simulated EE faster than a robot can follow (an IK branch jump between
-//    two 25 ms steps): then nothing at all reached either controller.
-// What a 20 000-step run gives today is the second (docs/stream-motion.md
-// "Known limits"); the fast test checks the first with a PD stand-in.
+// 1. The whole 400-step episode. A briefly trained policy moves the
+//    simulated EE where no M-20iD/25 can follow (docs/bridge.md "Measured":
+//    a loop through the spacecraft body, a spinning wrist). Either the
+//    bridge streams it faithfully (no alarm, FK of the logged commands
+//    reproduces the simulated paths), or it refuses it at planning with the
+//    reason (a joint wound past its range, a path faster than the joints, a
+//    pose out of reach) and nothing at all reached either controller.
+// 2. The longest prefix of the same episode that plans (searched by dry
+//    runs) is streamed for real: no alarm, path reproduced. At least the
+//    first second of the trained policy's motion must be streamable.
 #include "bridge_e2e_util.hpp"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <nlohmann/json.hpp>
 
 namespace freefloat::bridge {
 namespace {
 
 using namespace freefloat::bridge::testing;
+using ::testing::AnyOf;
 using ::testing::HasSubstr;
 
-TEST(BridgeE2eSlow, TrainedPolicyIsStreamedFaithfullyOrRefusedBeforeAnyMotion) {
+std::string mission_json(const std::string& dir) {
+  std::ifstream in(dir + "/mission.json");
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+TEST(BridgeE2eSlow, TrainedPolicyIsStreamedWhereARobotCanFollowItAndRefusedElsewhere) {
   const TempDir dir("bridge-e2e-trained");
   const std::string run = dir.path + "/run";
   const CommandResult train = run_freefloat(
-      "train --single-process --scenario reach --set reward.p_j=0.005 --max-env-steps 20000 "
-      "--seed 3 --run-dir " +
+      "train --single-process --scenario reach --set reward.p_j=0.005 --max-env-steps 60000 "
+      "--seed 3 --no-report --run-dir " +
       run);
   ASSERT_EQ(train.status, 0) << train.output;
   const std::string policy = run + "/snapshots/latest";
   ASSERT_TRUE(std::filesystem::exists(policy)) << train.output;
 
+  // 1. The whole episode.
   E2eOptions e;
   e.policy = policy;
   e.out = dir.path + "/mission";
   e.max_steps = 400;
   const E2eResult r = run_e2e(e);
+  std::cout << "full episode: " << mission_json(e.out) << "\n";
   if (r.status == 0) {
-    std::cout << "trained policy: streamed\n";
+    std::cout << "trained policy, 400 steps: streamed\n";
     check_e2e(r, e);
-    return;
+  } else {
+    std::cout << "trained policy, 400 steps: refused at planning\n" << r.output;
+    EXPECT_THAT(r.output, HasSubstr("mission stopped at plan"));
+    EXPECT_THAT(r.output, AnyOf(HasSubstr("cannot follow the simulated path"),
+                                HasSubstr("IK failed at simulation step"),
+                                HasSubstr("safety: refused trajectory")));
+    EXPECT_TRUE(r.alarms_a.empty());
+    EXPECT_TRUE(r.alarms_b.empty());
+    EXPECT_EQ(r.sessions_a, 0U);
+    EXPECT_EQ(r.sessions_b, 0U);
+    EXPECT_TRUE(logged_commands(e.out + "/robot_a_packets.csv").empty());
+    EXPECT_TRUE(logged_commands(e.out + "/robot_b_packets.csv").empty());
   }
-  std::cout << "trained policy: refused at planning\n" << r.output;
-  EXPECT_THAT(r.output, HasSubstr("mission stopped at plan"));
-  EXPECT_THAT(r.output, HasSubstr("IK solution jumps"));
-  EXPECT_TRUE(r.alarms_a.empty());
-  EXPECT_TRUE(r.alarms_b.empty());
-  EXPECT_TRUE(logged_commands(e.out + "/robot_a_packets.csv").empty());
-  EXPECT_TRUE(logged_commands(e.out + "/robot_b_packets.csv").empty());
+
+  // 2. The longest prefix that plans, streamed for real.
+  int steps = 0;
+  for (int n : {400, 300, 250, 200, 150, 100, 80, 60, 40}) {
+    const CommandResult dry =
+        run_freefloat("bridge --dry-run --policy " + policy + " --target-pose " + e.target_pose +
+                      " --scenario reach --max-steps " + std::to_string(n) + " --testbed " +
+                      testbed_path() + " --out " + dir.path + "/dry-" + std::to_string(n));
+    if (dry.status == 0) {
+      steps = n;
+      break;
+    }
+  }
+  ASSERT_GE(steps, 40) << "not even the first second of the trained policy's motion plans";
+  E2eOptions p = e;
+  p.out = dir.path + "/prefix";
+  p.max_steps = steps;
+  const E2eResult rp = run_e2e(p);
+  std::cout << "prefix of " << steps << " steps: " << mission_json(p.out) << "\n";
+  ASSERT_EQ(rp.status, 0) << rp.output;
+  EXPECT_THAT(rp.output, HasSubstr("mission complete"));
+  check_e2e(rp, p);
 }
 
 }  // namespace

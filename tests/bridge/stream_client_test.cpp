@@ -296,6 +296,48 @@ TEST(StreamClient, AbortsOnASequenceAnomaly) {
   EXPECT_TRUE(got_stop.load());
 }
 
+// The limit reply's layout is assumed (stream_motion.hpp kLimitReplySize): a
+// controller answering with another size is refused with a clear error at
+// the probe, before any start.
+TEST(StreamClient, RefusesALimitReplyOfAnotherSize) {
+  for (const std::size_t size : {std::size_t{16}, std::size_t{24}}) {
+    UdpSocket fake("127.0.0.1", 0);
+    std::atomic<bool> stop{false}, got_start{false};
+    std::thread robot([&] {
+      std::array<std::uint8_t, 256> buf{};
+      while (!stop) {
+        UdpPeer from;
+        const auto n = fake.receive(buf, std::chrono::milliseconds(5), &from);
+        if (!n) continue;
+        const ClientPacket p = decode_client_packet({buf.data(), *n});
+        if (const auto* r = std::get_if<LimitRequest>(&p)) {
+          // The request echoed (16 B), or a reply with a 4-byte tail (24 B).
+          const auto reply = encode(LimitReply{1, r->axis, r->kind, 1000.0F});
+          std::vector<std::uint8_t> out(size, 0);
+          std::copy_n(reply.begin(), std::min(size, reply.size()), out.begin());
+          fake.send_to(from, out);
+        } else if (std::holds_alternative<StartPacket>(p)) {
+          got_start = true;
+        }
+      }
+    });
+    StreamClient c(resolve_udp_peer("udp://127.0.0.1:" + std::to_string(fake.local_port())),
+                   m20id25(), client_options());
+    try {
+      (void)c.probe();
+      ADD_FAILURE() << "a " << size << "-byte limit reply was accepted";
+    } catch (const std::runtime_error& e) {
+      EXPECT_THAT(e.what(), HasSubstr("invalid answer to a limit request"));
+      EXPECT_THAT(e.what(),
+                  HasSubstr("limit reply packet: " + std::to_string(size) + " bytes, expected 20"));
+      EXPECT_THAT(e.what(), HasSubstr("this layout is assumed"));
+    }
+    stop = true;
+    robot.join();
+    EXPECT_FALSE(got_start.load()) << "the client started streaming after a bad limit reply";
+  }
+}
+
 TEST(StreamClient, ClearErrorsForAWrongVersionOrAMissingRobot) {
   RobotSimOptions so = sim_options();
   so.version = 3;

@@ -11,6 +11,7 @@ namespace freefloat::bridge {
 namespace {
 
 using Bytes = std::vector<std::uint8_t>;
+using ::testing::HasSubstr;
 
 void put32(Bytes& b, std::uint32_t v) {
   for (int s = 24; s >= 0; s -= 8) b.push_back(static_cast<std::uint8_t>(v >> s));
@@ -153,6 +154,23 @@ TEST(StreamMotion, LimitRequestAndReply) {
   const RobotPacket r = decode_robot_packet(rep);
   ASSERT_TRUE(std::holds_alternative<LimitReply>(r));
   EXPECT_EQ(std::get<LimitReply>(r).value, 90.0F);
+
+  // The reply layout is assumed: any other size (the echoed 16-byte request,
+  // a longer reply) is refused, naming the size and the assumption.
+  for (const Bytes& bad : {req, [&] {
+                             Bytes longer = rep;
+                             put32(longer, 0);
+                             return longer;
+                           }()}) {
+    try {
+      (void)decode_robot_packet(bad);
+      ADD_FAILURE() << bad.size() << "-byte limit reply accepted";
+    } catch (const ProtocolError& e) {
+      EXPECT_THAT(e.what(), HasSubstr("limit reply packet: " + std::to_string(bad.size()) +
+                                      " bytes, expected 20"));
+      EXPECT_THAT(e.what(), HasSubstr("this layout is assumed"));
+    }
+  }
 }
 
 TEST(StreamMotion, AllThreeVersionsRoundTripAndOthersAreRefused) {

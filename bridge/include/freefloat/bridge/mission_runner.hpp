@@ -47,7 +47,8 @@ struct MissionResult {
   bool dry_run = false;
   // From the simulation.
   bool sim_success = false;
-  double sim_final_distance_m = 0.0;
+  double sim_final_distance_m = 0.0;  // d at the last step
+  double sim_final_theta_deg = 0.0;   // ϑ at the last step
   double sim_min_distance_m = 0.0;
   std::size_t sim_steps = 0;
   // Per robot.

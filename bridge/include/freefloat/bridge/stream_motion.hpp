@@ -12,9 +12,8 @@
 // ProtocolError naming the field, its value and what is allowed. Encoding
 // and decoding allocate nothing.
 //
-// Assumed (testbed.md does not define it): the controller's reply to a limit
-// request is `>IIIIf` (20 B): type 3, version, axis, kind, limit value
-// (deg/s, deg/s^2 or deg/s^3). Everything else is as published.
+// Everything is as published in testbed.md except the limit reply, whose
+// layout is assumed (kLimitReplySize below).
 #pragma once
 
 #include <array>
@@ -40,6 +39,13 @@ inline constexpr std::size_t kStopSize = 8;
 inline constexpr std::size_t kCommandSize = 64;
 inline constexpr std::size_t kStatusSize = 132;
 inline constexpr std::size_t kLimitRequestSize = 16;
+// ASSUMED, the one place it is defined: testbed.md gives the limit request
+// (`>IIII`, 16 B) but not the controller's reply. We take the reply to be the
+// request echoed plus the value, `>IIIIf` (20 B): type 3, version, axis, kind,
+// limit (deg/s, deg/s^2 or deg/s^3). A reply of any other size is refused
+// (ProtocolError naming the size and this assumption), never guessed at;
+// check FANUC's J519 manual before probing a real controller
+// (docs/stream-motion.md "Packets").
 inline constexpr std::size_t kLimitReplySize = 20;
 inline constexpr std::size_t kMaxPacketSize = kStatusSize;
 

@@ -36,6 +36,9 @@ void run_evaluate(const EvaluateArgs& args) {
                                 "' names no scenario: pass --scenario NAME");
   }
   envs::ScenarioConfig scenario = envs::load_scenario(scenario_name);
+  // The learning features the policy was trained with (docs/observation.md)
+  // are part of what it reads, whatever scenario it is scored on.
+  scenario.observation = envs::observation_options_of(snapshot.metadata.observation_names);
   if (!args.overrides.empty()) {
     envs::apply_scenario_overrides(scenario, envs::overrides_from_assignments(args.overrides),
                                    "--set");

@@ -231,6 +231,16 @@ TEST(Env, LearningFeaturesAreAppendedAndConsistent) {
   EXPECT_THROW(with("reach", "observation: {joint_sin: true}"), common::ConfigError);
 }
 
+TEST(Env, LearningFeaturesAreRecoveredFromARecordedLayout) {
+  for (const bool sincos : {false, true}) {
+    for (const bool error : {false, true}) {
+      const ObservationOptions o{sincos, error};
+      EXPECT_EQ(observation_options_of(make_observation_layout(6, true, o).names()), o);
+      EXPECT_EQ(observation_options_of(make_observation_layout(3, false, o).names()), o);
+    }
+  }
+}
+
 TEST(Env, SameSeedSameEpisode) {
   Env a(with("random-all", "noise: {kind: gaussian}"));
   Env b(with("random-all", "noise: {kind: gaussian}"));

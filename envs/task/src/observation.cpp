@@ -1,5 +1,6 @@
 #include "freefloat/envs/observation.hpp"
 
+#include <algorithm>
 #include <stdexcept>
 
 namespace freefloat::envs {
@@ -54,6 +55,16 @@ ObservationLayout make_observation_layout(int joint_count, bool has_obstacle,
   }
   if (options.orientation_error) add3("theta_v", "rad", true);
   return layout;
+}
+
+ObservationOptions observation_options_of(const std::vector<std::string>& names) {
+  const auto has = [&](const char* name) {
+    return std::find(names.begin(), names.end(), name) != names.end();
+  };
+  ObservationOptions options;
+  options.joint_sincos = has("sin_q1");
+  options.orientation_error = has("theta_vx");
+  return options;
 }
 
 }  // namespace freefloat::envs

@@ -48,4 +48,8 @@ struct ObservationOptions {
 ObservationLayout make_observation_layout(int joint_count, bool has_obstacle,
                                           const ObservationOptions& options = {});
 
+// The learning features a recorded layout (a snapshot's observation names)
+// was built with, so a policy is run on the observation it was trained on.
+ObservationOptions observation_options_of(const std::vector<std::string>& names);
+
 }  // namespace freefloat::envs

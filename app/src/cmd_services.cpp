@@ -121,6 +121,8 @@ struct LearnerArgs {
   bool resume = false;
   std::int64_t publish_every = 100;
   std::string curve_server_key, curve_authorized;
+  std::int64_t max_env_steps = -1;  // -1: the config's
+  double max_minutes = -1.0;
 };
 
 void run_learner_cmd(const LearnerArgs& a) {
@@ -170,6 +172,8 @@ void run_learner_cmd(const LearnerArgs& a) {
   }
   o.allow_remote = a.allow_remote;
   o.publish_every_updates = a.publish_every;
+  if (a.max_env_steps >= 0) o.max_env_steps = a.max_env_steps;
+  if (a.max_minutes >= 0) o.max_minutes = a.max_minutes;
   o.stop = &service_stop_flag();
   install_stop_handlers();
   services::run_learner(o);
@@ -285,6 +289,14 @@ void register_services_commands(CLI::App& app) {
                   "Permit binding non-loopback addresses (use CURVE then)");
     cmd->add_option("--publish-every", a->publish_every, "Broadcast weights every N updates")
         ->check(CLI::PositiveNumber);
+    cmd->add_option("--max-env-steps", a->max_env_steps,
+                    "Env-step budget of the whole run, resumed steps included (default: the "
+                    "config's; 0 = unlimited); config.yaml is not changed")
+        ->check(CLI::NonNegativeNumber);
+    cmd->add_option("--max-minutes", a->max_minutes,
+                    "Learner wall-time budget of the whole run, summed over resumes (default: the "
+                    "config's; 0 = unlimited)")
+        ->check(CLI::NonNegativeNumber);
     cmd->callback([a] { run_learner_cmd(*a); });
   }
   {

@@ -164,8 +164,13 @@ ActorSummary run_actor(const ActorServiceOptions& o) {
   }
   config.collector.seed = common::derive_seed(reply.join().run_seed(), o.actor_id);
   if (o.envs > 0) config.collector.envs = o.envs;
-  // random_steps is the run's total warm-up: each of K actors does its share.
-  config.collector.random_steps = (config.collector.random_steps + o.fleet_size - 1) / o.fleet_size;
+  // random_steps is the run's total warm-up: each of K actors does its share
+  // of what is left (a resumed run, or a late joiner, has done some of it).
+  const std::int64_t run_steps = static_cast<std::int64_t>(
+      std::min<std::uint64_t>(reply.join().env_steps(), std::uint64_t{1} << 62));
+  const std::int64_t warmup_left =
+      std::max<std::int64_t>(0, config.collector.random_steps - run_steps);
+  config.collector.random_steps = (warmup_left + o.fleet_size - 1) / o.fleet_size;
   config.collector.threads = 1;
 
   actors::Collector collector(config.scenario, config.collector);

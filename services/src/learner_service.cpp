@@ -470,6 +470,7 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
       j->set_config_yaml(config_yaml);
       j->set_config_hash(hash);
       j->set_run_seed(config.seed);
+      j->set_env_steps(static_cast<std::uint64_t>(env_steps));
       if (!discovery) {
         log << "[learner] actor " << request.join().actor_id() << " joined (pid "
             << request.join().pid() << "), weights version " << version << "\n"
@@ -522,9 +523,22 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
   // ---- loop -----------------------------------------------------------------
   publish();  // version 1: the initial actor, so joins never wait
   LearnerSummary summary;
+  // Whole-run budgets: a resumed run counts from its checkpoint's totals.
+  const std::int64_t max_env_steps = o.max_env_steps.value_or(config.max_env_steps);
+  const double max_minutes = o.max_minutes.value_or(config.max_minutes);
+  if (resumed) {
+    log << "[learner] budget over the whole run: "
+        << (max_env_steps > 0 ? std::to_string(max_env_steps) + " env steps"
+                              : std::string("no env-step limit"))
+        << ", "
+        << (max_minutes > 0 ? std::to_string(max_minutes) + " learner minutes"
+                            : std::string("no time limit"))
+        << " (so far " << env_steps << " env steps, " << wall_now() / 60.0 << " minutes)\n"
+        << std::flush;
+  }
   const auto budget_reached = [&] {
-    if (config.max_env_steps > 0 && env_steps >= config.max_env_steps) return true;
-    return config.max_minutes > 0 && seconds_since(start) >= 60.0 * config.max_minutes;
+    if (max_env_steps > 0 && env_steps >= max_env_steps) return true;
+    return max_minutes > 0 && wall_now() >= 60.0 * max_minutes;
   };
   while (true) {
     if (o.stop && o.stop->load()) {

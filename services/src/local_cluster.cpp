@@ -17,6 +17,7 @@
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
+#include <sstream>
 #include <stdexcept>
 #include <thread>
 #include <vector>
@@ -101,12 +102,24 @@ LocalClusterSummary run_local_cluster(const LocalClusterOptions& o) {
   const auto logfile = [&](const std::string& n) {
     return (root / "logs" / (n + ".log")).string();
   };
+  const std::int64_t max_env_steps = o.max_env_steps.value_or(config.max_env_steps);
 
-  Child learner = spawn(
-      o.binary, "learner",
-      {"learner", "--config", config_file, "--run-dir", o.run_dir, "--ingest", "tcp://127.0.0.1:*",
-       "--broadcast", "tcp://127.0.0.1:*", "--requests", "tcp://127.0.0.1:*"},
-      logfile("learner"));
+  std::vector<std::string> learner_args = {
+      "learner",     "--run-dir",         o.run_dir,    "--ingest",         "tcp://127.0.0.1:*",
+      "--broadcast", "tcp://127.0.0.1:*", "--requests", "tcp://127.0.0.1:*"};
+  if (o.resume) {
+    learner_args.push_back("--resume");  // the run's own config.yaml
+  } else {
+    learner_args.insert(learner_args.end(), {"--config", config_file});
+  }
+  if (o.max_env_steps)
+    learner_args.insert(learner_args.end(), {"--max-env-steps", std::to_string(*o.max_env_steps)});
+  if (o.max_minutes) {
+    std::ostringstream m;
+    m << std::setprecision(17) << *o.max_minutes;
+    learner_args.insert(learner_args.end(), {"--max-minutes", m.str()});
+  }
+  Child learner = spawn(o.binary, "learner", learner_args, logfile("learner"));
   // The learner writes endpoints.json once its sockets are bound.
   const auto wait_start = Clock::now();
   while (!fs::exists(root / "endpoints.json")) {
@@ -167,7 +180,7 @@ LocalClusterSummary run_local_cluster(const LocalClusterOptions& o) {
         out << std::fixed << std::setprecision(0) << "[train] "
             << std::chrono::duration<double>(Clock::now() - start).count() << " s  env steps "
             << steps;
-        if (config.max_env_steps > 0) out << "/" << config.max_env_steps;
+        if (max_env_steps > 0) out << "/" << max_env_steps;
         out << "  updates " << updates << "  episodes " << s.episodes() << "  success(last 100) "
             << std::setprecision(1) << 100.0 * s.recent_success_rate() << " %  "
             << std::setprecision(0) << (dt > 0 ? (steps - last_steps) / dt : 0.0) << " steps/s  "

@@ -115,5 +115,21 @@ TEST(Trainer, ShortRunWritesAResumableRunDirectory) {
   EXPECT_EQ(config_hash(reread), config_hash(c));
 }
 
+// `train --resume` names what a given config changes; budgets may change.
+TEST(TrainConfig, DifferencesNameEachKeyAndIgnoreTheBudgets) {
+  const TrainConfig run = parse_train_config(
+      "scenario: reach3\nseed: 4\nmax_env_steps: 1000\nlearner: {batch_size: 32}\n", "run");
+  TrainConfig same = run;
+  same.max_env_steps = 5000;
+  same.max_minutes = 3;
+  EXPECT_TRUE(config_differences(run, same).empty());
+  const TrainConfig other = parse_train_config(
+      "scenario: reach\nseed: 4\nmax_env_steps: 1000\nlearner: {batch_size: 64}\n", "given");
+  const auto d = config_differences(run, other);
+  EXPECT_THAT(d, ::testing::Contains("scenario: reach3 in the run, reach given"));
+  EXPECT_THAT(d, ::testing::Contains("learner.batch_size: 32 in the run, 64 given"));
+  EXPECT_EQ(d.size(), 2u);
+}
+
 }  // namespace
 }  // namespace freefloat::training

@@ -162,6 +162,52 @@ std::string to_yaml(const TrainConfig& c) {
   return std::string(out.c_str()) + "\n";
 }
 
+namespace {
+
+// key path -> scalar text (sequences as flow text) of a to_yaml() document.
+void flatten(const YAML::Node& node, const std::string& prefix,
+             std::vector<std::pair<std::string, std::string>>& out) {
+  if (node.IsMap()) {
+    for (const auto& kv : node)
+      flatten(
+          kv.second,
+          prefix.empty() ? kv.first.as<std::string>() : prefix + "." + kv.first.as<std::string>(),
+          out);
+    return;
+  }
+  YAML::Emitter e;
+  e << YAML::Flow << node;
+  out.emplace_back(prefix, e.c_str());
+}
+
+}  // namespace
+
+std::vector<std::string> config_differences(const TrainConfig& run, const TrainConfig& given) {
+  std::vector<std::pair<std::string, std::string>> a, b;
+  flatten(YAML::Load(to_yaml(run)), "", a);
+  flatten(YAML::Load(to_yaml(given)), "", b);
+  const auto find = [](const auto& list, const std::string& key) -> const std::string* {
+    for (const auto& [k, v] : list)
+      if (k == key) return &v;
+    return nullptr;
+  };
+  std::vector<std::string> out;
+  const auto budget = [](const std::string& k) {
+    return k == "max_env_steps" || k == "max_minutes";
+  };
+  for (const auto& [k, v] : a) {
+    if (budget(k)) continue;
+    const std::string* w = find(b, k);
+    if (!w)
+      out.push_back(k + ": " + v + " in the run, not set in the given config");
+    else if (*w != v)
+      out.push_back(k + ": " + v + " in the run, " + *w + " given");
+  }
+  for (const auto& [k, v] : b)
+    if (!budget(k) && !find(a, k)) out.push_back(k + ": not in the run, " + v + " given");
+  return out;
+}
+
 std::string config_hash(const TrainConfig& config) {
   return policy::to_hex(policy::sha256(to_yaml(config))).substr(0, 16);
 }

@@ -20,7 +20,8 @@
 //
 // Resume (`resume`): the newest checkpoint that verifies is loaded (a torn
 // one is refused and the previous used); counters, weights version, networks,
-// optimiser, normaliser, RNG streams and rate limiter continue. Sockets bound
+// optimiser, normaliser, RNG streams and rate limiter continue, and the
+// budgets count from the resumed totals (max_env_steps, max_minutes). Sockets bound
 // to "tcp://HOST:*" reuse the ports in the old endpoints.json, so running
 // actors reconnect on their own. Lost: the updates since that checkpoint,
 // and the replay unless checkpoint.replay is on (then the learner warms up
@@ -51,10 +52,16 @@ struct LearnerServiceOptions {
   std::string run_dir;
   ClusterAddresses bind;  // "tcp://127.0.0.1:*" for ephemeral ports
   std::string metrics_host = "127.0.0.1";
-  std::uint16_t metrics_port = 0;             // 0: ephemeral (see endpoints.json)
-  bool allow_remote = false;                  // bind non-loopback addresses
-  std::int64_t publish_every_updates = 100;   // weights broadcast interval, >= 1
-  bool resume = false;                        // continue RUN_DIR from its newest checkpoint
+  std::uint16_t metrics_port = 0;            // 0: ephemeral (see endpoints.json)
+  bool allow_remote = false;                 // bind non-loopback addresses
+  std::int64_t publish_every_updates = 100;  // weights broadcast interval, >= 1
+  bool resume = false;                       // continue RUN_DIR from its newest checkpoint
+  // Budgets of this invocation instead of the config's (which stays the
+  // run's identity: config.yaml and its hash do not change). Both count the
+  // whole run, resumed totals included: env steps of all runs, learner wall
+  // time summed over runs (0 = unlimited).
+  std::optional<std::int64_t> max_env_steps;
+  std::optional<double> max_minutes;
   std::optional<transport::KeyPair> curve;    // learner's CURVE key pair
   std::vector<std::string> curve_authorized;  // admitted client public keys (Z85)
   const StopFlag* stop = nullptr;

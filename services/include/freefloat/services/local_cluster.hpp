@@ -1,16 +1,17 @@
-// `freefloat train` (without --single-process): a learner, K actors and an
-// evaluator as child processes of the same binary (/proc/self/exe) on this
-// machine, on loopback with ephemeral ports (RUN_DIR/endpoints.json). Shows
-// live progress from the learner's status, stops at the budget (the learner
-// stops itself), at max_minutes or on `stop` (Ctrl-C: SIGTERM to the
-// children, wait, final snapshot), and restarts nothing. Child logs go to
-// RUN_DIR/logs/{learner,actor-<i>,evaluator}.log.
+// `freefloat train` (without --single-process, and `train --resume`): a
+// learner, K actors and an evaluator as child processes of the same binary
+// (/proc/self/exe) on this machine, on loopback with ephemeral ports (RUN_DIR/endpoints.json).
+// Shows live progress from the learner's status, stops at the budget (the learner stops itself), at
+// max_minutes or on `stop` (Ctrl-C: SIGTERM to the children, wait, final snapshot), and restarts
+// nothing. Child logs go to RUN_DIR/logs/{learner,actor-<i>,evaluator}.log.
 #pragma once
 
 #include "freefloat/services/cluster.hpp"
 #include "freefloat/training/train_config.hpp"
 
+#include <cstdint>
 #include <iosfwd>
+#include <optional>
 #include <string>
 
 namespace freefloat::services {
@@ -18,6 +19,13 @@ namespace freefloat::services {
 struct LocalClusterOptions {
   training::TrainConfig config;  // resolved; budgets inside
   std::string run_dir;
+  // Continue run_dir (`train --resume`): the learner resumes from its newest
+  // checkpoint; `config` must be the run's own (RUN_DIR/config.yaml).
+  bool resume = false;
+  // Whole-run budgets overriding the config's without changing it (resume:
+  // the run's config.yaml stays as it is); resumed totals count.
+  std::optional<std::int64_t> max_env_steps;
+  std::optional<double> max_minutes;
   int actors = 2;
   int envs_per_actor = 0;  // 0: config envs / actors (at least 1)
   std::string binary = "/proc/self/exe";

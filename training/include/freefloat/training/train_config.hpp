@@ -22,6 +22,7 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 namespace freefloat::training {
 
@@ -72,5 +73,11 @@ void resolve_scenario(TrainConfig& config);
 // (hex, recorded in snapshots: the same text gives the same hash).
 std::string to_yaml(const TrainConfig& config);
 std::string config_hash(const TrainConfig& config);
+
+// What differs between two configs as they would be written (to_yaml), one
+// entry per key, e.g. "learner.batch_size: 32 in the run, 64 given" (`a` is
+// "the run", `b` "given"). The budgets max_env_steps and max_minutes are left
+// out: `train --resume` takes new budgets without changing the run's config.
+std::vector<std::string> config_differences(const TrainConfig& run, const TrainConfig& given);
 
 }  // namespace freefloat::training

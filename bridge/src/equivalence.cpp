@@ -57,6 +57,7 @@ TestbedConfig parse_testbed_config(const common::ConfigMap& map) {
   c.camera_in_ee = read_transform(map, "camera_in_ee");
   c.home_A = read_joints(map, "robot_a_home_deg");
   c.home_B = read_joints(map, "robot_b_home_deg");
+  c.safety_margin = map.number("safety_margin", c.safety_margin, common::Range{0.05, 0.5});
   map.finish();
   return c;
 }

@@ -4,6 +4,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -112,6 +113,9 @@ MissionRunner::MissionRunner(TestbedConfig testbed, MissionRunOptions options)
     (void)resolve_udp_peer(options_.robot_b);
   }
   model_ = load_robot_model(robot_model_path(testbed_));
+  // The testbed file's margin is a floor: a caller may ask for more, not less.
+  options_.mission.safety_margin = std::max(options_.mission.safety_margin, testbed_.safety_margin);
+  options_.client.safety_margin = std::max(options_.client.safety_margin, testbed_.safety_margin);
 }
 
 void MissionRunner::request_abort() {

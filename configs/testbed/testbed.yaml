@@ -31,6 +31,13 @@ robot_b_tool: {xyz: [0, 0, 0.2], rpy_deg: [0, 180, 0]}
 # target estimates (mission target_frame: camera).
 camera_in_ee: {xyz: [0, 0, 0], rpy_deg: [0, 0, 0]}
 
+# Velocity/acceleration/jerk limits: a real mission reads them from each
+# controller (Stream Motion limit request, testbed.md) and plans and checks
+# every command against them less this margin (>= 0.05, testbed.md "5 % or
+# more"). The robot file's limits (m20id25.yaml; acceleration and jerk are
+# placeholders there) are used only by --dry-run, which talks to no controller.
+safety_margin: 0.05
+
 # Rest positions (degrees, URDF convention: J3 absolute). Only a dry run
 # uses them as the "live" position; a real run reads the controller's.
 robot_a_home_deg: [0, 0, 0, 0, -45, 0]

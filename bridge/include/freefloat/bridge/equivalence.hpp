@@ -53,6 +53,12 @@ struct TestbedConfig {
   // the position read from the controller, never from these.
   JointVector home_A = JointVector::Zero();
   JointVector home_B = JointVector::Zero();
+  // Safety margin on the velocity/acceleration/jerk limits (key
+  // safety_margin, 0.05..0.5, default 0.05 = testbed.md's "5 % or more"),
+  // applied to the limits read from each controller (the file's limits only
+  // in a dry run): the mission runner plans and checks every command with
+  // at least this margin.
+  double safety_margin = 0.05;
 };
 
 // Reads configs/testbed/testbed.yaml (format in docs/bridge.md): each

@@ -8,6 +8,7 @@
 #include "freefloat/services/evaluator_service.hpp"
 #include "freefloat/services/learner_service.hpp"
 #include "freefloat/services/local_cluster.hpp"
+#include "freefloat/training/checkpoint.hpp"
 #include "freefloat/training/train_config.hpp"
 #include "freefloat/transport/address.hpp"
 #include "freefloat/transport/curve.hpp"
@@ -119,15 +120,20 @@ struct LearnerArgs {
   AddressArgs addr;
   bool allow_remote = false;
   bool resume = false;
+  bool resume_if_checkpoint = false;
   std::int64_t publish_every = 100;
   std::string curve_server_key, curve_authorized;
   std::int64_t max_env_steps = -1;  // -1: the config's
   double max_minutes = -1.0;
 };
 
-void run_learner_cmd(const LearnerArgs& a) {
+void run_learner_cmd(const LearnerArgs& args) {
   services::LearnerServiceOptions o;
   namespace fs = std::filesystem;
+  LearnerArgs a = args;
+  // For a supervisor that restarts the same command (docker compose): the
+  // first start has no checkpoint and begins the run from --config.
+  if (a.resume_if_checkpoint && !training::list_checkpoints(a.run_dir).empty()) a.resume = true;
   if (a.resume) {
     // A resumed run keeps its own config: the hash in every header and checkpoint.
     const std::string own = (fs::path(a.run_dir) / "config.yaml").string();
@@ -274,6 +280,9 @@ void register_services_commands(CLI::App& app) {
     cmd->add_flag("--resume", a->resume,
                   "Continue RUN_DIR from its newest good checkpoint (its own config.yaml, the "
                   "same ports)");
+    cmd->add_flag("--resume-if-checkpoint", a->resume_if_checkpoint,
+                  "--resume when RUN_DIR has a checkpoint, else start the run from --config "
+                  "(for a supervisor that restarts the same command)");
     cmd->add_option("--curve-server-key", a->curve_server_key,
                     "CURVE: the learner's secret key file (freefloat keygen; mode 0600)")
         ->check(CLI::ExistingFile);

@@ -935,3 +935,24 @@ TEST(LocalCluster, TrainResumeContinuesCountersSnapshotsAndEpisodes) {
             std::string::npos)
       << out;
 }
+
+// The compose learner's command: the same flags start a run and, once it has
+// a checkpoint, resume it.
+TEST(LearnerService, ResumeIfCheckpointStartsFreshThenResumes) {
+  TempDir dir("resume-if");
+  const fs::path config = write_config(dir.path());
+  const fs::path run = dir.path() / "run";
+  std::vector<std::string> args = learner_args(config, run);
+  args.push_back("--resume-if-checkpoint");
+  for (int start = 0; start < 2; ++start) {
+    fs::remove(run / "endpoints.json");
+    Process learner(args, dir.path() / ("learner" + std::to_string(start) + ".log"));
+    const auto ep = wait_for_endpoints(run);
+    query_status(ep.addresses.requests);  // up and serving
+    learner.kill(SIGTERM);
+    ASSERT_EQ(learner.wait(60s), 0)
+        << read_text(dir.path() / ("learner" + std::to_string(start) + ".log"));
+    const auto summary = nlohmann::json::parse(read_text(run / "summary.json"));
+    EXPECT_EQ(summary.at("resumes").get<int>(), start);
+  }
+}

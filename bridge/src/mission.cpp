@@ -86,6 +86,45 @@ std::string cannot_follow(const std::vector<Eigen::Isometry3d>& path, std::size_
   return m + ". Nothing was sent";
 }
 
+// Refuses, before any IK search, a path that leaves the robot's reach
+// (no analytic branch at all, limits aside), naming the first such step and
+// its pose, and what to change.
+void check_reach(const std::vector<Eigen::Isometry3d>& path, const Kinematics& robot,
+                 const MissionOptions& options, const std::string& name) {
+  if (!robot.model().has_opw) return;  // inverse() reports it per step instead
+  std::size_t first = path.size(), count = 0;
+  for (std::size_t k = 0; k < path.size(); ++k) {
+    if (robot.inverse_analytic(path[k]).empty()) {
+      if (first == path.size()) first = k;
+      ++count;
+    }
+  }
+  if (count == 0) return;
+  const Eigen::Isometry3d& T = path[first];
+  const Eigen::Vector3d rpy = T.linear().eulerAngles(2, 1, 0).reverse();  // R = Rz Ry Rx
+  const bool a = name == "robot A";
+  const bool mode2 = options.mode == EquivalenceMode::kBaseRelative;
+  const std::string key = mode2 ? (a ? "robot_a_from_spacecraft" : "robot_b_from_spacecraft")
+                                : (a ? "robot_a_base" : "robot_b_base");
+  std::string m =
+      "mission: " + name + ": the simulated path leaves the robot's reach at simulation step " +
+      std::to_string(first) + " (t = " + num(double(first) * options.shaping.waypoint_dt_s) +
+      " s; " + std::to_string(count) + " of " + std::to_string(path.size()) +
+      " steps are out of reach): flange pose (" + num(T.translation().x()) + ", " +
+      num(T.translation().y()) + ", " + num(T.translation().z()) + ") m, roll/pitch/yaw (" +
+      deg(rpy.x()) + ", " + deg(rpy.y()) + ", " + deg(rpy.z()) +
+      ") deg in the robot's base frame, " + num(T.translation().norm()) +
+      " m from its base origin. ";
+  if (mode2) {
+    m += "Mode 2 follows the " + std::string(a ? "EE" : "target") +
+         " relative to the spacecraft base, which recoils as the arm moves; move " + key +
+         " in the testbed file, shorten the mission (--max-steps) or use mode 1";
+  } else {
+    m += "Check " + key + " in the testbed file places the simulated path inside the robot's reach";
+  }
+  throw MissionError(m + ". Nothing was sent");
+}
+
 struct Planned {
   RobotPlan plan;
   double approach_s = 0.0;  // approach duration before time scaling
@@ -112,6 +151,7 @@ Planned plan_robot_impl(const std::vector<Eigen::Isometry3d>& flange_path, const
   // their top speeds is refused, naming why.
   const double dt_w = options.shaping.waypoint_dt_s;
   const double max_scale = options.safety.max_time_scale;
+  check_reach(flange_path, robot, options, name);
   IkResult first = robot.inverse(flange_path.front(), live, options.ik);
   if (!first) {
     throw MissionError("mission: " + name +

@@ -60,9 +60,10 @@ TEST(BridgeE2eSlow, TrainedPolicyIsStreamedWhereARobotCanFollowItAndRefusedElsew
   } else {
     std::cout << "trained policy, 400 steps: refused at planning\n" << r.output;
     EXPECT_THAT(r.output, HasSubstr("mission stopped at plan"));
-    EXPECT_THAT(r.output, AnyOf(HasSubstr("cannot follow the simulated path"),
-                                HasSubstr("IK failed at simulation step"),
-                                HasSubstr("safety: refused trajectory")));
+    EXPECT_THAT(
+        r.output,
+        AnyOf(HasSubstr("cannot follow the simulated path"), HasSubstr("leaves the robot's reach"),
+              HasSubstr("IK failed at simulation step"), HasSubstr("safety: refused trajectory")));
     EXPECT_TRUE(r.alarms_a.empty());
     EXPECT_TRUE(r.alarms_b.empty());
     EXPECT_EQ(r.sessions_a, 0U);

@@ -183,6 +183,28 @@ TEST(Mission, Mode2AndFourMillisecondCycles) {
   expect_reproduces_path(plan.robot_b);
 }
 
+TEST(Mission, Mode2OutOfReachIsRefusedEarlyNamingTheFirstStepAndPose) {
+  // Mode 2 over the whole episode: relative to the recoiling base the EE path
+  // runs further than in mode 1 and leaves robot A's reach near its end.
+  fb::MissionOptions opt;
+  opt.mode = fb::EquivalenceMode::kBaseRelative;
+  try {
+    (void)fb::plan_mission(policy(), kSection76, testbed(), kin(), kin(), testbed().home_A,
+                           testbed().home_B, opt);
+    ADD_FAILURE() << "mode 2 over 10 s was planned with the shipped testbed file";
+  } catch (const fb::MissionError& e) {
+    const std::string w = e.what();
+    EXPECT_NE(w.find("robot A: the simulated path leaves the robot's reach at simulation step"),
+              std::string::npos)
+        << w;
+    EXPECT_NE(w.find("flange pose ("), std::string::npos) << w;
+    EXPECT_NE(w.find("roll/pitch/yaw ("), std::string::npos) << w;
+    EXPECT_NE(w.find("robot_a_from_spacecraft"), std::string::npos) << w;
+    EXPECT_NE(w.find("Nothing was sent"), std::string::npos) << w;
+    std::cout << w << "\n";
+  }
+}
+
 TEST(Mission, ClearErrors) {
   fb::MissionOptions opt;
   opt.max_steps = 20;
@@ -205,10 +227,13 @@ TEST(Mission, ClearErrors) {
                      testbed().home_A, testbed().home_B, opt);
     FAIL();
   } catch (const fb::MissionError& e) {
-    EXPECT_NE(std::string(e.what()).find("robot B: IK failed at simulation step 0"),
+    EXPECT_NE(std::string(e.what()).find("robot B: the simulated path leaves the robot's reach "
+                                         "at simulation step 0"),
               std::string::npos)
         << e.what();
-    EXPECT_NE(std::string(e.what()).find("residual"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("3.8 m from its base origin"), std::string::npos)
+        << e.what();
+    EXPECT_NE(std::string(e.what()).find("robot_b_base"), std::string::npos) << e.what();
   }
   opt.scenario = "no-such-scenario";
   EXPECT_THROW(fb::simulate_mission(policy(), kSection76, testbed(), opt), fb::MissionError);

@@ -1,5 +1,7 @@
 #include "freefloat/services/evaluator_service.hpp"
 
+#include "run_dir_scan.hpp"
+
 #include "freefloat/common/atomic_file.hpp"
 #include "freefloat/report/report.hpp"
 #include "freefloat/training/run_files.hpp"
@@ -17,22 +19,6 @@ namespace freefloat::services {
 namespace {
 using Clock = std::chrono::steady_clock;
 namespace fs = std::filesystem;
-
-// Highest N of RUN_DIR/eval/policy-N.json (0 if none): what an earlier
-// evaluator of this run (before a resume) already scored.
-std::uint64_t newest_evaluated(const fs::path& root) {
-  std::uint64_t best = 0;
-  std::error_code ec;
-  for (const auto& e : fs::directory_iterator(root / "eval", ec)) {
-    const std::string n = e.path().filename().string();
-    if (!n.starts_with("policy-") || !n.ends_with(".json")) continue;
-    try {
-      best = std::max<std::uint64_t>(best, std::stoull(n.substr(7, n.size() - 12)));
-    } catch (const std::exception&) {
-    }
-  }
-  return best;
-}
 }  // namespace
 
 EvaluatorSummary run_evaluator(const EvaluatorServiceOptions& o) {
@@ -56,7 +42,8 @@ EvaluatorSummary run_evaluator(const EvaluatorServiceOptions& o) {
       << std::flush;
 
   EvaluatorSummary summary;
-  summary.last_version = newest_evaluated(root);
+  // What an earlier evaluator of this run (before a resume) already scored.
+  summary.last_version = detail::highest_policy_version(root / "eval", ".json");
   if (summary.last_version > 0) {
     log << "[evaluator] snapshots up to version " << summary.last_version
         << " are already evaluated (eval/); following newer ones\n"

@@ -1,5 +1,7 @@
 #include "freefloat/services/learner_service.hpp"
 
+#include "run_dir_scan.hpp"
+
 #include "freefloat/common/atomic_file.hpp"
 #include "freefloat/common/random.hpp"
 #include "freefloat/envs/env.hpp"
@@ -48,21 +50,6 @@ struct ActorState {
   transport::Counter* transitions_counter = nullptr;
   transport::Counter* diverged_counter = nullptr;
 };
-
-// Highest N of RUN_DIR/snapshots/policy-N.pb (0 if none).
-std::uint64_t newest_snapshot_on_disk(const std::string& run_dir) {
-  std::uint64_t best = 0;
-  std::error_code ec;
-  for (const auto& e : fs::directory_iterator(fs::path(run_dir) / "snapshots", ec)) {
-    const std::string n = e.path().filename().string();
-    if (!n.starts_with("policy-") || !n.ends_with(".pb")) continue;
-    try {
-      best = std::max<std::uint64_t>(best, std::stoull(n.substr(7, n.size() - 10)));
-    } catch (const std::exception&) {
-    }
-  }
-  return best;
-}
 
 // "tcp://127.0.0.1:*" -> the same host with the port the previous learner of
 // this run bound (from its endpoints.json), so actors find the resumed one.
@@ -294,7 +281,8 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
     episodes_diverged = k.episodes_diverged;
     // Versions only grow: above the checkpoint's and every snapshot on disk
     // (the killed learner may have written some after its last checkpoint).
-    version = std::max(k.weights_version, newest_snapshot_on_disk(o.run_dir));
+    version = std::max(k.weights_version,
+                       detail::highest_policy_version(fs::path(o.run_dir) / "snapshots", ".pb"));
     latest_snapshot = k.latest_snapshot_version;
     if (k.next_snapshot_env_steps > 0) next_snapshot = k.next_snapshot_env_steps;
     wall_offset = k.wall_seconds;

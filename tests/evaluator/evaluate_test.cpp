@@ -21,7 +21,7 @@ namespace {
 
 // A policy whose output is tanh(0) = 0 for every input: zero torques, so the
 // arm stays at rest at home and every figure can be computed by hand.
-policy::Policy still_policy(int obs, int act) {
+policy::PolicySnapshot still_snapshot(int obs, int act) {
   policy::RandomPolicyOptions options;
   options.observation_size = obs;
   options.action_size = act;
@@ -32,22 +32,14 @@ policy::Policy still_policy(int obs, int act) {
     layer.weight.setZero();
     layer.bias.setZero();
   }
-  return policy::Policy(snapshot);
+  return snapshot;
 }
+policy::Policy still_policy(int obs, int act) { return policy::Policy(still_snapshot(obs, act)); }
 
 // Zero torques on every joint but the last, which it drives at +1 (tanh(20)):
 // on the featherweight wrist every episode diverges within a few steps.
 policy::PolicySnapshot spinning_wrist_snapshot(int obs, int act) {
-  policy::RandomPolicyOptions options;
-  options.observation_size = obs;
-  options.action_size = act;
-  options.hidden = {8};
-  options.normalizer = false;
-  policy::PolicySnapshot snapshot = policy::make_random_snapshot(options);
-  for (auto& layer : snapshot.network.layers) {
-    layer.weight.setZero();
-    layer.bias.setZero();
-  }
+  policy::PolicySnapshot snapshot = still_snapshot(obs, act);
   snapshot.network.layers.back().bias[act - 1] = 20.0f;
   return snapshot;
 }

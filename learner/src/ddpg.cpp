@@ -323,9 +323,13 @@ void Ddpg::member_work(int m, Batch& batch, bool actor_step) {
     cw.output_grad()(0, j) = inv_b;
   }
   critic_.backward(critic_params_[0].data(), cw, c0, n, true);  // dQ/d[s, a]; no critic grads
+  // d/da of actor_action_l2 * (1/B) sum_j (1/ad) sum_k a_jk^2.
+  const float l2_scale = static_cast<float>(2.0 * options_.actor_action_l2) /
+                         (static_cast<float>(B) * static_cast<float>(ad));
   for (int j = c0; j < c0 + n; ++j) {
     std::memcpy(actor_ws_.output_grad().col(j).data(), cw.input_grad().col(j).data() + od,
                 sizeof(float) * ad);
+    if (l2_scale != 0.0f) actor_ws_.output_grad().col(j) += l2_scale * actor_ws_.output().col(j);
   }
   actor_.backward(actor_params_.data(), actor_ws_, c0, n, false);
   team_->barrier();

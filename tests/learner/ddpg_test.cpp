@@ -325,5 +325,43 @@ TEST(DdpgLearning, ContextualBanditImproves) {
   EXPECT_LT(last_loss, first_loss);
 }
 
+// One-step bandit with reward a (Q = a, every step terminal): a plain actor
+// climbs to the tanh limit a = 1; with the action L2 term the objective is
+// a - l2 a^2, maximised at a = 1 / (2 l2).
+double bandit_action_after_training(double action_l2) {
+  LearnerOptions o;
+  o.hidden = {16, 16};
+  o.batch_size = 64;
+  o.tau = 0.01;
+  o.seed = 9;
+  o.actor_action_l2 = action_l2;
+  Ddpg d(1, 1, o);
+  ReplayOptions ro;
+  ro.capacity = 4000;
+  ReplayBuffer r(1, 1, ro);
+  common::Rng rng(10);
+  for (int step = 0; step < 2500; ++step) {
+    float s = float(rng.uniform(-1, 1)), a, s2 = 0;
+    a = float(rng.uniform(-1, 1));  // uniform actions: the critic sees the whole line
+    r.add(&s, &a, a, &s2, 0.0f);
+    if (r.size() >= 256) d.update_from(r);
+  }
+  double mean = 0;
+  for (int i = 0; i < 20; ++i) {
+    float s = -1.0f + 0.1f * float(i), a;
+    d.act(&s, &a);
+    mean += a / 20.0;
+  }
+  return mean;
+}
+
+TEST(DdpgLearning, ActionL2KeepsTheActorOffSaturation) {
+  EXPECT_GT(bandit_action_after_training(0.0), 0.9);
+  EXPECT_NEAR(bandit_action_after_training(2.0), 0.25, 0.1);
+  LearnerOptions bad;
+  bad.actor_action_l2 = -1.0;
+  EXPECT_THROW(validate(bad), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace freefloat::learner

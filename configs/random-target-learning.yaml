@@ -19,6 +19,9 @@
 #   actions"; 0.2 spins the 0.0063 kg m^2 wrist roll up to tens of rad/s in an
 #   episode), no uniform-random warm-up (it spins every joint).
 # - Replay 1 000 000 (spec §6 allows larger) and 0.5 updates per env step.
+# - Action L2 1.0 on the actor loss (docs/learning.md): without it the same
+#   run (session 3, 360 k env steps, 0 % success) saturated every joint's
+#   torque and spun the wrist roll to ~1000 rad/s.
 scenario: random-target
 scenario_overrides:
   observation: {joint_sincos: true, orientation_error: true}
@@ -40,6 +43,7 @@ learner:
   noise: gaussian
   noise_sigma: 0.1
   n_step: 3
+  actor_action_l2: 1.0
 evaluation:
   every_env_steps: 50000
   episodes: 30

@@ -19,6 +19,8 @@
 #include <string>
 #include <vector>
 
+#include <sys/resource.h>
+
 namespace freefloat::app {
 namespace {
 
@@ -47,6 +49,15 @@ envs::ScenarioConfig resolve(const std::string& name, const std::string& model,
   return s;
 }
 
+double process_cpu_seconds() {
+  rusage usage{};
+  ::getrusage(RUSAGE_SELF, &usage);
+  const auto seconds = [](const timeval& t) {
+    return static_cast<double>(t.tv_sec) + 1e-6 * static_cast<double>(t.tv_usec);
+  };
+  return seconds(usage.ru_utime) + seconds(usage.ru_stime);
+}
+
 void run_bench_env(const BenchEnvOptions& o) {
   const envs::ScenarioConfig scenario = resolve(o.scenario, o.model, o.physics, o.overrides);
   envs::EnvPool pool(scenario, {.num_envs = o.envs, .threads = o.threads, .seed = o.seed});
@@ -66,6 +77,7 @@ void run_bench_env(const BenchEnvOptions& o) {
     pool.step(actions);
   }
   using Clock = std::chrono::steady_clock;
+  const double cpu_start = process_cpu_seconds();
   const auto start = Clock::now();
   const auto until = start + std::chrono::duration<double>(o.seconds);
   std::int64_t batches = 0;
@@ -90,6 +102,7 @@ void run_bench_env(const BenchEnvOptions& o) {
     now = Clock::now();
   }
   const double elapsed = std::chrono::duration<double>(now - start).count();
+  const double cpu = process_cpu_seconds() - cpu_start;
   std::int64_t episodes = -episodes_before;
   for (int i = 0; i < pool.size(); ++i) episodes += pool.episodes_done(i);
   const double steps = static_cast<double>(batches) * pool.size();
@@ -111,6 +124,13 @@ void run_bench_env(const BenchEnvOptions& o) {
   j["max_physics_substeps"] = max_substeps;
   j["env_steps_per_s"] = steps / elapsed;
   j["us_per_env_step_per_thread"] = 1e6 * elapsed * pool.threads() / steps;
+  // CPU time of the whole process (all threads, user + system): on a shared
+  // host the wall-clock speed-up over threads is capped by the cores the
+  // process actually got (cpu_cores_used); env_steps_per_cpu_s says whether
+  // the work itself grows with the thread count (hand-off, spinning, cache).
+  j["cpu_seconds"] = cpu;
+  j["cpu_cores_used"] = cpu / elapsed;
+  j["env_steps_per_cpu_s"] = cpu > 0 ? steps / cpu : 0.0;
   std::cout << j.dump() << std::endl;
 }
 

@@ -98,6 +98,22 @@ TEST(EnvRunaway, BenchEnvFastFourEnvsCompletesAndReportsDivergence) {
   EXPECT_NE(r.output.find("\"physics_substeps\":4"), std::string::npos) << r.output;
 }
 
+TEST(EnvRunaway, BenchEnvReportsCpuTimeBesideWallClock) {
+  const CliResult r = run_binary("bench env --scenario reach --envs 4 --threads 2 --seconds 0.5");
+  ASSERT_EQ(r.status, 0) << r.output;
+  const auto number = [&](const std::string& key) {
+    const auto at = r.output.find("\"" + key + "\":");
+    if (at == std::string::npos) return -1.0;
+    return std::stod(r.output.substr(at + key.size() + 3));
+  };
+  const double cpu = number("cpu_seconds"), cores = number("cpu_cores_used");
+  EXPECT_GT(cpu, 0.0) << r.output;
+  // Two worker threads can use at most two cores (plus rounding).
+  EXPECT_GT(cores, 0.0) << r.output;
+  EXPECT_LT(cores, 2.2) << r.output;
+  EXPECT_NEAR(number("env_steps_per_cpu_s"), number("env_steps") / cpu, 1.0) << r.output;
+}
+
 // Every policy shape that spins the arm hardest within the limits, at both
 // presets and on every built-in arm: no abort, finite observations, no
 // divergence, momentum still near zero. Episodes are shortened here; the

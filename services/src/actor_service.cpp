@@ -196,7 +196,7 @@ ActorSummary run_actor(const ActorServiceOptions& o) {
   log << "[actor " << o.actor_id << "] joined run " << joined.run_id() << " with weights version "
       << summary.weights_version << ": " << collector.envs() << " envs of " << config.scenario.name
       << ", random warm-up " << config.collector.random_steps << " env steps (1/" << o.fleet_size
-      << " of the run's)\n"
+      << " of the " << warmup_left << " the run has left)\n"
       << std::flush;
 
   transport::TransitionBatchBuilder builder(

@@ -256,9 +256,21 @@ TEST(LocalCluster, TwoActorRunProducesSnapshotsEvaluationsAndDataFromBoth) {
             std::string::npos)
       << out;
   EXPECT_FALSE(freefloat::training::list_checkpoints(run.string()).empty());
-  // The config's random_steps (256) is the fleet's total: 128 for each of 2.
-  const std::string actor_log = read_text(run / "logs" / "actor-0.log");
-  EXPECT_NE(actor_log.find("random warm-up 128 env steps (1/2"), std::string::npos) << actor_log;
+  // The config's random_steps (256) is the fleet's total: each of 2 does
+  // half of what is left when it joins. The first to join sees all 256 left
+  // (nothing is sent before a join); a late joiner may see less.
+  int full_shares = 0;
+  for (const char* name : {"actor-0.log", "actor-1.log"}) {
+    const std::string actor_log = read_text(run / "logs" / name);
+    const auto at = actor_log.find("random warm-up ");
+    ASSERT_NE(at, std::string::npos) << actor_log;
+    const int share = std::stoi(actor_log.substr(at + 15));
+    EXPECT_LE(share, 128) << actor_log;
+    if (actor_log.find("random warm-up 128 env steps (1/2 of the 256 the run has left)") !=
+        std::string::npos)
+      ++full_shares;
+  }
+  EXPECT_GE(full_shares, 1);
 }
 
 TEST(LearnerService, KilledActorDoesNotStopTrainingAndARestartedOneRejoins) {

@@ -31,12 +31,15 @@ bool stopping(const StopFlag* stop) { return stop && stop->load(); }
 
 // Bounded ring of encoded frames whose strings keep their capacity, so the
 // steady state does not allocate per batch.
+constexpr int kIngestHighWaterMark = 4;  // frames libzmq queues per peer on the ingest stream
+
 class FrameRing {
  public:
   explicit FrameRing(std::size_t capacity) : frames_(capacity) {}
   bool full() const { return size_ == frames_.size(); }
   bool empty() const { return size_ == 0; }
   std::size_t size() const { return size_; }
+  std::size_t capacity() const { return frames_.size(); }
   // The slot to encode the next frame into; the caller must ensure !full().
   std::string& back_slot() { return frames_[(head_ + size_) % frames_.size()]; }
   void push() { ++size_; }
@@ -204,8 +207,21 @@ ActorSummary run_actor(const ActorServiceOptions& o) {
       static_cast<std::uint32_t>(obs_dim), static_cast<std::uint32_t>(act_dim),
       o.batch_transitions);
   builder.set_policy_version(summary.weights_version);
-  transport::PushSender push(context, o.learner.ingest, o.socket);
-  FrameRing ring(o.queue_frames);
+  // A short libzmq queue on the ingest stream: frames wait in this actor's
+  // bounded ring (and the actor waits, below) rather than by the thousand in
+  // socket buffers, which are unbounded in bytes and minutes out of date by
+  // the time a rate-limited learner reads them.
+  transport::SocketOptions ingest_socket = o.socket;
+  ingest_socket.send_hwm = std::min(ingest_socket.send_hwm, kIngestHighWaterMark);
+  transport::PushSender push(context, o.learner.ingest, ingest_socket);
+  // The most frames one control step can seal: every env ending an episode
+  // at once, with its n-step tail and its hindsight copies.
+  const std::size_t per_step =
+      static_cast<std::size_t>(collector.envs()) *
+      static_cast<std::size_t>(config.collector.n_step +
+                               config.collector.hindsight_goals * config.scenario.episode_steps);
+  const std::size_t frames_per_step = per_step / o.batch_transitions + 2;
+  FrameRing ring(std::max(o.queue_frames, 2 * frames_per_step));
   const auto seal = [&] {
     if (ring.full()) {
       // Learner away for long: drop the oldest (its sequence number is
@@ -267,6 +283,18 @@ ActorSummary run_actor(const ActorServiceOptions& o) {
         log << "[actor " << o.actor_id << "] ignoring a weights frame: " << s.detail() << "\n";
       }
     }
+    // Backpressure: while the learner takes frames slower than this actor
+    // makes them (its rate limiter holds ingest, or it is away), wait instead
+    // of stepping on and dropping: nothing is lost, memory stays bounded by
+    // the ring, and on a shared host the CPU goes to the learner.
+    if (ring.size() + frames_per_step > ring.capacity()) {
+      flush();
+      if (ring.size() + frames_per_step > ring.capacity()) {
+        ++summary.backpressure_waits;
+        std::this_thread::sleep_for(std::chrono::milliseconds(2));
+        continue;
+      }
+    }
     collector.step(act, sink);
     if (builder.full()) seal();
     flush();
@@ -275,7 +303,7 @@ ActorSummary run_actor(const ActorServiceOptions& o) {
       last_report = Clock::now();
       log << "[actor " << o.actor_id << "] " << collector.env_steps() << " env steps, "
           << summary.batches_sent << " batches sent, " << summary.batches_dropped << " dropped, "
-          << collector.diverged_episodes() << " of " << collector.episodes()
+          << summary.backpressure_waits << " backpressure waits, " << collector.diverged_episodes() << " of " << collector.episodes()
           << " episodes diverged, weights version " << summary.weights_version << "\n"
           << std::flush;
     }

@@ -174,7 +174,12 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
   // Before any socket binds: libzmq consults ZAP only if a handler is there.
   std::optional<transport::ZapHandler> zap;
   if (o.curve) zap.emplace(context, o.curve_authorized);
-  transport::PullReceiver ingest(context, bind.ingest, sock);
+  // Few frames queued per actor in libzmq: a rate-limited learner leaves the
+  // rest in the actors' bounded rings, which then wait (actor_service.cpp),
+  // instead of thousands of frames piling up here, old and unbounded in bytes.
+  transport::SocketOptions ingest_sock = sock;
+  ingest_sock.recv_hwm = 8;
+  transport::PullReceiver ingest(context, bind.ingest, ingest_sock);
   transport::Publisher broadcast(context, bind.broadcast, sock);
   transport::ReplyServer requests(context, bind.requests, sock);
 

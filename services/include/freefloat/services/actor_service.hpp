@@ -41,6 +41,9 @@ struct ActorSummary {
   std::int64_t env_steps = 0;
   std::uint64_t batches_sent = 0;
   std::uint64_t batches_dropped = 0;
+  // Loop turns spent waiting for the learner to take frames instead of
+  // stepping (backpressure from its rate limiter; ~2 ms each).
+  std::uint64_t backpressure_waits = 0;
   std::uint64_t weights_version = 0;   // newest version acted on
   std::uint64_t weight_updates = 0;    // policy rebuilds after the join
   std::int64_t episodes = 0;           // finished episodes

@@ -138,6 +138,10 @@ struct E2eOptions {
   int cycle_ms = 8;
   std::string scenario = "reach";
   std::string target_pose = "1.0950,0.1510,0.6384,0,0,0";
+  // The client's watchdog: generous, as the simulated controllers share the
+  // loaded test VM with everything else (a 100 ms default tripped once when
+  // the fast set ran beside the slow e2e; the testbed PC keeps 100).
+  int watchdog_ms = 300;
   // Path reproduction tolerances (see check_e2e).
   double position_tolerance_m = 1e-3;
   double orientation_tolerance_rad = 0.01;
@@ -167,7 +171,8 @@ inline E2eResult run_e2e(const E2eOptions& e) {
       "bridge --policy " + e.policy + " --target-pose " + e.target_pose + " --robot-a " + a.url() +
       " --robot-b " + b.url() + " --mode " + std::to_string(e.mode) + " --cycle-ms " +
       std::to_string(e.cycle_ms) + " --scenario " + e.scenario + " --max-steps " +
-      std::to_string(e.max_steps) + " --testbed " + testbed_path() + " --out " + e.out);
+      std::to_string(e.max_steps) + " --watchdog-ms " + std::to_string(e.watchdog_ms) +
+      " --testbed " + testbed_path() + " --out " + e.out);
   r.status = c.status;
   r.output = c.output;
   eventually([&] { return a.state() == SimState::kIdle && b.state() == SimState::kIdle; });

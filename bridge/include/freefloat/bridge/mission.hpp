@@ -16,8 +16,10 @@
 // target poses; the target then tumbles (§7.4: drift -0.01 m/s along x,
 // 0.28, 2.8, 0.28 °/s about its roll, pitch, yaw axes). (2) Both paths go
 // through kinematic equivalence (equivalence.hpp) to flange poses of robots
-// A and B. (3) IK per step (kinematics.hpp), seeded by the previous solution
-// (the first by the live position). (4) Shaping into controller cycles from
+// A and B. (3) A reach check of the whole path, then IK along it
+// (kinematics.hpp continue_path: branch continuity, whole-turn unwrapping;
+// the first solution chosen so the whole path stays in the joint ranges),
+// refusing what the joints cannot follow. (4) Shaping into controller cycles from
 // the live position (trajectory.hpp). (5) The safety layer (safety.hpp):
 // slowed if needed, refused otherwise. Any failure throws MissionError
 // naming the step, the robot and the cause; a plan is only returned whole.

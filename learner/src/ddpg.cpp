@@ -126,15 +126,6 @@ UpdateStats Ddpg::update(Batch& batch) {
 
 namespace {
 
-static_assert(std::is_trivially_copyable_v<common::Rng>,
-              "checkpoints copy common::Rng's state as bytes");
-
-std::string rng_bytes(const common::Rng& rng) {
-  std::string out(sizeof(common::Rng), '\0');
-  std::memcpy(out.data(), &rng, sizeof(common::Rng));
-  return out;
-}
-
 void check_size(std::size_t got, std::size_t want, const std::string& what) {
   if (got != want) {
     throw std::invalid_argument("learner state does not fit this learner: " + what + " has " +
@@ -163,8 +154,8 @@ DdpgState Ddpg::save_state() const {
     s.normalizer_m2.assign(normalizer_->m2().data(),
                            normalizer_->m2().data() + normalizer_->m2().size());
   }
-  s.rng = rng_bytes(rng_);
-  s.noise_rng = rng_bytes(noise_rng_);
+  s.rng = rng_.state();
+  s.noise_rng = noise_rng_.state();
   return s;
 }
 
@@ -190,8 +181,10 @@ void Ddpg::restore_state(const DdpgState& s) {
         std::string("learner state ") + (s.has_normalizer ? "has" : "lacks") +
         " an observation normaliser but normalize_observations is " + (normalizer_ ? "on" : "off"));
   }
-  check_size(s.rng.size(), sizeof(common::Rng), "replay sampling stream");
-  check_size(s.noise_rng.size(), sizeof(common::Rng), "TD3 noise stream");
+  // Validated before anything changes (set_state refuses a bad state).
+  common::Rng restored_rng, restored_noise_rng;
+  restored_rng.set_state(s.rng);
+  restored_noise_rng.set_state(s.noise_rng);
   if (normalizer_) {
     const auto n = static_cast<std::size_t>(obs_dim_);
     check_size(s.normalizer_mean.size(), n, "normaliser mean");
@@ -207,8 +200,8 @@ void Ddpg::restore_state(const DdpgState& s) {
   actor_target_ = s.actor_target;
   critic_params_ = s.critics;
   critic_target_ = s.critic_targets;
-  std::memcpy(static_cast<void*>(&rng_), s.rng.data(), sizeof(common::Rng));
-  std::memcpy(static_cast<void*>(&noise_rng_), s.noise_rng.data(), sizeof(common::Rng));
+  rng_ = restored_rng;
+  noise_rng_ = restored_noise_rng;
   updates_ = s.updates;
 }
 

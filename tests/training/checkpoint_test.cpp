@@ -322,9 +322,7 @@ TEST(CheckpointRng, StreamsAreStoredAsPortableWords) {
   common::Rng from_file;
   from_file.set_state(words);
   common::Rng from_learner;
-  const std::string raw = a.save_state().rng;
-  ASSERT_EQ(raw.size(), sizeof(common::Rng));
-  std::memcpy(static_cast<void*>(&from_learner), raw.data(), sizeof(common::Rng));
+  from_learner.set_state(a.save_state().rng);
   for (int i = 0; i < 50; ++i) ASSERT_EQ(from_file.next_u64(), from_learner.next_u64());
 
   learner::Ddpg b(kObs, kAct, opts);
@@ -334,6 +332,15 @@ TEST(CheckpointRng, StreamsAreStoredAsPortableWords) {
   rb.restore_state(*back.replay);
   for (int i = 0; i < 10; ++i)
     ASSERT_EQ(a.update_from(ra).critic_loss, b.update_from(rb).critic_loss) << i;
+}
+
+// What a format 1 (session 2) checkpoint held: the Rng object's bytes.
+std::string raw_bytes(const common::RngState& state) {
+  common::Rng rng;
+  rng.set_state(state);
+  std::string out(sizeof rng, '\0');
+  std::memcpy(out.data(), static_cast<const void*>(&rng), sizeof rng);
+  return out;
 }
 
 // Format 1 (session 2: raw Rng bytes) is still read when the layout fits.
@@ -348,18 +355,12 @@ TEST(CheckpointRng, FormatOneFilesAreStillReadAndContinue) {
                                 [&](proto::LearnerCheckpoint& p) {
                                   p.clear_rng_state();
                                   p.clear_noise_rng_state();
-                                  p.set_rng(state.rng);
-                                  p.set_noise_rng(state.noise_rng);
+                                  p.set_rng(raw_bytes(state.rng));
+                                  p.set_noise_rng(raw_bytes(state.noise_rng));
                                 });
   const LearnerCheckpoint back = parse_checkpoint(v1, "old.pb");
-  // Same streams (the bytes may differ in padding and a consumed spare).
-  const auto words = [](const std::string& bytes) {
-    common::Rng rng;
-    std::memcpy(static_cast<void*>(&rng), bytes.data(), sizeof rng);
-    return rng.state();
-  };
-  EXPECT_EQ(words(back.learner.rng), words(state.rng));
-  EXPECT_EQ(words(back.learner.noise_rng), words(state.noise_rng));
+  EXPECT_EQ(back.learner.rng, state.rng);
+  EXPECT_EQ(back.learner.noise_rng, state.noise_rng);
   learner::Ddpg b(kObs, kAct, opts);
   learner::ReplayBuffer rb(kObs, kAct, replay_options(opts));
   b.restore_state(back.learner);

@@ -40,21 +40,13 @@ learner::AdamMoments get_adam(const proto::AdamState& p) {
 // in-process round trip); the file holds them as portable RngState words.
 static_assert(std::is_trivially_copyable_v<common::Rng>);
 
-void put_rng(const std::string& object_bytes, const char* what, proto::RngState* p) {
-  if (object_bytes.size() != sizeof(common::Rng)) {
-    throw CheckpointError(std::string("learner state: the ") + what + " stream has " +
-                          std::to_string(object_bytes.size()) + " bytes, a common::Rng " +
-                          std::to_string(sizeof(common::Rng)));
-  }
-  common::Rng rng;
-  std::memcpy(static_cast<void*>(&rng), object_bytes.data(), sizeof rng);
-  const common::RngState s = rng.state();
+void put_rng(const common::RngState& s, proto::RngState* p) {
   for (const std::uint64_t w : s.words) p->add_words(w);
   p->set_has_spare_normal(s.has_spare_normal);
   p->set_spare_normal_bits(s.spare_normal_bits);
 }
 
-std::string get_rng(const proto::RngState& p, const char* what, const std::string& where) {
+common::RngState get_rng(const proto::RngState& p, const char* what, const std::string& where) {
   if (p.words_size() != 4) {
     throw CheckpointError(where + ": the " + what + " random stream has " +
                           std::to_string(p.words_size()) + " state words, expected 4");
@@ -63,15 +55,33 @@ std::string get_rng(const proto::RngState& p, const char* what, const std::strin
   for (int i = 0; i < 4; ++i) s.words[static_cast<std::size_t>(i)] = p.words(i);
   s.has_spare_normal = p.has_spare_normal();
   s.spare_normal_bits = p.spare_normal_bits();
-  common::Rng rng;
   try {
-    rng.set_state(s);
+    common::Rng probe;
+    probe.set_state(s);
   } catch (const std::invalid_argument& e) {
     throw CheckpointError(where + ": the " + what + " " + e.what());
   }
-  std::string out(sizeof rng, '\0');
-  std::memcpy(out.data(), static_cast<const void*>(&rng), sizeof rng);
-  return out;
+  return s;
+}
+
+// Format 1 stored the Rng object's bytes; read only where this build's Rng
+// has the same size (the words inside are xoshiro's; set_state validates).
+common::RngState rng_from_format1_bytes(const std::string& bytes, const char* what,
+                                        const std::string& where) {
+  static_assert(std::is_trivially_copyable_v<common::Rng>,
+                "format 1 checkpoints hold common::Rng as bytes");
+  if (bytes.size() != sizeof(common::Rng)) {
+    throw CheckpointError(where + ": a format 1 checkpoint, written by an older build: its " +
+                          what + " random stream is " + std::to_string(bytes.size()) +
+                          " raw bytes, this build's common::Rng " +
+                          std::to_string(sizeof(common::Rng)) +
+                          "; resume it with the build that wrote it, or start a new run");
+  }
+  common::Rng rng;
+  std::memcpy(static_cast<void*>(&rng), bytes.data(), sizeof rng);
+  proto::RngState words;
+  put_rng(rng.state(), &words);
+  return get_rng(words, what, where);
 }
 
 constexpr const char* kReplayStream = "replay sampling";
@@ -116,8 +126,8 @@ std::string serialize_checkpoint(const LearnerCheckpoint& c) {
   p.set_normalizer_count(s.normalizer_count);
   put(s.normalizer_mean, p.mutable_normalizer_mean());
   put(s.normalizer_m2, p.mutable_normalizer_m2());
-  put_rng(s.rng, kReplayStream, p.mutable_rng_state());
-  put_rng(s.noise_rng, kNoiseStream, p.mutable_noise_rng_state());
+  put_rng(s.rng, p.mutable_rng_state());
+  put_rng(s.noise_rng, p.mutable_noise_rng_state());
   if (c.replay) {
     const learner::ReplayState& r = *c.replay;
     auto* q = p.mutable_replay();
@@ -211,25 +221,8 @@ LearnerCheckpoint parse_checkpoint(std::string_view bytes, std::string_view sour
     s.rng = get_rng(p.rng_state(), kReplayStream, where);
     s.noise_rng = get_rng(p.noise_rng_state(), kNoiseStream, where);
   } else {
-    // Format 1: raw object bytes of the build that wrote it, usable only
-    // where the Rng has the same layout (same size here; the words inside
-    // are then xoshiro's, and set_state validates them).
-    for (const auto& [bytes, what] :
-         {std::pair{&p.rng(), kReplayStream}, std::pair{&p.noise_rng(), kNoiseStream}}) {
-      if (bytes->size() != sizeof(common::Rng)) {
-        throw CheckpointError(where + ": a format 1 checkpoint, written by an older build: its " +
-                              what + " random stream is " + std::to_string(bytes->size()) +
-                              " raw bytes, this build's common::Rng " +
-                              std::to_string(sizeof(common::Rng)) +
-                              "; resume it with the build that wrote it, or start a new run");
-      }
-    }
-    proto::RngState words;
-    put_rng(p.rng(), kReplayStream, &words);
-    s.rng = get_rng(words, kReplayStream, where);
-    words.Clear();
-    put_rng(p.noise_rng(), kNoiseStream, &words);
-    s.noise_rng = get_rng(words, kNoiseStream, where);
+    s.rng = rng_from_format1_bytes(p.rng(), kReplayStream, where);
+    s.noise_rng = rng_from_format1_bytes(p.noise_rng(), kNoiseStream, where);
   }
   if (p.has_replay()) {
     const auto& q = p.replay();

@@ -21,6 +21,8 @@
 // seed, the options (thread count included) and the data.
 #pragma once
 
+#include "freefloat/common/random.hpp"
+
 #include <freefloat/learner/adam.hpp>
 #include <freefloat/learner/mlp.hpp>
 #include <freefloat/learner/normalizer.hpp>
@@ -61,9 +63,9 @@ struct DdpgState {
   bool has_normalizer = false;
   double normalizer_count = 0.0;
   std::vector<double> normalizer_mean, normalizer_m2;
-  // The two random streams (replay sampling, TD3 smoothing) as opaque bytes
-  // of common::Rng: valid for this build's Rng layout only.
-  std::string rng, noise_rng;
+  // The two random streams (replay sampling, TD3 smoothing), as portable
+  // generator words (common::RngState).
+  common::RngState rng, noise_rng;
 };
 
 class Ddpg {

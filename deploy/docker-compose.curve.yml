@@ -13,6 +13,8 @@ services:
     command:
       - freefloat
       - learner
+      # a restarted container continues from its newest checkpoint (docs/operations.md)
+      - --resume-if-checkpoint
       - --config
       - /config/train.yaml
       - --run-dir

@@ -49,6 +49,8 @@ spec:
           args:
             - freefloat
             - learner
+            # a restarted container continues from its newest checkpoint (docs/operations.md)
+            - --resume-if-checkpoint
             - --config
             - /config/train.yaml
             - --run-dir

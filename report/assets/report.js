@@ -102,6 +102,8 @@
       ['final d (mean)', fmt(e.final_d_mean, 4) + ' m'],
       ['return (mean)', fmt(e.return_mean, 2)],
       ['Σφ̇² over the episode (mean)', fmt(e.joint_rate_sq_mean, 1) + ' rad²/s²'],
+      ['episodes cut by a physics divergence', (e.diverged_episodes || 0) + ' of ' +
+          data.suite.episodes + (e.diverged_episodes ? ' (their figures are not the policy\'s result)' : '')],
       ['time to capture (mean, successes)', e.time_to_capture_mean >= 0 ?
           fmt(e.time_to_capture_mean, 2) + ' s' : 'no successful episode']
     ];

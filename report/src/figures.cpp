@@ -175,6 +175,7 @@ nlohmann::json training_section(const std::string& run_dir, int window,
       evals["capture_avoid_rate"].push_back(e.value("capture_avoid_rate", 0.0));
       evals["min_d_mean"].push_back(e.value("min_d_mean", 0.0));
       evals["min_theta_deg_mean"].push_back(e.value("min_theta_deg_mean", 0.0));
+      evals["diverged_episodes"].push_back(e.value("diverged_episodes", 0));
     }
   }
   section["progress"] = std::move(progress);

@@ -7,6 +7,8 @@
 #include "freefloat/envs/env_pool.hpp"
 #include "freefloat/envs/scenario.hpp"
 
+#include "../actors/featherweight_model.hpp"
+
 #include <gtest/gtest.h>
 
 #include <sys/wait.h>
@@ -146,18 +148,8 @@ TEST(EnvRunaway, FullTorquePoliciesAtBothPresetsOnEveryModel) {
 // episode must end there, truncated and flagged, be counted by the pool,
 // and the next episode start normally.
 TEST(EnvRunaway, DivergedEpisodeIsTruncatedFlaggedAndCounted) {
-  std::string yaml = R"(name: featherweight-wrist
-base: {mass: 1700, size: 0.75, inertia: [1434, 1434, 1434]}
-links:
-  - {mass: 5,  length: 0.25, inertia: [0.0292, 0.0292, 0.0063], axis: [0, 0, 1], torque_limit: 6}
-  - {mass: 5,  length: 0.20, inertia: [0.0292, 0.0292, 0.0063], axis: [0, 1, 0], torque_limit: 6}
-  - {mass: 50, length: 0.75, inertia: [26.1, 26.1, 0.0625],     axis: [0, 1, 0], torque_limit: 6}
-  - {mass: 10, length: 0.20, inertia: [0.215, 0.215, 0.0125],   axis: [0, 0, 1], torque_limit: 3}
-  - {mass: 50, length: 0.75, inertia: [26.1, 26.1, 0.0625],     axis: [0, 1, 0], torque_limit: 3}
-  - {name: feather, mass: 5, length: 0.20, inertia: [0.0292, 0.0292, 0.000001], axis: [0, 0, 1], torque_limit: 3}
-)";
-  const std::string path = ::testing::TempDir() + "/featherweight-wrist.yaml";
-  std::ofstream(path) << yaml;
+  const std::string path =
+      freefloat::testing_support::write_featherweight_model(std::filesystem::path(::testing::TempDir()));
   const ScenarioConfig s = reach_with(path, "fast");
 
   Env env(s);

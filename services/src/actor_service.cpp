@@ -32,6 +32,7 @@ bool stopping(const StopFlag* stop) { return stop && stop->load(); }
 // Bounded ring of encoded frames whose strings keep their capacity, so the
 // steady state does not allocate per batch.
 constexpr int kIngestHighWaterMark = 4;  // frames libzmq queues per peer on the ingest stream
+constexpr int kIngestKernelBuffer = 256 * 1024;  // bytes the kernel holds for it (SO_SNDBUF)
 
 class FrameRing {
  public:
@@ -213,6 +214,7 @@ ActorSummary run_actor(const ActorServiceOptions& o) {
   // the time a rate-limited learner reads them.
   transport::SocketOptions ingest_socket = o.socket;
   ingest_socket.send_hwm = std::min(ingest_socket.send_hwm, kIngestHighWaterMark);
+  ingest_socket.kernel_send_buffer = kIngestKernelBuffer;
   transport::PushSender push(context, o.learner.ingest, ingest_socket);
   // The most frames one control step can seal: every env ending an episode
   // at once, with its n-step tail and its hindsight copies.
@@ -321,6 +323,7 @@ ActorSummary run_actor(const ActorServiceOptions& o) {
   }
   log << "[actor " << o.actor_id << "] stopped: " << summary.env_steps << " env steps, "
       << summary.batches_sent << " batches sent, " << summary.batches_dropped << " dropped, "
+      << summary.backpressure_waits << " backpressure waits, "
       << summary.episodes_diverged << " of " << summary.episodes << " episodes diverged\n"
       << std::flush;
   return summary;

@@ -179,6 +179,7 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
   // instead of thousands of frames piling up here, old and unbounded in bytes.
   transport::SocketOptions ingest_sock = sock;
   ingest_sock.recv_hwm = 8;
+  ingest_sock.kernel_recv_buffer = 256 * 1024;  // SO_RCVBUF, bytes: bounded in bytes too
   transport::PullReceiver ingest(context, bind.ingest, ingest_sock);
   transport::Publisher broadcast(context, bind.broadcast, sock);
   transport::ReplyServer requests(context, bind.requests, sock);

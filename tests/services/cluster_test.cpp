@@ -335,6 +335,63 @@ TEST(LearnerService, KilledActorDoesNotStopTrainingAndARestartedOneRejoins) {
   EXPECT_TRUE(fs::exists(run / "summary.json"));
 }
 
+// A learner that may ingest only a trickle (8 updates per env step of a
+// (256, 256) network) holds its actor back: the actor waits instead of
+// stepping on, so it is never more than its bounded queue plus the few
+// frames libzmq holds ahead of the learner's env-step count, and it drops
+// nothing. (Before session 3 the actor ran ahead by thousands of frames.)
+TEST(LearnerService, ARateLimitedLearnerHoldsItsActorsBack) {
+  TempDir dir("backpressure");
+  const fs::path config = dir.path() / "slow.yaml";
+  std::ofstream(config) << R"(scenario: reach3-fixed-base
+seed: 7
+envs: 2
+max_env_steps: 0
+learning_starts: 64
+random_steps: 64
+updates_per_env_step: 8
+report_seconds: 0.5
+learner:
+  hidden: [256, 256]
+  batch_size: 64
+evaluation:
+  every_env_steps: 0
+  episodes: 1
+)";
+  const fs::path run = dir.path() / "run";
+  Process learner(learner_args(config, run), dir.path() / "learner.log");
+  const auto ep = wait_for_endpoints(run);
+  Process actor(actor_args(ep, 0), dir.path() / "a0.log");
+  wait_status(
+      ep.addresses.requests, [](const auto& st) { return st.updates() > 200; }, 60s);
+  // Long enough that an actor without backpressure would be far past the
+  // bound (it steps ~2 000 env steps/s here).
+  std::this_thread::sleep_for(6s);
+  actor.kill(SIGTERM);
+  ASSERT_EQ(actor.wait(30s), 0) << read_text(dir.path() / "a0.log");
+  const std::string log = read_text(dir.path() / "a0.log");
+  const auto at = log.find("stopped: ");
+  ASSERT_NE(at, std::string::npos) << log;
+  const std::int64_t actor_steps = std::stoll(log.substr(at + 9));
+  EXPECT_NE(log.find(" 0 dropped"), std::string::npos) << log;
+  const auto waits_at = log.find(" backpressure waits", at);
+  ASSERT_NE(waits_at, std::string::npos) << log;
+  const auto waits_from = log.rfind(' ', waits_at - 1) + 1;
+  EXPECT_GT(std::stoll(log.substr(waits_from, waits_at - waits_from)), 0) << log;
+  const auto s = query_status(ep.addresses.requests);
+  // Queue (64 frames) + libzmq (4 at the actor, 8 at the learner) + the
+  // batch being filled, 32 transitions = 32 env steps each; plus what the
+  // kernel buffers hold (SO_SNDBUF + SO_RCVBUF of 256 KiB, doubled by
+  // Linux) at >= 4 * (2 * 37 + 3 + 2) bytes per transition; 25 % slack.
+  const std::int64_t frames = (64 + 4 + 8 + 2) * 32;
+  const std::int64_t kernel = (4 * 256 * 1024) / (4 * (2 * 37 + 3 + 2));
+  const std::int64_t bound = (frames + kernel) * 5 / 4;
+  EXPECT_LE(actor_steps - static_cast<std::int64_t>(s.env_steps()), bound)
+      << "actor " << actor_steps << " env steps, learner " << s.env_steps();
+  learner.kill(SIGTERM);
+  EXPECT_EQ(learner.wait(60s), 0);
+}
+
 TEST(LearnerService, HostileIngestFramesAreRejectedByReasonWhileValidTrafficContinues) {
   TempDir dir("hostile");
   const fs::path config = write_config(dir.path());

@@ -14,6 +14,8 @@ void configure(zmq::socket_t& s, const SocketOptions& o, bool binding) {
   s.set(zmq::sockopt::linger, 0);
   s.set(zmq::sockopt::sndhwm, o.send_hwm);
   s.set(zmq::sockopt::rcvhwm, o.recv_hwm);
+  s.set(zmq::sockopt::sndbuf, o.kernel_send_buffer);
+  s.set(zmq::sockopt::rcvbuf, o.kernel_recv_buffer);
   s.set(zmq::sockopt::maxmsgsize, o.max_message_bytes);
   s.set(zmq::sockopt::reconnect_ivl, ms(o.reconnect_ivl));
   s.set(zmq::sockopt::reconnect_ivl_max, ms(o.reconnect_ivl_max));

@@ -44,6 +44,11 @@ class Context {
 struct SocketOptions {
   int send_hwm = 1000;  // messages queued per peer before "would block" / drop
   int recv_hwm = 1000;
+  // Kernel socket buffers (SO_SNDBUF / SO_RCVBUF), bytes; -1 = the OS's own
+  // (autotuned up to megabytes on Linux). HWMs count messages, not bytes:
+  // a stream that must not run ahead (ingest) bounds these too.
+  int kernel_send_buffer = -1;
+  int kernel_recv_buffer = -1;
   // Receivers: a peer that sends a larger message is disconnected by libzmq
   // (bounds memory). -1: no limit.
   std::int64_t max_message_bytes = std::int64_t{64} << 20;

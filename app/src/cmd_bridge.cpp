@@ -221,6 +221,7 @@ void run_bridge(const BridgeArgs& a) {
   const policy::PolicySnapshot snap = policy::load_snapshot(a.policy);
   const policy::Policy pol(snap);
   bridge::MissionRunOptions o = run_options(a.mission, snap.metadata.scenario_name);
+  o.mission.observation = envs::observation_options_of(snap.metadata.observation_names);
   o.progress = [](const std::string& line) { std::cout << "bridge: " << line << std::endl; };
   install_bridge_stop_handlers();
   bridge::MissionRunner runner(bridge::load_testbed_config(a.mission.testbed), o);

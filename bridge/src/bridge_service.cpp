@@ -87,6 +87,7 @@ struct BridgeService::Impl {
   mutable std::mutex mu;  // everything below
   std::string state = "idle";
   std::shared_ptr<const policy::Policy> policy;
+  envs::ObservationOptions policy_observation;  // the learning features it reads
   std::string policy_source;
   std::optional<TargetEstimate> last_observation;
   std::uint64_t observations = 0;
@@ -152,8 +153,10 @@ struct BridgeService::Impl {
   }
 
   void load_policy_locked(const std::string& path) {
-    auto p = std::make_shared<const policy::Policy>(policy::load_snapshot(path));
+    const policy::PolicySnapshot snapshot = policy::load_snapshot(path);
+    auto p = std::make_shared<const policy::Policy>(snapshot);
     policy = std::move(p);
+    policy_observation = envs::observation_options_of(snapshot.metadata.observation_names);
     policy_source = path;
     metrics.gauge("freefloat_bridge_policy_loaded", "1 once a policy snapshot is loaded.").set(1);
   }
@@ -204,6 +207,7 @@ struct BridgeService::Impl {
     }
     if (worker.joinable()) worker.join();  // the previous mission has ended (state not busy)
     MissionRunOptions run = o.run;
+    run.mission.observation = policy_observation;
     const std::uint64_t id = mission_id + 1;
     if (!run.out_dir.empty()) {
       run.out_dir =

@@ -62,7 +62,9 @@ std::string cannot_follow(const std::vector<Eigen::Isometry3d>& path, std::size_
       deg(orientation_error(path[k - 1], path[k])) + " deg and moves " +
       num(1000.0 * position_error(path[k - 1], path[k])) + " mm in that step): ";
   const int j = c.limiting_joint;
-  const std::string J = "J" + std::to_string(j + 1);
+  // Appended, not "J" + to_string(): GCC 12 reports a false -Wrestrict there.
+  std::string J = "J";
+  J += std::to_string(j + 1);
   const double need = std::abs(c.q[j] - previous[j]) / dt;
   const std::string jump =
       J + " would move " + deg(c.q[j] - previous[j]) + " deg in " + num(dt * 1000.0) + " ms (" +
@@ -310,6 +312,7 @@ SimulatedMission simulate_mission(const policy::Policy& policy, const TargetEsti
   } catch (const std::exception& e) {
     throw MissionError(std::string("mission: scenario: ") + e.what());
   }
+  scenario.observation = options.observation;
   const auto fix = [](envs::Interval3& iv, const Eigen::Vector3d& v) {
     for (int i = 0; i < 3; ++i) iv[static_cast<std::size_t>(i)] = {v[i], v[i]};
   };

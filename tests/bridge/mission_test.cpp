@@ -205,6 +205,22 @@ TEST(Mission, Mode2OutOfReachIsRefusedEarlyNamingTheFirstStepAndPose) {
   }
 }
 
+// A policy trained with the learning features (docs/observation.md) reads a
+// longer observation: the mission builds it when told, and refuses otherwise.
+TEST(Mission, PolicyWithLearningFeaturesGetsItsObservation) {
+  fb::MissionOptions opt;
+  opt.max_steps = 10;
+  fp::RandomPolicyOptions ro;
+  ro.observation_size = 43 + 2 * 6 + 3;
+  ro.action_size = 6;
+  ro.hidden = {8};
+  const fp::Policy rich(fp::make_random_snapshot(ro));
+  EXPECT_THROW(fb::simulate_mission(rich, kSection76, testbed(), opt), fb::MissionError);
+  opt.observation = {.joint_sincos = true, .orientation_error = true};
+  const fb::SimulatedMission sim = fb::simulate_mission(rich, kSection76, testbed(), opt);
+  EXPECT_EQ(sim.ee.size(), 11u);
+}
+
 TEST(Mission, ClearErrors) {
   fb::MissionOptions opt;
   opt.max_steps = 20;

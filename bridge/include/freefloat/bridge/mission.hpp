@@ -30,6 +30,7 @@
 #include "freefloat/bridge/robot_model.hpp"
 #include "freefloat/bridge/safety.hpp"
 #include "freefloat/bridge/trajectory.hpp"
+#include "freefloat/envs/observation.hpp"
 #include "freefloat/policy/policy.hpp"
 
 #include <Eigen/Geometry>
@@ -73,6 +74,9 @@ struct TumbleOptions {
 struct MissionOptions {
   std::string scenario = "reach";  // envs scenario (name or file) the policy was trained on
   std::string scenario_overrides;  // YAML override text (envs::apply_scenario_overrides), optional
+  // The learning features the policy reads (docs/observation.md); set from
+  // its snapshot with envs::observation_options_of(metadata.observation_names).
+  envs::ObservationOptions observation;
   EquivalenceMode mode = EquivalenceMode::kInertial;
   TargetFrame target_frame = TargetFrame::kInertial;
   int max_steps = 0;       // simulated control steps; 0 = the scenario's episode length

@@ -99,9 +99,9 @@ struct Collector::Impl {
       }
       nstep.emplace_back(obs, act, o.n_step, o.gamma);
       if (o.hindsight_goals > 0) {
-        hindsight.emplace_back(obs, act, scenario.episode_steps,
-                               common::derive_seed(o.seed ^ kHindsightStream,
-                                                   static_cast<std::uint64_t>(i)));
+        hindsight.emplace_back(
+            obs, act, scenario.episode_steps,
+            common::derive_seed(o.seed ^ kHindsightStream, static_cast<std::uint64_t>(i)));
       }
     }
     if (o.hindsight_goals > 0) relabel = std::make_unique<envs::GoalRelabeler>(scenario);
@@ -195,10 +195,10 @@ void Collector::step(const ActFunction& act, TransitionSink& sink) {
       if (s.relabel && info.diverged) {
         s.hindsight[idx].clear();  // states past a divergence teach nothing
       } else if (s.relabel) {
-        s.relabelled += s.hindsight[idx].flush(
-            *s.relabel, s.options.hindsight_goals, terminated[idx] != 0,
-            static_cast<float>(s.options.gamma),
-            [&sink](const learner::NStepTransition& t) { sink.add(t); });
+        s.relabelled +=
+            s.hindsight[idx].flush(*s.relabel, s.options.hindsight_goals, terminated[idx] != 0,
+                                   static_cast<float>(s.options.gamma),
+                                   [&sink](const learner::NStepTransition& t) { sink.add(t); });
       }
       EpisodeSummary summary;
       summary.env = i;

@@ -305,8 +305,9 @@ ActorSummary run_actor(const ActorServiceOptions& o) {
       last_report = Clock::now();
       log << "[actor " << o.actor_id << "] " << collector.env_steps() << " env steps, "
           << summary.batches_sent << " batches sent, " << summary.batches_dropped << " dropped, "
-          << summary.backpressure_waits << " backpressure waits, " << collector.diverged_episodes() << " of " << collector.episodes()
-          << " episodes diverged, weights version " << summary.weights_version << "\n"
+          << summary.backpressure_waits << " backpressure waits, " << collector.diverged_episodes()
+          << " of " << collector.episodes() << " episodes diverged, weights version "
+          << summary.weights_version << "\n"
           << std::flush;
     }
   }
@@ -323,8 +324,8 @@ ActorSummary run_actor(const ActorServiceOptions& o) {
   }
   log << "[actor " << o.actor_id << "] stopped: " << summary.env_steps << " env steps, "
       << summary.batches_sent << " batches sent, " << summary.batches_dropped << " dropped, "
-      << summary.backpressure_waits << " backpressure waits, "
-      << summary.episodes_diverged << " of " << summary.episodes << " episodes diverged\n"
+      << summary.backpressure_waits << " backpressure waits, " << summary.episodes_diverged
+      << " of " << summary.episodes << " episodes diverged\n"
       << std::flush;
   return summary;
 }

@@ -29,8 +29,8 @@ struct HindsightSink final : TransitionSink {
       real_next_obs.emplace_back(t.next_obs, t.next_obs + obs_dim);
       return;
     }
-    copies.push_back({{t.obs, t.obs + obs_dim}, {t.next_obs, t.next_obs + obs_dim}, t.reward,
-                      t.discount});
+    copies.push_back(
+        {{t.obs, t.obs + obs_dim}, {t.next_obs, t.next_obs + obs_dim}, t.reward, t.discount});
   }
 };
 
@@ -64,16 +64,17 @@ TEST(CollectorHindsight, EveryStepGetsKCopiesWithReachedGoals) {
     // The goal is the EE position of one of the episode's real next states.
     bool found = false;
     for (const auto& n : sink.real_next_obs) {
-      if (std::abs(n[ee] - c.obs[target]) < 1e-6f && std::abs(n[ee + 1] - c.obs[target + 1]) < 1e-6f &&
+      if (std::abs(n[ee] - c.obs[target]) < 1e-6f &&
+          std::abs(n[ee + 1] - c.obs[target + 1]) < 1e-6f &&
           std::abs(n[ee + 2] - c.obs[target + 2]) < 1e-6f)
         found = true;
     }
     EXPECT_TRUE(found);
     EXPECT_EQ(c.obs[target], c.next_obs[target]);  // one goal for both ends
     EXPECT_FLOAT_EQ(c.discount, 0.99f);            // truncation bootstraps
-    const float next_d = std::hypot(c.next_obs[target] - c.next_obs[ee],
-                                    c.next_obs[target + 1] - c.next_obs[ee + 1],
-                                    c.next_obs[target + 2] - c.next_obs[ee + 2]);
+    const float next_d =
+        std::hypot(c.next_obs[target] - c.next_obs[ee], c.next_obs[target + 1] - c.next_obs[ee + 1],
+                   c.next_obs[target + 2] - c.next_obs[ee + 2]);
     EXPECT_NEAR(c.next_obs[d], next_d, 1e-5);
     if (c.next_obs[d] < 1e-6f) {
       ++reached_at_this_step;

@@ -148,8 +148,8 @@ TEST(EnvRunaway, FullTorquePoliciesAtBothPresetsOnEveryModel) {
 // episode must end there, truncated and flagged, be counted by the pool,
 // and the next episode start normally.
 TEST(EnvRunaway, DivergedEpisodeIsTruncatedFlaggedAndCounted) {
-  const std::string path =
-      freefloat::testing_support::write_featherweight_model(std::filesystem::path(::testing::TempDir()));
+  const std::string path = freefloat::testing_support::write_featherweight_model(
+      std::filesystem::path(::testing::TempDir()));
   const ScenarioConfig s = reach_with(path, "fast");
 
   Env env(s);

@@ -22,8 +22,8 @@ Eigen::Quaterniond sign_fixed(const Eigen::Quaterniond& q) {
 }  // namespace
 
 GoalRelabeler::GoalRelabeler(const ScenarioConfig& scenario) : reward_(scenario.reward) {
-  const std::string why = "hindsight relabelling cannot be used with scenario '" + scenario.name +
-                          "': ";
+  const std::string why =
+      "hindsight relabelling cannot be used with scenario '" + scenario.name + "': ";
   if (scenario.noise.kind != NoiseKind::kNone) {
     throw std::invalid_argument(why +
                                 "it has observation noise, so the observations do not hold the "

@@ -198,8 +198,8 @@ void evaluate_reward(const RewardConfig& c, const TaskGeometry& g, const ArmStat
   for (Eigen::Index i = 0; i < arm.dq.size(); ++i) rate_sq += arm.dq[i] * arm.dq[i];
   out.joint_velocity = -c.p_j * rate_sq;
 
-  out.total = goal_reward(out) + out.self_collision + out.base_contact + out.obstacle +
-              out.joint_velocity;
+  out.total =
+      goal_reward(out) + out.self_collision + out.base_contact + out.obstacle + out.joint_velocity;
 }
 
 }  // namespace freefloat::envs

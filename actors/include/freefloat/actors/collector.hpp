@@ -89,9 +89,9 @@ class Collector {
   // One control step of every env (see the file comment).
   void step(const ActFunction& act, TransitionSink& sink);
 
-  std::int64_t env_steps() const;          // all envs together
-  std::int64_t episodes() const;           // finished episodes, all envs together
-  std::int64_t diverged_episodes() const;  // of those, ended by a physics divergence
+  std::int64_t env_steps() const;               // all envs together
+  std::int64_t episodes() const;                // finished episodes, all envs together
+  std::int64_t diverged_episodes() const;       // of those, ended by a physics divergence
   std::int64_t relabelled_transitions() const;  // hindsight copies handed to the sink
   // The observations the next step() acts on (envs x obs).
   const envs::RowMatrixXf& observations() const;

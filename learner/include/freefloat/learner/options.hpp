@@ -25,7 +25,7 @@ struct LearnerOptions {
   double adam_beta1 = 0.9;                 // Adam moment decays (Kingma & Ba defaults)
   double adam_beta2 = 0.999;
   double adam_epsilon = 1e-8;
-  double grad_clip_norm = 0.0;     // clip each network's gradient to this L2 norm; 0 = off
+  double grad_clip_norm = 0.0;  // clip each network's gradient to this L2 norm; 0 = off
   // Actor loss -Q(s, mu(s)) + actor_action_l2 * mean_k(mu_k(s)^2) (the
   // action_l2 of OpenAI's HER/DDPG): keeps a deterministic actor off the
   // tanh saturation it otherwise climbs into (docs/learning.md). 0 = Table 4.1.

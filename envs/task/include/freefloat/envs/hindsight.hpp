@@ -38,8 +38,7 @@ class GoalRelabeler {
   // EE, d, ϑ, and the ϑ-vector when present) for `goal` and returns the
   // reward of the step obs -> next_obs under that goal. `first_step`: obs is
   // an episode's reset observation (the change-of-distance term is 0 there).
-  float relabel(float* obs, float* next_obs, float reward, const Pose& goal,
-                bool first_step) const;
+  float relabel(float* obs, float* next_obs, float reward, const Pose& goal, bool first_step) const;
 
  private:
   Pose target_of(const float* obs) const;

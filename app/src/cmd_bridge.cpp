@@ -251,22 +251,6 @@ void run_bridge(const BridgeArgs& a) {
   std::cout << "bridge: " << (r.dry_run ? "dry run complete" : "mission complete") << std::endl;
 }
 
-// --curve-authorized: an allow-list file (one key per line) or a directory
-// whose *.public files are the admitted keys (as the learner's flag).
-std::vector<std::string> authorized_keys(const std::string& path) {
-  namespace fs = std::filesystem;
-  if (!fs::is_directory(path)) return transport::read_key_list(path);
-  std::vector<std::string> files, keys;
-  for (const auto& e : fs::directory_iterator(path))
-    if (e.path().extension() == ".public") files.push_back(e.path().string());
-  std::sort(files.begin(), files.end());
-  for (const auto& f : files) keys.push_back(transport::read_public_key(f));
-  if (keys.empty())
-    throw std::invalid_argument("--curve-authorized " + path +
-                                ": the directory holds no *.public key file");
-  return keys;
-}
-
 struct ServeArgs {
   std::string listen = "tcp://127.0.0.1:5590";
   bool allow_remote = false;
@@ -294,7 +278,7 @@ void run_serve(const ServeArgs& a) {
   }
   if (!a.curve_server_key.empty()) {
     o.curve = transport::read_keypair(a.curve_server_key);
-    o.curve_authorized = authorized_keys(a.curve_authorized);
+    o.curve_authorized = transport::read_authorized_keys(a.curve_authorized);
   }
   o.policy_path = a.policy;
   o.learner = a.learner;

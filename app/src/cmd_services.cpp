@@ -99,22 +99,6 @@ transport::SocketOptions client_socket(const ClientCurveArgs& c) {
   return s;
 }
 
-// --curve-authorized: an allow-list file (one key per line) or a directory
-// whose *.public files are the admitted keys.
-std::vector<std::string> authorized_keys(const std::string& path) {
-  namespace fs = std::filesystem;
-  if (!fs::is_directory(path)) return transport::read_key_list(path);
-  std::vector<std::string> files, keys;
-  for (const auto& e : fs::directory_iterator(path))
-    if (e.path().extension() == ".public") files.push_back(e.path().string());
-  std::sort(files.begin(), files.end());
-  for (const auto& f : files) keys.push_back(transport::read_public_key(f));
-  if (keys.empty())
-    throw std::invalid_argument("--curve-authorized " + path +
-                                ": the directory holds no *.public key file");
-  return keys;
-}
-
 struct LearnerArgs {
   std::string config_path, run_dir, metrics = "127.0.0.1:0";
   AddressArgs addr;
@@ -160,7 +144,7 @@ void run_learner_cmd(const LearnerArgs& args) {
   }
   if (!a.curve_server_key.empty()) {
     o.curve = transport::read_keypair(a.curve_server_key);
-    o.curve_authorized = authorized_keys(a.curve_authorized);
+    o.curve_authorized = transport::read_authorized_keys(a.curve_authorized);
   }
   o.run_dir = a.run_dir;
   o.bind = resolve(a.addr, true);

@@ -9,6 +9,7 @@
 
 #include <zmq_addon.hpp>
 
+#include <algorithm>
 #include <array>
 #include <cctype>
 #include <cerrno>
@@ -114,6 +115,20 @@ KeyPair read_keypair(const std::string& secret_path) {
 }
 
 std::string read_public_key(const std::string& path) { return read_one_key(path, "public"); }
+
+std::vector<std::string> read_authorized_keys(const std::string& path) {
+  namespace fs = std::filesystem;
+  if (!fs::is_directory(path)) return read_key_list(path);
+  std::vector<std::string> files, keys;
+  for (const auto& e : fs::directory_iterator(path))
+    if (e.path().extension() == ".public") files.push_back(e.path().string());
+  std::sort(files.begin(), files.end());
+  for (const auto& f : files) keys.push_back(read_public_key(f));
+  if (keys.empty())
+    throw std::invalid_argument("--curve-authorized " + path +
+                                ": the directory holds no *.public key file");
+  return keys;
+}
 
 std::vector<std::string> read_key_list(const std::string& path) {
   const std::string text = common::read_file(path);

@@ -56,6 +56,10 @@ std::string read_public_key(const std::string& path);
 // Reads an allow-list: one Z85 public key per line; blank lines and lines
 // starting with '#' are skipped. Errors name the file and line.
 std::vector<std::string> read_key_list(const std::string& path);
+// The admitted keys of a `--curve-authorized PATH` flag: an allow-list file
+// (read_key_list) or a directory whose *.public files are the keys (sorted by
+// name). A directory without one is an error naming it.
+std::vector<std::string> read_authorized_keys(const std::string& path);
 // True if `key` is 40 characters of the Z85 alphabet and decodes.
 bool is_z85_key(const std::string& key);
 

@@ -1,0 +1,219 @@
+// Shared set-up of the multi-process service tests (cluster_test.cpp,
+// resume_test.cpp): a tiny training config, child processes, endpoints and
+// status polling on loopback.
+#pragma once
+
+#include "freefloat/envs/env.hpp"
+#include "freefloat/learner/ddpg.hpp"
+#include "freefloat/services/client.hpp"
+#include "freefloat/services/cluster.hpp"
+#include "freefloat/training/checkpoint.hpp"
+#include "freefloat/training/run_files.hpp"
+#include "freefloat/training/train_config.hpp"
+#include "freefloat/transport/codec.hpp"
+#include "freefloat/transport/curve.hpp"
+#include "freefloat/transport/endpoints.hpp"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <set>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "../actors/featherweight_model.hpp"
+
+namespace fs = std::filesystem;
+using namespace std::chrono_literals;
+using freefloat::services::query_status;
+
+namespace {
+
+// Small and fast: 3-DOF fixed-base reach, tiny networks, tiny suites.
+constexpr const char* kTinyConfig = R"(scenario: reach3-fixed-base
+seed: 7
+envs: 2
+max_env_steps: 0
+learning_starts: 256
+random_steps: 256
+updates_per_env_step: 0.25
+report_seconds: 0.5
+learner:
+  hidden: [16, 16]
+  batch_size: 32
+evaluation:
+  every_env_steps: 1500
+  episodes: 2
+  seed: 1000
+checkpoint:
+  every_seconds: 0.5
+  keep: 2
+)";
+
+class TempDir {
+ public:
+  explicit TempDir(const std::string& name) {
+    path_ = fs::temp_directory_path() /
+            ("freefloat-services-" + name + "-" + std::to_string(::getpid()));
+    fs::remove_all(path_);
+    fs::create_directories(path_);
+  }
+  ~TempDir() { fs::remove_all(path_); }
+  const fs::path& path() const { return path_; }
+
+ private:
+  fs::path path_;
+};
+
+// A child `freefloat` process, killed (SIGKILL) if still running at the end.
+class Process {
+ public:
+  Process(std::vector<std::string> args, const fs::path& log) {
+    args.insert(args.begin(), FREEFLOAT_BINARY);
+    pid_ = ::fork();
+    if (pid_ == 0) {
+      const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+      if (fd >= 0) {
+        ::dup2(fd, 1);
+        ::dup2(fd, 2);
+      }
+      std::vector<char*> argv;
+      for (auto& a : args) argv.push_back(a.data());
+      argv.push_back(nullptr);
+      ::execv(argv[0], argv.data());
+      ::_exit(127);
+    }
+  }
+  ~Process() {
+    if (pid_ > 0) {
+      ::kill(pid_, SIGKILL);
+      ::waitpid(pid_, nullptr, 0);
+    }
+  }
+  void kill(int sig) { ::kill(pid_, sig); }
+  // Exit status after waiting up to `timeout`; -1 on timeout.
+  int wait(std::chrono::milliseconds timeout) {
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    while (std::chrono::steady_clock::now() < deadline) {
+      int status = 0;
+      if (::waitpid(pid_, &status, WNOHANG) == pid_) {
+        pid_ = -1;
+        return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+      }
+      std::this_thread::sleep_for(20ms);
+    }
+    return -1;
+  }
+
+ private:
+  pid_t pid_ = -1;
+};
+
+inline std::string read_text(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+inline fs::path write_config(const fs::path& dir) {
+  const fs::path p = dir / "tiny.yaml";
+  std::ofstream(p) << kTinyConfig;
+  return p;
+}
+
+inline freefloat::services::LearnerEndpoints wait_for_endpoints(const fs::path& run_dir) {
+  for (int i = 0; i < 600 && !fs::exists(run_dir / "endpoints.json"); ++i)
+    std::this_thread::sleep_for(50ms);
+  return freefloat::services::read_endpoints(run_dir.string());
+}
+
+inline std::vector<std::string> learner_args(const fs::path& config, const fs::path& run_dir) {
+  return {"learner",
+          "--config",
+          config.string(),
+          "--run-dir",
+          run_dir.string(),
+          "--ingest",
+          "tcp://127.0.0.1:*",
+          "--broadcast",
+          "tcp://127.0.0.1:*",
+          "--requests",
+          "tcp://127.0.0.1:*",
+          "--publish-every",
+          "20"};
+}
+
+inline std::vector<std::string> actor_args(const freefloat::services::LearnerEndpoints& ep,
+                                           int id) {
+  return {"actor",
+          "--ingest",
+          ep.addresses.ingest,
+          "--broadcast",
+          ep.addresses.broadcast,
+          "--requests",
+          ep.addresses.requests,
+          "--id",
+          std::to_string(id),
+          "--envs",
+          "2",
+          "--batch",
+          "32"};
+}
+
+inline const freefloat::proto::ActorStatus* find_actor(const freefloat::proto::StatusReply& s,
+                                                       std::uint32_t id) {
+  for (const auto& a : s.actors())
+    if (a.actor_id() == id) return &a;
+  return nullptr;
+}
+
+// Polls status until `pred` holds or `timeout` passes.
+template <class Pred>
+freefloat::proto::StatusReply wait_status(const std::string& requests, Pred pred,
+                                          std::chrono::seconds timeout) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  freefloat::proto::StatusReply s;
+  while (std::chrono::steady_clock::now() < deadline) {
+    s = query_status(requests);
+    if (pred(s)) return s;
+    std::this_thread::sleep_for(100ms);
+  }
+  return s;
+}
+
+}  // namespace
+
+namespace {
+
+// The newest checkpoint's counters (what a resume must continue from).
+inline freefloat::training::CheckpointCounters newest_checkpoint(const fs::path& run,
+                                                                 std::int64_t* updates) {
+  const auto files = freefloat::training::list_checkpoints(run.string());
+  if (files.empty()) return {};
+  const auto c = freefloat::training::read_checkpoint(files.back());
+  if (updates) *updates = c.learner.updates;
+  return c.counters;
+}
+
+inline std::string metrics_value_line(const fs::path& run) {
+  std::string last;
+  std::ifstream metrics(run / "metrics.jsonl");
+  for (std::string line; std::getline(metrics, line);)
+    if (line.find("freefloat_learner_env_steps_total") != std::string::npos) last = line;
+  return last;
+}
+
+}  // namespace

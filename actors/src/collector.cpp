@@ -105,6 +105,8 @@ struct Collector::Impl {
       }
     }
     if (o.hindsight_goals > 0) relabel = std::make_unique<envs::GoalRelabeler>(scenario);
+    noise_scale = learner::resolve_action_noise_scale(
+        learner::LearnerOptions{.action_noise_scale = o.noise_scale}, act);
     actions.resize(o.envs, act);
     obs_before.resize(o.envs, obs);
     noise_sample.resize(act);
@@ -121,6 +123,7 @@ struct Collector::Impl {
   envs::RowMatrixXf actions;
   envs::RowMatrixXf obs_before;
   std::vector<float> noise_sample;
+  std::vector<double> noise_scale;  // one factor per action
   std::vector<double> returns;
   common::Rng random_rng;
   std::int64_t env_steps = 0;
@@ -168,8 +171,10 @@ void Collector::step(const ActFunction& act, TransitionSink& sink) {
     for (int i = 0; i < n; ++i) {
       s.noise[static_cast<std::size_t>(i)]->sample(s.noise_sample.data());
       for (int k = 0; k < act_dim; ++k) {
+        const auto kk = static_cast<std::size_t>(k);
         s.actions(i, k) =
-            std::clamp(s.actions(i, k) + s.noise_sample[static_cast<std::size_t>(k)], -1.0f, 1.0f);
+            std::clamp(s.actions(i, k) + static_cast<float>(s.noise_scale[kk]) * s.noise_sample[kk],
+                       -1.0f, 1.0f);
       }
     }
   }

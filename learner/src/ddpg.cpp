@@ -49,6 +49,7 @@ Ddpg::Ddpg(int obs_dim, int act_dim, const LearnerOptions& options)
       batch_(obs_dim, act_dim, options.batch_size) {
   const int critics = options_.algorithm == Algorithm::kTd3 ? 2 : 1;
   const int b = options_.batch_size;
+  noise_scale_ = resolve_action_noise_scale(options_, act_dim);
   common::Rng init(common::derive_seed(options_.seed, 0));
   actor_params_.assign(static_cast<std::size_t>(actor_.param_count()), 0.0f);
   actor_.init_lillicrap(actor_params_.data(), init, options_.final_layer_init);
@@ -101,7 +102,9 @@ UpdateStats Ddpg::update(Batch& batch) {
     const double sd = options_.td3_target_noise, c = options_.td3_noise_clip;
     for (int j = 0; j < b; ++j) {
       for (int i = 0; i < act_dim_; ++i) {
-        target_noise_(i, j) = static_cast<float>(std::clamp(sd * noise_rng_.normal(), -c, c));
+        const double scale = noise_scale_[static_cast<std::size_t>(i)];
+        target_noise_(i, j) =
+            static_cast<float>(scale * std::clamp(sd * noise_rng_.normal(), -c, c));
       }
     }
   }

@@ -6,6 +6,8 @@
 
 #include <cmath>
 #include <filesystem>
+#include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "featherweight_model.hpp"
@@ -81,6 +83,36 @@ TEST(Collector, NoiseIsAddedClippedAndSeeded) {
   sc.act_dim = c.action_size();
   c.step(zero_policy, sc);
   EXPECT_NE(sa.first_action, sc.first_action);
+}
+
+TEST(Collector, NoiseScaleSilencesAndShrinksJointsOnTheirOwn) {
+  CollectorOptions options;
+  options.envs = 2;
+  options.seed = 9;
+  options.noise_sigma = 0.3;
+  Collector full(short_reach3(), options);
+  options.noise_scale = {1.0, 0.0, 0.25};
+  Collector scaled(short_reach3(), options);
+  RecordingSink sf, ss;
+  sf.obs_dim = ss.obs_dim = full.observation_size();
+  sf.act_dim = ss.act_dim = full.action_size();
+  full.step(zero_policy, sf);
+  scaled.step(zero_policy, ss);
+  ASSERT_EQ(ss.first_action.size(), 3u);
+  ASSERT_NE(sf.first_action[0], 0.0f);
+  // Same noise stream, multiplied per joint (the zero policy adds nothing).
+  EXPECT_FLOAT_EQ(ss.first_action[0], sf.first_action[0]);
+  EXPECT_EQ(ss.first_action[1], 0.0f);
+  EXPECT_FLOAT_EQ(ss.first_action[2], 0.25f * sf.first_action[2]);
+
+  options.noise_scale = {1.0, 0.5};  // reach3 has 3 joints
+  try {
+    Collector wrong(short_reach3(), options);
+    FAIL() << "a noise scale of the wrong length was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("has 2 factors but the action has 3"), std::string::npos)
+        << e.what();
+  }
 }
 
 TEST(Collector, RandomWarmupIgnoresThePolicy) {

@@ -200,6 +200,32 @@ TEST(Td3, TargetIsMinOfTwinsAndSmoothingIsClipped) {
   }
 }
 
+TEST(Td3, ActionNoiseScaleZeroRemovesTheSmoothingOnThatAction) {
+  // With every factor 0 the smoothed target equals the noise-free one, however
+  // large the noise; with factors 1 it does not (the same case as above).
+  LearnerOptions o = small_options();
+  o.algorithm = Algorithm::kTd3;
+  o.actor_lr = o.critic_lr = 0.0;
+  o.td3_target_noise = 5.0;
+  o.td3_noise_clip = 0.5;
+  o.action_noise_scale.assign(kAct, 0.0);
+  Batch b = random_batch(4);
+  Nets n;
+  Ddpg d(kObs, kAct, o);
+  d.update(b);
+  const Eigen::MatrixXd s2 = b.next_obs.cast<double>();
+  const Eigen::MatrixXd a2 = forward_ref(n.actor, to_double(d.actor_target_params()), s2);
+  const Eigen::MatrixXd q1 =
+      forward_ref(n.critic, to_double(d.critic_target_params(0)), stack(s2, a2));
+  const Eigen::MatrixXd q2 =
+      forward_ref(n.critic, to_double(d.critic_target_params(1)), stack(s2, a2));
+  for (int j = 0; j < kBatch; ++j) {
+    EXPECT_NEAR(d.targets()[j], b.reward[j] + b.discount[j] * std::min(q1(0, j), q2(0, j)), 1e-5);
+  }
+  o.action_noise_scale.assign(kAct + 1, 1.0);
+  EXPECT_THROW(Ddpg(kObs, kAct, o), std::invalid_argument);
+}
+
 TEST(Td3, ActorAndTargetsUpdateOnlyEveryDelaySteps) {
   LearnerOptions o = small_options();
   o.algorithm = Algorithm::kTd3;
@@ -274,6 +300,13 @@ TEST(LearnerOptions, LoadsYamlAndRejectsUnknownKeys) {
                common::ConfigError);
   EXPECT_THROW(load_learner_options(common::ConfigMap::parse("algorithm: sac\n", "t.yaml")),
                common::ConfigError);
+  EXPECT_EQ(load_learner_options(
+                common::ConfigMap::parse("action_noise_scale: [1, 0.5, 0.05]\n", "t.yaml"))
+                .action_noise_scale,
+            (std::vector<double>{1, 0.5, 0.05}));
+  EXPECT_THROW(
+      load_learner_options(common::ConfigMap::parse("action_noise_scale: [1, 2]\n", "t.yaml")),
+      common::ConfigError);
   const LearnerOptions def = load_learner_options(common::ConfigMap::parse("{}", "t.yaml"));
   EXPECT_EQ(def.hidden, (std::vector<int>{400, 300}));
   EXPECT_DOUBLE_EQ(def.tau, 0.001);

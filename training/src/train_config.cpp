@@ -23,6 +23,7 @@ void resolve_scenario(TrainConfig& config) {
   config.collector.n_step = config.learner.n_step;
   config.collector.noise = config.learner.noise;
   config.collector.noise_sigma = config.learner.noise_sigma;
+  config.collector.noise_scale = config.learner.action_noise_scale;
   config.collector.ou_theta = config.learner.ou_theta;
   config.collector.ou_dt = config.learner.ou_dt;
   config.collector.seed = config.seed;
@@ -145,6 +146,9 @@ std::string to_yaml(const TrainConfig& c) {
   out << YAML::Key << "noise_sigma" << YAML::Value << l.noise_sigma;
   out << YAML::Key << "ou_theta" << YAML::Value << l.ou_theta;
   out << YAML::Key << "ou_dt" << YAML::Value << l.ou_dt;
+  if (!l.action_noise_scale.empty()) {  // written only when set: older runs keep their hash
+    out << YAML::Key << "action_noise_scale" << YAML::Value << YAML::Flow << l.action_noise_scale;
+  }
   out << YAML::Key << "normalize_observations" << YAML::Value << l.normalize_observations;
   out << YAML::Key << "observation_clip" << YAML::Value << l.observation_clip;
   out << YAML::Key << "threads" << YAML::Value << l.threads;

@@ -24,6 +24,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <vector>
 
 namespace freefloat::actors {
 
@@ -32,9 +33,12 @@ struct CollectorOptions {
   int threads = 1;                                           // EnvPool worker threads
   std::uint64_t seed = 0;                                    // base seed of envs and noise
   learner::NoiseKind noise = learner::NoiseKind::kGaussian;  // spec §6 "noise on actions"
-  double noise_sigma = 0.1;       // Gaussian std, or OU sigma (actions in [-1, 1])
-  double ou_theta = 0.15;         // OU mean reversion (Lillicrap et al.)
-  double ou_dt = 1.0;             // OU step, in control steps
+  double noise_sigma = 0.1;  // Gaussian std, or OU sigma (actions in [-1, 1])
+  double ou_theta = 0.15;    // OU mean reversion (Lillicrap et al.)
+  double ou_dt = 1.0;        // OU step, in control steps
+  // Per-action factor on the noise (learner::LearnerOptions::action_noise_scale);
+  // empty = 1 for every action.
+  std::vector<double> noise_scale;
   int n_step = 1;                 // n-step returns; 1 = Table 4.1's one-step transitions
   double gamma = 0.99;            // discount used inside n-step sums (spec §6)
   std::int64_t random_steps = 0;  // env steps (all envs together) with uniform random actions

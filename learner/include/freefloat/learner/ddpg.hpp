@@ -142,8 +142,9 @@ class Ddpg {
   std::vector<MlpWorkspace<float>> critic_ws_;
   MlpWorkspace<float> act_ws_;  // batch of 1 for act()
   Eigen::VectorXf y_, td_, q_, q_pi_;
-  Eigen::MatrixXf target_noise_;  // TD3 smoothing noise, drawn before the threads split
-  std::vector<double> sumsq_;     // per member and network, for clipping
+  Eigen::MatrixXf target_noise_;     // TD3 smoothing noise, drawn before the threads split
+  std::vector<double> noise_scale_;  // options_.action_noise_scale resolved to act_dim_ entries
+  std::vector<double> sumsq_;        // per member and network, for clipping
   std::unique_ptr<RunningNormalizer> normalizer_;
   std::unique_ptr<detail::ThreadTeam> team_;
   common::Rng rng_;        // replay sampling

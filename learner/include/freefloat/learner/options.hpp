@@ -52,6 +52,13 @@ struct LearnerOptions {
   double noise_sigma = 0.1;                // Gaussian std, or OU sigma
   double ou_theta = 0.15;                  // OU mean reversion (Lillicrap et al.)
   double ou_dt = 1.0;                      // OU time step in units of control steps
+  // Per-action-dimension factor on the exploration noise and on TD3's target
+  // smoothing noise (and its clip); empty = 1 for every dimension, else one
+  // value in [0, 1] per action. Why: one sigma in normalised action units is
+  // a very different kick per joint (ffsm6's wrist roll J6 turns 13 000x
+  // faster per N m than the shoulder J2, docs/learning.md), so a sigma that
+  // explores the shoulder spins the wrist.
+  std::vector<double> action_noise_scale;
 
   // ---- observation normalisation ----
   bool normalize_observations = false;  // running mean/std from inserted observations
@@ -66,6 +73,10 @@ struct LearnerOptions {
 // `algorithm: ddpg|td3` and `noise: gaussian|ou`), checks ranges, and calls
 // map.finish() so a misspelt key is an error naming it.
 LearnerOptions load_learner_options(const common::ConfigMap& map);
+
+// options.action_noise_scale for an action of act_dim entries: all 1 when it
+// is empty; throws std::invalid_argument when its length is not act_dim.
+std::vector<double> resolve_action_noise_scale(const LearnerOptions& options, int act_dim);
 
 // Throws std::invalid_argument naming the first field out of range; for
 // options built in code (load_learner_options checks the same ranges).

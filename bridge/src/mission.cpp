@@ -221,9 +221,35 @@ Planned plan_robot_impl(const std::vector<Eigen::Isometry3d>& flange_path, const
   ShapingOptions shaping = options.shaping;
   shaping.approach_limits = lim;
   shaping.approach_s = std::max(shaping.approach_s, approach_s);
+  // The stop after the last waypoint is planned for the rates as streamed,
+  // i.e. after slowing by min_scale (docs/bridge.md "Trajectory shaping").
+  shaping.stop_time_scale = std::max(1.0, min_scale);
+  const SafetyLimits safe_limits = safety_limits(lim, options.safety_margin);
   JointTrajectory shaped;
   try {
-    shaped = shape_trajectory(live, plan.waypoints, shaping);
+    try {
+      shaped = shape_trajectory(live, plan.waypoints, shaping);
+    } catch (const ShapingRefused&) {
+      // A stop that cannot end inside a range at full speed may well do so
+      // at the speed the safety layer will slow this path to anyway (a fast
+      // policy path typically is). That slowing is measured on the path
+      // with its ranges out of view (the stop then brakes gently, within
+      // the limits), then the stop is planned for it; if the path needs no
+      // slowing, the refusal stands.
+      if (min_scale > 1.0) throw;
+      ShapingOptions probe = shaping;
+      probe.approach_limits.lower.array() -= 1e3;
+      probe.approach_limits.upper.array() += 1e3;
+      const SafeTrajectory m =
+          measure(shape_trajectory(live, plan.waypoints, probe), live, safe_limits);
+      const double needed =
+          1.01 * std::max({m.peak_velocity_ratio, std::sqrt(m.peak_acceleration_ratio),
+                           std::cbrt(m.peak_jerk_ratio)});
+      if (!(needed > 1.0) || needed > max_scale) throw;
+      min_scale = needed;
+      shaping.stop_time_scale = needed;
+      shaped = shape_trajectory(live, plan.waypoints, shaping);
+    }
   } catch (const std::invalid_argument& e) {
     throw MissionError("mission: " + name + ": " + e.what());
   }
@@ -232,7 +258,7 @@ Planned plan_robot_impl(const std::vector<Eigen::Isometry3d>& flange_path, const
   if (min_scale > 1.0) shaped = time_scale(shaped, min_scale);
   SafeTrajectory safe;
   try {
-    safe = enforce_limits(shaped, live, safety_limits(lim, options.safety_margin), options.safety);
+    safe = enforce_limits(shaped, live, safe_limits, options.safety);
   } catch (const SafetyError& e) {
     throw MissionError("mission: " + name + ": " + e.what());
   }

@@ -1,12 +1,20 @@
 #include "freefloat/bridge/trajectory.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstdio>
+#include <numbers>
 #include <stdexcept>
 #include <string>
 
 namespace freefloat::bridge {
 namespace {
+
+constexpr double kRadToDeg = 180.0 / std::numbers::pi;
+// A stop planned to end at a range end ends this far inside it, so that
+// rounding never puts the resting sample a hair outside.
+constexpr double kStopClearanceRad = 1e-6;
 
 // One quintic per joint on [0, h] in normalised time tau = t / h.
 struct Quintic {
@@ -103,7 +111,74 @@ void check_limits_set(const JointLimits& l) {
           "trajectory: ShapingOptions::approach_limits of J" + std::to_string(j + 1) +
           " are not positive and finite; set them from the robot (RobotModel::limits)");
     }
+    if (!(l.lower[j] < l.upper[j]) || !std::isfinite(l.lower[j]) || !std::isfinite(l.upper[j])) {
+      throw std::invalid_argument(
+          "trajectory: ShapingOptions::approach_limits of J" + std::to_string(j + 1) +
+          " has no position range (lower must be < upper, both finite; the stop after the path "
+          "is planned inside it); set them from the robot (RobotModel::limits)");
+    }
   }
+}
+
+// The stop segment's duration per joint (whole cycles). Normally one for
+// all joints: the shortest within approach_fraction of the limits. A joint
+// that would run past its range end in that time stops sooner on its own:
+// the longest whole-cycle duration that still ends inside the range,
+// provided the joint stays within stop_fraction_max of its limits. Otherwise
+// refused, naming the joint, the time and the values.
+// stop_segment(v, T): the stop from the last waypoint at velocity v in T.
+template <typename Make>
+JointVector stop_durations(const JointVector& w_end, const JointVector& v_end, double t_end,
+                           const ShapingOptions& o, Make stop_segment) {
+  // Rates in the timeline as streamed (slowed by stop_time_scale) are the
+  // ones that count: in the shaped timeline the limits grow by s, s², s³.
+  const double sc = o.stop_time_scale;
+  JointLimits l = o.approach_limits;
+  l.max_velocity *= sc;
+  l.max_acceleration *= sc * sc;
+  l.max_jerk *= sc * sc * sc;
+  const auto whole = [&](double T) { return std::ceil(T / o.cycle_s - 1e-9) * o.cycle_s; };
+  const auto all = [&](double T) { return stop_segment(v_end, T); };
+  const double t_min = 0.05 / sc;  // the shortest stop tried: 50 ms as streamed
+  const double T_common = whole(fit_duration(t_min, junction_limits(l, o.approach_fraction, v_end),
+                                             o.approach_fraction, all, "stop"));
+  JointVector T = JointVector::Constant(T_common);
+  const JointLimits hard = junction_limits(l, o.stop_fraction_max, v_end);
+  for (int i = 0; i < kRobotJoints; ++i) {
+    const double speed = std::abs(v_end[i]);
+    if (speed <= 1e-12) continue;
+    // A stop travels |v| T / 2. A joint already outside its range is the
+    // safety layer's to refuse (it names the sample).
+    const double room = v_end[i] > 0.0 ? l.upper[i] - w_end[i] : w_end[i] - l.lower[i];
+    if (room < 0.0) continue;
+    const double T_room = 2.0 * std::max(room - kStopClearanceRad, 0.0) / speed;
+    if (T_common <= T_room) continue;
+    JointVector only = JointVector::Zero();
+    only[i] = v_end[i];
+    const auto one = [&](double t) { return stop_segment(only, t); };
+    const double T_fit = std::floor(T_room / o.cycle_s) * o.cycle_s;
+    if (T_fit >= o.cycle_s && one(T_fit).within(hard, o.stop_fraction_max)) {
+      T[i] = T_fit;
+      continue;
+    }
+    const double T_quick = whole(fit_duration(t_min, hard, o.stop_fraction_max, one, "stop"));
+    const bool up = v_end[i] > 0.0;
+    char slowed[80] = "";
+    if (sc > 1.0) std::snprintf(slowed, sizeof slowed, ", the path slowed %.3gx", sc);
+    char buf[720];
+    std::snprintf(buf, sizeof buf,
+                  "trajectory: refused: J%d cannot come to rest inside its range after the last "
+                  "waypoint (t = %.3f s%s): it arrives at %.3f deg moving at %.3f deg/s toward "
+                  "its %s limit %.3f deg, %.3f deg away; the quickest stop within %.0f %% of its "
+                  "acceleration and jerk limits takes %.3f s and would end at %.3f deg. End the "
+                  "path elsewhere (--max-steps) or move the robot's base in the testbed file",
+                  i + 1, t_end * sc, slowed, w_end[i] * kRadToDeg, v_end[i] / sc * kRadToDeg,
+                  up ? "upper" : "lower", (up ? l.upper[i] : l.lower[i]) * kRadToDeg,
+                  room * kRadToDeg, 100.0 * o.stop_fraction_max, T_quick * sc,
+                  (w_end[i] + v_end[i] * T_quick / 2.0) * kRadToDeg);
+    throw ShapingRefused(buf);
+  }
+  return T;
 }
 
 }  // namespace
@@ -114,6 +189,16 @@ double approach_duration(const JointVector& live, const JointVector& first,
   if (!(o.approach_fraction > 0.0 && o.approach_fraction <= 1.0)) {
     throw std::invalid_argument("trajectory: approach_fraction must be in (0, 1], got " +
                                 std::to_string(o.approach_fraction));
+  }
+  if (!(o.stop_time_scale >= 1.0) || !std::isfinite(o.stop_time_scale)) {
+    throw std::invalid_argument("trajectory: stop_time_scale must be finite and >= 1, got " +
+                                std::to_string(o.stop_time_scale));
+  }
+  if (!(o.stop_fraction_max >= o.approach_fraction && o.stop_fraction_max <= 1.0)) {
+    throw std::invalid_argument(
+        "trajectory: stop_fraction_max must be in [approach_fraction, 1], "
+        "got " +
+        std::to_string(o.stop_fraction_max));
   }
   // Minimum-jerk peaks for a rest-to-rest move of d in T:
   // |v| 1.875 d/T, |a| 5.7735 d/T², |j| 60 d/T³ (at the ends).
@@ -178,28 +263,25 @@ JointTrajectory shape_trajectory(const JointVector& live, const std::vector<Join
     segs.push_back(Quintic::hermite(w[i], v[i], a[i], w[i + 1], v[i + 1], a[i + 1], dt));
   }
   // Coming to rest from the path's last velocity: a smooth deceleration
-  // stops v·T/2 further on.
+  // stops v·T/2 further on (monotonically: v(s) = v0 (1-s)^2 (1+2s)).
   const bool moving_at_end = v[n - 1].cwiseAbs().maxCoeff() > 1e-9;
-  const auto stop_segment = [&](double T) {
-    return Quintic::hermite(w[n - 1], v[n - 1], zero, w[n - 1] + v[n - 1] * (T / 2.0), zero, zero,
-                            T);
+  const auto stop_segment = [&](const JointVector& v_end, double T) {
+    return Quintic::hermite(w[n - 1], v_end, zero, w[n - 1] + v_end * (T / 2.0), zero, zero, T);
   };
-  const double T_stop =
-      moving_at_end
-          ? std::ceil(fit_duration(
-                          0.05, junction_limits(o.approach_limits, o.approach_fraction, v[n - 1]),
-                          o.approach_fraction, stop_segment, "stop") /
-                          o.cycle_s -
-                      1e-9) *
-                o.cycle_s
-          : 0.0;
-  const Quintic stop = stop_segment(std::max(T_stop, o.cycle_s));
-
   const double T_path = T_app + dt * double(n - 1);
+  // Per joint (a joint near its range end may stop sooner than the others);
+  // evaluated past its own end, a joint's stop holds its rest position.
+  const JointVector T_stops = moving_at_end
+                                  ? stop_durations(w[n - 1], v[n - 1], T_path, o, stop_segment)
+                                  : JointVector::Zero();
+  std::array<Quintic, kRobotJoints> stop;
+  JointVector rest = w[n - 1];
+  for (int i = 0; i < kRobotJoints; ++i) {
+    stop[static_cast<std::size_t>(i)] = stop_segment(v[n - 1], std::max(T_stops[i], o.cycle_s));
+    if (moving_at_end) rest[i] = w[n - 1][i] + v[n - 1][i] * (T_stops[i] / 2.0);
+  }
+  const double T_stop = T_stops.maxCoeff();
   const double T_end = T_path + T_stop;
-  const JointVector rest =
-      moving_at_end ? stop.c[0] + stop.c[1] + stop.c[2] + stop.c[3] + stop.c[4] + stop.c[5]
-                    : w[n - 1];
   const double total = T_end + o.settle_s;
   const auto samples = static_cast<std::size_t>(std::ceil(total / o.cycle_s - 1e-9)) + 1;
 
@@ -218,7 +300,13 @@ JointTrajectory shape_trajectory(const JointVector& live, const std::vector<Join
       const std::size_t i = std::min(static_cast<std::size_t>(u), segs.size() - 1);
       segs[i].eval(t - T_app - double(i) * dt, p, out.velocity[k], out.acceleration[k]);
     } else if (t < T_end) {
-      stop.eval(t - T_path, p, out.velocity[k], out.acceleration[k]);
+      JointVector pj, vj, aj;
+      for (int i = 0; i < kRobotJoints; ++i) {
+        stop[static_cast<std::size_t>(i)].eval(t - T_path, pj, vj, aj);
+        p[i] = pj[i];
+        out.velocity[k][i] = vj[i];
+        out.acceleration[k][i] = aj[i];
+      }
     } else {
       p = rest;
       out.velocity[k].setZero();

@@ -256,3 +256,105 @@ TEST(Safety, CommandGuardChecksEveryCommand) {
   }
   EXPECT_THROW(fb::CommandGuard(lim, 0.0, live), std::invalid_argument);
 }
+
+// closing-s3: the trained policy's 190-step prefix was refused because the
+// stop after its last waypoint ran J2 from 149.3 deg at 65 deg/s past 160 deg.
+// Synthetic version: J2 (and J1, far from its ends) arrive at the last
+// waypoint moving; J2 is `room` inside a range end, less than the gentle
+// stop needs. The stop must brake J2 inside the range (J1 keeps its gentle
+// stop), every command the guard would send stays in every limit, and the
+// stream ends at rest; with too little room the plan is refused, naming J2,
+// the time and the values, and nothing exists to send.
+TEST(Safety, StopNearARangeEndBrakesInsideTheRangeOrIsRefused) {
+  const fb::SafetyLimits lim = fb::safety_limits(robot_limits());
+  constexpr double kDeg = std::numbers::pi / 180.0;
+  const double speed = 0.5;  // rad/s (28.6 deg/s) on J2 at the last waypoint
+  // The 40-waypoint path: J1 at 0.3 rad/s from 0, J2 at +-speed toward the
+  // chosen range end, which it ends `room` short of.
+  const auto path = [&](bool upper, double room) {
+    const double end = upper ? lim.limits.upper[1] - room : lim.limits.lower[1] + room;
+    const double dir = upper ? 1.0 : -1.0;
+    std::vector<JointVector> w;
+    for (int i = 0; i < 40; ++i) {
+      JointVector q(0.3 * 0.025 * i, end - dir * speed * 0.025 * (39 - i), 0.0, 0.0, -0.5, 0.0);
+      w.push_back(q);
+    }
+    return w;
+  };
+  fb::JointLimits wide = robot_limits();
+  wide.upper[1] = 180 * kDeg;
+  wide.lower[1] = -120 * kDeg;
+  for (const bool upper : {true, false}) {
+    SCOPED_TRACE(upper ? "toward the upper limit" : "toward the lower limit");
+    const std::vector<JointVector> w = path(upper, 3.5 * kDeg);
+    const JointVector live = w.front();
+    const double edge = upper ? lim.limits.upper[1] : lim.limits.lower[1];
+    // Without the range end in view (a wider range) the gentle stop runs
+    // past it: the case this test is about.
+    fb::ShapingOptions o_wide = shaping(0.008);
+    o_wide.approach_limits = wide;
+    const fb::JointTrajectory naive = fb::shape_trajectory(live, w, o_wide);
+    const double naive_end = naive.position.back()[1];
+    EXPECT_TRUE(upper ? naive_end > edge : naive_end < edge) << naive_end / kDeg << " deg";
+
+    const fb::JointTrajectory t = fb::shape_trajectory(live, w, shaping(0.008));
+    const fb::SafeTrajectory s = fb::enforce_limits(t, live, lim);
+    EXPECT_EQ(s.time_scale, 1.0);  // the harder brake stays within the limits as planned
+    EXPECT_EQ(independent_check(s.trajectory, live, lim.limits), "");
+    // Every command as the stream client sends it, then the hold at the end.
+    fb::CommandGuard guard(lim, 0.008, live);
+    for (std::size_t k = 0; k < s.trajectory.size(); ++k) {
+      ASSERT_NO_THROW(guard.check(s.trajectory.position[k])) << "sample " << k;
+      const double q2 = s.trajectory.position[k][1];
+      ASSERT_TRUE(q2 >= lim.limits.lower[1] && q2 <= lim.limits.upper[1])
+          << "sample " << k << ": J2 at " << q2 / kDeg << " deg";
+    }
+    for (int k = 0; k < 3; ++k) ASSERT_NO_THROW(guard.check(s.trajectory.position.back()));
+    // At rest at the end, inside the range and short of the edge by < 1 deg
+    // (it braked just hard enough); J1 kept its gentle stop.
+    const std::size_t m = s.trajectory.size();
+    EXPECT_EQ(s.trajectory.velocity.back(), JointVector::Zero());
+    EXPECT_LT((s.trajectory.position[m - 1] - s.trajectory.position[m - 2]).cwiseAbs().maxCoeff(),
+              1e-5);  // the last cycle of a quintic stop: ~ v dt^3 / T^2
+    const double gap = std::abs(edge - s.trajectory.position.back()[1]);
+    EXPECT_GT(gap, 0.0);
+    EXPECT_LT(gap, 1.0 * kDeg);
+    EXPECT_NEAR(s.trajectory.position.back()[0], naive.position.back()[0], 1e-12);
+    EXPECT_LT(t.duration_s(), naive.duration_s() + 1e-9);
+
+    // Too little room for any stop within the limits: refused, naming why
+    // (the time: the last waypoint's, the same approach as above).
+    char at[64];
+    std::snprintf(at, sizeof at, "t = %.3f s", t.waypoint_time.back());
+    const std::vector<JointVector> tight = path(upper, 0.3 * kDeg);
+    try {
+      fb::shape_trajectory(tight.front(), tight, shaping(0.008));
+      FAIL() << "a stop that cannot end inside the range was planned";
+    } catch (const std::invalid_argument& e) {
+      const std::string msg = e.what();
+      EXPECT_NE(msg.find("trajectory: refused: J2 cannot come to rest inside its range"),
+                std::string::npos)
+          << msg;
+      EXPECT_NE(msg.find(at), std::string::npos) << at << " in " << msg;
+      EXPECT_NE(msg.find(upper ? "moving at 28.648 deg/s toward its upper limit 160.000 deg"
+                               : "moving at -28.648 deg/s toward its lower limit -100.000 deg"),
+                std::string::npos)
+          << msg;
+      EXPECT_NE(msg.find("0.300 deg away"), std::string::npos) << msg;
+    }
+    // The same path streamed 8x slower (as the mission does when the safety
+    // layer must slow it anyway): a stop planned for the slowed rates fits.
+    fb::ShapingOptions slowed = shaping(0.008);
+    slowed.stop_time_scale = 8.0;
+    const fb::JointTrajectory ts =
+        fb::time_scale(fb::shape_trajectory(tight.front(), tight, slowed), 8.0);
+    const fb::SafeTrajectory ss = fb::enforce_limits(ts, tight.front(), lim);
+    EXPECT_EQ(independent_check(ss.trajectory, tight.front(), lim.limits), "");
+    EXPECT_LT(ss.trajectory.velocity.back().cwiseAbs().maxCoeff(), 1e-12);
+  }
+  // A range that is not set cannot be planned in.
+  fb::ShapingOptions no_range = shaping(0.008);
+  no_range.approach_limits.upper[3] = no_range.approach_limits.lower[3];
+  EXPECT_THROW(fb::shape_trajectory(JointVector::Zero(), path(true, 0.1), no_range),
+               std::invalid_argument);
+}

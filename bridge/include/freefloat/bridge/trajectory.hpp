@@ -16,14 +16,19 @@
 //  - path: one segment per waypoint interval, passing every waypoint, interior
 //    rates from central differences of the waypoints;
 //  - stop: if the path ends moving, a segment from the last waypoint's
-//    velocity/acceleration to rest (sized like the approach), which runs on
-//    past the last waypoint by about v·T/2 — the robot cannot stop on the spot.
+//    velocity to rest (sized like the approach), which runs on past the last
+//    waypoint by v·T/2 — the robot cannot stop on the spot. Near a range end
+//    (approach_limits' lower/upper) the stop brakes harder, up to
+//    stop_fraction_max of the limits, so that it comes to rest inside the
+//    range; if even that cannot, shaping is refused (invalid_argument naming
+//    the joint, the time, its position, speed and the limit).
 // The robot is at rest at both ends. Samples are taken every cycle_s.
 #pragma once
 
 #include "freefloat/bridge/robot_model.hpp"
 
 #include <cstddef>
+#include <stdexcept>
 #include <vector>
 
 namespace freefloat::bridge {
@@ -33,13 +38,22 @@ struct ShapingOptions {
   double cycle_s = 0.008;          // controller cycle: 0.008 or 0.004
   double min_approach_s = 0.5;     // shortest approach from the live position
   double approach_fraction = 0.5;  // approach uses at most this fraction of approach_limits
-  double settle_s = 0.0;           // extra hold at the end (samples at the last waypoint)
+  // A stop that would leave a joint's range may brake up to this fraction of
+  // approach_limits (in [approach_fraction, 1]; below the safety layer's
+  // 1 - margin, so that it does not slow the whole plan).
+  double stop_fraction_max = 0.9;
+  // The factor (>= 1) the caller will slow the shaped trajectory by
+  // (time_scale) before streaming: the stop is planned for the rates as
+  // streamed, so a path that must be slowed anyway brakes in less distance.
+  double stop_time_scale = 1.0;
+  double settle_s = 0.0;  // extra hold at the end (samples at the last waypoint)
   // Approach duration (s); 0 = the shortest allowed as described above. A
   // value shorter than that is raised to it. Two robots that must stay in
   // step (the mission) get the same value.
   double approach_s = 0.0;
-  // Limits the approach duration is planned for (normally the robot's, see
-  // robot_model.hpp); velocity/acceleration/jerk entries must be > 0.
+  // Limits the approach and stop are planned for (normally the robot's, see
+  // robot_model.hpp); velocity/acceleration/jerk entries must be > 0, and
+  // lower < upper (the range the stop ends in).
   JointLimits approach_limits{};
 };
 
@@ -62,8 +76,17 @@ struct JointTrajectory {
   }
 };
 
+// A path whose stop cannot end inside a joint's range (what() names the
+// joint, the time, its position, speed and the limit).
+class ShapingRefused : public std::invalid_argument {
+ public:
+  using std::invalid_argument::invalid_argument;
+};
+
 // Throws std::invalid_argument for: no waypoints, a non-finite value (naming
-// the waypoint and joint), cycle_s or waypoint_dt_s <= 0, or cycle_s > waypoint_dt_s.
+// the waypoint and joint), cycle_s or waypoint_dt_s <= 0, cycle_s >
+// waypoint_dt_s, limits or options out of range; ShapingRefused (message
+// starts "trajectory: refused:") for a stop that cannot end inside the range.
 JointTrajectory shape_trajectory(const JointVector& live, const std::vector<JointVector>& waypoints,
                                  const ShapingOptions& options);
 

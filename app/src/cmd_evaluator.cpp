@@ -5,6 +5,7 @@
 #include "freefloat/evaluator/evaluate.hpp"
 #include "freefloat/policy/snapshot.hpp"
 #include "freefloat/report/report.hpp"
+#include "freefloat/training/train_config.hpp"
 
 #include <iostream>
 #include <memory>
@@ -18,6 +19,7 @@ namespace {
 struct EvaluateArgs {
   std::string policy_path;
   std::string scenario;  // empty: the snapshot's own scenario
+  std::string config;    // a training config (e.g. RUN_DIR/config.yaml): its scenario + overrides
   std::vector<std::string> overrides;
   int episodes = 100;
   std::uint64_t seed = 0;
@@ -29,13 +31,20 @@ struct EvaluateArgs {
 
 void run_evaluate(const EvaluateArgs& args) {
   const policy::PolicySnapshot snapshot = policy::load_snapshot(args.policy_path);
-  const std::string scenario_name =
-      args.scenario.empty() ? snapshot.metadata.scenario_name : args.scenario;
-  if (scenario_name.empty()) {
-    throw std::invalid_argument("the snapshot '" + args.policy_path +
-                                "' names no scenario: pass --scenario NAME");
+  envs::ScenarioConfig scenario;
+  if (!args.config.empty()) {
+    // The run's own episodes: its scenario_overrides (reward weights such as
+    // p_j, target ranges) are what its evaluator scored the policy on.
+    scenario = training::load_train_config(args.config).scenario;
+  } else {
+    const std::string scenario_name =
+        args.scenario.empty() ? snapshot.metadata.scenario_name : args.scenario;
+    if (scenario_name.empty()) {
+      throw std::invalid_argument("the snapshot '" + args.policy_path +
+                                  "' names no scenario: pass --scenario NAME or --config FILE");
+    }
+    scenario = envs::load_scenario(scenario_name);
   }
-  envs::ScenarioConfig scenario = envs::load_scenario(scenario_name);
   // The learning features the policy was trained with (docs/observation.md)
   // are part of what it reads, whatever scenario it is scored on.
   scenario.observation = envs::observation_options_of(snapshot.metadata.observation_names);
@@ -80,6 +89,11 @@ void register_evaluator_commands(CLI::App& app) {
       ->check(CLI::ExistingFile);
   cmd->add_option("--scenario", args->scenario,
                   "Scenario name (spec §5) or file; default: the one the snapshot was trained on");
+  cmd->add_option("--config", args->config,
+                  "Training config (e.g. RUN_DIR/config.yaml): score on its scenario with its "
+                  "scenario_overrides, as the run's own evaluator does")
+      ->check(CLI::ExistingFile)
+      ->excludes("--scenario");
   cmd->add_option("--set", args->overrides,
                   "Scenario override KEY=VALUE, e.g. noise.kind=gaussian (repeatable)");
   cmd->add_option("--episodes", args->episodes, "Episodes in the suite")

@@ -75,6 +75,17 @@ TEST(Evaluate, DivergedEpisodesAreFlaggedCountedAndReported) {
   EXPECT_THAT(to_text(still), ::testing::HasSubstr("diverged            0 of 3 episodes"));
 }
 
+// Runs `freefloat evaluate ARGS`; returns the exit status and output.
+int run_evaluate_cli(const std::string& args, std::string& out) {
+  const std::string cmd = std::string(FREEFLOAT_BINARY) + " evaluate " + args + " 2>&1";
+  FILE* pipe = ::popen(cmd.c_str(), "r");
+  if (pipe == nullptr) return -1;
+  char buf[4096];
+  while (std::fgets(buf, sizeof buf, pipe)) out += buf;
+  const int status = ::pclose(pipe);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
 // `freefloat evaluate --json` keeps the contract keys and adds diverged_episodes.
 TEST(EvaluateCli, JsonCountsDivergedEpisodes) {
   const std::filesystem::path dir =
@@ -84,16 +95,12 @@ TEST(EvaluateCli, JsonCountsDivergedEpisodes) {
   const std::string policy_path = (dir / "spin.pb").string();
   policy::save_snapshot(spinning_wrist_snapshot(probe.observation_size(), probe.action_size()),
                         policy_path);
-  const std::string cmd = std::string(FREEFLOAT_BINARY) + " evaluate --policy " + policy_path +
-                          " --scenario reach --set model=" + scenario.model +
-                          " --set physics=fast --episodes 2 --json 2>&1";
   std::string out;
-  FILE* pipe = ::popen(cmd.c_str(), "r");
-  ASSERT_NE(pipe, nullptr);
-  char buf[4096];
-  while (std::fgets(buf, sizeof buf, pipe)) out += buf;
-  const int status = ::pclose(pipe);
-  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << out;
+  ASSERT_EQ(run_evaluate_cli("--policy " + policy_path + " --scenario reach --set model=" +
+                                 scenario.model + " --set physics=fast --episodes 2 --json",
+                             out),
+            0)
+      << out;
   const auto j = nlohmann::json::parse(out);
   for (const char* key : {"episodes", "success_rate", "capture_avoid_rate", "min_d_mean",
                           "min_theta_deg_mean", "diverged_episodes"}) {
@@ -101,6 +108,34 @@ TEST(EvaluateCli, JsonCountsDivergedEpisodes) {
   }
   EXPECT_EQ(j.at("episodes").get<int>(), 2);
   EXPECT_EQ(j.at("diverged_episodes").get<int>(), 2);
+}
+
+// --config scores on the run's scenario_overrides (here a 10 m capture
+// radius that a still arm meets), not on the bare scenario of the snapshot.
+TEST(EvaluateCli, ConfigAppliesTheRunsScenarioOverrides) {
+  const std::filesystem::path dir =
+      std::filesystem::path(::testing::TempDir()) / "evaluate-cli-config";
+  std::filesystem::create_directories(dir);
+  const envs::Env probe(envs::load_scenario("reach3"));
+  const std::string policy_path = (dir / "still.pb").string();
+  policy::PolicySnapshot still = still_snapshot(probe.observation_size(), probe.action_size());
+  still.metadata.scenario_name = "reach3";
+  policy::save_snapshot(still, policy_path);
+  const std::string config_path = (dir / "config.yaml").string();
+  {
+    std::FILE* f = std::fopen(config_path.c_str(), "w");
+    ASSERT_NE(f, nullptr);
+    std::fputs("scenario: reach3\nscenario_overrides: {reward: {d0: 10.0}}\n", f);
+    std::fclose(f);
+  }
+  const std::string common = "--policy " + policy_path + " --episodes 2 --json";
+  std::string bare, with_config, both;
+  ASSERT_EQ(run_evaluate_cli(common, bare), 0) << bare;
+  ASSERT_EQ(run_evaluate_cli(common + " --config " + config_path, with_config), 0) << with_config;
+  EXPECT_EQ(nlohmann::json::parse(bare).at("success_rate").get<double>(), 0.0);
+  EXPECT_EQ(nlohmann::json::parse(with_config).at("success_rate").get<double>(), 1.0);
+  EXPECT_NE(run_evaluate_cli(common + " --config " + config_path + " --scenario reach", both), 0);
+  EXPECT_THAT(both, ::testing::HasSubstr("excludes"));
 }
 
 TEST(Evaluate, StillArmOnReachGivesHandComputedErrors) {

@@ -12,6 +12,8 @@
 #include "freefloat/policy/snapshot.hpp"
 #include "freefloat/transport/curve.hpp"
 
+#include <nlohmann/json.hpp>
+
 #include <algorithm>
 #include <atomic>
 #include <cctype>
@@ -23,6 +25,7 @@
 #include <memory>
 #include <mutex>
 #include <numbers>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -257,10 +260,44 @@ struct ServeArgs {
   std::string curve_server_key, curve_authorized;
   std::string policy;
   std::string learner;
+  // A CURVE learner: this bridge's .secret and the learner's .public, the
+  // pair `freefloat status/pull` take as --curve-client-key/--curve-server-key
+  // (renamed here: --curve-server-key is this service's own key).
+  std::string learner_client_key, learner_server_key;
+  int learner_timeout_ms = 1000;
   int metrics_port = -1;
   std::string metrics_host = "127.0.0.1";
   MissionArgs mission;
 };
+
+// "FILE (version N from ENDPOINT)" or "none", from the service's status.
+std::string policy_line(bridge::BridgeService& svc) {
+  const auto st = nlohmann::json::parse(svc.handle(R"({"op":"status"})"));
+  if (!st.contains("policy") || st["policy"].is_null()) return "none (load_policy or pull_policy)";
+  return st["policy"].get<std::string>() + ", policy_version " +
+         std::to_string(st.value("policy_version", std::uint64_t{0}));
+}
+
+// Both or neither; read with the same checks as every CURVE client's keys
+// (transport/curve.hpp: a secret readable by others, or a file that is not
+// one Z85 key, is refused naming the file).
+std::optional<transport::CurveClientKeys> learner_curve_keys(const ServeArgs& a) {
+  if (a.learner_client_key.empty() != a.learner_server_key.empty()) {
+    throw std::invalid_argument(
+        "pulling from a CURVE learner needs both --learner-curve-client-key (this bridge's "
+        ".secret) and --learner-curve-server-key (the learner's .public); got only " +
+        std::string(a.learner_client_key.empty() ? "--learner-curve-server-key"
+                                                 : "--learner-curve-client-key"));
+  }
+  if (a.learner_client_key.empty()) return std::nullopt;
+  if (a.learner.empty()) {
+    throw std::invalid_argument(
+        "--learner-curve-client-key and --learner-curve-server-key need --learner ENDPOINT (the "
+        "learner's request address)");
+  }
+  return transport::CurveClientKeys{transport::read_keypair(a.learner_client_key),
+                                    transport::read_public_key(a.learner_server_key)};
+}
 
 void run_serve(const ServeArgs& a) {
   if (a.policy.empty() && a.learner.empty()) {
@@ -282,6 +319,8 @@ void run_serve(const ServeArgs& a) {
   }
   o.policy_path = a.policy;
   o.learner = a.learner;
+  o.learner_curve = learner_curve_keys(a);
+  o.learner_timeout = std::chrono::milliseconds(a.learner_timeout_ms);
   o.testbed_path = a.mission.testbed;
   o.metrics_port = a.metrics_port;
   o.metrics_host = a.metrics_host;
@@ -303,6 +342,7 @@ void run_serve(const ServeArgs& a) {
     std::cout << ", metrics http://" << a.metrics_host << ":" << svc.metrics_port() << "/metrics";
   }
   std::cout << (a.mission.dry_run ? " (dry run: nothing is sent to robots)" : "") << std::endl;
+  std::cout << "bridge serve: policy " << policy_line(svc) << std::endl;
   svc.serve(bridge_stop_flag());
   std::cout << "bridge serve: stopped (state " << svc.state() << ")" << std::endl;
 }
@@ -362,6 +402,19 @@ void register_bridge_commands(CLI::App& app) {
   serve->add_option("--policy", serve_args->policy, "Policy snapshot file");
   serve->add_option("--learner", serve_args->learner,
                     "Learner request endpoint to pull the newest snapshot from (tcp://HOST:PORT)");
+  serve
+      ->add_option("--learner-curve-client-key", serve_args->learner_client_key,
+                   "CURVE learner: this bridge's secret key file (freefloat keygen; mode 0600; "
+                   "its public key on the learner's --curve-authorized list)")
+      ->check(CLI::ExistingFile);
+  serve
+      ->add_option("--learner-curve-server-key", serve_args->learner_server_key,
+                   "CURVE learner: the learner's public key file (NAME.public)")
+      ->check(CLI::ExistingFile);
+  serve
+      ->add_option("--learner-timeout-ms", serve_args->learner_timeout_ms,
+                   "Give up on a silent learner after 3 attempts of this long (default 1000)")
+      ->check(CLI::Range(10, 60000));
   serve
       ->add_option("--metrics-port", serve_args->metrics_port,
                    "Prometheus /metrics port (0: any free; default: none)")

@@ -89,6 +89,7 @@ struct BridgeService::Impl {
   std::shared_ptr<const policy::Policy> policy;
   envs::ObservationOptions policy_observation;  // the learning features it reads
   std::string policy_source;
+  std::uint64_t policy_version = 0;
   std::optional<TargetEstimate> last_observation;
   std::uint64_t observations = 0;
   std::uint64_t mission_id = 0;
@@ -103,6 +104,20 @@ struct BridgeService::Impl {
         testbed(load_testbed_config(o.testbed_path)),
         zap(make_zap(context, o)),
         rep(context, o.listen, socket_options(o)) {
+    if (o.learner_timeout.count() <= 0) {
+      throw std::invalid_argument("bridge serve: the learner timeout must be > 0 ms, got " +
+                                  std::to_string(o.learner_timeout.count()));
+    }
+    if (o.learner_curve && o.learner.empty()) {
+      throw std::invalid_argument(
+          "bridge serve: CURVE keys for a learner (--learner-curve-client-key, "
+          "--learner-curve-server-key) were given without --learner ENDPOINT");
+    }
+    if (o.learner_curve && !transport::curve_available()) {
+      throw std::runtime_error(
+          "bridge serve: this libzmq has no CURVE support (built without libsodium); install a "
+          "libzmq with CURVE or drop the --learner-curve-* keys");
+    }
     for (const char* s : kStates) {
       metrics.gauge("freefloat_bridge_state", "1 for the bridge's current state, else 0.",
                     {{"state", s}});
@@ -158,6 +173,7 @@ struct BridgeService::Impl {
     policy = std::move(p);
     policy_observation = envs::observation_options_of(snapshot.metadata.observation_names);
     policy_source = path;
+    policy_version = snapshot.metadata.policy_version;
     metrics.gauge("freefloat_bridge_policy_loaded", "1 once a policy snapshot is loaded.").set(1);
   }
 
@@ -166,7 +182,30 @@ struct BridgeService::Impl {
       throw std::invalid_argument("no learner configured (start serve with --learner ENDPOINT)");
     }
     const std::string dest = o.policy_path.empty() ? "bridge-policy.pb" : o.policy_path;
-    const std::uint64_t v = services::pull_snapshot(o.learner, dest, 0);
+    transport::SocketOptions socket;
+    socket.curve_client = o.learner_curve;
+    std::uint64_t v = 0;
+    try {
+      // The status probe bounds the wait (the snapshot request's own
+      // timeout is longer) and tells "no snapshot yet" apart from silence.
+      const proto::StatusReply st = services::query_status(o.learner, o.learner_timeout, socket);
+      if (st.latest_snapshot_version() == 0) {
+        throw std::runtime_error(
+            "it has written no snapshot yet (it writes one every evaluation.every_env_steps env "
+            "steps; try pull_policy again later)");
+      }
+      v = services::pull_snapshot(o.learner, dest, 0, socket);
+    } catch (const std::exception& e) {
+      throw std::runtime_error(
+          "no policy from the learner at " + o.learner + ": " + e.what() +
+          (o.learner_curve
+               ? " [bridge serve: is this bridge's public key (of --learner-curve-client-key) on "
+                 "the learner's --curve-authorized list, and --learner-curve-server-key the "
+                 "learner's .public?]"
+               : " [bridge serve: for a learner with CURVE give --learner-curve-client-key "
+                 "(this bridge's .secret) and --learner-curve-server-key (the learner's "
+                 ".public)]"));
+    }
     load_policy_locked(dest);
     policy_source = dest + " (version " + std::to_string(v) + " from " + o.learner + ")";
   }
@@ -298,6 +337,7 @@ struct BridgeService::Impl {
       json s = {{"mission", mission_id},
                 {"observations", observations},
                 {"policy", policy ? json(policy_source) : json(nullptr)},
+                {"policy_version", policy ? json(policy_version) : json(nullptr)},
                 {"last_result", json::parse(last_result)}};
       if (last_observation) s["last_observation"] = pose_to_json(*last_observation);
       if (state == "fault") s["fault"] = fault;

@@ -15,7 +15,9 @@
 //    pose out of reach) and nothing at all reached either controller.
 // 2. The longest prefix of the same episode that plans (searched by dry
 //    runs) is streamed for real: no alarm, path reproduced. At least the
-//    first second of the trained policy's motion must be streamable.
+//    first second of the trained policy's motion must be streamable. (195
+//    and 190 are in the search since the stop after the last waypoint
+//    brakes inside the joint ranges: session 3 refused 190, J2 at 160.3 deg.)
 #include "bridge_e2e_util.hpp"
 
 #include <gmock/gmock.h>
@@ -74,7 +76,7 @@ TEST(BridgeE2eSlow, TrainedPolicyIsStreamedWhereARobotCanFollowItAndRefusedElsew
 
   // 2. The longest prefix that plans, streamed for real.
   int steps = 0;
-  for (int n : {400, 300, 250, 200, 150, 100, 80, 60, 40}) {
+  for (int n : {400, 300, 250, 200, 195, 190, 150, 100, 80, 60, 40}) {
     const CommandResult dry =
         run_freefloat("bridge --dry-run --policy " + policy + " --target-pose " + e.target_pose +
                       " --scenario reach --max-steps " + std::to_string(n) + " --testbed " +

@@ -4,6 +4,7 @@
 //   {"op":"observe","target_pose":[x,y,z,roll,pitch,yaw]}  camera estimate (m, rad)
 //   {"op":"mission"}  or with "target_pose":[...]          start a mission (latest estimate)
 //   {"op":"status"}                                          state, policy, last result
+//                                  ("policy": its source, "policy_version": its version)
 //   {"op":"abort"}                                           slow to rest, then holding
 //   {"op":"reset"}                                           fault -> idle (operator's act)
 //   {"op":"load_policy","path":"policy.pb"} / {"op":"pull_policy"}   (idle/holding only)
@@ -18,7 +19,8 @@
 // is a CURVE server and a ZAP handler admits only the `curve_authorized`
 // client keys; any other client's request is dropped by libzmq before it
 // reaches the service (the client gets no reply). The socket binds loopback
-// only unless allow_remote.
+// only unless allow_remote. Pulling from a CURVE learner (`learner_curve`) is
+// the other direction: the bridge is then the learner's client.
 //
 //   BridgeServiceOptions o;  o.listen = "tcp://127.0.0.1:5590";  o.policy_path = "p.pb";
 //   BridgeService svc(o);                  // binds, loads the policy
@@ -30,6 +32,7 @@
 #include "freefloat/transport/curve.hpp"
 
 #include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -45,8 +48,16 @@ struct BridgeServiceOptions {
   // public keys (`--curve-authorized`); both or neither (else invalid_argument).
   std::optional<transport::KeyPair> curve;
   std::vector<std::string> curve_authorized;
-  std::string policy_path;   // snapshot file (pull_policy writes the pulled one here too)
-  std::string learner;       // learner request endpoint for pull_policy ("" = none)
+  std::string policy_path;  // snapshot file (pull_policy writes the pulled one here too)
+  std::string learner;      // learner request endpoint for pull_policy ("" = none)
+  // A CURVE learner (`--learner-curve-client-key` / `--learner-curve-server-key`):
+  // this bridge's client key pair and the learner's public key, as an actor
+  // or `freefloat pull` uses them (transport/curve.hpp). Unset: plain TCP.
+  std::optional<transport::CurveClientKeys> learner_curve;
+  // Each pull first asks the learner's status (3 attempts of this long), so
+  // an unreachable learner, or one that does not admit this key, is
+  // reported within ~3x this, never waited on forever.
+  std::chrono::milliseconds learner_timeout{1000};
   std::string testbed_path;  // configs/testbed/testbed.yaml
   MissionRunOptions run;     // robots, dry run, mission and client options
   std::string metrics_host = "127.0.0.1";
@@ -57,8 +68,9 @@ struct BridgeServiceOptions {
 class BridgeService {
  public:
   // Binds the socket, loads the testbed config and the policy (policy_path,
-  // or pulls it from `learner` if only that is given). Throws with a clear
-  // message for a bad address, file or snapshot.
+  // or pulls it from `learner` if that file does not exist). Throws with a
+  // clear message for a bad address, file or snapshot, and (runtime_error)
+  // for a learner that does not answer this bridge or has no snapshot yet.
   explicit BridgeService(BridgeServiceOptions options);
   ~BridgeService();  // aborts a running mission and waits for it
   BridgeService(const BridgeService&) = delete;

@@ -229,23 +229,29 @@ Planned plan_robot_impl(const std::vector<Eigen::Isometry3d>& flange_path, const
   try {
     try {
       shaped = shape_trajectory(live, plan.waypoints, shaping);
-    } catch (const ShapingRefused&) {
+    } catch (const ShapingRefused& refused) {
       // A stop that cannot end inside a range at full speed may well do so
       // at the speed the safety layer will slow this path to anyway (a fast
-      // policy path typically is). That slowing is measured on the path
-      // with its ranges out of view (the stop then brakes gently, within
-      // the limits), then the stop is planned for it; if the path needs no
-      // slowing, the refusal stands.
+      // policy path typically is). That slowing is found on the path with
+      // its ranges out of view (the stop then brakes gently, within the
+      // rate limits), then the stop is planned for it; if the path needs no
+      // slowing, or cannot be slowed enough, the refusal stands.
       if (min_scale > 1.0) throw;
       ShapingOptions probe = shaping;
       probe.approach_limits.lower.array() -= 1e3;
       probe.approach_limits.upper.array() += 1e3;
-      const SafeTrajectory m =
-          measure(shape_trajectory(live, plan.waypoints, probe), live, safe_limits);
-      const double needed =
-          1.01 * std::max({m.peak_velocity_ratio, std::sqrt(m.peak_acceleration_ratio),
-                           std::cbrt(m.peak_jerk_ratio)});
-      if (!(needed > 1.0) || needed > max_scale) throw;
+      SafetyLimits probe_limits = safe_limits;
+      probe_limits.limits.lower.array() -= 1e3;
+      probe_limits.limits.upper.array() += 1e3;
+      double needed = 1.0;
+      try {
+        needed = enforce_limits(shape_trajectory(live, plan.waypoints, probe), live, probe_limits,
+                                options.safety)
+                     .time_scale;
+      } catch (const SafetyError&) {
+        throw refused;
+      }
+      if (!(needed > 1.0)) throw;
       min_scale = needed;
       shaping.stop_time_scale = needed;
       shaped = shape_trajectory(live, plan.waypoints, shaping);

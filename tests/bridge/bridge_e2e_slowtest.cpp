@@ -92,6 +92,10 @@ TEST(BridgeE2eSlow, TrainedPolicyIsStreamedWhereARobotCanFollowItAndRefusedElsew
   p.max_steps = steps;
   const E2eResult rp = run_e2e(p);
   std::cout << "prefix of " << steps << " steps: " << mission_json(p.out) << "\n";
+  for (const auto& al : rp.alarms_a)
+    std::cout << "robot A alarm " << al.code << " " << al.message << "\n";
+  for (const auto& al : rp.alarms_b)
+    std::cout << "robot B alarm " << al.code << " " << al.message << "\n";
   ASSERT_EQ(rp.status, 0) << rp.output;
   EXPECT_THAT(rp.output, HasSubstr("mission complete"));
   check_e2e(rp, p);

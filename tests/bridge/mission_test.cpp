@@ -254,3 +254,64 @@ TEST(Mission, ClearErrors) {
   opt.scenario = "no-such-scenario";
   EXPECT_THROW(fb::simulate_mission(policy(), kSection76, testbed(), opt), fb::MissionError);
 }
+
+// closing-s3's trained 190-step prefix, synthetic: robot A's flange path is
+// FK of a joint path on which J1 makes a quick bump (peak 1.2x its speed
+// limit, several times its acceleration: the safety layer slows the plan ~4x)
+// while J2 closes on its 160 deg limit at 65 deg/s, 8 deg short at the last
+// step. At full speed no stop fits in 8 deg (refused, naming J2); the mission
+// plans the stop for the slowing the path needs anyway, and then every
+// sample stays inside the range and the stream ends at rest.
+TEST(Mission, AStopNearARangeEndIsPlannedForTheSlowedPath) {
+  const fb::TestbedConfig& tb = testbed();
+  constexpr double kDeg = std::numbers::pi / 180.0;
+  const auto simulated = [&](bool bump) {
+    fb::SimulatedMission sim;
+    const int steps = 16;  // 0.4 s
+    const double om = 2.0 * std::numbers::pi / (steps * 0.025);
+    const Eigen::Isometry3d target = tb.T_B * kin().forward(tb.home_B) * tb.tool_B;
+    for (int k = 0; k <= steps; ++k) {
+      JointVector q = tb.home_A;
+      q[0] = -20 * kDeg + (bump ? 5 * kDeg * (1.0 - std::cos(om * 0.025 * k)) : 0.0);
+      q[1] = (152 - 65 * 0.025 * (steps - k)) * kDeg;
+      sim.ee.push_back(tb.T_A * kin().forward(q) * tb.tool_A);
+      sim.base.push_back(Eigen::Isometry3d::Identity());
+      sim.target.push_back(target);
+    }
+    return sim;
+  };
+  const auto start = [&] {
+    JointVector q = tb.home_A;
+    q[0] = -20 * kDeg;
+    q[1] = (152 - 65 * 0.025 * 16) * kDeg;
+    return q;
+  }();
+  const fb::MissionOptions opt;
+  const fb::JointLimits safe = fb::safety_limits(kin().model().limits, opt.safety_margin).limits;
+
+  const fb::MissionPlan plan =
+      fb::plan_mission(simulated(true), tb, kin(), kin(), start, tb.home_B, opt);
+  const fb::RobotPlan& a = plan.robot_a;
+  EXPECT_GT(a.time_scale, 1.3);
+  EXPECT_LE(a.time_scale, opt.safety.max_time_scale);
+  EXPECT_EQ(a.time_scale, plan.robot_b.time_scale);  // the robots stay in step
+  expect_within_limits(a.trajectory, start, safe);
+  double top = -1e9;
+  for (const JointVector& q : a.trajectory.position) top = std::max(top, q[1]);
+  EXPECT_LE(top, kin().model().limits.upper[1]);
+  EXPECT_GT(top, 152 * kDeg);  // it passed the last waypoint, then braked
+  EXPECT_LT(a.trajectory.velocity.back().cwiseAbs().maxCoeff(), 1e-12);
+  expect_reproduces_path(a);
+
+  // The same J2 approach with nothing that needs slowing: refused.
+  try {
+    (void)fb::plan_mission(simulated(false), tb, kin(), kin(), start, tb.home_B, opt);
+    FAIL() << "a stop that cannot end inside J2's range was planned";
+  } catch (const fb::MissionError& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find("robot A: trajectory: refused: J2 cannot come to rest inside its range"),
+              std::string::npos)
+        << msg;
+    EXPECT_NE(msg.find("toward its upper limit 160.000 deg"), std::string::npos) << msg;
+  }
+}

@@ -50,6 +50,16 @@ Ddpg::Ddpg(int obs_dim, int act_dim, const LearnerOptions& options)
   const int critics = options_.algorithm == Algorithm::kTd3 ? 2 : 1;
   const int b = options_.batch_size;
   noise_scale_ = resolve_action_noise_scale(options_, act_dim);
+  const std::vector<double> step_scale = resolve_actor_output_step_scale(options_, act_dim);
+  if (std::any_of(step_scale.begin(), step_scale.end(), [](double g) { return g != 1.0; })) {
+    const auto& last = actor_.layers().back();  // weights column-major (out x in), then bias
+    for (int k = 0; k < last.in; ++k)
+      for (int j = 0; j < last.out; ++j)
+        output_step_scale_.push_back(static_cast<float>(step_scale[static_cast<std::size_t>(j)]));
+    for (int j = 0; j < last.out; ++j)
+      output_step_scale_.push_back(static_cast<float>(step_scale[static_cast<std::size_t>(j)]));
+    output_before_step_.assign(output_step_scale_.size(), 0.0f);
+  }
   common::Rng init(common::derive_seed(options_.seed, 0));
   actor_params_.assign(static_cast<std::size_t>(actor_.param_count()), 0.0f);
   actor_.init_lillicrap(actor_params_.data(), init, options_.final_layer_init);
@@ -336,8 +346,27 @@ void Ddpg::member_work(int m, Batch& batch, bool actor_step) {
   for (int t = 0; t < T; ++t) ss += sumsq_[static_cast<std::size_t>(K * T + t)];
   const float f = static_cast<float>(clip_factor(ss, options_.grad_clip_norm));
   const std::int64_t PA = actor_.param_count();
+  // The last layer is the tail of the flat array (weights, then bias).
+  const std::int64_t last0 = PA - static_cast<std::int64_t>(output_step_scale_.size());
+  if (!output_step_scale_.empty()) {
+    if (m == 0) {
+      std::copy(actor_params_.begin() + last0, actor_params_.end(), output_before_step_.begin());
+    }
+    team_->barrier();  // nobody steps the last layer before it is saved
+  }
   actor_adam_->apply(actor_params_.data(), actor_grad_.data(), split(PA, m, T), split(PA, m + 1, T),
                      f);
+  if (!output_step_scale_.empty()) {
+    team_->barrier();  // every member's Adam step is done
+    if (m == 0) {
+      // p = p_before + g * (p_adam - p_before): Adam's step, g times shorter.
+      for (std::size_t i = 0; i < output_step_scale_.size(); ++i) {
+        float& p = actor_params_[static_cast<std::size_t>(last0) + i];
+        p = output_before_step_[i] + output_step_scale_[i] * (p - output_before_step_[i]);
+      }
+    }
+    team_->barrier();  // the target update below reads the scaled parameters
+  }
 
   // ---- soft target updates (DDPG: every update; TD3: with the delayed actor step) ----
   const float tau = static_cast<float>(options_.tau);

@@ -9,6 +9,35 @@ namespace freefloat::learner {
 
 using common::Range;
 
+namespace {
+
+// A list of one factor in [0, 1] per action; empty when the key is absent.
+std::vector<double> per_action_factors(const common::ConfigMap& m, const char* key) {
+  if (!m.has(key)) return {};
+  std::vector<double> factors = m.numbers(key);
+  for (double v : factors) {
+    if (!(v >= 0.0 && v <= 1.0))
+      m.fail(key, "every factor must be in [0, 1] (one per action), got " + std::to_string(v));
+  }
+  if (factors.empty()) m.fail(key, "give one factor per action, or leave the key out");
+  return factors;
+}
+
+std::vector<double> resolve_per_action(const std::vector<double>& factors, const char* name,
+                                       int act_dim) {
+  if (factors.empty())
+    return std::vector<double>(static_cast<std::size_t>(std::max(act_dim, 0)), 1.0);
+  if (static_cast<int>(factors.size()) != act_dim) {
+    throw std::invalid_argument(std::string("learner.") + name + " has " +
+                                std::to_string(factors.size()) + " factors but the action has " +
+                                std::to_string(act_dim) +
+                                " entries (one factor per joint, in joint order)");
+  }
+  return factors;
+}
+
+}  // namespace
+
 LearnerOptions load_learner_options(const common::ConfigMap& m) {
   LearnerOptions o;
   if (m.has("hidden")) {
@@ -52,17 +81,8 @@ LearnerOptions load_learner_options(const common::ConfigMap& m) {
   o.noise_sigma = m.number("noise_sigma", o.noise_sigma, Range::at_least(0.0));
   o.ou_theta = m.number("ou_theta", o.ou_theta, Range::at_least(0.0));
   o.ou_dt = m.number("ou_dt", o.ou_dt, Range::positive());
-  if (m.has("action_noise_scale")) {
-    o.action_noise_scale = m.numbers("action_noise_scale");
-    for (double v : o.action_noise_scale) {
-      if (!(v >= 0.0 && v <= 1.0)) {
-        m.fail("action_noise_scale",
-               "every factor must be in [0, 1] (one per action), got " + std::to_string(v));
-      }
-    }
-    if (o.action_noise_scale.empty())
-      m.fail("action_noise_scale", "give one factor per action, or leave the key out");
-  }
+  o.action_noise_scale = per_action_factors(m, "action_noise_scale");
+  o.actor_output_step_scale = per_action_factors(m, "actor_output_step_scale");
   o.normalize_observations = m.boolean("normalize_observations", o.normalize_observations);
   o.observation_clip = m.number("observation_clip", o.observation_clip, Range::positive());
   o.threads = static_cast<int>(m.integer("threads", o.threads, {1, 64}));
@@ -72,15 +92,11 @@ LearnerOptions load_learner_options(const common::ConfigMap& m) {
 }
 
 std::vector<double> resolve_action_noise_scale(const LearnerOptions& options, int act_dim) {
-  if (options.action_noise_scale.empty())
-    return std::vector<double>(static_cast<std::size_t>(std::max(act_dim, 0)), 1.0);
-  if (static_cast<int>(options.action_noise_scale.size()) != act_dim) {
-    throw std::invalid_argument("learner.action_noise_scale has " +
-                                std::to_string(options.action_noise_scale.size()) +
-                                " factors but the action has " + std::to_string(act_dim) +
-                                " entries (one factor per joint, in joint order)");
-  }
-  return options.action_noise_scale;
+  return resolve_per_action(options.action_noise_scale, "action_noise_scale", act_dim);
+}
+
+std::vector<double> resolve_actor_output_step_scale(const LearnerOptions& options, int act_dim) {
+  return resolve_per_action(options.actor_output_step_scale, "actor_output_step_scale", act_dim);
 }
 
 void validate(const LearnerOptions& o) {
@@ -104,6 +120,8 @@ void validate(const LearnerOptions& o) {
   if (o.n_step < 1) bad("n_step", o.n_step, ">= 1");
   for (double v : o.action_noise_scale)
     if (!(v >= 0.0 && v <= 1.0)) bad("action_noise_scale[i]", v, "[0, 1]");
+  for (double v : o.actor_output_step_scale)
+    if (!(v >= 0.0 && v <= 1.0)) bad("actor_output_step_scale[i]", v, "[0, 1]");
   if (o.td3_policy_delay < 1) bad("td3_policy_delay", o.td3_policy_delay, ">= 1");
   if (o.threads < 1 || o.threads > 64) bad("threads", o.threads, "[1, 64]");
   if (o.batch_size < o.threads) bad("batch_size", o.batch_size, ">= threads");

@@ -278,6 +278,46 @@ TEST(Ddpg, SameSeedSameWeightsBitForBit) {
   }
 }
 
+// The actor's last-layer entries of action j move g_j times as far as Adam
+// would move them: 0 freezes them, 1 is bit-identical to the option unset,
+// and a factor in between is the same step shortened (same for 2 threads).
+TEST(Ddpg, ActorOutputStepScaleShortensThatActionsLastLayerSteps) {
+  for (int threads : {1, 2}) {
+    LearnerOptions o = small_options();
+    o.threads = threads;
+    const std::vector<float> init = Ddpg(kObs, kAct, o).actor_params();
+    const std::vector<float> plain = train_weights(o, 1);
+    o.actor_output_step_scale = {1.0, 1.0};
+    EXPECT_EQ(train_weights(o, 1), plain) << threads;
+    o.actor_output_step_scale = {1.0, 0.25};
+    const std::vector<float> quarter = train_weights(o, 1);
+    o.actor_output_step_scale = {1.0, 0.0};
+    const std::vector<float> frozen = train_weights(o, 20);
+
+    const std::int64_t pa = static_cast<std::int64_t>(init.size());
+    const int in = static_cast<int>(small_options().hidden.back());
+    const std::int64_t last0 = pa - (in * kAct + kAct);
+    int moved_action0 = 0;
+    for (std::int64_t i = last0; i < pa; ++i) {
+      const std::int64_t e = i - last0;
+      const int action =
+          e < in * kAct ? static_cast<int>(e % kAct) : static_cast<int>(e - in * kAct);
+      const auto u = static_cast<std::size_t>(i);
+      if (action == 1) {
+        EXPECT_EQ(frozen[u], init[u]) << "frozen entry " << e;
+        EXPECT_NEAR(quarter[u] - init[u], 0.25f * (plain[u] - init[u]), 1e-7f) << e;
+      } else {
+        moved_action0 += frozen[u] != init[u];
+        EXPECT_EQ(quarter[u], plain[u]) << e;  // the other action is untouched
+      }
+    }
+    EXPECT_GT(moved_action0, 0);
+  }
+  LearnerOptions wrong = small_options();
+  wrong.actor_output_step_scale = {1.0};
+  EXPECT_THROW(Ddpg(kObs, kAct, wrong), std::invalid_argument);
+}
+
 TEST(LearnerOptions, LoadsYamlAndRejectsUnknownKeys) {
   const auto m = common::ConfigMap::parse(
       "hidden: [64, 32]\nalgorithm: td3\ntau: 0.005\nreplay_capacity: 1000000\nn_step: 3\n"

@@ -137,17 +137,21 @@ TEST(TrainConfig, DifferencesNameEachKeyAndIgnoreTheBudgets) {
 namespace freefloat::training {
 namespace {
 
-TEST(TrainConfig, ActionNoiseScaleReachesTheCollectorAndTheHash) {
+TEST(TrainConfig, PerJointScalesReachTheCollectorLearnerAndHash) {
   const TrainConfig c = parse_train_config(
-      "scenario: reach\nlearner: {action_noise_scale: [0.5, 1, 1, 0.3, 1, 0.05]}\n", "test.yaml");
+      "scenario: reach\nlearner: {action_noise_scale: [0.5, 1, 1, 0.3, 1, 0.05],\n"
+      "  actor_output_step_scale: [0.2, 1, 1, 0.2, 1, 0.02]}\n",
+      "test.yaml");
   EXPECT_EQ(c.collector.noise_scale, (std::vector<double>{0.5, 1, 1, 0.3, 1, 0.05}));
   const TrainConfig again = parse_train_config(to_yaml(c), "round-trip");
   EXPECT_EQ(again.collector.noise_scale, c.collector.noise_scale);
+  EXPECT_EQ(again.learner.actor_output_step_scale, (std::vector<double>{0.2, 1, 1, 0.2, 1, 0.02}));
   EXPECT_EQ(config_hash(again), config_hash(c));
   const TrainConfig plain = parse_train_config("scenario: reach\n", "plain");
   EXPECT_NE(config_hash(plain), config_hash(c));
   // Unset, the key is not written, so runs made before it existed keep their hash.
   EXPECT_EQ(to_yaml(plain).find("action_noise_scale"), std::string::npos);
+  EXPECT_EQ(to_yaml(plain).find("actor_output_step_scale"), std::string::npos);
 }
 
 }  // namespace

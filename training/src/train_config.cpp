@@ -149,6 +149,10 @@ std::string to_yaml(const TrainConfig& c) {
   if (!l.action_noise_scale.empty()) {  // written only when set: older runs keep their hash
     out << YAML::Key << "action_noise_scale" << YAML::Value << YAML::Flow << l.action_noise_scale;
   }
+  if (!l.actor_output_step_scale.empty()) {
+    out << YAML::Key << "actor_output_step_scale" << YAML::Value << YAML::Flow
+        << l.actor_output_step_scale;
+  }
   out << YAML::Key << "normalize_observations" << YAML::Value << l.normalize_observations;
   out << YAML::Key << "observation_clip" << YAML::Value << l.observation_clip;
   out << YAML::Key << "threads" << YAML::Value << l.threads;

@@ -144,7 +144,10 @@ class Ddpg {
   Eigen::VectorXf y_, td_, q_, q_pi_;
   Eigen::MatrixXf target_noise_;     // TD3 smoothing noise, drawn before the threads split
   std::vector<double> noise_scale_;  // options_.action_noise_scale resolved to act_dim_ entries
-  std::vector<double> sumsq_;        // per member and network, for clipping
+  // actor_output_step_scale per last-layer parameter (weights, then bias),
+  // and those parameters before the Adam step; empty when every factor is 1.
+  std::vector<float> output_step_scale_, output_before_step_;
+  std::vector<double> sumsq_;  // per member and network, for clipping
   std::unique_ptr<RunningNormalizer> normalizer_;
   std::unique_ptr<detail::ThreadTeam> team_;
   common::Rng rng_;        // replay sampling

@@ -59,6 +59,13 @@ struct LearnerOptions {
   // faster per N m than the shoulder J2, docs/learning.md), so a sigma that
   // explores the shoulder spins the wrist.
   std::vector<double> action_noise_scale;
+  // Per-action factor in [0, 1] on the Adam step of the actor's last layer
+  // (the weights and bias that make action j); empty = 1 for every action.
+  // A factor g makes that action's output g times finer-grained under
+  // Adam's scale-free steps: a preconditioner for joints whose torque unit is
+  // far stronger than the others' (ffsm6's J6, docs/learning.md), without
+  // changing the network, the snapshot or the [-1, 1] action range.
+  std::vector<double> actor_output_step_scale;
 
   // ---- observation normalisation ----
   bool normalize_observations = false;  // running mean/std from inserted observations
@@ -77,6 +84,8 @@ LearnerOptions load_learner_options(const common::ConfigMap& map);
 // options.action_noise_scale for an action of act_dim entries: all 1 when it
 // is empty; throws std::invalid_argument when its length is not act_dim.
 std::vector<double> resolve_action_noise_scale(const LearnerOptions& options, int act_dim);
+// The same for options.actor_output_step_scale.
+std::vector<double> resolve_actor_output_step_scale(const LearnerOptions& options, int act_dim);
 
 // Throws std::invalid_argument naming the first field out of range; for
 // options built in code (load_learner_options checks the same ranges).

@@ -63,6 +63,12 @@ Ddpg::Ddpg(int obs_dim, int act_dim, const LearnerOptions& options)
   common::Rng init(common::derive_seed(options_.seed, 0));
   actor_params_.assign(static_cast<std::size_t>(actor_.param_count()), 0.0f);
   actor_.init_lillicrap(actor_params_.data(), init, options_.final_layer_init);
+  // As if the last layer were g_j * V with V initialised and stepped as
+  // usual: the initial output of action j is g_j times smaller too, else a
+  // slow-learning output would keep its random initial bias.
+  const std::size_t last0 = actor_params_.size() - output_step_scale_.size();
+  for (std::size_t i = 0; i < output_step_scale_.size(); ++i)
+    actor_params_[last0 + i] *= output_step_scale_[i];
   actor_target_ = actor_params_;  // Table 4.1: targets start as copies
   actor_grad_.assign(actor_params_.size(), 0.0f);
   actor_adam_ =

@@ -278,15 +278,19 @@ TEST(Ddpg, SameSeedSameWeightsBitForBit) {
   }
 }
 
-// The actor's last-layer entries of action j move g_j times as far as Adam
-// would move them: 0 freezes them, 1 is bit-identical to the option unset,
-// and a factor in between is the same step shortened (same for 2 threads).
+// The actor's last-layer entries of action j start g_j times their usual
+// initial value and move g_j times as far as Adam would move them: 0 freezes
+// them at 0, 1 is bit-identical to the option unset, and a factor in between
+// is the same step shortened (same for 2 threads).
 TEST(Ddpg, ActorOutputStepScaleShortensThatActionsLastLayerSteps) {
   for (int threads : {1, 2}) {
     LearnerOptions o = small_options();
     o.threads = threads;
     const std::vector<float> init = Ddpg(kObs, kAct, o).actor_params();
     const std::vector<float> plain = train_weights(o, 1);
+    // Initial values scaled as well (the layer is g * V).
+    o.actor_output_step_scale = {1.0, 0.25};
+    const std::vector<float> init_quarter = Ddpg(kObs, kAct, o).actor_params();
     o.actor_output_step_scale = {1.0, 1.0};
     EXPECT_EQ(train_weights(o, 1), plain) << threads;
     o.actor_output_step_scale = {1.0, 0.25};
@@ -304,11 +308,13 @@ TEST(Ddpg, ActorOutputStepScaleShortensThatActionsLastLayerSteps) {
           e < in * kAct ? static_cast<int>(e % kAct) : static_cast<int>(e - in * kAct);
       const auto u = static_cast<std::size_t>(i);
       if (action == 1) {
-        EXPECT_EQ(frozen[u], init[u]) << "frozen entry " << e;
-        EXPECT_NEAR(quarter[u] - init[u], 0.25f * (plain[u] - init[u]), 1e-7f) << e;
+        EXPECT_FLOAT_EQ(init_quarter[u], 0.25f * init[u]) << e;
+        EXPECT_EQ(frozen[u], 0.0f * init[u]) << "frozen entry " << e;
+        EXPECT_NEAR(quarter[u] - init_quarter[u], 0.25f * (plain[u] - init[u]), 1e-7f) << e;
       } else {
+        EXPECT_EQ(init_quarter[u], init[u]) << e;
         moved_action0 += frozen[u] != init[u];
-        EXPECT_EQ(quarter[u], plain[u]) << e;  // the other action is untouched
+        EXPECT_NEAR(quarter[u], plain[u], 1e-7f) << e;  // the other action: Adam's own step
       }
     }
     EXPECT_GT(moved_action0, 0);

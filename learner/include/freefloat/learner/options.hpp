@@ -59,8 +59,9 @@ struct LearnerOptions {
   // faster per N m than the shoulder J2, docs/learning.md), so a sigma that
   // explores the shoulder spins the wrist.
   std::vector<double> action_noise_scale;
-  // Per-action factor in [0, 1] on the Adam step of the actor's last layer
-  // (the weights and bias that make action j); empty = 1 for every action.
+  // Per-action factor in [0, 1] on the initial values and the Adam step of
+  // the actor's last layer (the weights and bias that make action j), as if
+  // that layer were g_j * V; empty = 1 for every action.
   // A factor g makes that action's output g times finer-grained under
   // Adam's scale-free steps: a preconditioner for joints whose torque unit is
   // far stronger than the others' (ffsm6's J6, docs/learning.md), without

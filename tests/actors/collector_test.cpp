@@ -16,6 +16,8 @@ namespace freefloat::actors {
 namespace {
 
 struct RecordingSink final : TransitionSink {
+  explicit RecordingSink(const Collector& c)
+      : obs_dim(c.observation_size()), act_dim(c.action_size()) {}
   std::vector<float> rewards, discounts, first_obs, first_action;
   std::vector<EpisodeSummary> episodes;
   int obs_dim = 0, act_dim = 0;
@@ -43,9 +45,7 @@ TEST(Collector, OneStepTransitionsAndEpisodeEndsAreCounted) {
   options.envs = 3;
   options.seed = 5;
   Collector collector(short_reach3(), options);
-  RecordingSink sink;
-  sink.obs_dim = collector.observation_size();
-  sink.act_dim = collector.action_size();
+  RecordingSink sink(collector);
   for (int i = 0; i < 25; ++i) collector.step(zero_policy, sink);
   EXPECT_EQ(collector.env_steps(), 75);
   EXPECT_EQ(sink.rewards.size(), 75u);  // n = 1: one transition per env step
@@ -63,9 +63,7 @@ TEST(Collector, NoiseIsAddedClippedAndSeeded) {
   options.seed = 9;
   options.noise_sigma = 5.0;  // large: most components clip at +-1
   Collector a(short_reach3(), options), b(short_reach3(), options);
-  RecordingSink sa, sb;
-  sa.obs_dim = sb.obs_dim = a.observation_size();
-  sa.act_dim = sb.act_dim = a.action_size();
+  RecordingSink sa(a), sb(a);
   a.step(zero_policy, sa);
   b.step(zero_policy, sb);
   ASSERT_EQ(sa.first_action.size(), 3u);
@@ -78,9 +76,7 @@ TEST(Collector, NoiseIsAddedClippedAndSeeded) {
   EXPECT_TRUE(any_clipped);
   options.seed = 10;
   Collector c(short_reach3(), options);
-  RecordingSink sc;
-  sc.obs_dim = c.observation_size();
-  sc.act_dim = c.action_size();
+  RecordingSink sc(c);
   c.step(zero_policy, sc);
   EXPECT_NE(sa.first_action, sc.first_action);
 }
@@ -93,9 +89,7 @@ TEST(Collector, NoiseScaleSilencesAndShrinksJointsOnTheirOwn) {
   Collector full(short_reach3(), options);
   options.noise_scale = {1.0, 0.0, 0.25};
   Collector scaled(short_reach3(), options);
-  RecordingSink sf, ss;
-  sf.obs_dim = ss.obs_dim = full.observation_size();
-  sf.act_dim = ss.act_dim = full.action_size();
+  RecordingSink sf(full), ss(full);
   full.step(zero_policy, sf);
   scaled.step(zero_policy, ss);
   ASSERT_EQ(ss.first_action.size(), 3u);
@@ -121,9 +115,7 @@ TEST(Collector, RandomWarmupIgnoresThePolicy) {
   options.random_steps = 4;
   options.noise_sigma = 0.0;
   Collector collector(short_reach3(), options);
-  RecordingSink sink;
-  sink.obs_dim = collector.observation_size();
-  sink.act_dim = collector.action_size();
+  RecordingSink sink(collector);
   int policy_calls = 0;
   const ActFunction counting = [&](const envs::RowMatrixXf&, envs::RowMatrixXf& a) {
     ++policy_calls;
@@ -143,9 +135,7 @@ TEST(Collector, NStepSumsRewards) {
   one.noise_sigma = three.noise_sigma = 0.0;
   three.n_step = 3;
   Collector c1(short_reach3(), one), c3(short_reach3(), three);
-  RecordingSink s1, s3;
-  s1.obs_dim = s3.obs_dim = c1.observation_size();
-  s1.act_dim = s3.act_dim = c1.action_size();
+  RecordingSink s1(c1), s3(c1);
   for (int i = 0; i < 10; ++i) {
     c1.step(zero_policy, s1);
     c3.step(zero_policy, s3);
@@ -170,9 +160,7 @@ TEST(Collector, DivergedEpisodesAreFlaggedInTheSummaryAndCounted) {
   options.seed = 4;
   options.noise_sigma = 0.0;
   Collector collector(scenario, options);
-  RecordingSink sink;
-  sink.obs_dim = collector.observation_size();
-  sink.act_dim = collector.action_size();
+  RecordingSink sink(collector);
   const ActFunction spin_env1 = [](const envs::RowMatrixXf&, envs::RowMatrixXf& a) {
     a.setZero();
     a(1, 5) = 1.0f;
@@ -195,9 +183,7 @@ TEST(Collector, EpisodesThatEndAtTheTimeLimitAreNotDiverged) {
   CollectorOptions options;
   options.envs = 2;
   Collector collector(short_reach3(), options);
-  RecordingSink sink;
-  sink.obs_dim = collector.observation_size();
-  sink.act_dim = collector.action_size();
+  RecordingSink sink(collector);
   for (int i = 0; i < 10; ++i) collector.step(zero_policy, sink);
   ASSERT_EQ(sink.episodes.size(), 2u);
   for (const auto& e : sink.episodes) EXPECT_FALSE(e.diverged);

@@ -9,6 +9,7 @@
 #include "freefloat/policy/snapshot.hpp"
 #include "freefloat/transport/curve.hpp"
 
+#include "../support/child_process.hpp"
 #include "bridge_e2e_util.hpp"
 
 #include <fcntl.h>
@@ -64,52 +65,7 @@ std::string read_text(const std::string& path) {
   return std::string(std::istreambuf_iterator<char>(in), {});
 }
 
-// A child `freefloat` process (stdout+stderr to `log`), SIGKILLed if still
-// running when it goes out of scope.
-class Child {
- public:
-  Child(std::vector<std::string> args, const std::string& log) : log_(log) {
-    args.insert(args.begin(), FREEFLOAT_BINARY);
-    pid_ = ::fork();
-    if (pid_ == 0) {
-      const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-      if (fd >= 0) {
-        ::dup2(fd, 1);
-        ::dup2(fd, 2);
-      }
-      std::vector<char*> argv;
-      for (auto& a : args) argv.push_back(a.data());
-      argv.push_back(nullptr);
-      ::execv(argv[0], argv.data());
-      ::_exit(127);
-    }
-  }
-  ~Child() {
-    if (pid_ > 0) {
-      ::kill(pid_, SIGKILL);
-      ::waitpid(pid_, nullptr, 0);
-    }
-  }
-  Child(const Child&) = delete;
-  Child& operator=(const Child&) = delete;
-  void signal(int sig) const {
-    if (pid_ > 0) ::kill(pid_, sig);
-  }
-  // Exit status after up to `timeout`; -1 if still running.
-  int wait(std::chrono::milliseconds timeout) {
-    int status = 0;
-    const bool done =
-        eventually([&] { return pid_ > 0 && ::waitpid(pid_, &status, WNOHANG) == pid_; }, timeout);
-    if (!done) return -1;
-    pid_ = -1;
-    return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-  }
-  std::string log() const { return read_text(log_); }
-
- private:
-  pid_t pid_ = -1;
-  std::string log_;
-};
+using Child = testing_support::ChildProcess;
 
 BridgeServiceOptions pulling(const std::string& learner, const std::string& out) {
   BridgeServiceOptions o;
@@ -213,7 +169,7 @@ TEST(BridgeServeLearner, PullsFromACurveLearnerWithAListedKeyOnly) {
         [&] { return serve.log().find("bridge serve: policy") != std::string::npos; }, 20000ms))
         << serve.log();
     EXPECT_THAT(serve.log(), HasSubstr("policy_version " + std::to_string(newest)));
-    serve.signal(SIGTERM);
+    serve.kill(SIGTERM);
     EXPECT_EQ(serve.wait(10000ms), 0) << serve.log();
   }
   const auto t0 = std::chrono::steady_clock::now();
@@ -227,7 +183,7 @@ TEST(BridgeServeLearner, PullsFromACurveLearnerWithAListedKeyOnly) {
   EXPECT_LT(std::chrono::steady_clock::now() - t0, 10s);
   EXPECT_FALSE(fs::exists(dir.path + "/cli-refused.pb"));
 
-  learner.signal(SIGTERM);
+  learner.kill(SIGTERM);
   EXPECT_EQ(learner.wait(60000ms), 0) << learner.log();
 }
 

@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <utility>
 #include <vector>
 
 namespace freefloat::learner {
@@ -149,6 +150,16 @@ TEST(Ddpg, SoftTargetUpdateAfterStep) {
   }
 }
 
+// Q1'(s', mu'(s')) and Q2'(s', mu'(s')) of a batch, in double, from the
+// target networks, without the smoothing noise.
+std::pair<Eigen::MatrixXd, Eigen::MatrixXd> noise_free_twin_target_q(Ddpg& d, const Batch& b,
+                                                                     const Nets& n) {
+  const Eigen::MatrixXd s2 = b.next_obs.cast<double>();
+  const Eigen::MatrixXd a2 = forward_ref(n.actor, to_double(d.actor_target_params()), s2);
+  return {forward_ref(n.critic, to_double(d.critic_target_params(0)), stack(s2, a2)),
+          forward_ref(n.critic, to_double(d.critic_target_params(1)), stack(s2, a2))};
+}
+
 TEST(Td3, TargetIsMinOfTwinsAndSmoothingIsClipped) {
   LearnerOptions o = small_options();
   o.algorithm = Algorithm::kTd3;
@@ -165,12 +176,7 @@ TEST(Td3, TargetIsMinOfTwinsAndSmoothingIsClipped) {
     // Same output bias, so which twin is smaller varies from sample to sample.
     d.critic_target_params(1).back() = d.critic_target_params(0).back();
     d.update(b);
-    const Eigen::MatrixXd s2 = b.next_obs.cast<double>();
-    const Eigen::MatrixXd a2 = forward_ref(n.actor, to_double(d.actor_target_params()), s2);
-    const Eigen::MatrixXd q1 =
-        forward_ref(n.critic, to_double(d.critic_target_params(0)), stack(s2, a2));
-    const Eigen::MatrixXd q2 =
-        forward_ref(n.critic, to_double(d.critic_target_params(1)), stack(s2, a2));
+    const auto [q1, q2] = noise_free_twin_target_q(d, b, n);
     int took_second = 0;
     for (int j = 0; j < kBatch; ++j) {
       const double qmin = std::min(q1(0, j), q2(0, j));
@@ -185,12 +191,7 @@ TEST(Td3, TargetIsMinOfTwinsAndSmoothingIsClipped) {
     Ddpg d(kObs, kAct, o);
     Batch b2 = b;
     d.update(b2);
-    const Eigen::MatrixXd s2 = b.next_obs.cast<double>();
-    const Eigen::MatrixXd a2 = forward_ref(n.actor, to_double(d.actor_target_params()), s2);
-    const Eigen::MatrixXd q1 =
-        forward_ref(n.critic, to_double(d.critic_target_params(0)), stack(s2, a2));
-    const Eigen::MatrixXd q2 =
-        forward_ref(n.critic, to_double(d.critic_target_params(1)), stack(s2, a2));
+    const auto [q1, q2] = noise_free_twin_target_q(d, b, n);
     double diff = 0;
     for (int j = 0; j < kBatch; ++j) {
       diff +=
@@ -213,12 +214,7 @@ TEST(Td3, ActionNoiseScaleZeroRemovesTheSmoothingOnThatAction) {
   Nets n;
   Ddpg d(kObs, kAct, o);
   d.update(b);
-  const Eigen::MatrixXd s2 = b.next_obs.cast<double>();
-  const Eigen::MatrixXd a2 = forward_ref(n.actor, to_double(d.actor_target_params()), s2);
-  const Eigen::MatrixXd q1 =
-      forward_ref(n.critic, to_double(d.critic_target_params(0)), stack(s2, a2));
-  const Eigen::MatrixXd q2 =
-      forward_ref(n.critic, to_double(d.critic_target_params(1)), stack(s2, a2));
+  const auto [q1, q2] = noise_free_twin_target_q(d, b, n);
   for (int j = 0; j < kBatch; ++j) {
     EXPECT_NEAR(d.targets()[j], b.reward[j] + b.discount[j] * std::min(q1(0, j), q2(0, j)), 1e-5);
   }

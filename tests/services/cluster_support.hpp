@@ -14,6 +14,8 @@
 #include "freefloat/transport/curve.hpp"
 #include "freefloat/transport/endpoints.hpp"
 
+#include "../support/child_process.hpp"
+
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
@@ -77,48 +79,11 @@ class TempDir {
   fs::path path_;
 };
 
-// A child `freefloat` process, killed (SIGKILL) if still running at the end.
-class Process {
+// A child `freefloat` process (its log appended to), killed if still running at the end.
+class Process : public ::freefloat::testing_support::ChildProcess {
  public:
-  Process(std::vector<std::string> args, const fs::path& log) {
-    args.insert(args.begin(), FREEFLOAT_BINARY);
-    pid_ = ::fork();
-    if (pid_ == 0) {
-      const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
-      if (fd >= 0) {
-        ::dup2(fd, 1);
-        ::dup2(fd, 2);
-      }
-      std::vector<char*> argv;
-      for (auto& a : args) argv.push_back(a.data());
-      argv.push_back(nullptr);
-      ::execv(argv[0], argv.data());
-      ::_exit(127);
-    }
-  }
-  ~Process() {
-    if (pid_ > 0) {
-      ::kill(pid_, SIGKILL);
-      ::waitpid(pid_, nullptr, 0);
-    }
-  }
-  void kill(int sig) { ::kill(pid_, sig); }
-  // Exit status after waiting up to `timeout`; -1 on timeout.
-  int wait(std::chrono::milliseconds timeout) {
-    const auto deadline = std::chrono::steady_clock::now() + timeout;
-    while (std::chrono::steady_clock::now() < deadline) {
-      int status = 0;
-      if (::waitpid(pid_, &status, WNOHANG) == pid_) {
-        pid_ = -1;
-        return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-      }
-      std::this_thread::sleep_for(20ms);
-    }
-    return -1;
-  }
-
- private:
-  pid_t pid_ = -1;
+  Process(std::vector<std::string> args, const fs::path& log)
+      : ChildProcess(std::move(args), log.string()) {}
 };
 
 inline std::string read_text(const fs::path& p) {

@@ -90,7 +90,8 @@ Ddpg::Ddpg(int obs_dim, int act_dim, const LearnerOptions& options)
   target_noise_.setZero(act_dim, b);
   sumsq_.assign(static_cast<std::size_t>((critics + 1) * options_.threads), 0.0);
   if (options_.normalize_observations) {
-    normalizer_ = std::make_unique<RunningNormalizer>(obs_dim, options_.observation_clip);
+    normalizer_ = std::make_unique<RunningNormalizer>(obs_dim, options_.observation_clip, 1e-4,
+                                                      options_.normalizer_window);
   }
   use_single_threaded_blas();
   team_ = std::make_unique<detail::ThreadTeam>(options_.threads);

@@ -7,17 +7,19 @@
 
 namespace freefloat::learner {
 
-RunningNormalizer::RunningNormalizer(int dim, double clip, double min_stddev)
+RunningNormalizer::RunningNormalizer(int dim, double clip, double min_stddev, double window)
     : mean_(Eigen::VectorXd::Zero(dim > 0 ? dim : 0)),
       m2_(Eigen::VectorXd::Zero(dim > 0 ? dim : 0)),
       clip_(clip),
       min_stddev_(min_stddev),
+      window_(window),
       scale_cache_(Eigen::VectorXf::Ones(dim > 0 ? dim : 0)),
       mean_cache_(Eigen::VectorXf::Zero(dim > 0 ? dim : 0)) {
-  if (dim <= 0 || !(clip > 0) || !(min_stddev > 0)) {
-    throw std::invalid_argument("RunningNormalizer: need dim >= 1, clip > 0, min_stddev > 0; got " +
-                                std::to_string(dim) + ", " + std::to_string(clip) + ", " +
-                                std::to_string(min_stddev));
+  if (dim <= 0 || !(clip > 0) || !(min_stddev > 0) || !(window == 0 || window >= 2)) {
+    throw std::invalid_argument(
+        "RunningNormalizer: need dim >= 1, clip > 0, min_stddev > 0, window 0 or >= 2; got " +
+        std::to_string(dim) + ", " + std::to_string(clip) + ", " + std::to_string(min_stddev) +
+        ", " + std::to_string(window));
   }
 }
 
@@ -34,6 +36,7 @@ void RunningNormalizer::merge_moments(double n_b, const Eigen::VectorXd& mean_b,
   mean_ += delta * (n_b / n);
   m2_ += m2_b + delta.cwiseProduct(delta) * (count_ * n_b / n);
   count_ = n;
+  forget_beyond_window();
   refresh_cache();
 }
 
@@ -50,6 +53,13 @@ void RunningNormalizer::restore(double count, const Eigen::VectorXd& mean,
   mean_ = mean;
   m2_ = m2;
   refresh_cache();
+}
+
+void RunningNormalizer::forget_beyond_window() {
+  if (window_ > 0 && count_ > window_) {
+    m2_ *= window_ / count_;  // same variance, fewer samples behind it
+    count_ = window_;
+  }
 }
 
 void RunningNormalizer::refresh_cache() {
@@ -80,6 +90,7 @@ void RunningNormalizer::update(const Eigen::Ref<const Eigen::MatrixXf>& batch) {
       mean_[i] += d / count_;
       m2_[i] += d * (x - mean_[i]);
     }
+    forget_beyond_window();
   }
   refresh_cache();
 }

@@ -85,6 +85,9 @@ LearnerOptions load_learner_options(const common::ConfigMap& m) {
   o.actor_output_step_scale = per_action_factors(m, "actor_output_step_scale");
   o.normalize_observations = m.boolean("normalize_observations", o.normalize_observations);
   o.observation_clip = m.number("observation_clip", o.observation_clip, Range::positive());
+  o.normalizer_window = m.number("normalizer_window", o.normalizer_window, Range::at_least(0.0));
+  if (o.normalizer_window > 0 && o.normalizer_window < 2)
+    m.fail("normalizer_window", "must be 0 (off) or at least 2 samples");
   o.threads = static_cast<int>(m.integer("threads", o.threads, {1, 64}));
   o.seed = static_cast<std::uint64_t>(m.integer("seed", 0, {0, 9.0e18}));
   m.finish();
@@ -120,6 +123,8 @@ void validate(const LearnerOptions& o) {
   if (o.n_step < 1) bad("n_step", o.n_step, ">= 1");
   for (double v : o.action_noise_scale)
     if (!(v >= 0.0 && v <= 1.0)) bad("action_noise_scale[i]", v, "[0, 1]");
+  if (!(o.normalizer_window == 0 || o.normalizer_window >= 2))
+    bad("normalizer_window", o.normalizer_window, "0 (off) or >= 2");
   for (double v : o.actor_output_step_scale)
     if (!(v >= 0.0 && v <= 1.0)) bad("actor_output_step_scale[i]", v, "[0, 1]");
   if (o.td3_policy_delay < 1) bad("td3_policy_delay", o.td3_policy_delay, ">= 1");

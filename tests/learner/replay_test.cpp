@@ -203,6 +203,38 @@ TEST(Normalizer, WelfordAndChanMergeMatchTwoPass) {
   EXPECT_THROW(all.update(Eigen::MatrixXf::Zero(2, 1)), std::invalid_argument);
 }
 
+// A wild start (spread 1000) followed by calm data (spread 1): without a
+// window the wild start sets the scale for ever; with a window of 2 000
+// samples the statistics follow the calm data after a few windows. Below the
+// window nothing changes, and Chan merges respect the cap too.
+TEST(Normalizer, WindowForgetsAWildStart) {
+  common::Rng rng(8);
+  Eigen::MatrixXf wild(1, 5000), calm(1, 50000);
+  for (int i = 0; i < wild.size(); ++i) wild.data()[i] = static_cast<float>(rng.normal(0, 1000));
+  for (int i = 0; i < calm.size(); ++i) calm.data()[i] = static_cast<float>(rng.normal(3, 1));
+  RunningNormalizer forever(1), windowed(1, 5.0, 1e-4, 2000);
+  for (RunningNormalizer* n : {&forever, &windowed}) {
+    n->update(wild);
+    n->update(calm);
+  }
+  EXPECT_GT(std::sqrt(forever.variance()[0]), 100.0);
+  EXPECT_NEAR(std::sqrt(windowed.variance()[0]), 1.0, 0.1);
+  EXPECT_NEAR(windowed.mean()[0], 3.0, 0.1);
+  EXPECT_EQ(windowed.count(), 2000);
+
+  RunningNormalizer small(1, 5.0, 1e-4, 2000), plain(1);
+  small.update(calm.leftCols(1500));
+  plain.update(calm.leftCols(1500));
+  EXPECT_EQ(small.mean(), plain.mean());  // under the window: the exact running statistics
+  EXPECT_EQ(small.m2(), plain.m2());
+  RunningNormalizer other(1);
+  other.update(calm.rightCols(3000));
+  small.merge(other);
+  EXPECT_EQ(small.count(), 2000);
+  EXPECT_NEAR(std::sqrt(small.variance()[0]), 1.0, 0.1);
+  EXPECT_THROW(RunningNormalizer(1, 5.0, 1e-4, 1.0), std::invalid_argument);
+}
+
 TEST(Noise, SeededGaussianAndOrnsteinUhlenbeck) {
   GaussianNoise g1(2, 0.3, 17), g2(2, 0.3, 17), g3(2, 0.3, 18);
   float a[2], b[2], c[2];

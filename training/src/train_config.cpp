@@ -155,6 +155,8 @@ std::string to_yaml(const TrainConfig& c) {
   }
   out << YAML::Key << "normalize_observations" << YAML::Value << l.normalize_observations;
   out << YAML::Key << "observation_clip" << YAML::Value << l.observation_clip;
+  if (l.normalizer_window > 0)  // written only when set: older runs keep their hash
+    out << YAML::Key << "normalizer_window" << YAML::Value << l.normalizer_window;
   out << YAML::Key << "threads" << YAML::Value << l.threads;
   out << YAML::EndMap;
   out << YAML::Key << "evaluation" << YAML::Value << YAML::BeginMap;

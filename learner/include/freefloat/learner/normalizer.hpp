@@ -16,7 +16,11 @@ namespace freefloat::learner {
 class RunningNormalizer {
  public:
   // `min_stddev` keeps constant inputs (e.g. a fixed target) from dividing by 0.
-  explicit RunningNormalizer(int dim, double clip = 5.0, double min_stddev = 1e-4);
+  // `window` > 0 caps the count at that many samples, keeping mean and
+  // variance, so each new sample weighs at least 1/window and old data fades
+  // (an exponential moving estimate); 0 = every sample counts forever.
+  explicit RunningNormalizer(int dim, double clip = 5.0, double min_stddev = 1e-4,
+                             double window = 0.0);
 
   int dim() const { return static_cast<int>(mean_.size()); }
   double count() const { return count_; }
@@ -42,11 +46,13 @@ class RunningNormalizer {
  private:
   void merge_moments(double n_b, const Eigen::VectorXd& mean_b, const Eigen::VectorXd& m2_b);
   void refresh_cache();
+  void forget_beyond_window();
   double count_ = 0.0;
   Eigen::VectorXd mean_;
   Eigen::VectorXd m2_;  // sum of squared deviations from the mean
   double clip_;
   double min_stddev_;
+  double window_;
   Eigen::VectorXf scale_cache_;  // 1/stddev, refreshed on update
   Eigen::VectorXf mean_cache_;
 };

@@ -71,6 +71,11 @@ struct LearnerOptions {
   // ---- observation normalisation ----
   bool normalize_observations = false;  // running mean/std from inserted observations
   double observation_clip = 5.0;        // normalised values clipped to +-this
+  // Samples the statistics remember (0 = all, for ever). Why: a policy that
+  // spins a joint early sets that input's spread for the rest of the run
+  // (ffsm6: J6 rate stddev 387 rad/s), so later rates of tens of rad/s
+  // reach the networks as ~0.1; with a window the scales follow the data.
+  double normalizer_window = 0.0;
 
   // ---- execution ----
   int threads = 1;         // threads per update (1 or 2 useful on this 2-core VM)

@@ -282,21 +282,15 @@ std::string policy_line(bridge::BridgeService& svc) {
 // (transport/curve.hpp: a secret readable by others, or a file that is not
 // one Z85 key, is refused naming the file).
 std::optional<transport::CurveClientKeys> learner_curve_keys(const ServeArgs& a) {
-  if (a.learner_client_key.empty() != a.learner_server_key.empty()) {
-    throw std::invalid_argument(
-        "pulling from a CURVE learner needs both --learner-curve-client-key (this bridge's "
-        ".secret) and --learner-curve-server-key (the learner's .public); got only " +
-        std::string(a.learner_client_key.empty() ? "--learner-curve-server-key"
-                                                 : "--learner-curve-client-key"));
-  }
-  if (a.learner_client_key.empty()) return std::nullopt;
-  if (a.learner.empty()) {
+  auto keys =
+      transport::read_client_keys(a.learner_client_key, a.learner_server_key,
+                                  "--learner-curve-client-key", "--learner-curve-server-key");
+  if (keys && a.learner.empty()) {
     throw std::invalid_argument(
         "--learner-curve-client-key and --learner-curve-server-key need --learner ENDPOINT (the "
         "learner's request address)");
   }
-  return transport::CurveClientKeys{transport::read_keypair(a.learner_client_key),
-                                    transport::read_public_key(a.learner_server_key)};
+  return keys;
 }
 
 void run_serve(const ServeArgs& a) {

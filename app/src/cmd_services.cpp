@@ -86,16 +86,7 @@ void add_client_curve_options(CLI::App* cmd, ClientCurveArgs& c) {
 
 transport::SocketOptions client_socket(const ClientCurveArgs& c) {
   transport::SocketOptions s;
-  if (c.client_key.empty() != c.server_key.empty()) {
-    throw std::invalid_argument(
-        "CURVE needs both --curve-client-key (this client's .secret) and --curve-server-key (the "
-        "learner's .public); got only " +
-        std::string(c.client_key.empty() ? "--curve-server-key" : "--curve-client-key"));
-  }
-  if (!c.client_key.empty()) {
-    s.curve_client = transport::CurveClientKeys{transport::read_keypair(c.client_key),
-                                                transport::read_public_key(c.server_key)};
-  }
+  s.curve_client = transport::read_client_keys(c.client_key, c.server_key);
   return s;
 }
 

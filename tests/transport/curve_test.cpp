@@ -53,6 +53,32 @@ TEST(Curve, KeyFilesRoundTripWithOwnerOnlySecret) {
   std::filesystem::remove_all(dir);
 }
 
+TEST(Curve, ClientKeysComeInPairsNamingTheMissingFlag) {
+  ASSERT_TRUE(curve_available());
+  const std::string dir = temp_dir("client-pair");
+  const KeyPair client = generate_keypair(), server = generate_keypair();
+  write_keypair(client, dir, "actor");
+  write_keypair(server, dir, "learner");
+  EXPECT_FALSE(read_client_keys("", "").has_value());
+  const auto keys = read_client_keys(dir + "/actor.secret", dir + "/learner.public");
+  ASSERT_TRUE(keys.has_value());
+  EXPECT_EQ(keys->keys.secret_key, client.secret_key);
+  EXPECT_EQ(keys->server_public_key, server.public_key);
+  try {
+    read_client_keys(dir + "/actor.secret", "", "--learner-curve-client-key",
+                     "--learner-curve-server-key");
+    ADD_FAILURE() << "half a pair was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("needs both --learner-curve-client-key"),
+              std::string::npos)
+        << e.what();
+    EXPECT_NE(std::string(e.what()).find("got only --learner-curve-client-key"), std::string::npos)
+        << e.what();
+  }
+  EXPECT_THROW(read_client_keys("", dir + "/learner.public"), std::invalid_argument);
+  std::filesystem::remove_all(dir);
+}
+
 TEST(Curve, KeyListSkipsCommentsAndNamesBadLines) {
   const std::string dir = temp_dir("list");
   std::filesystem::create_directories(dir);

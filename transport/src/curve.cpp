@@ -116,6 +116,20 @@ KeyPair read_keypair(const std::string& secret_path) {
 
 std::string read_public_key(const std::string& path) { return read_one_key(path, "public"); }
 
+std::optional<CurveClientKeys> read_client_keys(const std::string& client_secret_path,
+                                                const std::string& server_public_path,
+                                                std::string_view client_flag,
+                                                std::string_view server_flag) {
+  if (client_secret_path.empty() != server_public_path.empty()) {
+    throw std::invalid_argument(
+        "CURVE needs both " + std::string(client_flag) + " (this client's .secret) and " +
+        std::string(server_flag) + " (the server's .public); got only " +
+        std::string(client_secret_path.empty() ? server_flag : client_flag));
+  }
+  if (client_secret_path.empty()) return std::nullopt;
+  return CurveClientKeys{read_keypair(client_secret_path), read_public_key(server_public_path)};
+}
+
 std::vector<std::string> read_authorized_keys(const std::string& path) {
   namespace fs = std::filesystem;
   if (!fs::is_directory(path)) return read_key_list(path);

@@ -20,8 +20,10 @@
 
 #include <atomic>
 #include <cstdint>
+#include <optional>
 #include <set>
 #include <string>
+#include <string_view>
 #include <thread>
 #include <vector>
 
@@ -72,6 +74,15 @@ struct CurveClientKeys {
   KeyPair keys;
   std::string server_public_key;
 };
+
+// A client's keys from a pair of command-line files, both or neither:
+// nullopt when both paths are empty, the keys (read_keypair of the client's
+// .secret, read_public_key of the server's .public) when both are given, and
+// std::invalid_argument naming the missing flag when only one is.
+std::optional<CurveClientKeys> read_client_keys(
+    const std::string& client_secret_path, const std::string& server_public_path,
+    std::string_view client_flag = "--curve-client-key",
+    std::string_view server_flag = "--curve-server-key");
 
 // ZAP (RFC 27) handler: a thread serving inproc://zeromq.zap.01 on `context`.
 // Admits CURVE clients whose public key is listed; denies every other

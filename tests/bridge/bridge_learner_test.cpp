@@ -10,6 +10,7 @@
 #include "freefloat/transport/curve.hpp"
 
 #include "../support/child_process.hpp"
+#include "../support/tiny_run_config.hpp"
 #include "bridge_e2e_util.hpp"
 
 #include <fcntl.h>
@@ -38,27 +39,9 @@ using namespace std::chrono_literals;
 using ::testing::HasSubstr;
 namespace fs = std::filesystem;
 
-// The services tests' tiny run (3-DOF fixed-base reach, tiny networks), with
-// a snapshot every 400 env steps so that one exists within seconds.
-constexpr const char* kTinyConfig = R"(scenario: reach3-fixed-base
-seed: 7
-envs: 2
-max_env_steps: 0
-learning_starts: 256
-random_steps: 256
-updates_per_env_step: 0.25
-report_seconds: 0.5
-learner:
-  hidden: [16, 16]
-  batch_size: 32
-evaluation:
-  every_env_steps: 400
-  episodes: 2
-  seed: 1000
-checkpoint:
-  every_seconds: 5
-  keep: 2
-)";
+// The services tests' tiny run, with a snapshot every 400 env steps so that
+// one exists within seconds.
+const std::string kTinyConfig = testing_support::tiny_run_config(400, 5);
 
 std::string read_text(const std::string& path) {
   std::ifstream in(path);

@@ -15,6 +15,7 @@
 #include "freefloat/transport/endpoints.hpp"
 
 #include "../support/child_process.hpp"
+#include "../support/tiny_run_config.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -44,25 +45,7 @@ using freefloat::services::query_status;
 namespace {
 
 // Small and fast: 3-DOF fixed-base reach, tiny networks, tiny suites.
-constexpr const char* kTinyConfig = R"(scenario: reach3-fixed-base
-seed: 7
-envs: 2
-max_env_steps: 0
-learning_starts: 256
-random_steps: 256
-updates_per_env_step: 0.25
-report_seconds: 0.5
-learner:
-  hidden: [16, 16]
-  batch_size: 32
-evaluation:
-  every_env_steps: 1500
-  episodes: 2
-  seed: 1000
-checkpoint:
-  every_seconds: 0.5
-  keep: 2
-)";
+const std::string kTinyConfig = ::freefloat::testing_support::tiny_run_config(1500, 0.5);
 
 class TempDir {
  public:

@@ -66,7 +66,13 @@ services:
       retries: 3
       start_period: 20s
     stop_grace_period: 60s   # SIGTERM -> final snapshot + summary.json
-    restart: "no"            # a finished run (budget reached) stays finished
+    # A crashed learner comes back and resumes from its newest checkpoint
+    # (--resume-if-checkpoint above); a finished run (budget reached, exit 0)
+    # stays finished, and a config error stops after 3 tries. A crash does
+    # happen rarely: libzmq 4.3.4 (Debian 12) can abort the process with
+    # "Assertion failed: !_io_error (src/stream_engine_base.cpp:331)" when a
+    # peer disconnects while output is pending (zeromq/libzmq#4841).
+    restart: "on-failure:3"
     deploy:
       replicas: 1
       placement:

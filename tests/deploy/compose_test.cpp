@@ -123,6 +123,8 @@ TEST(Compose, ServicesHaveTheShapeTheIssueAsksFor) {
     ASSERT_EQ(c.services.count(s), 1u) << s;
   const auto& learner = c.services.at("learner");
   EXPECT_FALSE(learner.healthcheck.empty());
+  // A crash (e.g. zeromq/libzmq#4841) restarts and resumes; a finished run does not.
+  EXPECT_EQ(learner.node["restart"].as<std::string>(), "on-failure:3");
   std::set<int> ports(learner.container_ports.begin(), learner.container_ports.end());
   EXPECT_EQ(ports, (std::set<int>{5555, 5556, 5557, 9100}));
   // Actors scale by replicas and must not pin an id (the entrypoint assigns one).

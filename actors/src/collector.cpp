@@ -105,9 +105,7 @@ struct Collector::Impl {
       }
     }
     if (o.hindsight_goals > 0) relabel = std::make_unique<envs::GoalRelabeler>(scenario);
-    learner::LearnerOptions scale_only;
-    scale_only.action_noise_scale = o.noise_scale;
-    noise_scale = learner::resolve_action_noise_scale(scale_only, act);
+    noise_scale = learner::resolve_per_action(o.noise_scale, "action_noise_scale", act);
     actions.resize(o.envs, act);
     obs_before.resize(o.envs, obs);
     noise_sample.resize(act);

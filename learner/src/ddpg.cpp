@@ -49,8 +49,9 @@ Ddpg::Ddpg(int obs_dim, int act_dim, const LearnerOptions& options)
       batch_(obs_dim, act_dim, options.batch_size) {
   const int critics = options_.algorithm == Algorithm::kTd3 ? 2 : 1;
   const int b = options_.batch_size;
-  noise_scale_ = resolve_action_noise_scale(options_, act_dim);
-  const std::vector<double> step_scale = resolve_actor_output_step_scale(options_, act_dim);
+  noise_scale_ = resolve_per_action(options_.action_noise_scale, "action_noise_scale", act_dim);
+  const std::vector<double> step_scale =
+      resolve_per_action(options_.actor_output_step_scale, "actor_output_step_scale", act_dim);
   if (std::any_of(step_scale.begin(), step_scale.end(), [](double g) { return g != 1.0; })) {
     const auto& last = actor_.layers().back();  // weights column-major (out x in), then bias
     for (int k = 0; k < last.in; ++k)

@@ -23,19 +23,6 @@ std::vector<double> per_action_factors(const common::ConfigMap& m, const char* k
   return factors;
 }
 
-std::vector<double> resolve_per_action(const std::vector<double>& factors, const char* name,
-                                       int act_dim) {
-  if (factors.empty())
-    return std::vector<double>(static_cast<std::size_t>(std::max(act_dim, 0)), 1.0);
-  if (static_cast<int>(factors.size()) != act_dim) {
-    throw std::invalid_argument(std::string("learner.") + name + " has " +
-                                std::to_string(factors.size()) + " factors but the action has " +
-                                std::to_string(act_dim) +
-                                " entries (one factor per joint, in joint order)");
-  }
-  return factors;
-}
-
 }  // namespace
 
 LearnerOptions load_learner_options(const common::ConfigMap& m) {
@@ -94,12 +81,17 @@ LearnerOptions load_learner_options(const common::ConfigMap& m) {
   return o;
 }
 
-std::vector<double> resolve_action_noise_scale(const LearnerOptions& options, int act_dim) {
-  return resolve_per_action(options.action_noise_scale, "action_noise_scale", act_dim);
-}
-
-std::vector<double> resolve_actor_output_step_scale(const LearnerOptions& options, int act_dim) {
-  return resolve_per_action(options.actor_output_step_scale, "actor_output_step_scale", act_dim);
+std::vector<double> resolve_per_action(const std::vector<double>& factors, std::string_view name,
+                                       int act_dim) {
+  if (factors.empty())
+    return std::vector<double>(static_cast<std::size_t>(std::max(act_dim, 0)), 1.0);
+  if (static_cast<int>(factors.size()) != act_dim) {
+    throw std::invalid_argument("learner." + std::string(name) + " has " +
+                                std::to_string(factors.size()) + " factors but the action has " +
+                                std::to_string(act_dim) +
+                                " entries (one factor per joint, in joint order)");
+  }
+  return factors;
 }
 
 void validate(const LearnerOptions& o) {
@@ -121,12 +113,14 @@ void validate(const LearnerOptions& o) {
   if (o.batch_size < 1) bad("batch_size", o.batch_size, ">= 1");
   if (o.replay_capacity < 1) bad("replay_capacity", double(o.replay_capacity), ">= 1");
   if (o.n_step < 1) bad("n_step", o.n_step, ">= 1");
-  for (double v : o.action_noise_scale)
-    if (!(v >= 0.0 && v <= 1.0)) bad("action_noise_scale[i]", v, "[0, 1]");
+  const auto check_factors = [&bad](const char* name, const std::vector<double>& factors) {
+    for (double v : factors)
+      if (!(v >= 0.0 && v <= 1.0)) bad(std::string(name) + "[i]", v, "[0, 1]");
+  };
+  check_factors("action_noise_scale", o.action_noise_scale);
+  check_factors("actor_output_step_scale", o.actor_output_step_scale);
   if (!(o.normalizer_window == 0 || o.normalizer_window >= 2))
     bad("normalizer_window", o.normalizer_window, "0 (off) or >= 2");
-  for (double v : o.actor_output_step_scale)
-    if (!(v >= 0.0 && v <= 1.0)) bad("actor_output_step_scale[i]", v, "[0, 1]");
   if (o.td3_policy_delay < 1) bad("td3_policy_delay", o.td3_policy_delay, ">= 1");
   if (o.threads < 1 || o.threads > 64) bad("threads", o.threads, "[1, 64]");
   if (o.batch_size < o.threads) bad("batch_size", o.batch_size, ">= threads");

@@ -36,10 +36,7 @@ learner::AdamMoments get_adam(const proto::AdamState& p) {
   return {p.step(), get<float>(p.m()), get<float>(p.v())};
 }
 
-// learner::DdpgState carries its streams as the Rng objects' bytes (its own
-// in-process round trip); the file holds them as portable RngState words.
-static_assert(std::is_trivially_copyable_v<common::Rng>);
-
+// The file holds the learner's random streams as portable RngState words.
 void put_rng(const common::RngState& s, proto::RngState* p) {
   for (const std::uint64_t w : s.words) p->add_words(w);
   p->set_has_spare_normal(s.has_spare_normal);

@@ -7,6 +7,7 @@
 
 #include <cstdint>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace freefloat::learner {
@@ -87,11 +88,11 @@ struct LearnerOptions {
 // map.finish() so a misspelt key is an error naming it.
 LearnerOptions load_learner_options(const common::ConfigMap& map);
 
-// options.action_noise_scale for an action of act_dim entries: all 1 when it
-// is empty; throws std::invalid_argument when its length is not act_dim.
-std::vector<double> resolve_action_noise_scale(const LearnerOptions& options, int act_dim);
-// The same for options.actor_output_step_scale.
-std::vector<double> resolve_actor_output_step_scale(const LearnerOptions& options, int act_dim);
+// A per-action factor list (action_noise_scale, actor_output_step_scale) for
+// an action of act_dim entries: all 1 when `factors` is empty; throws
+// std::invalid_argument naming `name` when its length is not act_dim.
+std::vector<double> resolve_per_action(const std::vector<double>& factors, std::string_view name,
+                                       int act_dim);
 
 // Throws std::invalid_argument naming the first field out of range; for
 // options built in code (load_learner_options checks the same ranges).

@@ -13,11 +13,8 @@
 #include "../support/tiny_run_config.hpp"
 #include "bridge_e2e_util.hpp"
 
-#include <fcntl.h>
 #include <signal.h>
 #include <sys/stat.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>

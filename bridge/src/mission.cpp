@@ -344,6 +344,7 @@ SimulatedMission simulate_mission(const policy::Policy& policy, const TargetEsti
   } catch (const std::exception& e) {
     throw MissionError(std::string("mission: scenario: ") + e.what());
   }
+  scenario = envs::evaluation_scenario(std::move(scenario));  // missions start where the spec does
   scenario.observation = options.observation;
   const auto fix = [](envs::Interval3& iv, const Eigen::Vector3d& v) {
     for (int i = 0; i < 3; ++i) iv[static_cast<std::size_t>(i)] = {v[i], v[i]};

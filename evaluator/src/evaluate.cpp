@@ -182,7 +182,8 @@ EvalSummary evaluate(const policy::Policy& policy, const envs::ScenarioConfig& s
     throw std::invalid_argument("evaluation suite needs at least one episode, got " +
                                 std::to_string(suite.episodes));
   }
-  envs::Env env(scenario);
+  // Evaluation suites start from the spec §5 initial conditions, whatever the actors train on.
+  envs::Env env(envs::evaluation_scenario(scenario));
   detail::check_fits(policy, env, scenario);
   auto workspace = policy.make_workspace(1);
   Eigen::VectorXf obs(env.observation_size());

@@ -40,7 +40,8 @@ EpisodeTrace trace_episode(const policy::Policy& policy, const envs::ScenarioCon
                                 " is outside the suite (0 .. " +
                                 std::to_string(suite.episodes - 1) + ")");
   }
-  envs::Env env(scenario);
+  // Evaluation suites start from the spec §5 initial conditions, whatever the actors train on.
+  envs::Env env(envs::evaluation_scenario(scenario));
   detail::check_fits(policy, env, scenario);
   auto workspace = policy.make_workspace(1);
   Eigen::VectorXf obs(env.observation_size());

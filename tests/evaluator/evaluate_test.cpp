@@ -1,4 +1,5 @@
 #include "freefloat/evaluator/evaluate.hpp"
+#include "freefloat/evaluator/trace.hpp"
 
 #include "freefloat/envs/env.hpp"
 #include "freefloat/envs/scenario.hpp"
@@ -199,6 +200,33 @@ TEST(Evaluate, SameSuiteSameResultsAndJsonHasTheContractKeys) {
     EXPECT_TRUE(j.contains(key)) << key;
   }
   EXPECT_EQ(j["per_episode"].size(), 3u);
+}
+
+TEST(Evaluate, TrainingStartsNeverReachTheEvaluationSuite) {
+  // With along = [1, 1] every training reset starts on the target, so a still
+  // arm would "succeed"; the suite and the trace must start from home as spec §5 says.
+  const auto plain = envs::load_scenario("random-target");
+  auto assisted = plain;
+  envs::apply_scenario_overrides(assisted, "training_starts: {toward_target: 1, along: [1, 1]}",
+                                 "test");
+  envs::Env trained_on(assisted);
+  trained_on.reset(5);
+  ASSERT_FALSE(trained_on.arm_state().q.isZero());  // the actors' env does start elsewhere
+  const envs::Env probe(plain);
+  const auto policy = still_policy(probe.observation_size(), probe.action_size());
+  SuiteOptions suite;
+  suite.episodes = 3;
+  const EvalSummary a = evaluate(policy, plain, suite);
+  const EvalSummary b = evaluate(policy, assisted, suite);
+  EXPECT_EQ(b.success_rate, 0.0);
+  ASSERT_EQ(a.results.size(), b.results.size());
+  for (std::size_t i = 0; i < a.results.size(); ++i) {
+    EXPECT_EQ(a.results[i].min_d, b.results[i].min_d);
+    EXPECT_EQ(a.results[i].final_d, b.results[i].final_d);
+  }
+  const EpisodeTrace t = trace_episode(policy, assisted, suite, 1);
+  ASSERT_FALSE(t.ee.empty());
+  EXPECT_NEAR(t.ee.front().position.z(), 2.725, 1e-6);  // home EE (spec §2.1)
 }
 
 TEST(Evaluate, PolicyThatDoesNotFitIsRefused) {

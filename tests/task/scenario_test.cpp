@@ -221,6 +221,82 @@ TEST(ScenarioSampler, RedrawsAndGivesUpWithAClearError) {
   }
 }
 
+// Training starts (ScenarioConfig::training_starts): with along = [1, 1] the
+// reset puts the EE on the drawn target pose, at rest; the targets are the
+// scenario's own draws; evaluation_scenario turns it off.
+TEST(TrainingStarts, AlongOnePutsTheEndEffectorOnTheTargetPose) {
+  ScenarioConfig s = load_scenario("random-target");
+  const ModelDescription model = scenario_model(s);
+  ScenarioSampler plain(s, model);
+  apply_scenario_overrides(s, "training_starts: {toward_target: 1, along: [1, 1]}", "t");
+  ScenarioSampler assisted(s, model);
+  InitialConditions home;
+  InitialConditions start;
+  ArmState arm;
+  int on_target = 0;
+  constexpr int kDraws = 100;
+  for (std::uint64_t seed = 0; seed < kDraws; ++seed) {
+    plain.draw(seed, home);
+    assisted.draw(seed, start);
+    if (start.redraws == 0) {  // a redraw draws a different target
+      EXPECT_EQ(start.target.position, home.target.position);
+    }
+    EXPECT_EQ(home.q, JointVector::Zero(6));
+    forward_kinematics(model, Pose{}, start.q, arm);
+    const double d = (arm.ee.position - start.target.position).norm();
+    const double theta = arm.ee.orientation.angularDistance(start.target.orientation);
+    if (d < 0.01 && theta < 1.0 * kDeg) ++on_target;
+    for (int j = 0; j < 6; ++j) {
+      EXPECT_GT(start.q[j], -3.1416);
+      EXPECT_LE(start.q[j], 3.1416);
+    }
+  }
+  // Every spec §5 random-target pose is reachable by the 2.35 m arm with the
+  // §5.4 orientation; the solver must find (nearly) all of them.
+  EXPECT_GE(on_target, 95) << on_target << " of " << kDraws << " starts on the target";
+}
+
+TEST(TrainingStarts, AlphaSpreadsStartsBetweenHomeAndTheTarget) {
+  ScenarioConfig s = load_scenario("random-target");
+  apply_scenario_overrides(s, "training_starts: {toward_target: 0.5}", "t");
+  ScenarioSampler sampler(s, scenario_model(s));
+  InitialConditions ic;
+  int at_home = 0;
+  double largest = 0.0;
+  for (std::uint64_t seed = 0; seed < 200; ++seed) {
+    sampler.draw(seed, ic);
+    if (ic.q.isZero()) ++at_home;
+    largest = std::max(largest, ic.q.cwiseAbs().maxCoeff());
+  }
+  EXPECT_GT(at_home, 70);  // ~100 of 200 keep the spec's home start
+  EXPECT_LT(at_home, 130);
+  EXPECT_GT(largest, 0.5);  // the others are spread out along the way
+}
+
+TEST(TrainingStarts, EvaluationScenarioTurnsThemOffAndBadValuesAreErrors) {
+  ScenarioConfig s = load_scenario("random-target");
+  apply_scenario_overrides(s, "training_starts: {toward_target: 0.7, along: [0.2, 0.9]}", "t");
+  EXPECT_DOUBLE_EQ(s.training_starts.toward_target, 0.7);
+  EXPECT_DOUBLE_EQ(s.training_starts.along.lo, 0.2);
+  const ScenarioConfig e = evaluation_scenario(s);
+  EXPECT_FALSE(e.training_starts.enabled());
+  EXPECT_EQ(e.target_position[0].lo, s.target_position[0].lo);
+  const auto message_of = [&](const std::string& yaml) {
+    try {
+      ScenarioConfig c = load_scenario("random-target");
+      apply_scenario_overrides(c, yaml, "t");
+      return std::string("no error");
+    } catch (const std::exception& ex) {
+      return std::string(ex.what());
+    }
+  };
+  EXPECT_NE(message_of("training_starts: {toward_target: 1.5}").find("toward_target"),
+            std::string::npos);
+  EXPECT_NE(message_of("training_starts: {along: [0.9, 0.1]}").find("along"), std::string::npos);
+  EXPECT_NE(message_of("training_starts: {along: [0, 2]}").find("along"), std::string::npos);
+  EXPECT_NE(message_of("training_starts: {towards: 1}").find("towards"), std::string::npos);
+}
+
 std::string run_and_capture(const std::string& command) {
   std::string out;
   std::unique_ptr<FILE, int (*)(FILE*)> pipe(popen(command.c_str(), "r"), pclose);

@@ -4,6 +4,7 @@
 #include "freefloat/common/atomic_file.hpp"
 #include "freefloat/common/config.hpp"
 #include "freefloat/common/random.hpp"
+#include "reach_ik.hpp"
 
 #include <cmath>
 #include <stdexcept>
@@ -175,6 +176,18 @@ void read_scenario(const ConfigMap& map, ScenarioConfig& s) {
     o.finish();
   }
 
+  if (map.has("training_starts")) {
+    const ConfigMap t = map.child("training_starts");
+    s.training_starts.toward_target =
+        t.number("toward_target", s.training_starts.toward_target, {0.0, 1.0});
+    if (t.has("along")) {
+      const Eigen::VectorXd along = t.required_vector("along", 2, {0.0, 1.0});
+      if (along[0] > along[1]) t.fail("along", "needs lo <= hi (two numbers in [0, 1])");
+      s.training_starts.along = {along[0], along[1]};
+    }
+    t.finish();
+  }
+
   if (map.has("terminate_on")) {
     const ConfigMap t = map.child("terminate_on");
     auto& f = s.terminate_on;
@@ -323,6 +336,11 @@ std::vector<std::string> builtin_scenario_names() {
   return names;
 }
 
+ScenarioConfig evaluation_scenario(ScenarioConfig scenario) {
+  scenario.training_starts = TrainingStarts{};
+  return scenario;
+}
+
 ModelDescription scenario_model(const ScenarioConfig& scenario) {
   ModelDescription model = load_model(scenario.model);
   return scenario.fixed_base ? with_fixed_base(std::move(model)) : model;
@@ -366,6 +384,14 @@ void validate_scenario(const ScenarioConfig& s, const ModelDescription& model) {
     throw std::invalid_argument(where +
                                 "reward.cone needs height > 0, radius > 0, a non-zero axis");
   }
+  if (!(s.training_starts.toward_target >= 0.0 && s.training_starts.toward_target <= 1.0)) {
+    throw std::invalid_argument(where + "training_starts.toward_target must be in [0, 1], got " +
+                                std::to_string(s.training_starts.toward_target));
+  }
+  check_interval(s.training_starts.along, where + "training_starts.along");
+  if (s.training_starts.along.lo < 0.0 || s.training_starts.along.hi > 1.0) {
+    throw std::invalid_argument(where + "training_starts.along must lie within [0, 1]");
+  }
   if (!(s.noise.scale >= 0.0 && s.noise.scale <= 1.0)) {
     throw std::invalid_argument(where + "noise.scale must be in [0, 1], got " +
                                 std::to_string(s.noise.scale));
@@ -395,6 +421,16 @@ bool ScenarioSampler::in_collision(const InitialConditions& ic) {
   return false;
 }
 
+void ScenarioSampler::start_toward_target(common::Rng& rng, InitialConditions& out) {
+  // Orientation weighted 0.5 m/rad: 15 deg (spec §6's theta0) counts as 0.13 m.
+  constexpr double kOrientationWeight = 0.5;
+  constexpr int kRandomIkSeeds = 3;
+  detail::solve_reach_ik(model_, out.target, kOrientationWeight, kRandomIkSeeds, rng, reach_q_,
+                         scratch_);
+  const double alpha = draw_in(scenario_.training_starts.along, rng);
+  out.q = alpha * reach_q_;
+}
+
 void ScenarioSampler::draw(std::uint64_t seed, InitialConditions& out) {
   common::Rng rng(seed);
   const int n = model_.joint_count();
@@ -419,6 +455,11 @@ void ScenarioSampler::draw(std::uint64_t seed, InitialConditions& out) {
       }
     } else {
       out.obstacle.setZero();
+    }
+    // Drawn last, and only when on, so the scenario's own draws are unchanged.
+    if (scenario_.training_starts.enabled() &&
+        rng.uniform() < scenario_.training_starts.toward_target) {
+      start_toward_target(rng, out);
     }
     if (!in_collision(out)) return;
     if (out.redraws >= scenario_.max_redraws) {

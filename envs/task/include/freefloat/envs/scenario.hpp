@@ -27,6 +27,10 @@
 #include <string>
 #include <vector>
 
+namespace freefloat::common {
+class Rng;
+}
+
 namespace freefloat::envs {
 
 // Closed interval; lo == hi is a fixed value.
@@ -45,6 +49,18 @@ struct TerminationConfig {
   bool obstacle_collision = false;
   bool outside_cone = false;
   bool success = false;
+};
+
+// Training-only start distribution (docs/learning.md, "Starts along the way"):
+// with probability `toward_target` a reset puts the arm, at rest, at
+// alpha * q_reach with alpha ~ U(along), where q_reach is the inverse kinematics
+// of the drawn target pose (the EE on the target). The other resets keep the
+// scenario's own starts. Evaluation never uses it (evaluation_scenario), so a
+// run's evaluator still scores the spec §5 scenario.
+struct TrainingStarts {
+  double toward_target = 0.0;  // probability per reset, [0, 1]; 0 = off
+  Interval along{0.0, 1.0};    // alpha's range, within [0, 1]; 1 = the EE on the target
+  bool enabled() const { return toward_target > 0.0; }
 };
 
 struct ScenarioConfig {
@@ -70,7 +86,8 @@ struct ScenarioConfig {
   NoiseConfig noise;
   ObservationOptions observation;  // appended learning features (observation.hpp)
   TerminationConfig terminate_on;
-  int max_redraws = 1000;  // a reset in collision is redrawn at most this often
+  TrainingStarts training_starts;  // actors only; see TrainingStarts
+  int max_redraws = 1000;          // a reset in collision is redrawn at most this often
 };
 
 // Loads a built-in scenario by name, or a file by path (contains '/' or ends
@@ -88,6 +105,9 @@ std::vector<std::string> builtin_scenario_names();
 // Checks a (possibly hand-edited) scenario against its model: joint count,
 // lo <= hi, finite values. Throws std::invalid_argument with the field name.
 void validate_scenario(const ScenarioConfig& scenario, const ModelDescription& model);
+// The scenario as evaluation runs it: training-only settings (training_starts)
+// cleared, so every evaluation starts from the spec §5 initial conditions.
+ScenarioConfig evaluation_scenario(ScenarioConfig scenario);
 // The model the scenario names, with the fixed-base switch applied.
 ModelDescription scenario_model(const ScenarioConfig& scenario);
 
@@ -112,10 +132,12 @@ class ScenarioSampler {
 
  private:
   bool in_collision(const InitialConditions& ic);
+  void start_toward_target(common::Rng& rng, InitialConditions& out);
   ScenarioConfig scenario_;
   ModelDescription model_;
   std::vector<double> radii_;
   ArmState scratch_;
+  JointVector reach_q_;
 };
 
 }  // namespace freefloat::envs

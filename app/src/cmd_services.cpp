@@ -337,9 +337,13 @@ void register_services_commands(CLI::App& app) {
     cmd->add_option("--learner", addr->learner, "Learner HOST[:BASE] (requests at BASE+2)");
     cmd->add_option("--requests", addr->requests, "The learner's request address (overrides)");
     add_client_curve_options(cmd, *curve);
-    cmd->callback([addr, curve] {
-      std::cout << services::status_table(services::query_status(
-          resolve(*addr, false).requests, std::chrono::milliseconds(1000), client_socket(*curve)));
+    auto timeout_ms = std::make_shared<int>(1000);
+    cmd->add_option("--timeout-ms", *timeout_ms, "Wait per attempt (3 attempts) for the answer")
+        ->check(CLI::Range(1, 600000));
+    cmd->callback([addr, curve, timeout_ms] {
+      std::cout << services::status_table(
+          services::query_status(resolve(*addr, false).requests,
+                                 std::chrono::milliseconds(*timeout_ms), client_socket(*curve)));
     });
   }
   {
@@ -353,9 +357,13 @@ void register_services_commands(CLI::App& app) {
     cmd->add_option("--requests", addr->requests, "The learner's request address (overrides)");
     cmd->add_option("--out", *out, "Snapshot file to write")->required();
     cmd->add_option("--version", *version, "Snapshot version (default: the latest)");
-    cmd->callback([addr, out, version, curve] {
-      const std::uint64_t v = services::pull_snapshot(resolve(*addr, false).requests, *out,
-                                                      *version, client_socket(*curve));
+    auto timeout_ms = std::make_shared<int>(5000);
+    cmd->add_option("--timeout-ms", *timeout_ms, "Wait per attempt (3 attempts) for the snapshot")
+        ->check(CLI::Range(1, 600000));
+    cmd->callback([addr, out, version, curve, timeout_ms] {
+      const std::uint64_t v =
+          services::pull_snapshot(resolve(*addr, false).requests, *out, *version,
+                                  client_socket(*curve), std::chrono::milliseconds(*timeout_ms));
       std::cout << "wrote " << *out << " (policy version " << v << ")\n";
     });
   }

@@ -186,15 +186,15 @@ struct BridgeService::Impl {
     socket.curve_client = o.learner_curve;
     std::uint64_t v = 0;
     try {
-      // The status probe bounds the wait (the snapshot request's own
-      // timeout is longer) and tells "no snapshot yet" apart from silence.
+      // The status probe tells "no snapshot yet" apart from silence; both
+      // requests wait at most --learner-timeout-ms per attempt.
       const proto::StatusReply st = services::query_status(o.learner, o.learner_timeout, socket);
       if (st.latest_snapshot_version() == 0) {
         throw std::runtime_error(
             "it has written no snapshot yet (it writes one every evaluation.every_env_steps env "
             "steps; try pull_policy again later)");
       }
-      v = services::pull_snapshot(o.learner, dest, 0, socket);
+      v = services::pull_snapshot(o.learner, dest, 0, socket, o.learner_timeout);
     } catch (const std::exception& e) {
       throw std::runtime_error(
           "no policy from the learner at " + o.learner + ": " + e.what() +

@@ -78,10 +78,11 @@ std::string status_table(const proto::StatusReply& s) {
 }
 
 std::uint64_t pull_snapshot(const std::string& endpoint, const std::string& out,
-                            std::uint64_t version, const transport::SocketOptions& socket) {
+                            std::uint64_t version, const transport::SocketOptions& socket,
+                            std::chrono::milliseconds timeout) {
   proto::Request request;
   request.mutable_snapshot()->set_version(version);
-  proto::Reply reply = ask(endpoint, request, std::chrono::milliseconds(5000), socket);
+  proto::Reply reply = ask(endpoint, request, timeout, socket);
   if (!reply.has_snapshot())
     throw std::runtime_error("learner answered the snapshot request with another body");
   const std::string& bytes = reply.snapshot().snapshot_file();

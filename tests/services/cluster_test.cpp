@@ -2,6 +2,7 @@
 // "Reliability" and "Bad input"): real `freefloat learner|actor|train`
 // processes, bounded in time.
 #include "cluster_support.hpp"
+#include "freefloat/policy/snapshot.hpp"
 
 TEST(LocalCluster, TwoActorRunProducesSnapshotsEvaluationsAndDataFromBoth) {
   // 8000 steps, not 3000: on a loaded host one actor's join can take a second
@@ -361,6 +362,40 @@ TEST(LearnerService, WithoutKeysOrAllowRemoteItBindsOnlyLoopback) {
                dir.path() / "half.log");
   EXPECT_EQ(half.wait(60s), 1);
   EXPECT_NE(read_text(dir.path() / "half.log").find("--curve-server-key"), std::string::npos);
+}
+
+// `freefloat pull` (issue 4's contract flags) writes a verified snapshot, and
+// against silence it gives up after its --timeout-ms x 3 attempts, naming them.
+TEST(PullCli, WritesTheLatestSnapshotAndSilenceEndsWithTheAttemptsNamed) {
+  TempDir dir("pull");
+  const fs::path config = write_config(dir.path());
+  const fs::path run = dir.path() / "run";
+  Process learner(learner_args(config, run), dir.path() / "learner.log");
+  const auto ep = wait_for_endpoints(run);
+  Process actor(actor_args(ep, 0), dir.path() / "a0.log");
+  const auto s = wait_status(
+      ep.addresses.requests, [](const auto& st) { return st.latest_snapshot_version() > 0; }, 90s);
+  ASSERT_GT(s.latest_snapshot_version(), 0u) << read_text(dir.path() / "learner.log");
+  const fs::path out = dir.path() / "pulled.pb";
+  Process pull(
+      {"pull", "--requests", ep.addresses.requests, "--out", out.string(), "--timeout-ms", "3000"},
+      dir.path() / "pull.log");
+  ASSERT_EQ(pull.wait(60s), 0) << read_text(dir.path() / "pull.log");
+  EXPECT_NE(read_text(dir.path() / "pull.log").find("wrote " + out.string()), std::string::npos);
+  const auto snapshot = freefloat::policy::load_snapshot(out.string());  // verified on read
+  EXPECT_GE(snapshot.metadata.policy_version, s.latest_snapshot_version());
+  actor.kill(SIGTERM);
+  learner.kill(SIGTERM);
+  EXPECT_EQ(learner.wait(60s), 0);
+
+  // Nobody answers on this port (the learner is gone): a clear error, soon.
+  Process silent({"pull", "--requests", ep.addresses.requests, "--out",
+                  (dir.path() / "never.pb").string(), "--timeout-ms", "150"},
+                 dir.path() / "silent.log");
+  EXPECT_NE(silent.wait(30s), 0);
+  const std::string said = read_text(dir.path() / "silent.log");
+  EXPECT_NE(said.find("3 attempts of 150 ms"), std::string::npos) << said;
+  EXPECT_FALSE(fs::exists(dir.path() / "never.pb"));
 }
 
 TEST(LearnerService, NewestEvaluationAppearsInTheLearnersMetrics) {

@@ -25,8 +25,11 @@ proto::StatusReply query_status(const std::string& requests_endpoint,
 // A human-readable table of the learner's state and its actors.
 std::string status_table(const proto::StatusReply& status);
 // Fetches a snapshot (0: the latest), verifies it like a file read from disk
-// and writes it atomically to `out`; returns its version.
+// and writes it atomically to `out`; returns its version. Waits at most
+// `timeout` per attempt (3 attempts), as query_status; the default is longer
+// because a learner may be busy writing a checkpoint when asked.
 std::uint64_t pull_snapshot(const std::string& requests_endpoint, const std::string& out,
-                            std::uint64_t version = 0, const transport::SocketOptions& socket = {});
+                            std::uint64_t version = 0, const transport::SocketOptions& socket = {},
+                            std::chrono::milliseconds timeout = std::chrono::milliseconds(5000));
 
 }  // namespace freefloat::services

@@ -168,6 +168,7 @@ struct ActorArgs {
   int envs = 0;
   std::size_t batch = 256;
   std::size_t queue = 64;
+  std::uint64_t window = 4;
   std::int64_t max_env_steps = 0;
 };
 
@@ -300,6 +301,9 @@ void register_services_commands(CLI::App& app) {
     cmd->add_option("--batch", a->batch, "Transitions per batch")->check(CLI::Range(1, 65536));
     cmd->add_option("--queue", a->queue, "Batches held while the learner is away")
         ->check(CLI::Range(1, 100000));
+    cmd->add_option("--window", a->window,
+                    "Frames the learner may have unacknowledged before stepping waits (0: off)")
+        ->check(CLI::Range(0, 100000));
     cmd->add_option("--max-env-steps", a->max_env_steps, "Stop after N env steps (0: never)")
         ->check(CLI::NonNegativeNumber);
     cmd->callback([a] {
@@ -311,6 +315,7 @@ void register_services_commands(CLI::App& app) {
       o.envs = a->envs;
       o.batch_transitions = a->batch;
       o.queue_frames = a->queue;
+      o.window_frames = a->window;
       o.max_env_steps = a->max_env_steps;
       o.stop = &service_stop_flag();
       install_stop_handlers();

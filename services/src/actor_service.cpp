@@ -55,6 +55,46 @@ class FrameRing {
   std::size_t head_ = 0, size_ = 0;
 };
 
+// The actor's side of the ingest window (proto PolicyWeights.ingested).
+// Without it frames queue in this actor's ring, both libzmq pipes and both
+// kernel buffers (measured: 22 000-43 000 learner updates between the
+// weights that acted and the update that took the data, with a 50 000
+// replay), and the learner trains on data of a policy long gone. The window
+// holds stepping while `frames` sealed frames are not acknowledged; it is off
+// until this learner instance has acknowledged anything (an older learner
+// never does), and it lets go while acks stop for kAckSilence (a learner that
+// is away: then the ring and its drop count take over, as before).
+class IngestWindow {
+ public:
+  explicit IngestWindow(std::uint64_t frames) : frames_(frames) {}
+  void new_learner() {
+    seen_ = false;
+    acked_ = 0;
+  }
+  void read_acks(const proto::PolicyWeights& w, std::uint32_t actor_id) {
+    for (const proto::IngestAck& a : w.ingested()) {
+      if (a.actor_id() != actor_id) continue;
+      if (!seen_ || a.next_sequence() > acked_) {
+        acked_ = a.next_sequence();
+        last_progress_ = Clock::now();
+      }
+      seen_ = true;
+    }
+  }
+  bool must_wait(std::uint64_t sealed) const {
+    if (frames_ == 0 || !seen_) return false;
+    const std::uint64_t in_flight = sealed > acked_ ? sealed - acked_ : 0;
+    return in_flight >= frames_ && Clock::now() - last_progress_ < kAckSilence;
+  }
+
+ private:
+  static constexpr std::chrono::seconds kAckSilence{2};
+  std::uint64_t frames_;
+  bool seen_ = false;
+  std::uint64_t acked_ = 0;
+  Clock::time_point last_progress_{};
+};
+
 // One control step can emit more transitions than a batch has room for (E
 // envs, and up to n each when n-step episodes end), so a full batch is
 // handed to `seal` before the next transition goes in.
@@ -224,6 +264,7 @@ ActorSummary run_actor(const ActorServiceOptions& o) {
                                config.collector.hindsight_goals * config.scenario.episode_steps);
   const std::size_t frames_per_step = per_step / o.batch_transitions + 2;
   FrameRing ring(std::max(o.queue_frames, 2 * frames_per_step));
+  IngestWindow window(o.window_frames);
   const auto seal = [&] {
     if (ring.full()) {
       // Learner away for long: drop the oldest (its sequence number is
@@ -265,6 +306,7 @@ ActorSummary run_actor(const ActorServiceOptions& o) {
       const transport::Status s = transport::decode_weights(*w, want, incoming);
       const bool newer =
           incoming.learner_instance() != instance || incoming.version() > summary.weights_version;
+      if (s && incoming.learner_instance() != instance) window.new_learner();
       if (s && newer) {
         try {
           policy = std::make_unique<policy::Policy>(
@@ -284,6 +326,15 @@ ActorSummary run_actor(const ActorServiceOptions& o) {
       } else if (!s) {
         log << "[actor " << o.actor_id << "] ignoring a weights frame: " << s.detail() << "\n";
       }
+      if (s && incoming.learner_instance() == instance) window.read_acks(incoming, o.actor_id);
+    }
+    // Ingest window: at most `window_frames` frames the learner has not
+    // taken yet, so it trains on data acted by recent weights (below).
+    if (window.must_wait(builder.next_sequence())) {
+      flush();
+      ++summary.window_waits;
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      continue;
     }
     // Backpressure: while the learner takes frames slower than this actor
     // makes them (its rate limiter holds ingest, or it is away), wait instead
@@ -305,9 +356,9 @@ ActorSummary run_actor(const ActorServiceOptions& o) {
       last_report = Clock::now();
       log << "[actor " << o.actor_id << "] " << collector.env_steps() << " env steps, "
           << summary.batches_sent << " batches sent, " << summary.batches_dropped << " dropped, "
-          << summary.backpressure_waits << " backpressure waits, " << collector.diverged_episodes()
-          << " of " << collector.episodes() << " episodes diverged, weights version "
-          << summary.weights_version << "\n"
+          << summary.backpressure_waits << " backpressure waits, " << summary.window_waits
+          << " window waits, " << collector.diverged_episodes() << " of " << collector.episodes()
+          << " episodes diverged, weights version " << summary.weights_version << "\n"
           << std::flush;
     }
   }
@@ -324,8 +375,9 @@ ActorSummary run_actor(const ActorServiceOptions& o) {
   }
   log << "[actor " << o.actor_id << "] stopped: " << summary.env_steps << " env steps, "
       << summary.batches_sent << " batches sent, " << summary.batches_dropped << " dropped, "
-      << summary.backpressure_waits << " backpressure waits, " << summary.episodes_diverged
-      << " of " << summary.episodes << " episodes diverged\n"
+      << summary.backpressure_waits << " backpressure waits, " << summary.window_waits
+      << " window waits, " << summary.episodes_diverged << " of " << summary.episodes
+      << " episodes diverged\n"
       << std::flush;
   return summary;
 }

@@ -199,6 +199,9 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
                                "(whole run).");
   auto& m_replay = m.gauge("freefloat_learner_replay_size", "Transitions in the replay buffer.");
   auto& m_version = m.gauge("freefloat_learner_weights_version", "Newest published weights.");
+  auto& m_lag = m.gauge("freefloat_learner_ingest_lag_updates",
+                        "Learner updates since the weights that acted in the newest accepted batch "
+                        "were published (how stale the incoming data is).");
   auto& m_critic = m.gauge("freefloat_learner_critic_loss", "Critic loss of the last update.");
   auto& m_actor_loss = m.gauge("freefloat_learner_actor_loss", "Actor loss of the last update.");
   auto& m_q = m.gauge("freefloat_learner_mean_q", "Mean Q of the last update batch.");
@@ -346,14 +349,38 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
         ddpg, env.model(), env.observation_layout(), config,
         {.version = version, .env_steps = static_cast<std::uint64_t>(env_steps), .run_id = run_id});
   };
+  // Ingest window (proto PolicyWeights.ingested): every broadcast carries,
+  // per actor, the sequence after the newest frame ingested; when those acks
+  // change the current weights go out again (at most every kAckInterval), so
+  // an actor waiting on its window hears within milliseconds.
+  constexpr double kAckInterval = 0.005;  // s
+  bool acks_changed = false;
+  auto last_broadcast = Clock::now();
+  const auto broadcast_weights = [&] {
+    weights_msg.clear_ingested();
+    for (const auto& [id, a] : actors) {
+      proto::IngestAck* ack = weights_msg.add_ingested();
+      ack->set_actor_id(id);
+      ack->set_next_sequence(a.next_sequence);
+    }
+    transport::encode(weights_msg, weights_frame);
+    broadcast.publish(weights_frame);
+    acks_changed = false;
+    last_broadcast = Clock::now();
+  };
+  // Updates at which each recent version was published: the ingest lag metric.
+  constexpr std::size_t kPublishedKept = 4096;
+  std::map<std::uint64_t, std::int64_t> published_at_updates;
   const auto publish = [&] {
     ++version;
     *weights_msg.mutable_header() = transport::make_header(run_id, hash);
     weights_msg.set_version(version);
     weights_msg.set_learner_instance(instance);
     *weights_msg.mutable_policy() = to_wire(current_snapshot());
-    transport::encode(weights_msg, weights_frame);
-    broadcast.publish(weights_frame);
+    broadcast_weights();
+    published_at_updates[version] = ddpg.updates();
+    if (published_at_updates.size() > kPublishedKept)
+      published_at_updates.erase(published_at_updates.begin());
     m_version.set(static_cast<double>(version));
     last_publish_updates = ddpg.updates();
   };
@@ -362,7 +389,7 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
     last_snapshot_path = training::write_snapshot(o.run_dir, current_snapshot());
     latest_snapshot = version;
     log << "[learner] snapshot " << last_snapshot_path << " at " << env_steps << " env steps, "
-        << ddpg.updates() << " updates\n"
+        << ddpg.updates() << " updates, ingest lag " << m_lag.value() << " updates\n"
         << std::flush;
   };
   const auto success_rate = [&] {
@@ -374,6 +401,10 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
 
   const auto accept_batch = [&] {
     const auto& b = decoder.batch();
+    if (const auto it = published_at_updates.find(b.policy_version());
+        it != published_at_updates.end()) {
+      m_lag.set(static_cast<double>(ddpg.updates() - it->second));
+    }
     const auto n = static_cast<std::int64_t>(decoder.size());
     if (config.learner.normalize_observations && n > 0) {
       ddpg.observe(Eigen::Map<const Eigen::MatrixXf>(b.obs().data(), obs_dim, n));
@@ -429,6 +460,7 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
     }
     // A restarted actor starts again at 0: not a gap.
     a.next_sequence = b.sequence() + 1;
+    acks_changed = true;
     a.last_seen = Clock::now();
     a.transitions += static_cast<std::uint64_t>(n);
     a.last_seen_gauge->set(
@@ -561,6 +593,7 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
       }
       accept_batch();
     }
+    if (acks_changed && seconds_since(last_broadcast) >= kAckInterval) broadcast_weights();
     // Updates, bounded per round so requests and ingest stay responsive.
     const auto round_start = Clock::now();
     while (seconds_since(round_start) < 0.02 && limiter.try_update()) {

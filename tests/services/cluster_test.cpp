@@ -185,20 +185,30 @@ evaluation:
   ASSERT_NE(at, std::string::npos) << log;
   const std::int64_t actor_steps = std::stoll(log.substr(at + 9));
   EXPECT_NE(log.find(" 0 dropped"), std::string::npos) << log;
-  const auto waits_at = log.find(" backpressure waits", at);
+  // It waited on its ingest window (the learner's acks), not on a full queue.
+  const auto waits_at = log.find(" window waits", at);
   ASSERT_NE(waits_at, std::string::npos) << log;
   const auto waits_from = log.rfind(' ', waits_at - 1) + 1;
   EXPECT_GT(std::stoll(log.substr(waits_from, waits_at - waits_from)), 0) << log;
   const auto s = query_status(ep.addresses.requests);
-  // Queue (64 frames) + libzmq (4 at the actor, 8 at the learner) + the
-  // batch being filled, 32 transitions = 32 env steps each; plus what the
-  // kernel buffers hold (SO_SNDBUF + SO_RCVBUF of 256 KiB, doubled by
-  // Linux) at >= 4 * (2 * 37 + 3 + 2) bytes per transition; 25 % slack.
-  const std::int64_t frames = (64 + 4 + 8 + 2) * 32;
-  const std::int64_t kernel = (4 * 256 * 1024) / (4 * (2 * 37 + 3 + 2));
-  const std::int64_t bound = (frames + kernel) * 5 / 4;
+  // The ingest window (4 frames unacknowledged, the actor's default) + the
+  // batch being filled + what one step can seal (2 frames), 32 transitions =
+  // 32 env steps each; 25 % slack. Before the window the bound had to count
+  // the ring (64 frames), both libzmq pipes and both kernel buffers: ~3 800
+  // env steps.
+  const std::int64_t bound = (4 + 1 + 2) * 32 * 5 / 4;
   EXPECT_LE(actor_steps - static_cast<std::int64_t>(s.env_steps()), bound)
       << "actor " << actor_steps << " env steps, learner " << s.env_steps();
+  // The data the learner trains on was acted by recent weights: lag of the
+  // newest batch at most the window's transitions x updates per env step
+  // (8 here), plus one publish interval (20 updates) and slack.
+  const auto j_lag = [&] {
+    const auto j = nlohmann::json::parse(metrics_value_line(run));
+    return j.value("freefloat_learner_ingest_lag_updates", -1.0);
+  };
+  const double lag = j_lag();
+  EXPECT_GE(lag, 0.0);
+  EXPECT_LE(lag, (4 + 2) * 32 * 8 * 5 / 4 + 20) << "ingest lag " << lag << " updates";
   learner.kill(SIGTERM);
   EXPECT_EQ(learner.wait(60s), 0);
 }

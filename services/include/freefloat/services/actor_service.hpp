@@ -6,7 +6,10 @@
 // stream derive_seed(run seed, actor id)) acting with a policy::Policy built
 // from the newest weights version it has (rebuilt only when a newer version
 // arrives), and pushes TransitionBatches of `batch_transitions`. Frames wait
-// in a bounded ring of `queue_frames`; while the learner is away sends back
+// in a bounded ring of `queue_frames`, and stepping waits while
+// `window_frames` sealed frames are unacknowledged (the learner's acks ride
+// on its weights broadcast), so the learner trains on fresh data; while the
+// learner is away sends back
 // off (10 ms doubling to 1 s) and, when the ring is full, the oldest frame is
 // dropped and counted. Nothing grows without bound.
 #pragma once
@@ -25,6 +28,9 @@ struct ActorServiceOptions {
   int envs = 0;  // 0: the run config's `envs`
   std::size_t batch_transitions = 256;
   std::size_t queue_frames = 64;
+  // Ingest window: stepping waits while this many sealed frames are not yet
+  // acknowledged by the learner (docs/protocol.md, "Ingest window"); 0 = off.
+  std::uint64_t window_frames = 4;
   std::int64_t max_env_steps = 0;  // this actor's own limit; 0 = until stopped
   // Actors of the run (K): each does random_steps / K of the config's
   // uniform-random warm-up, so the fleet's total matches the config.
@@ -44,6 +50,9 @@ struct ActorSummary {
   // Loop turns spent waiting for the learner to take frames instead of
   // stepping (backpressure from its rate limiter; ~2 ms each).
   std::uint64_t backpressure_waits = 0;
+  // Loop turns (~1 ms each) spent waiting for the learner to acknowledge
+  // frames (the ingest window).
+  std::uint64_t window_waits = 0;
   std::uint64_t weights_version = 0;   // newest version acted on
   std::uint64_t weight_updates = 0;    // policy rebuilds after the join
   std::int64_t episodes = 0;           // finished episodes

@@ -196,6 +196,30 @@ TEST(Codec, WeightsValidation) {
                   RejectReason::kInconsistentLengths);
 }
 
+// The ingest window's acks (PolicyWeights.ingested) survive the wire with
+// the crc32c trailer still last, and a frame without them (an older learner)
+// decodes to none.
+TEST(Codec, WeightsCarryTheIngestAcksAndOlderFramesHaveNone) {
+  const Expectations e = test_expectations();
+  proto::PolicyWeights w = valid_weights(e);
+  proto::PolicyWeights out;
+  ASSERT_TRUE(decode_weights(encode(w), e, out).ok());
+  EXPECT_EQ(out.ingested_size(), 0);
+  for (std::uint32_t id : {0u, 7u}) {
+    proto::IngestAck* a = w.add_ingested();
+    a->set_actor_id(id);
+    a->set_next_sequence(1000 + id);
+  }
+  const std::string frame = encode(w);
+  ASSERT_TRUE(decode_weights(frame, e, out).ok());
+  ASSERT_EQ(out.ingested_size(), 2);
+  EXPECT_EQ(out.ingested(1).actor_id(), 7u);
+  EXPECT_EQ(out.ingested(1).next_sequence(), 1007u);
+  std::string flipped = frame;
+  flipped[frame.size() - 8] ^= 0x01;  // inside the acks, before the trailer
+  EXPECT_FALSE(decode_weights(flipped, e, out).ok());
+}
+
 TEST(Codec, RequestsAllowWildcardHeadersButCheckJoins) {
   const Expectations e = test_expectations();
   proto::Request req;

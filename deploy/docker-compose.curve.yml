@@ -55,7 +55,7 @@ services:
       - --envs
       - "${ENVS_PER_ACTOR:-4}"
       - --batch
-      - "${ACTOR_BATCH:-256}"
+      - "${ACTOR_BATCH:-64}"
       - --fleet-size
       - "${ACTORS:-3}"
       - --curve-client-key

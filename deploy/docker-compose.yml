@@ -94,7 +94,7 @@ services:
       - --envs
       - "${ENVS_PER_ACTOR:-4}"
       - --batch
-      - "${ACTOR_BATCH:-256}"
+      - "${ACTOR_BATCH:-64}"
       - --fleet-size
       - "${ACTORS:-3}"
     environment:

@@ -166,7 +166,7 @@ struct ActorArgs {
   std::uint32_t id = 0;
   int fleet_size = 1;
   int envs = 0;
-  std::size_t batch = 256;
+  std::size_t batch = 64;
   std::size_t queue = 64;
   std::uint64_t window = 4;
   std::int64_t max_env_steps = 0;

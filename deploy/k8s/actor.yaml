@@ -32,7 +32,7 @@ spec:
             - --envs
             - "4"
             - --batch
-            - "256"
+            - "64"
             - --fleet-size
             - "3"   # = replicas: each actor does random_steps / K of the warm-up
           resources:

@@ -25,8 +25,8 @@ namespace freefloat::services {
 struct ActorServiceOptions {
   ClusterAddresses learner;
   std::uint32_t actor_id = 0;
-  int envs = 0;  // 0: the run config's `envs`
-  std::size_t batch_transitions = 256;
+  int envs = 0;                        // 0: the run config's `envs`
+  std::size_t batch_transitions = 64;  // small: with the window, the data lag (docs/protocol.md)
   std::size_t queue_frames = 64;
   // Ingest window: stepping waits while this many sealed frames are not yet
   // acknowledged by the learner (docs/protocol.md, "Ingest window"); 0 = off.

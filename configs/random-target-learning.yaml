@@ -22,6 +22,12 @@
 # - Action L2 1.0 on the actor loss (docs/learning.md): without it the same
 #   run (session 3, 360 k env steps, 0 % success) saturated every joint's
 #   torque and spun the wrist roll to ~1000 rad/s.
+#
+# Session 5: every session 3-4 run of this config was on a cluster whose
+# learner trained on data tens of thousands of updates old (docs/learning.md,
+# "The cluster's data lag"); the reasons above were measured there. After the
+# fix (the ingest window) it still gives 0 % by ~1 M env steps
+# (docs/learning.md, "ffsm6 after the ingest window").
 scenario: random-target
 scenario_overrides:
   observation: {joint_sincos: true, orientation_error: true}

@@ -28,6 +28,7 @@
 #include <map>
 #include <optional>
 #include <stdexcept>
+#include <vector>
 
 namespace freefloat::services {
 
@@ -369,8 +370,14 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
     last_broadcast = Clock::now();
   };
   // Updates at which each recent version was published: the ingest lag metric.
+  // A fixed ring indexed by version (no allocation per publish); a slot
+  // holds the version it was written for, so an overwritten one is not read.
   constexpr std::size_t kPublishedKept = 4096;
-  std::map<std::uint64_t, std::int64_t> published_at_updates;
+  struct Published {
+    std::uint64_t version = 0;
+    std::int64_t updates = 0;
+  };
+  std::vector<Published> published_at(kPublishedKept);
   const auto publish = [&] {
     ++version;
     *weights_msg.mutable_header() = transport::make_header(run_id, hash);
@@ -378,9 +385,7 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
     weights_msg.set_learner_instance(instance);
     *weights_msg.mutable_policy() = to_wire(current_snapshot());
     broadcast_weights();
-    published_at_updates[version] = ddpg.updates();
-    if (published_at_updates.size() > kPublishedKept)
-      published_at_updates.erase(published_at_updates.begin());
+    published_at[version % kPublishedKept] = {version, ddpg.updates()};
     m_version.set(static_cast<double>(version));
     last_publish_updates = ddpg.updates();
   };
@@ -401,9 +406,9 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
 
   const auto accept_batch = [&] {
     const auto& b = decoder.batch();
-    if (const auto it = published_at_updates.find(b.policy_version());
-        it != published_at_updates.end()) {
-      m_lag.set(static_cast<double>(ddpg.updates() - it->second));
+    if (const Published& p = published_at[b.policy_version() % kPublishedKept];
+        p.version == b.policy_version() && p.version != 0) {
+      m_lag.set(static_cast<double>(ddpg.updates() - p.updates));
     }
     const auto n = static_cast<std::int64_t>(decoder.size());
     if (config.learner.normalize_observations && n > 0) {

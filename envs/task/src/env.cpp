@@ -95,8 +95,7 @@ struct Env::Impl {
     }
     if (scenario.observation.orientation_error) {
       // From the (noisy) observed target attitude, like ϑ's other inputs.
-      const Eigen::AngleAxisd error(sign_fixed(nq * ee_q.conjugate()));
-      const Eigen::Vector3d v = error.angle() * error.axis();
+      const Eigen::Vector3d v = orientation_error_vector(nq, ee_q);
       for (int i = 0; i < 3; ++i) put(v[i]);
     }
   }

@@ -74,8 +74,7 @@ void GoalRelabeler::write_goal(float* obs, const Pose& goal) const {
   obs[d_] = static_cast<float>((goal.position - ee.position).norm());
   obs[theta_] = static_cast<float>(orientation_error(q, ee.orientation));
   if (theta_vector_ >= 0) {
-    const Eigen::AngleAxisd error(sign_fixed(q * sign_fixed(ee.orientation).conjugate()));
-    const Eigen::Vector3d v = error.angle() * error.axis();
+    const Eigen::Vector3d v = orientation_error_vector(q, ee.orientation);
     for (int i = 0; i < 3; ++i) obs[theta_vector_ + i] = static_cast<float>(v[i]);
   }
 }

@@ -1,6 +1,7 @@
 #include "reach_ik.hpp"
 
 #include "freefloat/common/random.hpp"
+#include "freefloat/envs/reward.hpp"
 
 #include <Eigen/Dense>
 
@@ -13,18 +14,10 @@ namespace {
 using Vector6 = Eigen::Matrix<double, 6, 1>;
 using Jacobian = Eigen::Matrix<double, 6, Eigen::Dynamic, 0, 6, kMaxJoints>;
 
-// Rotation vector taking `from` to `to`, inertial frame.
-Eigen::Vector3d rotation_error(const Eigen::Quaterniond& to, const Eigen::Quaterniond& from) {
-  Eigen::Quaterniond delta = to * from.conjugate();
-  if (delta.w() < 0.0) delta.coeffs() = -delta.coeffs();  // q and -q: the short way round
-  const Eigen::AngleAxisd aa(delta.normalized());
-  return aa.angle() * aa.axis();
-}
-
 Vector6 pose_error(const Pose& target, const Pose& ee, double orientation_weight) {
   Vector6 e;
   e.head<3>() = target.position - ee.position;
-  e.tail<3>() = orientation_weight * rotation_error(target.orientation, ee.orientation);
+  e.tail<3>() = orientation_weight * orientation_error_vector(target.orientation, ee.orientation);
   return e;
 }
 
@@ -91,7 +84,7 @@ ReachIkResult solve_reach_ik(const ModelDescription& model, const Pose& target,
   forward_kinematics(model, Pose{}, q, scratch);
   ReachIkResult r;
   r.position_error = (target.position - scratch.ee.position).norm();
-  r.orientation_error = rotation_error(target.orientation, scratch.ee.orientation).norm();
+  r.orientation_error = orientation_error(target.orientation, scratch.ee.orientation);
   return r;
 }
 

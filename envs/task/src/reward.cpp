@@ -24,6 +24,14 @@ double orientation_error(const Eigen::Quaterniond& target, const Eigen::Quaterni
   return 2.0 * std::acos(w);
 }
 
+Eigen::Vector3d orientation_error_vector(const Eigen::Quaterniond& target,
+                                         const Eigen::Quaterniond& ee) {
+  Eigen::Quaterniond delta = target * ee.conjugate();
+  if (delta.w() < 0.0) delta.coeffs() = -delta.coeffs();  // q and -q: the short way round
+  const Eigen::AngleAxisd error(delta);
+  return error.angle() * error.axis();
+}
+
 bool inside_cone(const ConeConfig& cone, const Pose& target, const Eigen::Vector3d& point) {
   const Eigen::Vector3d axis = target.orientation * cone.axis.normalized();
   const Eigen::Vector3d v = point - target.position;

@@ -122,6 +122,11 @@ double goal_reward(const RewardTerms& terms);
 
 // ϑ = 2·acos(|Re(ξ_T ⊗ ξ_e*)|), in [0, π]; q and -q give the same value.
 double orientation_error(const Eigen::Quaterniond& target, const Eigen::Quaterniond& ee);
+// The rotation vector (axis x angle, inertial frame) of ξ_T ⊗ ξ_e*, the short
+// way round; its norm is orientation_error(target, ee) for unit inputs. The
+// observation's ϑ-vector feature, hindsight relabelling and the reset IK use it.
+Eigen::Vector3d orientation_error_vector(const Eigen::Quaterniond& target,
+                                         const Eigen::Quaterniond& ee);
 
 // Eq. 4.49 for a point, in the cone convention above.
 bool inside_cone(const ConeConfig& cone, const Pose& target, const Eigen::Vector3d& point);

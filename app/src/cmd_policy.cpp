@@ -85,6 +85,18 @@ void run_policy_info(const std::string& path, bool as_json) {
   std::vector<float> limits(s.torque_limits.data(),
                             s.torque_limits.data() + s.torque_limits.size());
   const bool normalised = s.normalizer.mean.size() > 0;
+  nlohmann::json feedback;  // null without rate feedback
+  std::ostringstream feedback_text;
+  for (std::size_t k = 0; k < s.rate_feedback.observation_index.size(); ++k) {
+    const int index = s.rate_feedback.observation_index[k];
+    const float gain = s.rate_feedback.gain(static_cast<Eigen::Index>(k));
+    const std::string& name = m.observation_names[static_cast<std::size_t>(index)];
+    feedback.push_back({{"action", m.action_names[k]},
+                        {"observation_index", index},
+                        {"observation_name", name},
+                        {"gain", gain}});
+    feedback_text << " " << m.action_names[k] << "-=" << gain << "*" << name;
+  }
   if (as_json) {
     nlohmann::json j = {
         {"file", path},
@@ -105,7 +117,8 @@ void run_policy_info(const std::string& path, bool as_json) {
         {"layers", layers},
         {"parameters", parameters},
         {"normalizer", normalised ? nlohmann::json{{"clip", s.normalizer.clip}} : nlohmann::json()},
-        {"torque_limits", limits}};
+        {"torque_limits", limits},
+        {"rate_feedback", feedback}};
     std::cout << j.dump(2) << "\n";
     return;
   }
@@ -125,6 +138,8 @@ void run_policy_info(const std::string& path, bool as_json) {
             << (normalised ? "per-input mean/stddev, clip " + std::to_string(s.normalizer.clip)
                            : std::string("none"))
             << "\n"
+            << "rate feedback:  "
+            << (feedback.is_null() ? std::string(" none") : feedback_text.str()) << "\n"
             << "actions (limit N*m):";
   for (std::size_t i = 0; i < m.action_names.size(); ++i) {
     std::cout << " " << m.action_names[i] << "=" << limits[i];

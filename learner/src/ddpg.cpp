@@ -36,7 +36,8 @@ inline std::int64_t split(std::int64_t total, int m, int n) { return total * m /
 
 }  // namespace
 
-Ddpg::Ddpg(int obs_dim, int act_dim, const LearnerOptions& options)
+Ddpg::Ddpg(int obs_dim, int act_dim, const LearnerOptions& options,
+           std::vector<int> rate_observation_index)
     : obs_dim_(checked_dim(obs_dim, "obs_dim")),
       act_dim_(checked_dim(act_dim, "act_dim")),
       options_((validate(options), options)),
@@ -50,6 +51,35 @@ Ddpg::Ddpg(int obs_dim, int act_dim, const LearnerOptions& options)
   const int critics = options_.algorithm == Algorithm::kTd3 ? 2 : 1;
   const int b = options_.batch_size;
   noise_scale_ = resolve_per_action(options_.action_noise_scale, "action_noise_scale", act_dim);
+  if (!options_.joint_rate_feedback.empty()) {
+    if (static_cast<int>(options_.joint_rate_feedback.size()) != act_dim) {
+      throw std::invalid_argument("learner.joint_rate_feedback has " +
+                                  std::to_string(options_.joint_rate_feedback.size()) +
+                                  " gains but the action has " + std::to_string(act_dim) +
+                                  " entries (one gain per joint, in joint order)");
+    }
+    if (static_cast<int>(rate_observation_index.size()) != act_dim) {
+      throw std::invalid_argument(
+          "Ddpg: joint_rate_feedback needs one observation index per "
+          "action (got " +
+          std::to_string(rate_observation_index.size()) + ")");
+    }
+    for (const int index : rate_observation_index) {
+      if (index < 0 || index >= obs_dim) {
+        throw std::invalid_argument("Ddpg: rate feedback observation index " +
+                                    std::to_string(index) + " is outside the observation (" +
+                                    std::to_string(obs_dim) + " elements)");
+      }
+    }
+    feedback_.observation_index = std::move(rate_observation_index);
+    feedback_.gain = Eigen::Map<const Eigen::VectorXd>(options_.joint_rate_feedback.data(), act_dim)
+                         .cast<float>();
+    rates_.setZero(act_dim, b);
+    next_rates_.setZero(act_dim, b);
+  } else if (!rate_observation_index.empty()) {
+    throw std::invalid_argument(
+        "Ddpg: rate feedback observation indices given but learner.joint_rate_feedback is off");
+  }
   const std::vector<double> step_scale =
       resolve_per_action(options_.actor_output_step_scale, "actor_output_step_scale", act_dim);
   if (std::any_of(step_scale.begin(), step_scale.end(), [](double g) { return g != 1.0; })) {
@@ -108,6 +138,14 @@ UpdateStats Ddpg::update(Batch& batch) {
                                 std::to_string(batch.action.rows()) + " actions; expected " +
                                 std::to_string(obs_dim_) + "x" + std::to_string(b) + ", " +
                                 std::to_string(act_dim_));
+  }
+  if (!feedback_.empty()) {  // the raw rates, before normalising
+    for (int k = 0; k < act_dim_; ++k) {
+      const auto index =
+          static_cast<Eigen::Index>(feedback_.observation_index[static_cast<std::size_t>(k)]);
+      rates_.row(k) = batch.obs.row(index);
+      next_rates_.row(k) = batch.next_obs.row(index);
+    }
   }
   if (normalizer_) {
     normalizer_->normalize(batch.obs);
@@ -267,11 +305,10 @@ void Ddpg::member_work(int m, Batch& batch, bool actor_step) {
     for (int j = c0; j < c0 + n; ++j) {
       std::memcpy(in.col(j).data(), batch.next_obs.col(j).data(), sizeof(float) * od);
       float* a = in.col(j).data() + od;
-      const float* mu = actor_ws_.output().col(j).data();
+      std::memcpy(a, actor_ws_.output().col(j).data(), sizeof(float) * ad);
+      apply_feedback(next_rates_, j, a);
       if (td3) {
-        for (int i = 0; i < ad; ++i) a[i] = std::clamp(mu[i] + target_noise_(i, j), -1.0f, 1.0f);
-      } else {
-        std::memcpy(a, mu, sizeof(float) * ad);
+        for (int i = 0; i < ad; ++i) a[i] = std::clamp(a[i] + target_noise_(i, j), -1.0f, 1.0f);
       }
     }
     critic_.forward(critic_target_[static_cast<std::size_t>(k)].data(),
@@ -327,8 +364,12 @@ void Ddpg::member_work(int m, Batch& batch, bool actor_step) {
   actor_.forward(actor_params_.data(), actor_ws_, c0, n);
   MlpWorkspace<float>& cw = critic_ws_[0];
   for (int j = c0; j < c0 + n; ++j) {  // rows [0, od) still hold s from the critic step
-    std::memcpy(cw.input().col(j).data() + od, actor_ws_.output().col(j).data(),
-                sizeof(float) * ad);
+    float* a = cw.input().col(j).data() + od;
+    std::memcpy(a, actor_ws_.output().col(j).data(), sizeof(float) * ad);
+    // dQ/da then reaches the network's output unchanged (straight through
+    // the clamp): the feedback term has no parameters, and a clamp's zero
+    // gradient would leave a saturated joint's output untaught.
+    apply_feedback(rates_, j, a);
   }
   critic_.forward(critic_params_[0].data(), cw, c0, n);
   const float inv_b = -1.0f / static_cast<float>(B);
@@ -388,11 +429,21 @@ void Ddpg::member_work(int m, Batch& batch, bool actor_step) {
   }
 }
 
+void Ddpg::apply_feedback(const Eigen::MatrixXf& rates, int j, float* a) const {
+  if (feedback_.empty()) return;
+  for (int k = 0; k < act_dim_; ++k)
+    a[k] = std::clamp(a[k] - feedback_.gain(k) * rates(k, j), -1.0f, 1.0f);
+}
+
 void Ddpg::act(const float* obs, float* action) {
   std::memcpy(act_ws_.input().data(), obs, sizeof(float) * obs_dim_);
   if (normalizer_) normalizer_->normalize(act_ws_.input().leftCols(1));
   actor_.forward(actor_params_.data(), act_ws_, 0, 1);
   std::memcpy(action, act_ws_.output().data(), sizeof(float) * act_dim_);
+  for (int k = 0; !feedback_.empty() && k < act_dim_; ++k) {
+    const float rate = obs[feedback_.observation_index[static_cast<std::size_t>(k)]];
+    action[k] = std::clamp(action[k] - feedback_.gain(k) * rate, -1.0f, 1.0f);
+  }
 }
 
 void Ddpg::observe(const Eigen::Ref<const Eigen::MatrixXf>& observations) {

@@ -70,6 +70,17 @@ LearnerOptions load_learner_options(const common::ConfigMap& m) {
   o.ou_dt = m.number("ou_dt", o.ou_dt, Range::positive());
   o.action_noise_scale = per_action_factors(m, "action_noise_scale");
   o.actor_output_step_scale = per_action_factors(m, "actor_output_step_scale");
+  if (m.has("joint_rate_feedback")) {
+    o.joint_rate_feedback = m.numbers("joint_rate_feedback");
+    if (o.joint_rate_feedback.empty())
+      m.fail("joint_rate_feedback", "give one gain per action, or leave the key out");
+    for (double g : o.joint_rate_feedback) {
+      if (!(g >= 0.0) || !std::isfinite(g))
+        m.fail("joint_rate_feedback",
+               "every gain must be finite and >= 0 (action units per rad/s), got " +
+                   std::to_string(g));
+    }
+  }
   o.normalize_observations = m.boolean("normalize_observations", o.normalize_observations);
   o.observation_clip = m.number("observation_clip", o.observation_clip, Range::positive());
   o.normalizer_window = m.number("normalizer_window", o.normalizer_window, Range::at_least(0.0));
@@ -119,6 +130,8 @@ void validate(const LearnerOptions& o) {
   };
   check_factors("action_noise_scale", o.action_noise_scale);
   check_factors("actor_output_step_scale", o.actor_output_step_scale);
+  for (double g : o.joint_rate_feedback)
+    if (!(g >= 0.0) || !std::isfinite(g)) bad("joint_rate_feedback[i]", g, "finite, >= 0");
   if (!(o.normalizer_window == 0 || o.normalizer_window >= 2))
     bad("normalizer_window", o.normalizer_window, "0 (off) or >= 2");
   if (o.td3_policy_delay < 1) bad("td3_policy_delay", o.td3_policy_delay, ">= 1");

@@ -68,7 +68,10 @@ std::string export_c_header(const PolicySnapshot& snapshot, const std::string& p
      << " *   float torques[" << upper << "_ACTION_SIZE];\n"
      << " *   if (" << prefix << "_forward(obs, torques) != 0) { ...non-finite observation... }\n"
      << " *\n"
-     << " * Computes torque = limit * tanh(MLP(clamp((obs - mean) / stddev, -clip, clip))),\n"
+     << " * Computes torque = limit * tanh(MLP(clamp((obs - mean) / stddev, -clip, clip)))"
+     << (snapshot.rate_feedback.empty()
+             ? ",\n"
+             : "\n * with rate feedback: limit * clamp(tanh(...) - gain * obs[index], -1, 1),\n")
      << " * as freefloat's Policy::torques() does (to float rounding). Thread-safe and\n"
      << " * reentrant; uses 2 * " << upper << "_MAX_WIDTH floats of stack.\n"
      << " *\n"
@@ -115,6 +118,16 @@ std::string export_c_header(const PolicySnapshot& snapshot, const std::string& p
   }
   emit_array(os, prefix + "_torque_limits", upper + "_ACTION_SIZE", snapshot.torque_limits.data(),
              snapshot.torque_limits.size(), "torque limits, N*m");
+  const RateFeedback& feedback = snapshot.rate_feedback;
+  if (!feedback.empty()) {
+    emit_array(os, prefix + "_rate_gain", upper + "_ACTION_SIZE", feedback.gain.data(),
+               feedback.gain.size(), "rate feedback: gain per action (action units per obs unit)");
+    os << "/* rate feedback: the observation element each action's gain multiplies */\n"
+       << "static const int " << prefix << "_rate_index[" << upper << "_ACTION_SIZE] = {";
+    for (std::size_t k = 0; k < feedback.observation_index.size(); ++k)
+      os << (k ? ", " : "") << feedback.observation_index[k];
+    os << "};\n\n";
+  }
 
   os << "/* out = W in + b, W row-major (outputs x inputs). */\n"
      << "static inline void " << prefix
@@ -164,9 +177,19 @@ std::string export_c_header(const PolicySnapshot& snapshot, const std::string& p
     }
     cur = next;
   }
-  os << "  for (i = 0; i < " << upper << "_ACTION_SIZE; ++i) torques[i] = " << prefix
-     << "_torque_limits[i] * tanhf(" << cur << "[i]);\n"
-     << "  return 0;\n"
+  if (feedback.empty()) {
+    os << "  for (i = 0; i < " << upper << "_ACTION_SIZE; ++i) torques[i] = " << prefix
+       << "_torque_limits[i] * tanhf(" << cur << "[i]);\n";
+  } else {
+    os << "  for (i = 0; i < " << upper << "_ACTION_SIZE; ++i) {\n"
+       << "    float u = tanhf(" << cur << "[i]) - " << prefix << "_rate_gain[i] * obs[" << prefix
+       << "_rate_index[i]];\n"
+       << "    if (u < -1.0f) u = -1.0f;\n"
+       << "    if (u > 1.0f) u = 1.0f;\n"
+       << "    torques[i] = " << prefix << "_torque_limits[i] * u;\n"
+       << "  }\n";
+  }
+  os << "  return 0;\n"
      << "}\n\n"
      << "#endif /* " << upper << "_H_ */\n";
   return os.str();

@@ -4,6 +4,8 @@
 // reproduce the C++ rounding), Gemm(transB = 1) per layer so the weights keep their
 // (outputs x inputs) layout, Relu/Tanh, and a final Mul by the torque limits
 // (tanh is nonlinear, so the scaling cannot be folded into the last Gemm).
+// A policy with rate feedback adds MatMul (the gain-weighted rates), Sub and
+// the same clamp to [-1, 1] before the Mul.
 #include "freefloat/policy/export.hpp"
 
 #include "freefloat/proto/onnx_subset.pb.h"
@@ -37,6 +39,20 @@ onnx::NodeProto* add_node(onnx::GraphProto& graph, const std::string& op,
   for (std::string& in : inputs) n->add_input(std::move(in));
   n->add_output(output);
   return n;
+}
+
+// clamp(in, -c, c) = Relu(in + c) - Relu(in - c) - c: the same values as
+// Clip (to float rounding), but readable by runtimes that only know the
+// pre-opset-11 Clip with attributes (OpenCV 4.6 among them). `c` names a
+// tensor; the intermediate nodes are named `stem`_*.
+void add_clamp(onnx::GraphProto& g, const std::string& in, const std::string& c,
+               const std::string& stem, const std::string& out) {
+  add_node(g, "Add", {in, c}, stem + "_shift_up");
+  add_node(g, "Relu", {stem + "_shift_up"}, stem + "_above_low");
+  add_node(g, "Sub", {in, c}, stem + "_shift_down");
+  add_node(g, "Relu", {stem + "_shift_down"}, stem + "_excess_high");
+  add_node(g, "Sub", {stem + "_above_low", stem + "_excess_high"}, stem + "_shifted");
+  add_node(g, "Sub", {stem + "_shifted", c}, out);
 }
 
 void set_io(onnx::ValueInfoProto* v, const std::string& name, std::int64_t features,
@@ -104,19 +120,11 @@ std::string export_onnx(const PolicySnapshot& snapshot) {
     const auto d = static_cast<std::int64_t>(norm.mean.size());
     add_tensor(g, "norm_mean", {d}, norm.mean.data(), norm.mean.size());
     add_tensor(g, "norm_stddev", {d}, norm.stddev.data(), norm.stddev.size());
-    // clamp(z, -c, c) = Relu(z + c) - Relu(z - c) - c: the same values as
-    // Clip (to float rounding), but readable by runtimes that only know the
-    // pre-opset-11 Clip with attributes (OpenCV 4.6 among them).
     const Eigen::VectorXf clip = Eigen::VectorXf::Constant(d, norm.clip);
     add_tensor(g, "norm_clip", {d}, clip.data(), static_cast<std::size_t>(d));
     add_node(g, "Sub", {x, "norm_mean"}, "obs_centred");
     add_node(g, "Div", {"obs_centred", "norm_stddev"}, "obs_scaled");
-    add_node(g, "Add", {"obs_scaled", "norm_clip"}, "clip_shift_up");
-    add_node(g, "Relu", {"clip_shift_up"}, "clip_above_low");
-    add_node(g, "Sub", {"obs_scaled", "norm_clip"}, "clip_shift_down");
-    add_node(g, "Relu", {"clip_shift_down"}, "clip_excess_high");
-    add_node(g, "Sub", {"clip_above_low", "clip_excess_high"}, "clip_shifted");
-    add_node(g, "Sub", {"clip_shifted", "norm_clip"}, "obs_normalised");
+    add_clamp(g, "obs_scaled", "norm_clip", "clip", "obs_normalised");
     x = "obs_normalised";
   }
 
@@ -142,6 +150,24 @@ std::string export_onnx(const PolicySnapshot& snapshot) {
       add_node(g, "Tanh", {x}, p + "_tanh");
       x = p + "_tanh";
     }
+  }
+  if (const RateFeedback& feedback = snapshot.rate_feedback; !feedback.empty()) {
+    // action = clamp(h - obs S, -1, 1), S (obs x act) holding gain_k at
+    // (index_k, k): a MatMul picks and scales the rates, where Gather would
+    // need an opset many small runtimes lack.
+    const std::int64_t obs_dim = net.input_size(), act_dim = net.output_size();
+    Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> select =
+        Eigen::MatrixXf::Zero(obs_dim, act_dim);
+    for (std::int64_t k = 0; k < act_dim; ++k)
+      select(feedback.observation_index[static_cast<std::size_t>(k)], k) = feedback.gain(k);
+    add_tensor(g, "rate_feedback_select", {obs_dim, act_dim}, select.data(),
+               static_cast<std::size_t>(select.size()));
+    const Eigen::VectorXf one = Eigen::VectorXf::Ones(act_dim);
+    add_tensor(g, "action_bound", {act_dim}, one.data(), static_cast<std::size_t>(act_dim));
+    add_node(g, "MatMul", {"obs", "rate_feedback_select"}, "rate_feedback");
+    add_node(g, "Sub", {x, "rate_feedback"}, "action_unclamped");
+    add_clamp(g, "action_unclamped", "action_bound", "action_clip", "action");
+    x = "action";
   }
   add_tensor(g, "torque_limits", {snapshot.torque_limits.size()}, snapshot.torque_limits.data(),
              static_cast<std::size_t>(snapshot.torque_limits.size()));

@@ -4,6 +4,7 @@
 #include "gemm.hpp"
 #include "validate.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
@@ -49,11 +50,14 @@ void apply_activation(Activation activation, Eigen::MatrixBase<Derived>& h) {
 
 }  // namespace
 
-Policy::Policy(NetworkWeights network, NormalizerState normalizer, Eigen::VectorXf torque_limits)
+Policy::Policy(NetworkWeights network, NormalizerState normalizer, Eigen::VectorXf torque_limits,
+               RateFeedback rate_feedback)
     : network_(std::move(network)),
       normalizer_(std::move(normalizer)),
-      torque_limits_(std::move(torque_limits)) {
-  if (const std::string problem = detail::check_policy_parts(network_, normalizer_, torque_limits_);
+      torque_limits_(std::move(torque_limits)),
+      rate_feedback_(std::move(rate_feedback)) {
+  if (const std::string problem =
+          detail::check_policy_parts(network_, normalizer_, torque_limits_, rate_feedback_);
       !problem.empty()) {
     throw std::invalid_argument("invalid policy: " + problem);
   }
@@ -61,7 +65,8 @@ Policy::Policy(NetworkWeights network, NormalizerState normalizer, Eigen::Vector
 }
 
 Policy::Policy(const PolicySnapshot& snapshot)
-    : Policy(snapshot.network, snapshot.normalizer, snapshot.torque_limits) {}
+    : Policy(snapshot.network, snapshot.normalizer, snapshot.torque_limits,
+             snapshot.rate_feedback) {}
 
 PolicyWorkspace Policy::make_workspace(int batch_capacity) const {
   if (batch_capacity < 1) {
@@ -143,6 +148,21 @@ void Policy::forward_single(PolicyWorkspace::Impl& ws, Eigen::Ref<Eigen::VectorX
   out = *in;
 }
 
+// raw_obs: observations (one per column), actions: the network outputs of
+// the same columns, in place.
+template <typename Obs, typename Out>
+void Policy::apply_rate_feedback(const Obs& raw_obs, Out& actions) const {
+  if (rate_feedback_.empty()) return;
+  for (Eigen::Index c = 0; c < actions.cols(); ++c) {
+    for (Eigen::Index k = 0; k < actions.rows(); ++k) {
+      const auto index =
+          static_cast<Eigen::Index>(rate_feedback_.observation_index[static_cast<std::size_t>(k)]);
+      const float rate = static_cast<float>(raw_obs(index, c));
+      actions(k, c) = std::clamp(actions(k, c) - rate_feedback_.gain(k) * rate, -1.0f, 1.0f);
+    }
+  }
+}
+
 void Policy::act(const Eigen::Ref<const Eigen::VectorXf>& obs, Eigen::Ref<Eigen::VectorXf> out,
                  PolicyWorkspace& ws) const {
   check_workspace(ws);
@@ -150,6 +170,7 @@ void Policy::act(const Eigen::Ref<const Eigen::VectorXf>& obs, Eigen::Ref<Eigen:
   check_finite(obs, 0);
   ws.impl_->x = obs;
   forward_single(*ws.impl_, out);
+  apply_rate_feedback(obs, out);
 }
 
 void Policy::act(const Eigen::Ref<const Eigen::VectorXd>& obs, Eigen::Ref<Eigen::VectorXf> out,
@@ -160,6 +181,7 @@ void Policy::act(const Eigen::Ref<const Eigen::VectorXd>& obs, Eigen::Ref<Eigen:
   ws.impl_->x = obs.cast<float>();
   check_finite(ws.impl_->x, 0);  // a finite double can overflow float
   forward_single(*ws.impl_, out);
+  apply_rate_feedback(obs, out);
 }
 
 void Policy::torques(const Eigen::Ref<const Eigen::VectorXf>& obs, Eigen::Ref<Eigen::VectorXf> out,
@@ -209,7 +231,9 @@ void Policy::act_batch(const Eigen::Ref<const Eigen::MatrixXf>& obs,
       }
       apply_activation(layer.activation, h);
     }
-    out.middleCols(start, n) = w.hb.back().leftCols(n);
+    auto actions = out.middleCols(start, n);
+    actions = w.hb.back().leftCols(n);
+    apply_rate_feedback(obs.middleCols(start, n), actions);
   }
 }
 

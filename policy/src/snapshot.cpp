@@ -7,6 +7,7 @@
 #include <google/protobuf/io/coded_stream.h>
 #include <google/protobuf/io/zero_copy_stream_impl_lite.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <sstream>
@@ -56,6 +57,13 @@ proto::PolicySnapshot to_proto(const PolicySnapshot& s) {
     n->add_stddev(s.normalizer.stddev(i));
   n->set_clip(s.normalizer.clip);
   for (Eigen::Index i = 0; i < s.torque_limits.size(); ++i) p.add_torque_limits(s.torque_limits(i));
+  if (!s.rate_feedback.empty()) {
+    proto::RateFeedback* f = p.mutable_rate_feedback();
+    for (const int index : s.rate_feedback.observation_index)
+      f->add_observation_index(static_cast<std::uint32_t>(index));
+    for (Eigen::Index i = 0; i < s.rate_feedback.gain.size(); ++i)
+      f->add_gain(s.rate_feedback.gain(i));
+  }
 
   const SnapshotMetadata& m = s.metadata;
   p.set_model_name(m.model_name);
@@ -120,6 +128,14 @@ PolicySnapshot from_proto(const proto::PolicySnapshot& p, std::string_view sourc
   s.normalizer.stddev = to_vector(p.normalizer().stddev());
   s.normalizer.clip = p.normalizer().clip();
   s.torque_limits = to_vector(p.torque_limits());
+  if (p.has_rate_feedback()) {
+    for (const std::uint32_t index : p.rate_feedback().observation_index()) {
+      // Larger than any network input; validate_snapshot names it.
+      s.rate_feedback.observation_index.push_back(
+          static_cast<int>(std::min<std::uint32_t>(index, 1U << 30)));
+    }
+    s.rate_feedback.gain = to_vector(p.rate_feedback().gain());
+  }
 
   SnapshotMetadata& m = s.metadata;
   m.model_name = p.model_name();
@@ -149,7 +165,7 @@ std::string magic_prefix() {
 
 void validate_snapshot(const PolicySnapshot& s, std::string_view source) {
   if (const std::string problem =
-          detail::check_policy_parts(s.network, s.normalizer, s.torque_limits);
+          detail::check_policy_parts(s.network, s.normalizer, s.torque_limits, s.rate_feedback);
       !problem.empty()) {
     throw SnapshotError(prefixed(source, "invalid policy: " + problem));
   }
@@ -184,7 +200,7 @@ std::string serialize_snapshot(const PolicySnapshot& snapshot) {
   }
   proto::SnapshotEnvelope envelope;
   envelope.set_magic(std::string(kSnapshotMagic));
-  envelope.set_format_version(kSnapshotFormatVersion);
+  envelope.set_format_version(snapshot.rate_feedback.empty() ? 1 : 2);
   envelope.set_payload_size(payload.size());
   envelope.set_payload_sha256(sha256(payload));
   envelope.set_payload(std::move(payload));
@@ -236,6 +252,11 @@ PolicySnapshot parse_snapshot(std::string_view bytes, std::string_view source) {
     throw SnapshotError(prefixed(source,
                                  "snapshot payload does not parse although its checksum "
                                  "matches (written by a broken tool?)"));
+  }
+  if (payload.has_rate_feedback() && envelope.format_version() < 2) {
+    throw SnapshotError(prefixed(source,
+                                 "snapshot says format version 1 but has rate feedback "
+                                 "(a version 2 field); written by a broken tool?"));
   }
   PolicySnapshot snapshot = from_proto(payload, source);
   validate_snapshot(snapshot, source);

@@ -35,7 +35,8 @@ const char* activation_name(Activation activation) {
 }
 
 std::string check_policy_parts(const NetworkWeights& network, const NormalizerState& normalizer,
-                               const Eigen::VectorXf& torque_limits) {
+                               const Eigen::VectorXf& torque_limits,
+                               const RateFeedback& rate_feedback) {
   std::ostringstream os;
   if (network.layers.empty()) return "the network has no layers (need at least one)";
   for (std::size_t i = 0; i < network.layers.size(); ++i) {
@@ -113,6 +114,27 @@ std::string check_policy_parts(const NetworkWeights& network, const NormalizerSt
   for (Eigen::Index i = 0; i < outputs; ++i) {
     if (!(torque_limits(i) > 0.0f) || !std::isfinite(torque_limits(i))) {
       os << "torque limit " << i << " is " << torque_limits(i) << " N*m (must be finite and > 0)";
+      return os.str();
+    }
+  }
+  if (rate_feedback.empty()) return {};
+  if (rate_feedback.gain.size() != outputs ||
+      rate_feedback.observation_index.size() != static_cast<std::size_t>(outputs)) {
+    os << "rate feedback has " << rate_feedback.gain.size() << " gains and "
+       << rate_feedback.observation_index.size() << " observation indices for " << outputs
+       << " network outputs (need one each per output, or none)";
+    return os.str();
+  }
+  for (int k = 0; k < outputs; ++k) {
+    const float g = rate_feedback.gain(k);
+    if (!(g >= 0.0f) || !std::isfinite(g)) {
+      os << "rate feedback gain " << k << " is " << g << " (must be finite and >= 0)";
+      return os.str();
+    }
+    const int index = rate_feedback.observation_index[static_cast<std::size_t>(k)];
+    if (index < 0 || index >= inputs) {
+      os << "rate feedback of output " << k << " reads observation element " << index
+         << ", outside the " << inputs << " network inputs";
       return os.str();
     }
   }

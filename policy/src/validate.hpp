@@ -12,7 +12,8 @@
 namespace freefloat::policy::detail {
 
 std::string check_policy_parts(const NetworkWeights& network, const NormalizerState& normalizer,
-                               const Eigen::VectorXf& torque_limits);
+                               const Eigen::VectorXf& torque_limits,
+                               const RateFeedback& rate_feedback = {});
 
 const char* activation_name(Activation activation);
 

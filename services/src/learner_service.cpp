@@ -111,7 +111,8 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
   const envs::Env env(config.scenario);
   const int obs_dim = env.observation_size();
   const int act_dim = env.action_size();
-  learner::Ddpg ddpg(obs_dim, act_dim, config.learner);
+  learner::Ddpg ddpg(obs_dim, act_dim, config.learner,
+                     training::rate_feedback_indices(config.learner, env.observation_layout()));
   learner::ReplayBuffer replay(obs_dim, act_dim, training::replay_options(config.learner));
   const double r = config.updates_per_env_step;
   learner::RateLimiter limiter({.updates_per_insert = r,

@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <utility>
 #include <vector>
@@ -320,6 +321,109 @@ TEST(Ddpg, ActorOutputStepScaleShortensThatActionsLastLayerSteps) {
   EXPECT_THROW(Ddpg(kObs, kAct, wrong), std::invalid_argument);
 }
 
+// Rate feedback: action k damped by observation element kRateIndex[k].
+const std::vector<int> kRateIndex = {3, 1};
+const std::vector<double> kRateGain = {0.6, 0.3};
+
+// clamp(mu - g .* s[index], -1, 1) per column, in double.
+Eigen::MatrixXd damped(const Eigen::MatrixXd& mu, const Eigen::MatrixXd& s) {
+  Eigen::MatrixXd a = mu;
+  for (Eigen::Index j = 0; j < a.cols(); ++j)
+    for (int k = 0; k < kAct; ++k)
+      a(k, j) = std::clamp(mu(k, j) - kRateGain[k] * s(kRateIndex[k], j), -1.0, 1.0);
+  return a;
+}
+
+TEST(Ddpg, RateFeedbackEntersTheTargetAndTheActorStep) {
+  LearnerOptions o = small_options();
+  o.actor_lr = o.critic_lr = 0.0;
+  o.final_layer_init = 0.3;
+  o.joint_rate_feedback = kRateGain;
+  Ddpg d(kObs, kAct, o, kRateIndex);
+  ASSERT_FALSE(d.rate_feedback().empty());
+  Batch b = random_batch(7);
+  b.obs *= 3.0f;  // rates large enough that the clamp acts on some samples
+  b.next_obs *= 3.0f;
+  d.update(b);
+  Nets n;
+  const Eigen::MatrixXd s = b.obs.cast<double>(), s2 = b.next_obs.cast<double>();
+  // Target: y = r + discount * Q'(s', clamp(mu'(s') - g s'[i], -1, 1)).
+  const Eigen::MatrixXd a2 =
+      damped(forward_ref(n.actor, to_double(d.actor_target_params()), s2), s2);
+  EXPECT_GT((a2.array().abs() == 1.0).count(), 0) << "no sample reached the clamp";
+  const Eigen::MatrixXd q2 =
+      forward_ref(n.critic, to_double(d.critic_target_params()), stack(s2, a2));
+  for (int j = 0; j < kBatch; ++j)
+    EXPECT_NEAR(d.targets()[j], b.reward[j] + b.discount[j] * q2(0, j), 1e-5) << j;
+  // Actor: ascend Q(s, clamp(mu(s) - g s[i])), dQ/da straight through to mu.
+  const std::vector<double> pa = to_double(d.actor_params()), pc = to_double(d.critic_params());
+  MlpWorkspace<double> aw = n.actor.make_workspace(kBatch);
+  aw.input() = s;
+  n.actor.forward(pa.data(), aw, 0, kBatch);
+  MlpWorkspace<double> cw = n.critic.make_workspace(kBatch);
+  cw.input() = stack(s, damped(aw.output(), s));
+  n.critic.forward(pc.data(), cw, 0, kBatch);
+  cw.output_grad().setConstant(-1.0 / kBatch);
+  n.critic.backward(pc.data(), cw, 0, kBatch, true);
+  aw.output_grad() = cw.input_grad().bottomRows(kAct);
+  n.actor.backward(pa.data(), aw, 0, kBatch, false);
+  std::vector<double> ga(pa.size());
+  n.actor.weight_gradients(aw, kBatch, ga.data(), 0, 1);
+  double num = 0, den = 0;
+  for (std::size_t i = 0; i < ga.size(); ++i) {
+    num += (d.actor_gradient()[i] - ga[i]) * (d.actor_gradient()[i] - ga[i]);
+    den += ga[i] * ga[i];
+  }
+  EXPECT_LT(std::sqrt(num / den), 1e-5);
+  // And it matters: the same learner without feedback computes other targets.
+  LearnerOptions plain_options = o;
+  plain_options.joint_rate_feedback.clear();
+  Ddpg plain(kObs, kAct, plain_options);
+  Batch b2 = random_batch(7);
+  b2.obs *= 3.0f;
+  b2.next_obs *= 3.0f;
+  plain.update(b2);
+  EXPECT_GT((plain.targets() - d.targets()).cwiseAbs().maxCoeff(), 1e-3f);
+}
+
+TEST(Ddpg, RateFeedbackActsOnTheRawObservationNotTheNormalisedOne) {
+  LearnerOptions o = small_options();
+  o.normalize_observations = true;
+  o.final_layer_init = 0.3;
+  LearnerOptions damped_options = o;
+  damped_options.joint_rate_feedback = kRateGain;
+  Ddpg plain(kObs, kAct, o);  // same seed: same initial actor
+  Ddpg with(kObs, kAct, damped_options, kRateIndex);
+  const Eigen::MatrixXf seen =
+      Eigen::MatrixXf::Random(kObs, 200) * 4.0f + Eigen::MatrixXf::Ones(kObs, 200);
+  plain.observe(seen);
+  with.observe(seen);
+  float obs[kObs] = {0.3f, 1.5f, -2.0f, -0.4f, 0.9f};
+  float a_plain[kAct], a_with[kAct];
+  plain.act(obs, a_plain);
+  with.act(obs, a_with);
+  EXPECT_NEAR(a_with[0], std::clamp(a_plain[0] - 0.6f * obs[3], -1.0f, 1.0f), 1e-6f);
+  EXPECT_NEAR(a_with[1], std::clamp(a_plain[1] - 0.3f * obs[1], -1.0f, 1.0f), 1e-6f);
+  EXPECT_NE(a_with[1], a_plain[1]);
+  const policy::RateFeedback& f = with.rate_feedback();
+  EXPECT_EQ(f.observation_index, kRateIndex);
+  EXPECT_FLOAT_EQ(f.gain(0), 0.6f);
+  EXPECT_TRUE(plain.rate_feedback().empty());
+}
+
+TEST(Ddpg, RateFeedbackNeedsOneGainAndOneIndexPerAction) {
+  LearnerOptions o = small_options();
+  o.joint_rate_feedback = {0.5};
+  EXPECT_THROW(Ddpg(kObs, kAct, o, {1}), std::invalid_argument);  // one gain, two actions
+  o.joint_rate_feedback = kRateGain;
+  EXPECT_THROW(Ddpg(kObs, kAct, o), std::invalid_argument);             // no indices
+  EXPECT_THROW(Ddpg(kObs, kAct, o, {1, kObs}), std::invalid_argument);  // outside the observation
+  o.joint_rate_feedback.clear();
+  EXPECT_THROW(Ddpg(kObs, kAct, o, {1, 2}), std::invalid_argument);  // indices without gains
+  o.joint_rate_feedback = {0.5, -0.1};
+  EXPECT_THROW(validate(o), std::invalid_argument);
+}
+
 TEST(LearnerOptions, LoadsYamlAndRejectsUnknownKeys) {
   const auto m = common::ConfigMap::parse(
       "hidden: [64, 32]\nalgorithm: td3\ntau: 0.005\nreplay_capacity: 1000000\nn_step: 3\n"
@@ -349,7 +453,18 @@ TEST(LearnerOptions, LoadsYamlAndRejectsUnknownKeys) {
   EXPECT_THROW(
       load_learner_options(common::ConfigMap::parse("action_noise_scale: [1, 2]\n", "t.yaml")),
       common::ConfigError);
+  EXPECT_EQ(load_learner_options(
+                common::ConfigMap::parse("joint_rate_feedback: [0.25, 1, 0.039]\n", "t.yaml"))
+                .joint_rate_feedback,
+            (std::vector<double>{0.25, 1, 0.039}));
+  EXPECT_THROW(
+      load_learner_options(common::ConfigMap::parse("joint_rate_feedback: [1, -2]\n", "t.yaml")),
+      common::ConfigError);
+  EXPECT_THROW(
+      load_learner_options(common::ConfigMap::parse("joint_rate_feedback: []\n", "t.yaml")),
+      common::ConfigError);
   const LearnerOptions def = load_learner_options(common::ConfigMap::parse("{}", "t.yaml"));
+  EXPECT_TRUE(def.joint_rate_feedback.empty());
   EXPECT_EQ(def.hidden, (std::vector<int>{400, 300}));
   EXPECT_DOUBLE_EQ(def.tau, 0.001);
   EXPECT_EQ(def.replay_capacity, 50000);

@@ -37,6 +37,23 @@ TEST(PolicyCli, RandomInfoAndExport) {
   EXPECT_EQ(info["parameters"], 43 * 20 + 20 + 20 * 10 + 10 + 10 * 6 + 6);
   EXPECT_EQ(info["observation_names"].size(), 43u);
   EXPECT_EQ(info["format_version"], 1);
+  EXPECT_TRUE(info["rate_feedback"].is_null());
+
+  // A snapshot with rate feedback: format 2, the feedback listed by name.
+  PolicySnapshot damped = s;
+  damped.metadata.observation_names[9] = "dq4";
+  damped.rate_feedback.observation_index = {0, 0, 0, 9, 0, 0};
+  damped.rate_feedback.gain = Eigen::VectorXf::Zero(6);
+  damped.rate_feedback.gain(3) = 0.25f;
+  save_snapshot(damped, dir.file("damped.pb"));
+  ASSERT_EQ(run("policy-info --policy " + dir.file("damped.pb") + " --json", log), 0) << slurp(log);
+  const nlohmann::json damped_info = nlohmann::json::parse(slurp(log));
+  EXPECT_EQ(damped_info["format_version"], 2);
+  ASSERT_EQ(damped_info["rate_feedback"].size(), 6u);
+  EXPECT_EQ(damped_info["rate_feedback"][3]["observation_name"], "dq4");
+  EXPECT_FLOAT_EQ(damped_info["rate_feedback"][3]["gain"].get<float>(), 0.25f);
+  ASSERT_EQ(run("policy-info --policy " + dir.file("damped.pb"), log), 0) << slurp(log);
+  EXPECT_THAT(slurp(log), HasSubstr("u4-=0.25*dq4"));
 
   ASSERT_EQ(run("export --policy " + pb + " --format onnx --out " + dir.file("p.onnx"), log), 0)
       << slurp(log);

@@ -42,6 +42,18 @@ Eigen::MatrixXf cpp_torques(const PolicySnapshot& s, const Eigen::MatrixXf& obs)
 
 int run(const std::string& command) { return std::system(command.c_str()); }
 
+// Damps each action with a gain on one observation element; random_observations
+// (stddev 6) then saturate some actions and leave others inside [-1, 1].
+void add_rate_feedback(PolicySnapshot& s) {
+  const int act = s.network.output_size();
+  s.rate_feedback.gain.resize(act);
+  s.rate_feedback.observation_index.clear();
+  for (int k = 0; k < act; ++k) {
+    s.rate_feedback.observation_index.push_back((3 * k + 1) % s.network.input_size());
+    s.rate_feedback.gain(k) = 0.02f * static_cast<float>(k * k);
+  }
+}
+
 TEST(OnnxExport, GraphHasTheDocumentedShape) {
   RandomPolicyOptions o;
   o.hidden = {16, 8};
@@ -57,11 +69,22 @@ TEST(OnnxExport, GraphHasTheDocumentedShape) {
                                           "Gemm", "Relu", "Gemm", "Relu", "Gemm", "Tanh", "Mul"));
   EXPECT_EQ(model.graph().input(0).name(), "obs");
   EXPECT_EQ(model.graph().output(0).name(), "torques");
+
+  PolicySnapshot damped = make_random_snapshot(o);
+  add_rate_feedback(damped);
+  ASSERT_TRUE(model.ParseFromString(export_onnx(damped)));
+  ops.clear();
+  for (const auto& n : model.graph().node()) ops.push_back(n.op_type());
+  EXPECT_THAT(
+      ops, ::testing::ElementsAre("Sub", "Div", "Add", "Relu", "Sub", "Relu", "Sub", "Sub", "Gemm",
+                                  "Relu", "Gemm", "Relu", "Gemm", "Tanh", "MatMul", "Sub", "Add",
+                                  "Relu", "Sub", "Relu", "Sub", "Sub", "Mul"));
 }
 
 struct OnnxCase {
   std::vector<int> hidden;
   bool normalizer;
+  bool rate_feedback = false;
 };
 
 class OnnxExportMatches : public ::testing::TestWithParam<OnnxCase> {};
@@ -77,7 +100,8 @@ TEST_P(OnnxExportMatches, CheckerAndOpenCvAgreeWithCpp) {
   o.normalizer = GetParam().normalizer;
   o.seed = 5;
   o.torque_limit = 3.0f;
-  const PolicySnapshot s = make_random_snapshot(o);
+  PolicySnapshot s = make_random_snapshot(o);
+  if (GetParam().rate_feedback) add_rate_feedback(s);
   const Eigen::MatrixXf obs = random_observations(32, 64, 9);
   // obs is column-major 32 x 64 = row-major 64 x 32, the ONNX input layout.
   write_floats(dir.file("obs.f32"), obs.data(), static_cast<std::size_t>(obs.size()));
@@ -93,19 +117,23 @@ TEST_P(OnnxExportMatches, CheckerAndOpenCvAgreeWithCpp) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Sizes, OnnxExportMatches,
-                         ::testing::Values(OnnxCase{{400, 300}, true}, OnnxCase{{17}, false}));
+                         ::testing::Values(OnnxCase{{400, 300}, true}, OnnxCase{{17}, false},
+                                           OnnxCase{{33, 9}, true, true}));
 
 TEST(CExport, RejectsABadPrefix) {
   EXPECT_THROW(export_c_header(make_random_snapshot({}), "9lives"), std::invalid_argument);
   EXPECT_THROW(export_c_header(make_random_snapshot({}), "my-policy"), std::invalid_argument);
 }
 
-TEST(CExport, CompilesAsC99AndMatchesCpp) {
+class CExportMatches : public ::testing::TestWithParam<bool> {};  // with rate feedback?
+
+TEST_P(CExportMatches, CompilesAsC99AndMatchesCpp) {
   if (run("command -v cc >/dev/null 2>&1") != 0) GTEST_SKIP() << "no C compiler `cc` on PATH";
   ScratchDir dir;
   RandomPolicyOptions o;
   o.seed = 21;
   PolicySnapshot s = make_random_snapshot(o);
+  if (GetParam()) add_rate_feedback(s);
   s.torque_limits << 6, 6, 6, 3, 3, 3;
   s.metadata.observation_names[0] = "comment breaker */ #define";
   std::ofstream(dir.file("reach_policy.h")) << export_c_header(s, "reach_policy");
@@ -145,7 +173,12 @@ int main(int argc, char** argv) {
   const Eigen::MatrixXf expected = cpp_torques(s, obs);
   EXPECT_LT((c_out - expected).cwiseAbs().maxCoeff(), 1e-4f);
   EXPECT_GT(expected.cwiseAbs().maxCoeff(), 0.1f);
+  if (GetParam()) {  // the feedback saturated some torques: the clamp was exercised
+    EXPECT_GT((expected.row(5).array().abs() == 3.0f).count(), 0);
+  }
 }
+
+INSTANTIATE_TEST_SUITE_P(RateFeedback, CExportMatches, ::testing::Bool());
 
 }  // namespace
 }  // namespace freefloat::policy

@@ -185,6 +185,71 @@ TEST(Policy, ConstructorRejectsInconsistentParts) {
                                         HasSubstr("1 torque limits for 2 network outputs")));
 }
 
+// tiny_snapshot with action k damped by the raw value of input 1 - k.
+PolicySnapshot damped_snapshot() {
+  PolicySnapshot s = tiny_snapshot();
+  s.rate_feedback.observation_index = {1, 0};
+  s.rate_feedback.gain.resize(2);
+  s.rate_feedback.gain << 0.5f, 0.25f;
+  return s;
+}
+
+TEST(Policy, RateFeedbackSubtractsGainTimesTheRawInputAndClamps) {
+  const Policy policy(damped_snapshot());
+  auto ws = policy.make_workspace();
+  Eigen::VectorXf obs(2), a(2), tau(2);
+  obs << 3.0f, 1.0f;  // network output tanh(-0.4), tanh(1) (MatchesHandComputedTinyNetwork)
+  policy.act(obs, a, ws);
+  // The raw inputs (1 and 3), not the normalised ones (3 and 1).
+  EXPECT_NEAR(a(0), std::tanh(-0.4) - 0.5 * 1.0, 1e-6);
+  EXPECT_NEAR(a(1), std::tanh(1.0) - 0.25 * 3.0, 1e-6);
+  policy.torques(obs, tau, ws);
+  EXPECT_NEAR(tau(0), 6.0 * (std::tanh(-0.4) - 0.5), 1e-5);
+  EXPECT_NEAR(tau(1), 3.0 * (std::tanh(1.0) - 0.75), 1e-5);
+  // Large rates saturate at the action bounds, both ways.
+  obs << -40.0f, 40.0f;
+  policy.act(obs, a, ws);
+  EXPECT_EQ(a(0), -1.0f);
+  EXPECT_EQ(a(1), 1.0f);
+  // The double overload and the batch path give the same values.
+  Eigen::MatrixXf batch(2, 3);
+  batch << 3.0f, -40.0f, 0.2f, 1.0f, 40.0f, -0.7f;
+  Eigen::MatrixXf out(2, 3);
+  policy.act_batch(batch, out, ws);
+  for (Eigen::Index c = 0; c < batch.cols(); ++c) {
+    const Eigen::VectorXd obs_d = batch.col(c).cast<double>();
+    policy.act(obs_d, a, ws);
+    EXPECT_NEAR((out.col(c) - a).cwiseAbs().maxCoeff(), 0.0f, 1e-6f) << "column " << c;
+  }
+  // Without feedback the same inputs give different actions.
+  const Policy plain(tiny_snapshot());
+  auto ws_plain = plain.make_workspace();
+  Eigen::VectorXf b(2);
+  plain.act(batch.col(2), b, ws_plain);
+  policy.act(batch.col(2), a, ws);
+  EXPECT_NEAR(a(0), b(0) - 0.5f * -0.7f, 1e-6f);
+  EXPECT_NEAR(a(1), b(1) - 0.25f * 0.2f, 1e-6f);
+}
+
+TEST(Policy, ConstructorRejectsBadRateFeedback) {
+  const auto rejects = [](PolicySnapshot s, const char* message) {
+    EXPECT_THAT([&] { Policy p(s); },
+                ::testing::ThrowsMessage<std::invalid_argument>(HasSubstr(message)));
+  };
+  PolicySnapshot s = damped_snapshot();
+  s.rate_feedback.observation_index = {1};
+  rejects(s, "rate feedback has 2 gains and 1 observation indices for 2 network outputs");
+  s = damped_snapshot();
+  s.rate_feedback.gain(1) = -0.1f;
+  rejects(s, "rate feedback gain 1 is -0.1 (must be finite and >= 0)");
+  s = damped_snapshot();
+  s.rate_feedback.gain(0) = std::numeric_limits<float>::quiet_NaN();
+  rejects(s, "rate feedback gain 0 is nan");
+  s = damped_snapshot();
+  s.rate_feedback.observation_index = {1, 2};
+  rejects(s, "rate feedback of output 1 reads observation element 2, outside the 2 network inputs");
+}
+
 TEST(Policy, ConcurrentCallsWithOwnWorkspacesAgree) {
   const Policy policy(make_random_snapshot({}));
   Eigen::VectorXf obs = Eigen::VectorXf::LinSpaced(32, -2.0f, 2.0f);

@@ -121,6 +121,47 @@ TEST(Snapshot, EmptyNormaliserRoundTrips) {
   EXPECT_EQ(t.normalizer.stddev.size(), 0);
 }
 
+std::uint32_t format_version_of(const std::string& bytes) {
+  proto::SnapshotEnvelope e;
+  EXPECT_TRUE(e.ParseFromString(bytes));
+  return e.format_version();
+}
+
+TEST(Snapshot, RateFeedbackRoundTripsAndOnlyItMakesAVersionTwoFile) {
+  PolicySnapshot s = sample();
+  // Without feedback: version 1, which every earlier freefloat reads.
+  EXPECT_EQ(format_version_of(serialize_snapshot(s)), 1u);
+  s.rate_feedback.observation_index = {2, 2, 0};
+  s.rate_feedback.gain.resize(3);
+  s.rate_feedback.gain << 0.25f, 0.0f, 1.5f;
+  const std::string bytes = serialize_snapshot(s);
+  EXPECT_EQ(format_version_of(bytes), 2u);
+  const PolicySnapshot t = parse_snapshot(bytes, "mem");
+  EXPECT_EQ(t.rate_feedback.observation_index, s.rate_feedback.observation_index);
+  EXPECT_EQ(t.rate_feedback.gain, s.rate_feedback.gain);
+  EXPECT_TRUE(parse_snapshot(serialize_snapshot(sample()), "mem").rate_feedback.empty());
+}
+
+TEST(SnapshotLoad, RateFeedbackInAVersionOneFileOrOutOfRangeIsRefused) {
+  PolicySnapshot s = sample();
+  s.rate_feedback.observation_index = {2, 2, 0};
+  s.rate_feedback.gain = Eigen::VectorXf::Constant(3, 0.5f);
+  const proto::PolicySnapshot payload = payload_of(s);
+  EXPECT_THAT([&] { parse_snapshot(envelope_for(payload, 1), "v1.pb"); },
+              ::testing::ThrowsMessage<SnapshotError>(
+                  HasSubstr("v1.pb: snapshot says format version 1 but has rate feedback")));
+  proto::PolicySnapshot bad = payload;
+  bad.mutable_rate_feedback()->set_observation_index(1, 4000000000u);
+  EXPECT_THAT([&] { parse_snapshot(envelope_for(bad, 2), "bad.pb"); },
+              ::testing::ThrowsMessage<SnapshotError>(
+                  HasSubstr("rate feedback of output 1 reads observation element 1073741824, "
+                            "outside the 5 network inputs")));
+  bad = payload;
+  bad.mutable_rate_feedback()->mutable_gain()->RemoveLast();
+  EXPECT_THAT([&] { parse_snapshot(envelope_for(bad, 2), "short.pb"); },
+              ::testing::ThrowsMessage<SnapshotError>(HasSubstr("rate feedback has 2 gains")));
+}
+
 TEST(SnapshotLoad, MissingFile) {
   ScratchDir dir;
   EXPECT_THAT([&] { load_snapshot(dir.file("nope.pb")); },
@@ -140,10 +181,10 @@ TEST(SnapshotLoad, NotASnapshot) {
 
 TEST(SnapshotLoad, FutureVersion) {
   ScratchDir dir;
-  write_bytes(dir.file("v2.pb"), envelope_for(payload_of(sample()), kSnapshotFormatVersion + 1));
-  EXPECT_THAT([&] { load_snapshot(dir.file("v2.pb")); },
+  write_bytes(dir.file("v3.pb"), envelope_for(payload_of(sample()), kSnapshotFormatVersion + 1));
+  EXPECT_THAT([&] { load_snapshot(dir.file("v3.pb")); },
               ::testing::ThrowsMessage<SnapshotError>(
-                  HasSubstr("format version 2 is newer than this build reads (up to 1)")));
+                  HasSubstr("format version 3 is newer than this build reads (up to 2)")));
 }
 
 TEST(SnapshotLoad, Truncated) {

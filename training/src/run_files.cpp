@@ -42,6 +42,22 @@ std::string run_id_of(const std::string& run_dir) {
   return p.filename().string();
 }
 
+std::vector<int> rate_feedback_indices(const learner::LearnerOptions& options,
+                                       const envs::ObservationLayout& layout) {
+  std::vector<int> indices;
+  for (std::size_t k = 0; k < options.joint_rate_feedback.size(); ++k) {
+    const std::string name = "dq" + std::to_string(k + 1);
+    try {
+      indices.push_back(layout.index(name));
+    } catch (const std::out_of_range&) {
+      throw std::invalid_argument(
+          "learner.joint_rate_feedback has " + std::to_string(options.joint_rate_feedback.size()) +
+          " gains but the observation has no joint rate '" + name + "' (one gain per joint)");
+    }
+  }
+  return indices;
+}
+
 policy::PolicySnapshot build_snapshot(const learner::Ddpg& ddpg,
                                       const envs::ModelDescription& model,
                                       const envs::ObservationLayout& layout,
@@ -50,6 +66,7 @@ policy::PolicySnapshot build_snapshot(const learner::Ddpg& ddpg,
   snapshot.network = ddpg.export_actor();
   snapshot.normalizer = ddpg.export_normalizer();
   snapshot.torque_limits = model.torque_limits().cast<float>();
+  snapshot.rate_feedback = ddpg.rate_feedback();
   auto& meta = snapshot.metadata;
   meta.model_name = model.name;
   // A snapshot records which description it was trained on (style.md, MuJoCo):

@@ -153,6 +153,9 @@ std::string to_yaml(const TrainConfig& c) {
     out << YAML::Key << "actor_output_step_scale" << YAML::Value << YAML::Flow
         << l.actor_output_step_scale;
   }
+  if (!l.joint_rate_feedback.empty()) {
+    out << YAML::Key << "joint_rate_feedback" << YAML::Value << YAML::Flow << l.joint_rate_feedback;
+  }
   out << YAML::Key << "normalize_observations" << YAML::Value << l.normalize_observations;
   out << YAML::Key << "observation_clip" << YAML::Value << l.observation_clip;
   if (l.normalizer_window > 0)  // written only when set: older runs keep their hash

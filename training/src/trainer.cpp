@@ -113,7 +113,8 @@ RunSummary train_single_process(const TrainConfig& config, const std::string& ru
   actors::Collector collector(config.scenario, config.collector);
   const int obs_dim = collector.observation_size();
   const int act_dim = collector.action_size();
-  learner::Ddpg ddpg(obs_dim, act_dim, config.learner);
+  learner::Ddpg ddpg(obs_dim, act_dim, config.learner,
+                     rate_feedback_indices(config.learner, collector.pool().observation_layout()));
   learner::ReplayBuffer replay(obs_dim, act_dim, replay_options(config.learner));
   EpisodeLog episode_log(run_dir);
   ReplaySink sink(replay, episode_log);

@@ -10,6 +10,12 @@
 // clip(mu'(s') + clip(N(0, sigma~), -c, c), -1, 1), and updates the actor and
 // all targets only every `td3_policy_delay` updates.
 //
+// With rate feedback (options.joint_rate_feedback) the policy is
+// mu(s) = clamp(tanh(net(s)) - g .* s[rate index], -1, 1) on the raw
+// observation s, everywhere above: the TD3 target, the actor step (the
+// gradient passes the clamp straight through to the network's output) and
+// act(); the action L2 term stays on the network's tanh output.
+//
 // Networks: actor s -> 400 relu -> 300 relu -> act tanh; critic [s, a] ->
 // 400 relu -> 300 relu -> 1 linear (the action enters at the input, as the
 // dissertation's Fig. 4.6; docs/learning.md says why).
@@ -71,7 +77,11 @@ struct DdpgState {
 class Ddpg {
  public:
   // Throws std::invalid_argument for bad dimensions or options (naming them).
-  Ddpg(int obs_dim, int act_dim, const LearnerOptions& options);
+  // `rate_observation_index`: for options.joint_rate_feedback, the
+  // observation element holding each action's joint rate (one per action;
+  // required exactly when the feedback is on).
+  Ddpg(int obs_dim, int act_dim, const LearnerOptions& options,
+       std::vector<int> rate_observation_index = {});
   ~Ddpg();
   Ddpg(const Ddpg&) = delete;
   Ddpg& operator=(const Ddpg&) = delete;
@@ -100,7 +110,8 @@ class Ddpg {
   void restore_state(const DdpgState& state);
 
   policy::NetworkWeights export_actor() const;
-  policy::NormalizerState export_normalizer() const;  // identity when off
+  policy::NormalizerState export_normalizer() const;                       // identity when off
+  const policy::RateFeedback& rate_feedback() const { return feedback_; }  // empty when off
 
   int obs_dim() const { return obs_dim_; }
   int act_dim() const { return act_dim_; }
@@ -129,6 +140,8 @@ class Ddpg {
  private:
   void run_update(Batch& batch, bool actor_step);
   void member_work(int member, Batch& batch, bool actor_step);
+  // The feedback term of column j: a_k <- clamp(a_k - g_k * rates(k, j), -1, 1).
+  void apply_feedback(const Eigen::MatrixXf& rates, int j, float* a) const;
 
   int obs_dim_, act_dim_;
   LearnerOptions options_;
@@ -148,6 +161,9 @@ class Ddpg {
   // and those parameters before the Adam step; empty when every factor is 1.
   std::vector<float> output_step_scale_, output_before_step_;
   std::vector<double> sumsq_;  // per member and network, for clipping
+  policy::RateFeedback feedback_;
+  Eigen::MatrixXf rates_,
+      next_rates_;  // raw rates of s and s' (act_dim x batch), before normalising
   std::unique_ptr<RunningNormalizer> normalizer_;
   std::unique_ptr<detail::ThreadTeam> team_;
   common::Rng rng_;        // replay sampling

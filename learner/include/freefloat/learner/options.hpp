@@ -68,6 +68,17 @@ struct LearnerOptions {
   // far stronger than the others' (ffsm6's J6, docs/learning.md), without
   // changing the network, the snapshot or the [-1, 1] action range.
   std::vector<double> actor_output_step_scale;
+  // Joint-rate feedback as part of the policy (policy::RateFeedback,
+  // docs/learning.md "Rate feedback in the policy"): action_k =
+  // clamp(tanh_k - g_k * dq_k, -1, 1), g_k in action units per rad/s of
+  // joint k's rate, one finite g_k >= 0 per action; empty = off (spec §6's
+  // plain tanh actor). Why: ffsm6's wrist roll turns so fast per N m that a
+  // held pose needs damping the network only learns late if at all; a fixed
+  // damping term under the learned part makes "stay on the target" the
+  // default rather than a skill. The learner trains through it (TD3 target,
+  // actor step; straight-through gradient at the clamp) and writes it into
+  // every snapshot, so actors, evaluator and bridge run the same function.
+  std::vector<double> joint_rate_feedback;
 
   // ---- observation normalisation ----
   bool normalize_observations = false;  // running mean/std from inserted observations

@@ -6,8 +6,9 @@
 //   [batch, act_dim]. Nodes: Sub(mean), Div(stddev), the clamp to
 //   [-clip, clip] as Relu(z + c) - Relu(z - c) - c (Add/Relu/Sub; OpenCV 4.6
 //   cannot read the opset-13 Clip), then per layer Gemm(transB = 1) +
-//   Relu/Tanh, then Mul(torque limits). Without a normaliser the graph
-//   starts at the first Gemm.
+//   Relu/Tanh, [rate feedback: MatMul(obs, gain selection), Sub, the same
+//   clamp to [-1, 1]], then Mul(torque limits). Without a normaliser the
+//   graph starts at the first Gemm.
 //
 //   C (C99 header, no dependencies beyond <math.h>): weights as
 //   `static const float` arrays and

@@ -37,4 +37,18 @@ struct NormalizerState {
   float clip = 5.0f;
 };
 
+// Joint-rate feedback, part of the policy function (docs/learning.md, "Rate
+// feedback in the policy"): per action k,
+//   action_k = clamp(h_k - gain_k * obs[observation_index_k], -1, 1)
+// where h is the network's tanh output and obs the raw (not normalised)
+// observation. The learner uses it with the joint rates dq_k, so a fixed
+// damping term in action units per rad/s sits under the learned part: the
+// network need not learn to cancel the rate it itself causes on a light
+// joint (ffsm6's wrist roll). Empty (no gains) means no feedback.
+struct RateFeedback {
+  std::vector<int> observation_index;  // one per action
+  Eigen::VectorXf gain;                // one per action, finite, >= 0
+  bool empty() const { return gain.size() == 0 && observation_index.empty(); }
+};
+
 }  // namespace freefloat::policy

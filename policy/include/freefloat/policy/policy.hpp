@@ -9,7 +9,9 @@
 // Pipeline (the same in the ONNX and C exports, see export.hpp):
 //   x = clamp((obs - mean) / stddev, -clip, clip)    (skipped without a normaliser)
 //   h = act_i(W_i h + b_i) for each layer            (last layer: tanh)
-//   action = h in [-1, 1];  torque = torque_limit .* action   (spec.md section 3)
+//   action = h in [-1, 1]                             (no rate feedback), or
+//   action_k = clamp(h_k - g_k * obs[i_k], -1, 1)     (RateFeedback, network.hpp)
+//   torque = torque_limit .* action                   (spec.md section 3)
 //
 // Threads: a Policy is immutable after construction, so any number of threads
 // may call its const methods at once, each with its own PolicyWorkspace. A
@@ -51,8 +53,10 @@ class Policy {
   // Validates the parts (the same checks as load_snapshot: layer sizes chain,
   // finite weights, output layer tanh, stddev > 0, one positive finite
   // limit per output); throws std::invalid_argument naming what is wrong.
-  // An empty normaliser (no mean, no stddev) means "no normalisation".
-  Policy(NetworkWeights network, NormalizerState normalizer, Eigen::VectorXf torque_limits);
+  // An empty normaliser (no mean, no stddev) means "no normalisation"; an
+  // empty rate feedback means none.
+  Policy(NetworkWeights network, NormalizerState normalizer, Eigen::VectorXf torque_limits,
+         RateFeedback rate_feedback = {});
   explicit Policy(const PolicySnapshot& snapshot);
 
   int observation_size() const { return network_.input_size(); }
@@ -60,6 +64,7 @@ class Policy {
   const NetworkWeights& network() const { return network_; }
   const NormalizerState& normalizer() const { return normalizer_; }
   const Eigen::VectorXf& torque_limits() const { return torque_limits_; }
+  const RateFeedback& rate_feedback() const { return rate_feedback_; }
 
   // Scratch for this policy; batch_capacity is the chunk size of act_batch
   // (memory grows with it; any batch size works with any capacity).
@@ -88,10 +93,13 @@ class Policy {
  private:
   void check_workspace(const PolicyWorkspace& ws) const;
   void forward_single(PolicyWorkspace::Impl& ws, Eigen::Ref<Eigen::VectorXf> out) const;
+  template <typename Obs, typename Out>
+  void apply_rate_feedback(const Obs& raw_obs, Out& actions) const;
 
   NetworkWeights network_;
   NormalizerState normalizer_;
   Eigen::VectorXf torque_limits_;
+  RateFeedback rate_feedback_;
   bool has_normalizer_ = false;
 };
 

@@ -24,8 +24,11 @@
 
 namespace freefloat::policy {
 
-// The format version this build writes, and the newest it reads.
-inline constexpr std::uint32_t kSnapshotFormatVersion = 1;
+// The newest format version this build reads. It writes version 1 for a
+// snapshot without rate feedback (readable by every freefloat) and version 2
+// for one with it (format 2 added RateFeedback; an older reader would run
+// the policy without it, so it must refuse the file instead).
+inline constexpr std::uint32_t kSnapshotFormatVersion = 2;
 inline constexpr std::string_view kSnapshotMagic = "freefloat.policy-snapshot";
 
 class SnapshotError : public std::runtime_error {
@@ -52,6 +55,7 @@ struct PolicySnapshot {
   NetworkWeights network;         // output layer must be tanh
   NormalizerState normalizer;     // empty mean/stddev: no normalisation
   Eigen::VectorXf torque_limits;  // N*m, one per output, > 0
+  RateFeedback rate_feedback;     // empty: none
   SnapshotMetadata metadata;
 };
 
@@ -59,7 +63,8 @@ struct PolicySnapshot {
 // layer sizes that do not chain, bias size != rows, non-finite weights,
 // unknown activation, output layer not tanh, normaliser size != input size
 // or stddev <= 0 or clip <= 0, torque limits not one positive finite value
-// per output, observation/action name counts != input/output sizes.
+// per output, observation/action name counts != input/output sizes, rate
+// feedback without one gain >= 0 and one observation index per output.
 // `source` prefixes the message (a file name).
 void validate_snapshot(const PolicySnapshot& snapshot, std::string_view source = "snapshot");
 

@@ -22,6 +22,7 @@
 #include <cstdint>
 #include <fstream>
 #include <string>
+#include <vector>
 
 namespace freefloat::training {
 
@@ -37,13 +38,19 @@ learner::ReplayOptions replay_options(const learner::LearnerOptions& options);
 // last path component ("runs/r1/" -> "r1").
 std::string run_id_of(const std::string& run_dir);
 
+// The observation elements learner.joint_rate_feedback reads: dq1..dqN of
+// `layout`, one per gain (empty when the feedback is off), for the Ddpg
+// constructor. Throws std::invalid_argument when the layout lacks a rate.
+std::vector<int> rate_feedback_indices(const learner::LearnerOptions& options,
+                                       const envs::ObservationLayout& layout);
+
 struct SnapshotInfo {
   std::uint64_t version = 0;    // policy version (monotonic within the run)
   std::uint64_t env_steps = 0;  // env steps collected when it was taken
   std::string run_id;
 };
 
-// The learner's current actor + normaliser as a snapshot with full metadata
+// The learner's current actor + normaliser (+ rate feedback) as a snapshot with full metadata
 // (model, scenario, observation/action names, counters, config hash).
 policy::PolicySnapshot build_snapshot(const learner::Ddpg& ddpg,
                                       const envs::ModelDescription& model,

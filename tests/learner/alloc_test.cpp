@@ -8,6 +8,7 @@
 #include <atomic>
 #include <cstdlib>
 #include <new>
+#include <string>
 #include <vector>
 
 namespace {
@@ -43,6 +44,7 @@ TEST(Allocation, UpdatesDoNotAllocateInSteadyState) {
   }
   for (int threads : {1, 2}) {
     for (bool td3 : {false, true}) {
+      SCOPED_TRACE("threads " + std::to_string(threads) + " td3 " + std::to_string(td3));
       LearnerOptions o;
       o.hidden = {64, 48};
       o.batch_size = 32;
@@ -59,7 +61,9 @@ TEST(Allocation, UpdatesDoNotAllocateInSteadyState) {
         s[0] = float(i) / 200;
         r.add(s, a, float(i % 7), s, 0.99f);
       }
-      Ddpg d(7, 3, o);
+      // TD3 runs with rate feedback on, DDPG without: both paths are covered.
+      if (td3) o.joint_rate_feedback = {0.5, 0.25, 1.0};
+      Ddpg d(7, 3, o, td3 ? std::vector<int>{4, 5, 6} : std::vector<int>{});
       for (int i = 0; i < 3; ++i) d.update_from(r);  // warm-up
       allocations = 0;
       counting = true;

@@ -103,7 +103,11 @@ Counts counts() { return {g_new_calls.load(), g_malloc_calls.load()}; }
 TEST(PolicyAllocation, ForwardCallsDoNotAllocate) {
   RandomPolicyOptions o;
   o.hidden = {400, 300};
-  const Policy policy(make_random_snapshot(o));
+  // With rate feedback: its path runs after the network on every call.
+  PolicySnapshot snapshot = make_random_snapshot(o);
+  snapshot.rate_feedback.observation_index = {6, 7, 8, 9, 10, 11};
+  snapshot.rate_feedback.gain = Eigen::VectorXf::Constant(6, 0.5f);
+  const Policy policy(snapshot);
   auto ws = policy.make_workspace(256);
   Eigen::VectorXf obs = Eigen::VectorXf::LinSpaced(32, -1.0f, 1.0f);
   Eigen::VectorXd obs_d = obs.cast<double>();

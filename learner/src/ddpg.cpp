@@ -456,11 +456,9 @@ policy::NetworkWeights Ddpg::export_actor() const {
 
 policy::NormalizerState Ddpg::export_normalizer() const {
   if (normalizer_) return normalizer_->export_state();
-  policy::NormalizerState s;
-  s.mean = Eigen::VectorXf::Zero(obs_dim_);
-  s.stddev = Eigen::VectorXf::Ones(obs_dim_);
-  s.clip = static_cast<float>(options_.observation_clip);
-  return s;
+  // Empty, i.e. none: an identity state would still clamp the inputs to
+  // +-clip in policy::Policy, which this learner's actor never saw.
+  return {};
 }
 
 }  // namespace freefloat::learner

@@ -181,13 +181,17 @@ std::string export_c_header(const PolicySnapshot& snapshot, const std::string& p
     os << "  for (i = 0; i < " << upper << "_ACTION_SIZE; ++i) torques[i] = " << prefix
        << "_torque_limits[i] * tanhf(" << cur << "[i]);\n";
   } else {
+    // Every obs read happens before the first torque is written, so a
+    // caller may pass one buffer for both, as without feedback.
     os << "  for (i = 0; i < " << upper << "_ACTION_SIZE; ++i) {\n"
        << "    float u = tanhf(" << cur << "[i]) - " << prefix << "_rate_gain[i] * obs[" << prefix
        << "_rate_index[i]];\n"
        << "    if (u < -1.0f) u = -1.0f;\n"
        << "    if (u > 1.0f) u = 1.0f;\n"
-       << "    torques[i] = " << prefix << "_torque_limits[i] * u;\n"
-       << "  }\n";
+       << "    " << cur << "[i] = u;\n"
+       << "  }\n"
+       << "  for (i = 0; i < " << upper << "_ACTION_SIZE; ++i) torques[i] = " << prefix
+       << "_torque_limits[i] * " << cur << "[i];\n";
   }
   os << "  return 0;\n"
      << "}\n\n"

@@ -94,9 +94,11 @@ std::string export_onnx(const PolicySnapshot& snapshot) {
   model.set_domain("freefloat.policy");
   model.set_model_version(static_cast<std::int64_t>(meta.policy_version));
   model.set_doc_string(
-      "freefloat policy: torques (N*m) = limits * tanh(MLP(normalise(obs))). "
-      "Model " +
-      meta.model_name + ", scenario " + meta.scenario_name + ".");
+      std::string(snapshot.rate_feedback.empty()
+                      ? "freefloat policy: torques (N*m) = limits * tanh(MLP(normalise(obs))). "
+                      : "freefloat policy: torques (N*m) = limits * clamp(tanh(MLP(normalise("
+                        "obs))) - gain * obs[rate index], -1, 1). ") +
+      "Model " + meta.model_name + ", scenario " + meta.scenario_name + ".");
   add_meta(model, "model_name", meta.model_name);
   add_meta(model, "scenario_name", meta.scenario_name);
   add_meta(model, "policy_version", std::to_string(meta.policy_version));

@@ -334,8 +334,11 @@ Eigen::MatrixXd damped(const Eigen::MatrixXd& mu, const Eigen::MatrixXd& s) {
   return a;
 }
 
-TEST(Ddpg, RateFeedbackEntersTheTargetAndTheActorStep) {
+class RateFeedbackUpdate : public ::testing::TestWithParam<int> {};  // threads
+
+TEST_P(RateFeedbackUpdate, EntersTheTargetAndTheActorStep) {
   LearnerOptions o = small_options();
+  o.threads = GetParam();
   o.actor_lr = o.critic_lr = 0.0;
   o.final_layer_init = 0.3;
   o.joint_rate_feedback = kRateGain;
@@ -384,6 +387,49 @@ TEST(Ddpg, RateFeedbackEntersTheTargetAndTheActorStep) {
   b2.next_obs *= 3.0f;
   plain.update(b2);
   EXPECT_GT((plain.targets() - d.targets()).cwiseAbs().maxCoeff(), 1e-3f);
+}
+
+INSTANTIATE_TEST_SUITE_P(Ddpg, RateFeedbackUpdate, ::testing::Values(1, 2));
+
+// TD3 with normalised observations: the target action is
+// clamp(clamp(mu'(norm(s')) - g * raw dq', -1, 1) + smoothing noise, -1, 1).
+TEST(Td3, RateFeedbackOnRawRatesComesBeforeTheSmoothingNoise) {
+  LearnerOptions o = small_options();
+  o.algorithm = Algorithm::kTd3;
+  o.actor_lr = o.critic_lr = 0.0;
+  o.final_layer_init = 0.3;
+  o.normalize_observations = true;
+  o.td3_target_noise = 0.3;
+  o.joint_rate_feedback = kRateGain;
+  Ddpg d(kObs, kAct, o, kRateIndex);
+  const Eigen::MatrixXf seen =
+      Eigen::MatrixXf::Random(kObs, 300) * 2.0f + Eigen::MatrixXf::Constant(kObs, 300, 0.5f);
+  d.observe(seen);
+  const policy::NormalizerState norm = d.export_normalizer();
+  Batch b = random_batch(8);
+  b.next_obs *= 3.0f;
+  const Eigen::MatrixXd raw_next = b.next_obs.cast<double>();
+  d.update(b);  // normalises b in place
+  Eigen::MatrixXd s2 = raw_next;
+  for (Eigen::Index j = 0; j < s2.cols(); ++j)
+    for (Eigen::Index i = 0; i < s2.rows(); ++i)
+      s2(i, j) = std::clamp((raw_next(i, j) - norm.mean(i)) / norm.stddev(i), -5.0, 5.0);
+  // The smoothing noise as Ddpg draws it: stream 2 of the seed, sample-major.
+  common::Rng noise(common::derive_seed(o.seed, 2));
+  Eigen::MatrixXd a2 =
+      damped(forward_ref(Nets{}.actor, to_double(d.actor_target_params()), s2), raw_next);
+  for (int j = 0; j < kBatch; ++j)
+    for (int i = 0; i < kAct; ++i)
+      a2(i, j) = std::clamp(a2(i, j) + std::clamp(0.3 * noise.normal(), -0.5, 0.5), -1.0, 1.0);
+  Nets n;
+  const Eigen::MatrixXd q1 =
+      forward_ref(n.critic, to_double(d.critic_target_params(0)), stack(s2, a2));
+  const Eigen::MatrixXd q2 =
+      forward_ref(n.critic, to_double(d.critic_target_params(1)), stack(s2, a2));
+  for (int j = 0; j < kBatch; ++j) {
+    EXPECT_NEAR(d.targets()[j], b.reward[j] + b.discount[j] * std::min(q1(0, j), q2(0, j)), 1e-4)
+        << j;
+  }
 }
 
 TEST(Ddpg, RateFeedbackActsOnTheRawObservationNotTheNormalisedOne) {

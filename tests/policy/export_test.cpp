@@ -49,7 +49,9 @@ void add_rate_feedback(PolicySnapshot& s) {
   s.rate_feedback.gain.resize(act);
   s.rate_feedback.observation_index.clear();
   for (int k = 0; k < act; ++k) {
-    s.rate_feedback.observation_index.push_back((3 * k + 1) % s.network.input_size());
+    // Action k reads the element torque k - 1 lands on when a caller passes
+    // one buffer for obs and torques (the C test checks that still works).
+    s.rate_feedback.observation_index.push_back(k == 0 ? act : k - 1);
     s.rate_feedback.gain(k) = 0.02f * static_cast<float>(k * k);
   }
 }
@@ -143,7 +145,8 @@ TEST_P(CExportMatches, CompilesAsC99AndMatchesCpp) {
 /* usage: prog OBS.f32 COUNT OUT.f32; the last line prints the non-finite check's status */
 int main(int argc, char** argv) {
   float obs[REACH_POLICY_OBSERVATION_SIZE], tau[REACH_POLICY_ACTION_SIZE];
-  FILE* in; FILE* out; long n, k; int status;
+  float shared[REACH_POLICY_OBSERVATION_SIZE];
+  FILE* in; FILE* out; long n, k; int status, i;
   if (argc != 4) return 2;
   in = fopen(argv[1], "rb"); out = fopen(argv[3], "wb");
   if (!in || !out) return 3;
@@ -151,6 +154,10 @@ int main(int argc, char** argv) {
   for (k = 0; k < n; ++k) {
     if (fread(obs, sizeof obs, 1, in) != 1) return 4;
     if (reach_policy_forward(obs, tau) != 0) return 5;
+    /* One buffer for observation and torques gives the same torques. */
+    for (i = 0; i < REACH_POLICY_OBSERVATION_SIZE; ++i) shared[i] = obs[i];
+    if (reach_policy_forward(shared, shared) != 0) return 5;
+    for (i = 0; i < REACH_POLICY_ACTION_SIZE; ++i) if (shared[i] != tau[i]) return 7;
     fwrite(tau, sizeof tau, 1, out);
   }
   obs[3] = (float)NAN;

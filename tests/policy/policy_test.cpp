@@ -84,10 +84,16 @@ TEST(Policy, NormaliserIsAppliedAndClipped) {
   EXPECT_GT((a1 - a2).cwiseAbs().maxCoeff(), 1e-3f);
 }
 
-TEST(Policy, BatchEqualsSingle) {
+class BatchEqualsSingle : public ::testing::TestWithParam<bool> {};  // with rate feedback?
+
+TEST_P(BatchEqualsSingle, InEveryChunk) {
   RandomPolicyOptions o;
   o.hidden = {400, 300};
-  const PolicySnapshot s = make_random_snapshot(o);
+  PolicySnapshot s = make_random_snapshot(o);
+  if (GetParam()) {  // each chunk must damp with its own columns' rates
+    s.rate_feedback.observation_index = {6, 7, 8, 9, 10, 11};
+    s.rate_feedback.gain = Eigen::VectorXf::Constant(6, 0.2f);
+  }
   const Policy policy(s);
   auto ws = policy.make_workspace(64);  // 150 observations run in 3 chunks
   common::Rng rng(7);
@@ -112,6 +118,8 @@ TEST(Policy, BatchEqualsSingle) {
     ASSERT_LE(single.cwiseAbs().maxCoeff(), 1.0f);
   }
 }
+
+INSTANTIATE_TEST_SUITE_P(Policy, BatchEqualsSingle, ::testing::Bool());
 
 TEST(Policy, DoubleObservationsGiveTheSameActions) {
   const Policy policy(make_random_snapshot({}));

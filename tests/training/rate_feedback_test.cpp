@@ -77,5 +77,32 @@ TEST(RateFeedbackConfig, ASingleProcessRunWritesItIntoItsSnapshots) {
   EXPECT_EQ(a(2), -1.0f);
 }
 
+// What a snapshot runs is what the learner trained: Ddpg::act and the Policy
+// built from its exports agree, with and without normalisation, on inputs
+// beyond the normaliser's clip (joint rates of tens of rad/s).
+TEST(RateFeedbackConfig, ExportedPolicyActsAsTheLearnerDoes) {
+  for (const bool normalise : {false, true}) {
+    SCOPED_TRACE(normalise ? "normalised" : "not normalised");
+    learner::LearnerOptions o;
+    o.hidden = {16, 16};
+    o.batch_size = 8;
+    o.final_layer_init = 0.3;
+    o.normalize_observations = normalise;
+    o.joint_rate_feedback = {0.01, 0.02};
+    learner::Ddpg ddpg(6, 2, o, {2, 3});
+    ddpg.observe(Eigen::MatrixXf::Random(6, 100));
+    const policy::Policy exported(ddpg.export_actor(), ddpg.export_normalizer(),
+                                  Eigen::Vector2f(6.0f, 3.0f), ddpg.rate_feedback());
+    auto ws = exported.make_workspace();
+    Eigen::VectorXf obs(6), from_policy(2);
+    obs << 0.3f, -0.2f, 30.0f, -12.0f, 8.0f, 0.1f;
+    float from_learner[2];
+    ddpg.act(obs.data(), from_learner);
+    exported.act(obs, from_policy, ws);
+    EXPECT_NEAR(from_policy(0), from_learner[0], 1e-5f);
+    EXPECT_NEAR(from_policy(1), from_learner[1], 1e-5f);
+  }
+}
+
 }  // namespace
 }  // namespace freefloat::training

@@ -110,7 +110,7 @@ class Ddpg {
   void restore_state(const DdpgState& state);
 
   policy::NetworkWeights export_actor() const;
-  policy::NormalizerState export_normalizer() const;                       // identity when off
+  policy::NormalizerState export_normalizer() const;                       // empty (none) when off
   const policy::RateFeedback& rate_feedback() const { return feedback_; }  // empty when off
 
   int obs_dim() const { return obs_dim_; }

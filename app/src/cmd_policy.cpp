@@ -5,6 +5,7 @@
 
 #include "freefloat/common/atomic_file.hpp"
 #include "freefloat/common/random.hpp"
+#include "freefloat/common/sealed_envelope.hpp"
 #include "freefloat/policy/export.hpp"
 #include "freefloat/policy/policy.hpp"
 #include "freefloat/policy/random_policy.hpp"
@@ -101,7 +102,7 @@ void run_policy_info(const std::string& path, bool as_json) {
     nlohmann::json j = {
         {"file", path},
         {"format_version", envelope.format_version()},
-        {"payload_sha256", policy::to_hex(envelope.payload_sha256())},
+        {"payload_sha256", common::to_hex(envelope.payload_sha256())},
         {"model_name", m.model_name},
         {"model_description", m.model_description},
         {"scenario_name", m.scenario_name},
@@ -123,7 +124,7 @@ void run_policy_info(const std::string& path, bool as_json) {
     return;
   }
   std::cout << "snapshot:        " << path << " (format " << envelope.format_version()
-            << ", payload sha256 " << policy::to_hex(envelope.payload_sha256()) << ")\n"
+            << ", payload sha256 " << common::to_hex(envelope.payload_sha256()) << ")\n"
             << "model:           " << m.model_name << " (description " << m.model_description.size()
             << " bytes)\n"
             << "scenario:        " << m.scenario_name << "\n"

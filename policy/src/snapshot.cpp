@@ -1,6 +1,7 @@
 #include "freefloat/policy/snapshot.hpp"
 
 #include "freefloat/common/atomic_file.hpp"
+#include "freefloat/common/sealed_envelope.hpp"
 #include "freefloat/proto/snapshot.pb.h"
 #include "validate.hpp"
 
@@ -199,11 +200,8 @@ std::string serialize_snapshot(const PolicySnapshot& snapshot) {
     }
   }
   proto::SnapshotEnvelope envelope;
-  envelope.set_magic(std::string(kSnapshotMagic));
-  envelope.set_format_version(snapshot.rate_feedback.empty() ? 1 : 2);
-  envelope.set_payload_size(payload.size());
-  envelope.set_payload_sha256(sha256(payload));
-  envelope.set_payload(std::move(payload));
+  common::seal(envelope, kSnapshotMagic, snapshot.rate_feedback.empty() ? 1 : 2,
+               std::move(payload));
   return envelope.SerializeAsString();
 }
 
@@ -229,7 +227,8 @@ PolicySnapshot parse_snapshot(std::string_view bytes, std::string_view source) {
        << "); use a newer freefloat";
     throw SnapshotError(prefixed(source, os.str()));
   }
-  if (!parsed || envelope.payload().size() != envelope.payload_size()) {
+  const common::SealCheck seal = common::check_seal(envelope);
+  if (!parsed || seal == common::SealCheck::kTruncated) {
     std::ostringstream os;
     os << "snapshot is truncated or damaged (" << bytes.size() << " bytes; payload "
        << envelope.payload().size() << " of " << envelope.payload_size()
@@ -240,11 +239,11 @@ PolicySnapshot parse_snapshot(std::string_view bytes, std::string_view source) {
     throw SnapshotError(prefixed(source, "snapshot has format version 0 (invalid; expected 1.." +
                                              std::to_string(kSnapshotFormatVersion) + ")"));
   }
-  const std::string actual = sha256(envelope.payload());
-  if (actual != envelope.payload_sha256()) {
+  if (seal == common::SealCheck::kModified) {
     throw SnapshotError(
-        prefixed(source, "snapshot checksum mismatch: payload SHA-256 is " + to_hex(actual) +
-                             " but the file records " + to_hex(envelope.payload_sha256()) +
+        prefixed(source, "snapshot checksum mismatch: payload SHA-256 is " +
+                             common::to_hex(common::sha256(envelope.payload())) +
+                             " but the file records " + common::to_hex(envelope.payload_sha256()) +
                              "; the file was modified or corrupted after it was written"));
   }
   proto::PolicySnapshot payload;

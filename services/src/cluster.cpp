@@ -1,6 +1,7 @@
 #include "freefloat/services/cluster.hpp"
 
 #include "freefloat/common/atomic_file.hpp"
+#include "freefloat/common/sealed_envelope.hpp"
 #include "freefloat/proto/snapshot.pb.h"
 
 #include <nlohmann/json.hpp>
@@ -85,11 +86,8 @@ policy::PolicySnapshot from_wire(const proto::PolicySnapshot& message, const std
   std::string payload;
   message.SerializeToString(&payload);
   proto::SnapshotEnvelope envelope;
-  envelope.set_magic(std::string(policy::kSnapshotMagic));
-  envelope.set_format_version(policy::kSnapshotFormatVersion);
-  envelope.set_payload_size(payload.size());
-  envelope.set_payload_sha256(policy::sha256(payload));
-  envelope.set_payload(std::move(payload));
+  common::seal(envelope, policy::kSnapshotMagic, policy::kSnapshotFormatVersion,
+               std::move(payload));
   return policy::parse_snapshot(envelope.SerializeAsString(), source);
 }
 

@@ -129,9 +129,19 @@ TEST(RobotSim, Motn720OnAJumpFromTheActualPosition) {
   EXPECT_THAT(only_alarm(sim), HasSubstr("MOTN-720 J2 jumps"));
   EXPECT_EQ(sim.state(), SimState::kAlarm);
   // Any alarm ends streaming: the ready bits drop and commands are not taken.
-  const auto after = c.status();
-  ASSERT_TRUE(after);
-  EXPECT_EQ(after->status & (kStatusReady | kStatusSysReady), 0);
+  // A status or two sent before the alarm may still be queued in the socket
+  // on a loaded host, so look at the next few; once dropped, they stay down.
+  bool dropped = false;
+  for (int i = 0; i < 5; ++i) {
+    const auto after = c.status();
+    ASSERT_TRUE(after);
+    const bool ready = (after->status & (kStatusReady | kStatusSysReady)) != 0;
+    if (dropped) {
+      EXPECT_FALSE(ready) << "ready again in status " << i;
+    }
+    dropped = dropped || !ready;
+  }
+  EXPECT_TRUE(dropped);
   EXPECT_EQ(sim.commands_accepted(), 0U);
 }
 

@@ -1,6 +1,7 @@
 #include "freefloat/policy/snapshot.hpp"
 #include "freefloat/policy/random_policy.hpp"
 
+#include "freefloat/common/sealed_envelope.hpp"
 #include "freefloat/proto/snapshot.pb.h"
 #include "test_util.hpp"
 
@@ -53,7 +54,7 @@ std::string envelope_for(const proto::PolicySnapshot& payload, std::uint32_t ver
   e.set_format_version(version);
   const std::string bytes = payload.SerializeAsString();
   e.set_payload_size(bytes.size());
-  e.set_payload_sha256(sha256(bytes));
+  e.set_payload_sha256(common::sha256(bytes));
   e.set_payload(bytes);
   return e.SerializeAsString();
 }
@@ -64,16 +65,6 @@ proto::PolicySnapshot payload_of(const PolicySnapshot& s) {
   proto::PolicySnapshot p;
   EXPECT_TRUE(p.ParseFromString(e.payload()));
   return p;
-}
-
-TEST(Sha256, MatchesFipsVectors) {
-  EXPECT_EQ(to_hex(sha256("")), "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");
-  EXPECT_EQ(to_hex(sha256("abc")),
-            "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
-  EXPECT_EQ(to_hex(sha256("abcdbcdecdefdefgefghfghighijhijkijkljklmklmnlmnomnopnopq")),
-            "248d6a61d20638b8e5c026930c3e6039a33ce45964ff2167f6ecedd419db06c1");
-  EXPECT_EQ(to_hex(sha256(std::string(1000000, 'a'))),
-            "cdc76e5c9914fb9281a1c7e284d73e67f1809a48a497200e046d39ccc7112cd0");
 }
 
 TEST(Snapshot, RoundTripIsBitExactWithAllMetadata) {

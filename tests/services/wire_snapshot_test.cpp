@@ -17,7 +17,8 @@ policy::PolicySnapshot damped_snapshot() {
   o.hidden = {8};
   policy::PolicySnapshot s = policy::make_random_snapshot(o);
   s.rate_feedback.observation_index = {3, 4, 5};
-  s.rate_feedback.gain = Eigen::Vector3f(0.25f, 1.0f, 0.039f);
+  s.rate_feedback.gain.resize(3);
+  s.rate_feedback.gain << 0.25f, 1.0f, 0.039f;
   return s;
 }
 

@@ -7,6 +7,7 @@
 
 #include "freefloat/common/atomic_file.hpp"
 #include "freefloat/common/random.hpp"
+#include "freefloat/common/sealed_envelope.hpp"
 #include "freefloat/policy/snapshot.hpp"
 #include "freefloat/proto/checkpoint.pb.h"
 
@@ -289,7 +290,7 @@ std::string repack(const std::string& file, std::uint32_t format,
   std::string payload = p.SerializeAsString();
   env.set_format_version(format);
   env.set_payload_size(payload.size());
-  env.set_payload_sha256(policy::sha256(payload));
+  env.set_payload_sha256(common::sha256(payload));
   env.set_payload(std::move(payload));
   return env.SerializeAsString();
 }

@@ -2,7 +2,7 @@
 
 #include "freefloat/common/atomic_file.hpp"
 #include "freefloat/common/random.hpp"
-#include "freefloat/policy/snapshot.hpp"
+#include "freefloat/common/sealed_envelope.hpp"
 #include "freefloat/proto/checkpoint.pb.h"
 
 #include <algorithm>
@@ -145,11 +145,7 @@ std::string serialize_checkpoint(const LearnerCheckpoint& c) {
         "cannot serialise the learner checkpoint (over 2 GiB? turn "
         "checkpoint.replay off or shrink learner.replay_capacity)");
   proto::CheckpointEnvelope env;
-  env.set_magic(std::string(kCheckpointMagic));
-  env.set_format_version(kCheckpointFormatVersion);
-  env.set_payload_size(payload.size());
-  env.set_payload_sha256(policy::sha256(payload));
-  env.set_payload(std::move(payload));
+  common::seal(env, kCheckpointMagic, kCheckpointFormatVersion, std::move(payload));
   std::string out;
   if (!env.SerializeToString(&out))
     throw CheckpointError("cannot serialise the checkpoint envelope");
@@ -169,12 +165,13 @@ LearnerCheckpoint parse_checkpoint(std::string_view bytes, std::string_view sour
                           std::to_string(env.format_version()) + "; this build reads 1.." +
                           std::to_string(kCheckpointFormatVersion));
   }
-  if (env.payload().size() != env.payload_size()) {
+  const common::SealCheck seal = common::check_seal(env);
+  if (seal == common::SealCheck::kTruncated) {
     throw CheckpointError(where + ": truncated checkpoint (payload " +
                           std::to_string(env.payload().size()) + " of " +
                           std::to_string(env.payload_size()) + " bytes)");
   }
-  if (policy::sha256(env.payload()) != env.payload_sha256()) {
+  if (seal == common::SealCheck::kModified) {
     throw CheckpointError(where + ": checksum mismatch (the file was modified or torn)");
   }
   proto::LearnerCheckpoint p;

@@ -2,7 +2,7 @@
 
 #include "freefloat/common/atomic_file.hpp"
 #include "freefloat/common/config.hpp"
-#include "freefloat/policy/snapshot.hpp"
+#include "freefloat/common/sealed_envelope.hpp"
 
 #include <yaml-cpp/yaml.h>
 
@@ -223,7 +223,7 @@ std::vector<std::string> config_differences(const TrainConfig& run, const TrainC
 }
 
 std::string config_hash(const TrainConfig& config) {
-  return policy::to_hex(policy::sha256(to_yaml(config))).substr(0, 16);
+  return common::to_hex(common::sha256(to_yaml(config))).substr(0, 16);
 }
 
 }  // namespace freefloat::training

@@ -80,8 +80,4 @@ void save_snapshot(const PolicySnapshot& snapshot, const std::string& path);
 // mismatch, invalid contents (validate_snapshot).
 PolicySnapshot load_snapshot(const std::string& path);
 
-// SHA-256 of bytes (32 raw bytes); exposed for tools and tests.
-std::string sha256(std::string_view bytes);
-std::string to_hex(std::string_view bytes);
-
 }  // namespace freefloat::policy

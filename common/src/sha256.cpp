@@ -1,12 +1,13 @@
-// SHA-256 (FIPS 180-4), written here so snapshots need no crypto library.
-// Checked against the FIPS test vectors in tests/policy/snapshot_test.cpp.
-#include "freefloat/policy/snapshot.hpp"
+// SHA-256 (FIPS 180-4), written here so snapshots and checkpoints need no
+// crypto library. Checked against the FIPS test vectors in
+// tests/common/sealed_envelope_test.cpp.
+#include "freefloat/common/sealed_envelope.hpp"
 
 #include <array>
 #include <cstdint>
 #include <cstring>
 
-namespace freefloat::policy {
+namespace freefloat::common {
 namespace {
 
 constexpr std::array<std::uint32_t, 64> kRoundConstants = {
@@ -99,4 +100,4 @@ std::string to_hex(std::string_view bytes) {
   return out;
 }
 
-}  // namespace freefloat::policy
+}  // namespace freefloat::common

@@ -156,6 +156,7 @@ LocalClusterSummary run_local_cluster(const LocalClusterOptions& o) {
   const auto start = Clock::now();
   auto last_report = Clock::now() - std::chrono::hours(1);
   std::int64_t last_steps = 0, last_updates = 0;
+  bool have_previous = false;  // rates need two samples (a resumed run starts at its totals)
   auto last_t = start;
   while (true) {
     if (reap(learner)) break;  // budget reached: it wrote its final snapshot
@@ -174,7 +175,8 @@ LocalClusterSummary run_local_cluster(const LocalClusterOptions& o) {
       try {
         const proto::StatusReply s =
             query_status(ep.addresses.requests, std::chrono::milliseconds(500));
-        const double dt = std::chrono::duration<double>(Clock::now() - last_t).count();
+        const double dt =
+            have_previous ? std::chrono::duration<double>(Clock::now() - last_t).count() : 0.0;
         const auto steps = static_cast<std::int64_t>(s.env_steps());
         const auto updates = static_cast<std::int64_t>(s.updates());
         out << std::fixed << std::setprecision(0) << "[train] "
@@ -190,6 +192,7 @@ LocalClusterSummary run_local_cluster(const LocalClusterOptions& o) {
         last_steps = steps;
         last_updates = updates;
         last_t = Clock::now();
+        have_previous = true;
         summary.env_steps = steps;
         summary.updates = updates;
         summary.weights_version = s.weights_version();

@@ -189,6 +189,22 @@ TEST(LocalCluster, TrainResumeContinuesCountersSnapshotsAndEpisodes) {
   EXPECT_GT(newest_snapshot_version(run), first_version);
   EXPECT_EQ(read_text(run / "config.yaml"), config_before) << "the run's config must not change";
 
+  // Progress rates are per interval between two samples: the first line
+  // after a resume has none to compare with and says 0, instead of the
+  // resumed totals divided by the milliseconds since the restart.
+  {
+    std::istringstream lines(read_text(dir.path() / "resume.log"));
+    std::vector<double> rates;
+    for (std::string line; std::getline(lines, line);) {
+      const auto at = line.find(" steps/s");
+      if (at == std::string::npos) continue;
+      const auto begin = line.rfind(' ', at - 1) + 1;
+      rates.push_back(std::stod(line.substr(begin, at - begin)));
+    }
+    ASSERT_FALSE(rates.empty()) << read_text(dir.path() / "resume.log");
+    EXPECT_EQ(rates.front(), 0.0) << read_text(dir.path() / "resume.log");
+  }
+
   // episodes.jsonl was appended to: the first run's lines, then newer ones.
   const auto all = read_lines(run / "episodes.jsonl");
   ASSERT_GT(all.size(), first_episodes.size());

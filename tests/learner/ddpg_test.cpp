@@ -65,6 +65,38 @@ Eigen::MatrixXd stack(const Eigen::MatrixXd& s, const Eigen::MatrixXd& a) {
   return x;
 }
 
+// The actor gradient of J = -1/B sum Q(s, to_action(mu(s))) in double, with
+// dQ/da passed unchanged to mu (to_action: identity, or the rate feedback).
+template <typename ToAction>
+std::vector<double> reference_actor_gradient(const Nets& n, const std::vector<double>& pa,
+                                             const std::vector<double>& pc,
+                                             const Eigen::MatrixXd& s, ToAction to_action) {
+  const int cols = static_cast<int>(s.cols());
+  MlpWorkspace<double> aw = n.actor.make_workspace(cols);
+  aw.input() = s;
+  n.actor.forward(pa.data(), aw, 0, cols);
+  MlpWorkspace<double> cw = n.critic.make_workspace(cols);
+  cw.input() = stack(s, to_action(aw.output()));
+  n.critic.forward(pc.data(), cw, 0, cols);
+  cw.output_grad().setConstant(-1.0 / cols);
+  n.critic.backward(pc.data(), cw, 0, cols, true);
+  aw.output_grad() = cw.input_grad().bottomRows(kAct);
+  n.actor.backward(pa.data(), aw, 0, cols, false);
+  std::vector<double> ga(pa.size());
+  n.actor.weight_gradients(aw, cols, ga.data(), 0, 1);
+  return ga;
+}
+
+// ||f - r|| / ||r||.
+double relative_error(const std::vector<float>& f, const std::vector<double>& r) {
+  double num = 0, den = 0;
+  for (std::size_t i = 0; i < r.size(); ++i) {
+    num += (f[i] - r[i]) * (f[i] - r[i]);
+    den += r[i] * r[i];
+  }
+  return std::sqrt(num / den);
+}
+
 TEST(Ddpg, BellmanTargetsTerminalAndBootstrapped) {
   LearnerOptions o = small_options();
   o.actor_lr = o.critic_lr = 0.0;  // keep the networks fixed: targets are checkable
@@ -109,28 +141,10 @@ void check_update_gradients(int threads) {
   std::vector<double> gc(pc.size());
   n.critic.weight_gradients(cw, kBatch, gc.data(), 0, 1);
   // Actor: J = -1/B sum Q(s, mu(s)).
-  MlpWorkspace<double> aw = n.actor.make_workspace(kBatch);
-  aw.input() = s;
-  n.actor.forward(pa.data(), aw, 0, kBatch);
-  cw.input() = stack(s, aw.output());
-  n.critic.forward(pc.data(), cw, 0, kBatch);
-  cw.output_grad().setConstant(-1.0 / kBatch);
-  n.critic.backward(pc.data(), cw, 0, kBatch, true);
-  aw.output_grad() = cw.input_grad().bottomRows(kAct);
-  n.actor.backward(pa.data(), aw, 0, kBatch, false);
-  std::vector<double> ga(pa.size());
-  n.actor.weight_gradients(aw, kBatch, ga.data(), 0, 1);
-
-  auto rel = [](const std::vector<float>& f, const std::vector<double>& r) {
-    double num = 0, den = 0;
-    for (std::size_t i = 0; i < r.size(); ++i) {
-      num += (f[i] - r[i]) * (f[i] - r[i]);
-      den += r[i] * r[i];
-    }
-    return std::sqrt(num / den);
-  };
-  EXPECT_LT(rel(d.critic_gradient(), gc), 1e-5);
-  EXPECT_LT(rel(d.actor_gradient(), ga), 1e-5);
+  const std::vector<double> ga =
+      reference_actor_gradient(n, pa, pc, s, [](const Eigen::MatrixXd& mu) { return mu; });
+  EXPECT_LT(relative_error(d.critic_gradient(), gc), 1e-5);
+  EXPECT_LT(relative_error(d.actor_gradient(), ga), 1e-5);
   EXPECT_GT(std::abs(ga[0]) + std::abs(ga[1]) + std::abs(ga[100]), 0.0);
 }
 
@@ -359,25 +373,10 @@ TEST_P(RateFeedbackUpdate, EntersTheTargetAndTheActorStep) {
   for (int j = 0; j < kBatch; ++j)
     EXPECT_NEAR(d.targets()[j], b.reward[j] + b.discount[j] * q2(0, j), 1e-5) << j;
   // Actor: ascend Q(s, clamp(mu(s) - g s[i])), dQ/da straight through to mu.
-  const std::vector<double> pa = to_double(d.actor_params()), pc = to_double(d.critic_params());
-  MlpWorkspace<double> aw = n.actor.make_workspace(kBatch);
-  aw.input() = s;
-  n.actor.forward(pa.data(), aw, 0, kBatch);
-  MlpWorkspace<double> cw = n.critic.make_workspace(kBatch);
-  cw.input() = stack(s, damped(aw.output(), s));
-  n.critic.forward(pc.data(), cw, 0, kBatch);
-  cw.output_grad().setConstant(-1.0 / kBatch);
-  n.critic.backward(pc.data(), cw, 0, kBatch, true);
-  aw.output_grad() = cw.input_grad().bottomRows(kAct);
-  n.actor.backward(pa.data(), aw, 0, kBatch, false);
-  std::vector<double> ga(pa.size());
-  n.actor.weight_gradients(aw, kBatch, ga.data(), 0, 1);
-  double num = 0, den = 0;
-  for (std::size_t i = 0; i < ga.size(); ++i) {
-    num += (d.actor_gradient()[i] - ga[i]) * (d.actor_gradient()[i] - ga[i]);
-    den += ga[i] * ga[i];
-  }
-  EXPECT_LT(std::sqrt(num / den), 1e-5);
+  const std::vector<double> ga =
+      reference_actor_gradient(n, to_double(d.actor_params()), to_double(d.critic_params()), s,
+                               [&s](const Eigen::MatrixXd& mu) { return damped(mu, s); });
+  EXPECT_LT(relative_error(d.actor_gradient(), ga), 1e-5);
   // And it matters: the same learner without feedback computes other targets.
   LearnerOptions plain_options = o;
   plain_options.joint_rate_feedback.clear();

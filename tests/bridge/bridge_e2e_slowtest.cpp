@@ -101,5 +101,24 @@ TEST(BridgeE2eSlow, TrainedPolicyIsStreamedWhereARobotCanFollowItAndRefusedElsew
   check_e2e(rp, p);
 }
 
+// 3. A policy that learned to approach its targets (tests/data/README.md:
+//    session 6's §6.2.1 run N): its whole 400-step §7.6 mission plans, both
+//    controllers follow it without an alarm, and the logged commands
+//    reproduce the simulated EE and target paths. ~2 min, most of it the
+//    71 s stream (8 859 samples, the plan slowed 6.1x to fit the limits).
+TEST(BridgeE2eSlow, AnApproachingPolicyStreamsTheWhole400StepMission) {
+  const TempDir dir("bridge-e2e-approaching");
+  E2eOptions e;
+  e.policy = source_path("tests/data/ffsm6-random-target-run-n-v16198.pb");
+  e.scenario = "random-target";
+  e.out = dir.path + "/mission";
+  e.max_steps = 400;
+  const E2eResult r = run_e2e(e);
+  std::cout << "approaching policy, 400 steps: " << mission_json(e.out) << "\n";
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("mission complete"));
+  check_e2e(r, e);
+}
+
 }  // namespace
 }  // namespace freefloat::bridge

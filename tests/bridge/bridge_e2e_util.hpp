@@ -263,9 +263,12 @@ inline void check_e2e(const E2eResult& r, const E2eOptions& e) {
   // The simulated mission again, in this process, with the same options.
   const TestbedConfig tb = load_testbed_config(testbed_path());
   const Kinematics kin(load_robot_model(robot_model_path(tb)));
-  const policy::Policy pol(policy::load_snapshot(e.policy));
+  const policy::PolicySnapshot snapshot = policy::load_snapshot(e.policy);
+  const policy::Policy pol(snapshot);
   MissionOptions mo;
   mo.scenario = e.scenario;
+  // The observation the policy was trained on, as `freefloat bridge` does.
+  mo.observation = envs::observation_options_of(snapshot.metadata.observation_names);
   mo.max_steps = e.max_steps;
   mo.mode = e.mode == 1 ? EquivalenceMode::kInertial : EquivalenceMode::kBaseRelative;
   const SimulatedMission sim = simulate_mission(pol, parse_target_pose(e.target_pose), tb, mo);

@@ -429,10 +429,20 @@ void Ddpg::member_work(int m, Batch& batch, bool actor_step) {
   }
 }
 
+namespace {
+
+// a_k <- clamp(a_k - g_k * rate(k), -1, 1): the one definition of the
+// feedback term for the update (minibatch rates) and act() (raw obs).
+template <typename RateOf>
+void damp(const policy::RateFeedback& feedback, float* a, RateOf rate) {
+  for (Eigen::Index k = 0; k < feedback.gain.size(); ++k)
+    a[k] = std::clamp(a[k] - feedback.gain(k) * rate(k), -1.0f, 1.0f);
+}
+
+}  // namespace
+
 void Ddpg::apply_feedback(const Eigen::MatrixXf& rates, int j, float* a) const {
-  if (feedback_.empty()) return;
-  for (int k = 0; k < act_dim_; ++k)
-    a[k] = std::clamp(a[k] - feedback_.gain(k) * rates(k, j), -1.0f, 1.0f);
+  damp(feedback_, a, [&](Eigen::Index k) { return rates(k, j); });
 }
 
 void Ddpg::act(const float* obs, float* action) {
@@ -440,10 +450,9 @@ void Ddpg::act(const float* obs, float* action) {
   if (normalizer_) normalizer_->normalize(act_ws_.input().leftCols(1));
   actor_.forward(actor_params_.data(), act_ws_, 0, 1);
   std::memcpy(action, act_ws_.output().data(), sizeof(float) * act_dim_);
-  for (int k = 0; !feedback_.empty() && k < act_dim_; ++k) {
-    const float rate = obs[feedback_.observation_index[static_cast<std::size_t>(k)]];
-    action[k] = std::clamp(action[k] - feedback_.gain(k) * rate, -1.0f, 1.0f);
-  }
+  damp(feedback_, action, [&](Eigen::Index k) {
+    return obs[feedback_.observation_index[static_cast<std::size_t>(k)]];
+  });
 }
 
 void Ddpg::observe(const Eigen::Ref<const Eigen::MatrixXf>& observations) {

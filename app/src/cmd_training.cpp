@@ -4,6 +4,7 @@
 #include "freefloat/report/report.hpp"
 #include "freefloat/services/local_cluster.hpp"
 #include "freefloat/training/checkpoint.hpp"
+#include "freefloat/training/run_files.hpp"
 #include "freefloat/training/train_config.hpp"
 #include "freefloat/training/trainer.hpp"
 
@@ -87,6 +88,7 @@ void print_cluster_summary(const std::string& run_dir, const services::LocalClus
             << "\n"
             << "final policy:    " << run_dir << "/snapshots/latest (version " << s.weights_version
             << ")\n"
+            << "best policy:     " << training::describe_best(run_dir) << "\n"
             << "evaluations:     " << s.evaluations << " in " << run_dir << "/eval\n";
 }
 

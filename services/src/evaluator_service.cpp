@@ -70,6 +70,9 @@ EvaluatorSummary run_evaluator(const EvaluatorServiceOptions& o) {
     if (version <= summary.last_version) return;
     const evaluator::EvalSummary eval = training::evaluate_snapshot(snapshot, config);
     training::write_evaluation(o.run_dir, version, eval);
+    const training::BestUpdate best = training::update_best_snapshot(o.run_dir, snapshot, eval);
+    if (!best.replaced_invalid.empty())
+      log << "[evaluator] " << best.replaced_invalid << "; replaced\n" << std::flush;
     // The per-snapshot report (docs/reports.md) must never stop evaluation.
     try {
       const report::ReportFiles files = report::write_snapshot_report(o.run_dir, snapshot, eval);
@@ -97,7 +100,8 @@ EvaluatorSummary run_evaluator(const EvaluatorServiceOptions& o) {
         << " %, capture+avoid " << 100.0 * eval.capture_avoid_rate << " %, min d "
         << std::setprecision(3) << eval.min_d_mean << " m, min theta " << std::setprecision(1)
         << eval.min_theta_deg_mean << " deg (" << eval.episodes << " episodes, "
-        << eval.diverged_episodes << " diverged)\n"
+        << eval.diverged_episodes << " diverged)"
+        << (best.is_best ? "; best so far (snapshots/best)" : "") << "\n"
         << std::flush;
   };
   while (!stopping()) {

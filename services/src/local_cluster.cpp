@@ -226,6 +226,7 @@ LocalClusterSummary run_local_cluster(const LocalClusterOptions& o) {
     ++summary.evaluations;
   }
   out << "[train] done; newest snapshot: " << (root / "snapshots" / "latest").string()
+      << "\n[train] best snapshot: " << training::describe_best(root.string())
       << "\n[train] evaluations: " << (root / "eval").string() << " (" << summary.evaluations
       << ")\n[train] metrics: " << (root / "metrics.jsonl").string()
       << "\n[train] summary: " << (root / "summary.json").string() << "\n"

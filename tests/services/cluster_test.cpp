@@ -17,12 +17,23 @@ TEST(LocalCluster, TwoActorRunProducesSnapshotsEvaluationsAndDataFromBoth) {
   EXPECT_TRUE(fs::exists(run / "snapshots" / "latest"));
   EXPECT_TRUE(fs::exists(run / "config.yaml"));
   int evals = 0;
+  double best_success = -1.0;
   for (const auto& e : fs::directory_iterator(run / "eval")) {
     const auto j = nlohmann::json::parse(read_text(e.path()));
     EXPECT_EQ(j.at("episodes").get<int>(), 2);
+    best_success = std::max(best_success, j.at("success_rate").get<double>());
     ++evals;
   }
   EXPECT_GE(evals, 1) << read_text(run / "logs" / "evaluator.log");
+  // The evaluator keeps the best-ranked snapshot beside the newest.
+  const auto best = nlohmann::json::parse(read_text(run / "best.json"));
+  EXPECT_EQ(best.at("success_rate").get<double>(), best_success);
+  EXPECT_EQ(freefloat::policy::load_snapshot((run / "snapshots" / "best").string())
+                .metadata.policy_version,
+            best.at("policy_version").get<std::uint64_t>());
+  EXPECT_NE(read_text(dir.path() / "train.log")
+                .find("best policy:     " + (run / "snapshots" / "best").string()),
+            std::string::npos);
   const auto summary = nlohmann::json::parse(read_text(run / "summary.json"));
   EXPECT_GE(summary.at("env_steps").get<std::int64_t>(), 8000);
   EXPECT_GT(summary.at("updates").get<std::int64_t>(), 0);

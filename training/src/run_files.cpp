@@ -117,6 +117,78 @@ void write_evaluation(const std::string& run_dir, std::uint64_t version,
       evaluator::to_json(eval, true) + "\n");
 }
 
+bool ranks_above(const evaluator::EvalSummary& a, const evaluator::EvalSummary& b) {
+  if (a.success_rate != b.success_rate) return a.success_rate > b.success_rate;
+  if (a.capture_avoid_rate != b.capture_avoid_rate)
+    return a.capture_avoid_rate > b.capture_avoid_rate;
+  return a.final_d_mean < b.final_d_mean;
+}
+
+namespace {
+fs::path best_record_path(const std::string& run_dir) {
+  return fs::path(run_dir) / "best.json";
+}
+}  // namespace
+
+std::optional<BestRecord> read_best_record(const std::string& run_dir) {
+  const fs::path path = best_record_path(run_dir);
+  std::error_code ec;
+  if (!fs::exists(path, ec)) return std::nullopt;
+  try {
+    const auto j = nlohmann::json::parse(common::read_file(path.string()));
+    BestRecord r;
+    r.policy_version = j.at("policy_version").get<std::uint64_t>();
+    r.env_steps = j.at("env_steps").get<std::uint64_t>();
+    r.eval.episodes = j.at("episodes").get<int>();
+    r.eval.success_rate = j.at("success_rate").get<double>();
+    r.eval.capture_avoid_rate = j.at("capture_avoid_rate").get<double>();
+    r.eval.final_d_mean = j.at("final_d_mean").get<double>();
+    return r;
+  } catch (const std::exception& e) {
+    throw std::runtime_error(path.string() + " is unreadable (" + e.what() + ")");
+  }
+}
+
+std::string describe_best(const std::string& run_dir) {
+  try {
+    const auto best = read_best_record(run_dir);
+    if (!best) return "none (no evaluation yet)";
+    char figures[128];
+    std::snprintf(figures, sizeof figures, "success %.1f %% of %d episodes",
+                  100.0 * best->eval.success_rate, best->eval.episodes);
+    return (fs::path(run_dir) / "snapshots" / "best").string() + " (version " +
+           std::to_string(best->policy_version) + " at " + std::to_string(best->env_steps) +
+           " env steps: " + figures + ")";
+  } catch (const std::runtime_error& e) {
+    return std::string("unknown: ") + e.what();
+  }
+}
+
+BestUpdate update_best_snapshot(const std::string& run_dir, const policy::PolicySnapshot& snapshot,
+                                const evaluator::EvalSummary& eval) {
+  BestUpdate update;
+  try {
+    if (const auto best = read_best_record(run_dir)) {
+      update.best_version = best->policy_version;
+      if (!ranks_above(eval, best->eval)) return update;
+    }
+  } catch (const std::runtime_error& e) {
+    update.replaced_invalid = e.what();
+  }
+  common::write_file_atomically((fs::path(run_dir) / "snapshots" / "best").string(),
+                                policy::serialize_snapshot(snapshot));
+  const nlohmann::json j = {{"policy_version", snapshot.metadata.policy_version},
+                            {"env_steps", snapshot.metadata.env_steps},
+                            {"episodes", eval.episodes},
+                            {"success_rate", eval.success_rate},
+                            {"capture_avoid_rate", eval.capture_avoid_rate},
+                            {"final_d_mean", eval.final_d_mean}};
+  common::write_file_atomically(best_record_path(run_dir).string(), j.dump(2) + "\n");
+  update.is_best = true;
+  update.best_version = snapshot.metadata.policy_version;
+  return update;
+}
+
 EpisodeLog::EpisodeLog(const std::string& run_dir)
     : path_((fs::path(run_dir) / "episodes.jsonl").string()), out_(path_, std::ios::app) {
   if (!out_) throw std::runtime_error("cannot open " + path_ + " for appending");

@@ -158,6 +158,7 @@ RunSummary train_single_process(const TrainConfig& config, const std::string& ru
     const std::string path = write_snapshot(run_dir, snapshot);
     evaluator::EvalSummary eval = evaluate_snapshot(snapshot, config);
     write_evaluation(run_dir, version, eval);
+    const BestUpdate best = update_best_snapshot(run_dir, snapshot, eval);
     metrics << evaluation_jsonl(version, collector.env_steps(), ddpg.updates(), elapsed(), eval)
             << "\n"
             << std::flush;
@@ -166,7 +167,7 @@ RunSummary train_single_process(const TrainConfig& config, const std::string& ru
              << 100.0 * eval.success_rate << " %, capture+avoid " << 100.0 * eval.capture_avoid_rate
              << " %, min d " << std::setprecision(3) << eval.min_d_mean << " m, min theta "
              << std::setprecision(1) << eval.min_theta_deg_mean << " deg (" << eval.episodes
-             << " episodes)\n";
+             << " episodes)" << (best.is_best ? "; best so far (snapshots/best)" : "") << "\n";
     summary.final_snapshot = path;
     summary.final_evaluation = std::move(eval);
   };
@@ -259,6 +260,7 @@ RunSummary train_single_process(const TrainConfig& config, const std::string& ru
            << " updates, " << summary.episodes << " episodes in " << std::setprecision(0)
            << summary.wall_seconds
            << " s\n[train] newest snapshot: " << (root / "snapshots" / "latest").string()
+           << "\n[train] best snapshot: " << describe_best(run_dir)
            << "\n[train] metrics: " << (root / "metrics.jsonl").string() << "\n";
   return summary;
 }

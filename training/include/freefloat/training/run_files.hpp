@@ -2,7 +2,7 @@
 // by the single-process trainer and the cluster services so both leave the
 // same layout:
 //   config.yaml, metrics.jsonl, snapshots/policy-<N>.pb, snapshots/latest,
-//   eval/policy-<N>.json, summary.json
+//   snapshots/best, eval/policy-<N>.json, best.json, summary.json
 //
 //   prepare_run_dir(config, "runs/r1");                      // dirs + config.yaml
 //   auto snap = build_snapshot(ddpg, env.model(), env.observation_layout(),
@@ -10,6 +10,7 @@
 //   std::string path = write_snapshot("runs/r1", snap);      // + snapshots/latest
 //   auto eval = evaluate_snapshot(snap, config);             // the run's fixed suite
 //   write_evaluation("runs/r1", 3, eval);                    // eval/policy-3.json
+//   update_best_snapshot("runs/r1", snap, eval);             // snapshots/best if it ranks first
 #pragma once
 
 #include "freefloat/envs/model.hpp"
@@ -21,6 +22,7 @@
 
 #include <cstdint>
 #include <fstream>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -69,6 +71,43 @@ evaluator::EvalSummary evaluate_snapshot(const policy::PolicySnapshot& snapshot,
 // Writes RUN_DIR/eval/policy-<version>.json (with per-episode results) atomically.
 void write_evaluation(const std::string& run_dir, std::uint64_t version,
                       const evaluator::EvalSummary& eval);
+
+// Whether evaluation `a` ranks above `b` on the same suite: the higher success
+// rate, then the higher capture + avoid rate, then the lower mean final d.
+// Equal ranks are not "better" (the earlier snapshot keeps its place).
+bool ranks_above(const evaluator::EvalSummary& a, const evaluator::EvalSummary& b);
+
+struct BestUpdate {
+  bool is_best = false;            // `snapshot` is now snapshots/best
+  std::uint64_t best_version = 0;  // the best snapshot's version after the call
+  // Non-empty when best.json existed but could not be read (torn,
+  // edited, an older layout): it was replaced, and this says why.
+  std::string replaced_invalid;
+};
+
+// RUN_DIR/best.json: which snapshot is snapshots/best, and its figures.
+struct BestRecord {
+  std::uint64_t policy_version = 0;
+  std::uint64_t env_steps = 0;
+  evaluator::EvalSummary eval;  // episodes and the ranking figures only
+};
+// nullopt when the run has no best yet; throws std::runtime_error naming the
+// file when it exists but cannot be read.
+std::optional<BestRecord> read_best_record(const std::string& run_dir);
+
+// One line for progress output: "RUN_DIR/snapshots/best (version N at S env
+// steps: success X % of E episodes)", or why there is none.
+std::string describe_best(const std::string& run_dir);
+
+// Keeps RUN_DIR/snapshots/best, the snapshot whose evaluation on the run's
+// fixed suite ranks first so far (ranks_above), and RUN_DIR/best.json
+// naming it (policy_version, env_steps and the ranking figures). DDPG/TD3
+// policies do not improve monotonically, so the newest snapshot is often not
+// the one to deploy (docs/operations.md). Both files are written atomically,
+// the snapshot first; the state lives in the files, so an evaluator restarted
+// on a resumed run goes on from the same best.
+BestUpdate update_best_snapshot(const std::string& run_dir, const policy::PolicySnapshot& snapshot,
+                                const evaluator::EvalSummary& eval);
 
 // The metrics.jsonl line for an evaluation: {"event":"evaluation",
 // "policy_version", "env_steps", "updates", "wall_s", "eval": {...}} (no newline).

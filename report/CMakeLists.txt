@@ -46,6 +46,14 @@ foreach(cfg ${FREEFLOAT_REPRODUCE_CONFIGS})
   freefloat_embed_pieces(pieces ${cfg})
   string(APPEND FREEFLOAT_REPRODUCE_ENTRIES "    {\"${stem}\", join({${pieces}})},\n")
 endforeach()
+file(GLOB FREEFLOAT_REPRODUCE_OVERLAYS CONFIGURE_DEPENDS
+     ${PROJECT_SOURCE_DIR}/configs/reproduce/overlays/*.yaml)
+set(FREEFLOAT_OVERLAY_ENTRIES "")
+foreach(cfg ${FREEFLOAT_REPRODUCE_OVERLAYS})
+  get_filename_component(stem ${cfg} NAME_WLE)
+  freefloat_embed_pieces(pieces ${cfg})
+  string(APPEND FREEFLOAT_OVERLAY_ENTRIES "    {\"${stem}\", join({${pieces}})},\n")
+endforeach()
 configure_file(${CMAKE_CURRENT_SOURCE_DIR}/src/embedded_assets.cpp.in
                ${CMAKE_CURRENT_BINARY_DIR}/embedded_assets.cpp @ONLY)
 

@@ -27,6 +27,8 @@ struct ReproduceArgs {
   std::string configs_dir;
   int eval_episodes = 100;
   int actors = 0;
+  std::string overlay;
+  long long max_env_steps = 0;
   bool list = false;
 };
 
@@ -42,6 +44,8 @@ void run_reproduce(const ReproduceArgs& args) {
       std::cout << c.name << "  " << c.section << "  " << c.title << "  [" << c.reference.source
                 << "]\n";
     }
+    for (const auto& n : report::overlay_names())
+      std::cout << "overlay " << n << "  configs/reproduce/overlays/" << n << ".yaml\n";
     return;
   }
   if (args.cases.empty()) {
@@ -56,8 +60,14 @@ void run_reproduce(const ReproduceArgs& args) {
   o.configs_dir = args.configs_dir;
   o.eval_episodes = args.eval_episodes;
   o.actors = args.actors;
+  o.overlay = args.overlay;
+  if (args.max_env_steps > 0)
+    o.train_args = {"--max-env-steps", std::to_string(args.max_env_steps)};
   const auto outcomes = report::run_reproduction(o);
-  std::cout << report::results_markdown(outcomes, args.budget_minutes);
+  std::cout << report::results_markdown(
+      outcomes,
+      {args.budget_minutes,
+       args.overlay.empty() ? std::string() : report::resolve_overlay(args.overlay).first});
   std::cout << "\nresults: " << args.run_root << "/results.md, " << args.run_root
             << "/results.json\n";
   int failed = 0;
@@ -114,7 +124,13 @@ void register_report_commands(CLI::App& app) {
       ->capture_default_str();
   rp->add_option("--actors", pargs->actors, "Actor processes per training run (default train's)")
       ->check(CLI::Range(1, 64));
-  rp->add_flag("--list", pargs->list, "List the cases and exit");
+  rp->add_option("--overlay", pargs->overlay,
+                 "YAML laid over every case config: a built-in name (learning-aids; --list) or a "
+                 "file (docs/results.md)");
+  rp->add_option("--max-env-steps", pargs->max_env_steps,
+                 "Also stop each case at this many env steps (whichever budget ends first)")
+      ->check(CLI::PositiveNumber);
+  rp->add_flag("--list", pargs->list, "List the cases and the built-in overlays and exit");
   rp->callback([pargs] { run_reproduce(*pargs); });
 }
 

@@ -301,4 +301,46 @@ void ConfigMap::finish() const {
                     "; known keys here: " + known);
 }
 
+namespace {
+
+YAML::Node load_mapping(std::string_view text, const std::string& source) {
+  YAML::Node node;
+  try {
+    node = YAML::Load(std::string(text));
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(source + ": not valid YAML: " + e.what());
+  }
+  if (node.IsNull()) return YAML::Node(YAML::NodeType::Map);
+  if (!node.IsMap())
+    throw ConfigError(source + ": expected a mapping of key: value pairs at the top level");
+  return node;
+}
+
+void merge_into(YAML::Node base, const YAML::Node& overlay) {
+  for (const auto& kv : overlay) {
+    const std::string key = kv.first.as<std::string>();
+    YAML::Node target = base[key];
+    if (kv.second.IsMap() && target.IsMap()) {
+      merge_into(target, kv.second);
+    } else {
+      base[key] = YAML::Clone(kv.second);
+    }
+  }
+}
+
+}  // namespace
+
+std::string merge_yaml(std::string_view base, const std::string& base_source,
+                       std::string_view overlay, const std::string& overlay_source) {
+  YAML::Node merged = YAML::Clone(load_mapping(base, base_source));
+  try {
+    merge_into(merged, load_mapping(overlay, overlay_source));
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(overlay_source + ": cannot be laid over " + base_source + ": " + e.what());
+  }
+  YAML::Emitter out;
+  out << merged;
+  return std::string(out.c_str()) + "\n";
+}
+
 }  // namespace freefloat::common

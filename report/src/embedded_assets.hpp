@@ -14,5 +14,7 @@ std::string report_js();   // report/assets/report.js
 std::string report_css();  // report/assets/report.css
 // configs/reproduce/<stem>.yaml as (stem, text), sorted by stem.
 std::vector<std::pair<std::string, std::string>> reproduce_configs();
+// configs/reproduce/overlays/<stem>.yaml as (stem, text), sorted by stem.
+std::vector<std::pair<std::string, std::string>> reproduce_overlays();
 
 }  // namespace freefloat::report::detail

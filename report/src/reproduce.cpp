@@ -4,6 +4,7 @@
 #include "figures.hpp"
 #include "freefloat/common/atomic_file.hpp"
 #include "freefloat/report/report.hpp"
+#include "freefloat/training/run_files.hpp"
 #include "freefloat/training/train_config.hpp"
 
 #include <nlohmann/json.hpp>
@@ -150,6 +151,14 @@ void fill_from_run(CaseOutcome& o, const ReproduceOptions& options, std::ostream
       break;
     }
   }
+  try {
+    if (const auto best = training::read_best_record(o.run_dir)) {
+      o.best_training_success = 100.0 * best->eval.success_rate;
+      o.best_training_episodes = best->eval.episodes;
+    }
+  } catch (const std::runtime_error& e) {
+    log << "[reproduce]   note: no best-in-training figure: " << e.what() << "\n";
+  }
   for (const auto& m : files.messages) log << "[reproduce]   note: " << m << "\n";
   o.ok = true;
 }
@@ -245,26 +254,59 @@ std::vector<CaseInfo> select_cases(const std::vector<std::string>& names) {
   return out;
 }
 
-std::string results_markdown(const std::vector<CaseOutcome>& outcomes, double budget_minutes) {
+std::vector<std::string> overlay_names() {
+  std::vector<std::string> names;
+  for (const auto& [stem, text] : detail::reproduce_overlays()) names.push_back(stem);
+  return names;
+}
+
+std::pair<std::string, std::string> resolve_overlay(const std::string& name_or_path) {
+  if (name_or_path.find('/') != std::string::npos || name_or_path.ends_with(".yaml")) {
+    if (!fs::exists(name_or_path))
+      throw std::runtime_error("--overlay " + name_or_path + ": no such file");
+    return {name_or_path, common::read_file(name_or_path)};
+  }
+  for (const auto& [stem, text] : detail::reproduce_overlays()) {
+    if (stem == name_or_path) return {"configs/reproduce/overlays/" + stem + ".yaml", text};
+  }
+  std::string known;
+  for (const auto& n : overlay_names()) known += (known.empty() ? "" : ", ") + n;
+  throw std::invalid_argument("--overlay " + name_or_path +
+                              ": no such built-in overlay (built-in: " + known +
+                              "; or give a file path)");
+}
+
+std::string results_markdown(const std::vector<CaseOutcome>& outcomes,
+                             const TableContext& context) {
   std::ostringstream md;
-  md << "Budget " << fmt(budget_minutes, 2)
-     << " min of wall-clock training per case. Ours: the final snapshot on the run's seeded "
-        "suite; min d / min ϑ: the smallest over the suite's episodes (mean of the per-episode "
-        "minima in brackets). Dissertation: spec §6 and the source named per row.\n\n";
+  md << "Budget " << fmt(context.budget_minutes, 2)
+     << " min of wall-clock training per case. Configs: configs/reproduce/<case>.yaml"
+     << (context.overlay.empty() ? std::string(" as they are")
+                                 : " with the overlay " + context.overlay +
+                                       " laid over each (a stated deviation; see its header)")
+     << ". Ours: the final snapshot on the final seeded suite; min d / min ϑ: the smallest over "
+        "the suite's episodes (mean of the per-episode minima in brackets); best in training: "
+        "the run's best-ranked evaluation on its own suite (RUN_DIR/best.json, episodes in "
+        "brackets). Dissertation: spec §6 and the source named per row.\n\n";
   md << "| case | section | ours: success % | ours: capture+avoid % | ours: min d (m) | ours: "
-        "min ϑ (°) | env steps | episodes | wall s | diss.: success % | diss.: capture+avoid % "
-        "| diss.: min d (m) | diss.: min ϑ (°) | diss.: episodes | diss.: CPU s | source |\n";
-  md << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+        "min ϑ (°) | ours: best in training % | env steps | episodes | wall s | diss.: success % "
+        "| diss.: capture+avoid % | diss.: min d (m) | diss.: min ϑ (°) | diss.: episodes | "
+        "diss.: CPU s | source |\n";
+  md << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& o : outcomes) {
     const auto& r = o.info.reference;
     md << "| " << o.info.name << " | " << o.info.section << " | ";
     if (o.ok) {
       md << fmt(o.success, 0) << " | " << fmt(o.capture_avoid, 0) << " | " << fmt(o.min_d, 4)
          << " (" << fmt(o.min_d_mean, 3) << ") | " << fmt(o.min_theta_deg, 2) << " ("
-         << fmt(o.min_theta_deg_mean, 1) << ") | " << o.env_steps << " | " << fmt(o.episodes, 0)
-         << " | " << fmt(o.wall_seconds, 0) << " | ";
+         << fmt(o.min_theta_deg_mean, 1) << ") | "
+         << (o.best_training_success < 0 ? std::string("—")
+                                         : fmt(o.best_training_success, 0) + " (" +
+                                               std::to_string(o.best_training_episodes) + ")")
+         << " | " << o.env_steps << " | " << fmt(o.episodes, 0) << " | " << fmt(o.wall_seconds, 0)
+         << " | ";
     } else {
-      md << "failed: " << o.error.substr(0, 120) << " | | | | | | " << fmt(o.wall_seconds, 0)
+      md << "failed: " << o.error.substr(0, 120) << " | | | | | | | " << fmt(o.wall_seconds, 0)
          << " | ";
     }
     md << ref_cell(r.success, 0) << " | " << ref_cell(r.capture_avoid, 0) << " | "
@@ -275,7 +317,7 @@ std::string results_markdown(const std::vector<CaseOutcome>& outcomes, double bu
   return md.str();
 }
 
-std::string results_json(const std::vector<CaseOutcome>& outcomes, double budget_minutes) {
+std::string results_json(const std::vector<CaseOutcome>& outcomes, const TableContext& context) {
   nlohmann::json rows = nlohmann::json::array();
   const auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); };
   const auto refnum = [](double v) { return v < 0 ? nlohmann::json() : nlohmann::json(v); };
@@ -302,7 +344,11 @@ std::string results_json(const std::vector<CaseOutcome>& outcomes, double budget
                       {"first_success_episodes", o.first_success_episodes < 0
                                                      ? nlohmann::json()
                                                      : nlohmann::json(o.first_success_episodes)},
-                      {"wall_seconds", num(o.wall_seconds)}}},
+                      {"wall_seconds", num(o.wall_seconds)},
+                      {"best_training_success_pct", o.best_training_success < 0
+                                                        ? nlohmann::json()
+                                                        : nlohmann::json(o.best_training_success)},
+                      {"best_training_eval_episodes", o.best_training_episodes}}},
                     {"dissertation",
                      {{"success_pct", refnum(r.success)},
                       {"capture_avoid_pct", refnum(r.capture_avoid)},
@@ -312,7 +358,11 @@ std::string results_json(const std::vector<CaseOutcome>& outcomes, double budget
                       {"cpu_seconds", refnum(r.cpu_seconds)},
                       {"source", r.source}}}});
   }
-  return nlohmann::json({{"budget_minutes", budget_minutes}, {"cases", rows}}).dump(1);
+  return nlohmann::json({{"budget_minutes", context.budget_minutes},
+                         {"overlay", context.overlay.empty() ? nlohmann::json()
+                                                             : nlohmann::json(context.overlay)},
+                         {"cases", rows}})
+      .dump(1);
 }
 
 std::vector<CaseOutcome> run_reproduction(const ReproduceOptions& options) {
@@ -325,6 +375,9 @@ std::vector<CaseOutcome> run_reproduction(const ReproduceOptions& options) {
                                 std::to_string(options.eval_episodes));
   }
   const auto cases = select_cases(options.cases);
+  std::pair<std::string, std::string> overlay;  // (source, text)
+  if (!options.overlay.empty()) overlay = resolve_overlay(options.overlay);
+  const TableContext context{options.budget_minutes, overlay.first};
   std::ostream& log = options.log ? *options.log : std::cerr;
   const std::string binary =
       options.binary.empty() ? fs::read_symlink("/proc/self/exe").string() : options.binary;
@@ -348,7 +401,13 @@ std::vector<CaseOutcome> run_reproduction(const ReproduceOptions& options) {
         << std::flush;
     const auto start = std::chrono::steady_clock::now();
     try {
-      const std::string text = config_text(o.info, options.configs_dir);
+      std::string text = config_text(o.info, options.configs_dir);
+      if (!overlay.first.empty()) {
+        const std::string case_source = "configs/reproduce/" + o.info.name + ".yaml";
+        text = "# " + case_source + " with " + overlay.first +
+               " laid over it (freefloat reproduce --overlay; docs/results.md)\n" +
+               common::merge_yaml(text, case_source, overlay.second, overlay.first);
+      }
       // Parsed here so a broken config fails before a subprocess is started.
       training::parse_train_config(text, o.config_path);
       common::write_file_atomically(o.config_path, text);
@@ -389,9 +448,9 @@ std::vector<CaseOutcome> run_reproduction(const ReproduceOptions& options) {
     log << std::flush;
     outcomes.push_back(o);
     common::write_file_atomically((fs::path(options.run_root) / "results.md").string(),
-                                  results_markdown(outcomes, options.budget_minutes));
+                                  results_markdown(outcomes, context));
     common::write_file_atomically((fs::path(options.run_root) / "results.json").string(),
-                                  results_json(outcomes, options.budget_minutes) + "\n");
+                                  results_json(outcomes, context) + "\n");
   }
   return outcomes;
 }

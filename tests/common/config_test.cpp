@@ -49,7 +49,8 @@ TEST(ConfigMap, UnknownKeysAreRejected) {
 }
 
 TEST(ConfigMap, WrongTypesAreClearErrors) {
-  const ConfigMap map = ConfigMap::parse("a: abc\nb: 1.5\nc: [1, 2]\nd: maybe\ne: .nan\n", "x.yaml");
+  const ConfigMap map =
+      ConfigMap::parse("a: abc\nb: 1.5\nc: [1, 2]\nd: maybe\ne: .nan\n", "x.yaml");
   EXPECT_THAT(error_of([&] { map.number("a", 0); }), HasSubstr("expected a number, got 'abc'"));
   EXPECT_THAT(error_of([&] { map.integer("b", 0); }), HasSubstr("whole number"));
   EXPECT_THAT(error_of([&] { map.vector("c", 3, Eigen::VectorXd::Zero(3)); }),
@@ -75,6 +76,42 @@ TEST(ConfigMap, ListsOfSections) {
   EXPECT_DOUBLE_EQ(links[0].number("mass", 0, Range::positive()), 1.0);
   EXPECT_THAT(error_of([&] { links[1].number("mass", 0, Range::positive()); }),
               HasSubstr("links[1].mass"));
+}
+
+TEST(MergeYaml, NestedMappingsMergeAndEverythingElseIsReplaced) {
+  const std::string merged = merge_yaml(
+      "seed: 1\nlearner: {hidden: [128, 128], tau: 0.005}\n"
+      "scenario_overrides: {reward: {p_j: 0.005}, observation: {noise: gaussian}}\n",
+      "case.yaml",
+      "learner: {hidden: [64], n_step: 3}\nscenario_overrides: {reward: {k_d: 1.0}}\nenvs: 4\n",
+      "overlay.yaml");
+  const ConfigMap m = ConfigMap::parse(merged, "merged");
+  EXPECT_EQ(m.integer("seed", 0), 1);
+  EXPECT_EQ(m.integer("envs", 0), 4);
+  const ConfigMap learner = m.child("learner");
+  EXPECT_EQ(learner.numbers("hidden"), std::vector<double>{64});  // lists are replaced, not joined
+  EXPECT_DOUBLE_EQ(learner.number("tau", 0), 0.005);
+  EXPECT_EQ(learner.integer("n_step", 0), 3);
+  const ConfigMap reward = m.child("scenario_overrides").child("reward");
+  EXPECT_DOUBLE_EQ(reward.number("p_j", 0), 0.005);  // the case's cell survives
+  EXPECT_DOUBLE_EQ(reward.number("k_d", 0), 1.0);
+  EXPECT_EQ(m.child("scenario_overrides").child("observation").string("noise", ""), "gaussian");
+  // A mapping over a scalar replaces it; an empty overlay changes nothing.
+  EXPECT_EQ(ConfigMap::parse(merge_yaml("a: 1\n", "b", "a: {x: 2}\n", "o"), "m")
+                .child("a")
+                .integer("x", 0),
+            2);
+  EXPECT_EQ(ConfigMap::parse(merge_yaml("a: 1\n", "b", "", "o"), "m").integer("a", 0), 1);
+}
+
+TEST(MergeYaml, BrokenInputsNameTheirSource) {
+  EXPECT_THAT(error_of([] { merge_yaml("a: 1\n", "case.yaml", "a: [1, 2", "overlay.yaml"); }),
+              HasSubstr("overlay.yaml: not valid YAML"));
+  EXPECT_THAT(error_of([] { merge_yaml("- 1\n", "case.yaml", "a: 1\n", "overlay.yaml"); }),
+              HasSubstr("case.yaml: expected a mapping"));
+  EXPECT_THAT(
+      error_of([] { merge_yaml("a: 1\n", "case.yaml", "? [1, 2]\n: 3\n", "overlay.yaml"); }),
+      HasSubstr("overlay.yaml: cannot be laid over case.yaml"));
 }
 
 }  // namespace

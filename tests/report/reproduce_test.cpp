@@ -1,6 +1,7 @@
 #include "freefloat/report/reproduce.hpp"
 
 #include "freefloat/common/atomic_file.hpp"
+#include "freefloat/common/config.hpp"
 #include "freefloat/training/train_config.hpp"
 
 #include <gmock/gmock.h>
@@ -86,6 +87,72 @@ TEST(Reproduce, EveryCaseHasAConfigFileThatParsesToItsScenario) {
             "ffsm6-heavy-coupling");
   EXPECT_EQ(training::load_train_config((dir / "s6.3.3-random-all.yaml").string()).scenario.name,
             "random-all");
+}
+
+TEST(Reproduce, TheLearningAidsOverlayKeepsEveryCasesVariantAndAddsItsSettings) {
+  const auto [source, overlay] = resolve_overlay("learning-aids");
+  EXPECT_EQ(source, "configs/reproduce/overlays/learning-aids.yaml");
+  EXPECT_THAT(overlay_names(), ::testing::Contains("learning-aids"));
+  const fs::path dir = fs::path(FREEFLOAT_SOURCE_DIR) / "configs" / "reproduce";
+  for (const auto& c : reproduction_cases()) {
+    const std::string case_text = common::read_file((dir / (c.name + ".yaml")).string());
+    const auto plain = training::parse_train_config(case_text, c.name);
+    const auto aided = training::parse_train_config(
+        common::merge_yaml(case_text, c.name, overlay, source), c.name + " + overlay");
+    // The case's own scenario, variant and seed stay.
+    EXPECT_EQ(aided.scenario.name, plain.scenario.name) << c.name;
+    EXPECT_EQ(aided.scenario.model, plain.scenario.model) << c.name;
+    EXPECT_EQ(aided.scenario.reward.p_j, plain.scenario.reward.p_j) << c.name;
+    EXPECT_EQ(aided.scenario.noise.kind, plain.scenario.noise.kind) << c.name;
+    EXPECT_EQ(aided.seed, plain.seed) << c.name;
+    EXPECT_EQ(aided.max_env_steps, plain.max_env_steps) << c.name;
+    // ... and gain the overlay's: shaping x10, rate feedback on six joints.
+    EXPECT_DOUBLE_EQ(aided.scenario.reward.k_d, 1.0) << c.name;
+    EXPECT_DOUBLE_EQ(aided.scenario.reward.k_theta, 0.01) << c.name;
+    EXPECT_EQ(aided.learner.joint_rate_feedback.size(), 6u) << c.name;
+    EXPECT_DOUBLE_EQ(aided.scenario.training_starts.toward_target, 0.5) << c.name;
+    EXPECT_EQ(aided.learner.n_step, 3) << c.name;
+    EXPECT_NE(training::config_hash(aided), training::config_hash(plain)) << c.name;
+  }
+  EXPECT_THAT([] { resolve_overlay("no-such-overlay"); },
+              ::testing::ThrowsMessage<std::invalid_argument>(
+                  HasSubstr("no such built-in overlay (built-in: learning-aids")));
+  EXPECT_THAT([] { resolve_overlay("/nonexistent/overlay.yaml"); },
+              ::testing::ThrowsMessage<std::runtime_error>(HasSubstr("no such file")));
+}
+
+TEST(Reproduce, AnOverlaidRunWritesTheMergedConfigsAndNamesTheOverlayInTheTable) {
+  const fs::path root =
+      fs::temp_directory_path() / ("freefloat-reproduce-overlay-" + std::to_string(::getpid()));
+  fs::remove_all(root);
+  ReproduceOptions o;
+  o.cases = {"s5.3.2-reach-velocity-penalty"};
+  o.budget_minutes = 0.01;
+  o.run_root = root.string();
+  o.binary = "/bin/false";
+  o.overlay = "learning-aids";
+  std::ostringstream log;
+  o.log = &log;
+  ASSERT_EQ(run_reproduction(o).size(), 1u);
+  const std::string written =
+      common::read_file((root / "s5.3.2-reach-velocity-penalty.yaml").string());
+  EXPECT_THAT(written, HasSubstr("# configs/reproduce/s5.3.2-reach-velocity-penalty.yaml with "
+                                 "configs/reproduce/overlays/learning-aids.yaml laid over it"));
+  const auto cfg = training::parse_train_config(written, "written");
+  EXPECT_DOUBLE_EQ(cfg.scenario.reward.p_j, 0.005);
+  EXPECT_DOUBLE_EQ(cfg.scenario.reward.k_d, 1.0);
+  EXPECT_THAT(
+      common::read_file((root / "results.md").string()),
+      HasSubstr("with the overlay configs/reproduce/overlays/learning-aids.yaml laid over"));
+  const auto j = nlohmann::json::parse(common::read_file((root / "results.json").string()));
+  EXPECT_EQ(j["overlay"], "configs/reproduce/overlays/learning-aids.yaml");
+  // An overlay that breaks the configs fails each case before training starts.
+  const fs::path bad = root / "bad-overlay.yaml";
+  common::write_file_atomically(bad.string(), "learner: {tua: 0.1}\n");
+  o.overlay = bad.string();
+  const auto failed = run_reproduction(o);
+  EXPECT_THAT(failed[0].error, HasSubstr("tua"));
+  fs::remove_all(root);
 }
 
 TEST(Reproduce, AFailingTrainingIsARowWithItsErrorAndTheTableIsStillWritten) {

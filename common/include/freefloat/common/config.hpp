@@ -88,4 +88,14 @@ class ConfigMap {
   std::shared_ptr<Impl> impl_;
 };
 
+// Lays the YAML mapping `overlay` over the mapping `base` and returns the
+// result as YAML text: a key whose value is a mapping on both sides merges
+// key by key; any other overlay value (scalar, list, or a mapping over a
+// non-mapping) replaces the base's. Keys are not checked here: the merged
+// text goes through the usual loader, which rejects unknown ones. Throws
+// ConfigError naming the source when either is not YAML or not a mapping.
+// Comments of both are dropped.
+std::string merge_yaml(std::string_view base, const std::string& base_source,
+                       std::string_view overlay, const std::string& overlay_source);
+
 }  // namespace freefloat::common

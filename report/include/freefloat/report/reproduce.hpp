@@ -13,6 +13,7 @@
 
 #include <iosfwd>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace freefloat::report {
@@ -51,7 +52,12 @@ struct ReproduceOptions {
   int eval_episodes = 100;              // final evaluation suite size (seed: the config's)
   int actors = 0;                       // train --actors; 0: train's default
   std::vector<std::string> train_args;  // extra `freefloat train` arguments
-  std::ostream* log = nullptr;          // progress lines (default std::cerr)
+  // Laid over every case config (common::merge_yaml) before training: a
+  // built-in name (configs/reproduce/overlays/<name>.yaml, e.g.
+  // "learning-aids") or a file path (contains '/' or ends in .yaml). Empty:
+  // the case configs as they are. The table names it.
+  std::string overlay;
+  std::ostream* log = nullptr;  // progress lines (default std::cerr)
 };
 
 struct CaseOutcome {
@@ -70,6 +76,10 @@ struct CaseOutcome {
   long long env_steps = 0;
   double episodes = 0.0;                 // env_steps / episode length
   double first_success_episodes = -1.0;  // episodes at the first evaluation with success > 0
+  // The run's best-ranked evaluation during training (best.json, the
+  // run's own suite): success % and its episodes count; < 0 if none.
+  double best_training_success = -1.0;
+  int best_training_episodes = 0;
   double wall_seconds = 0.0;
   std::string report;  // RUN_DIR/report.html
 };
@@ -83,8 +93,21 @@ struct CaseOutcome {
 // error, not an exception; bad options throw std::invalid_argument.
 std::vector<CaseOutcome> run_reproduction(const ReproduceOptions& options);
 
+// The overlay's (source, YAML text) for ReproduceOptions::overlay; throws
+// std::invalid_argument naming the built-in overlays when the name is unknown
+// and std::runtime_error when a file cannot be read.
+std::pair<std::string, std::string> resolve_overlay(const std::string& name_or_path);
+// The built-in overlay names.
+std::vector<std::string> overlay_names();
+
+// How a table was made, for its header.
+struct TableContext {
+  double budget_minutes = 0.0;
+  std::string overlay;  // the overlay's source ("" for none)
+};
+
 // The comparison table: markdown and JSON.
-std::string results_markdown(const std::vector<CaseOutcome>& outcomes, double budget_minutes);
-std::string results_json(const std::vector<CaseOutcome>& outcomes, double budget_minutes);
+std::string results_markdown(const std::vector<CaseOutcome>& outcomes, const TableContext& context);
+std::string results_json(const std::vector<CaseOutcome>& outcomes, const TableContext& context);
 
 }  // namespace freefloat::report

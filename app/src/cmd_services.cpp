@@ -361,15 +361,21 @@ void register_services_commands(CLI::App& app) {
     cmd->add_option("--learner", addr->learner, "Learner HOST[:BASE] (requests at BASE+2)");
     cmd->add_option("--requests", addr->requests, "The learner's request address (overrides)");
     cmd->add_option("--out", *out, "Snapshot file to write")->required();
-    cmd->add_option("--version", *version, "Snapshot version (default: the latest)");
+    auto best = std::make_shared<bool>(false);
+    CLI::Option* version_option =
+        cmd->add_option("--version", *version, "Snapshot version (default: the latest)");
+    cmd->add_flag("--best", *best,
+                  "The run's best-ranked snapshot on its own evaluation suite (snapshots/best)")
+        ->excludes(version_option);
     auto timeout_ms = std::make_shared<int>(5000);
     cmd->add_option("--timeout-ms", *timeout_ms, "Wait per attempt (3 attempts) for the snapshot")
         ->check(CLI::Range(1, 600000));
-    cmd->callback([addr, out, version, curve, timeout_ms] {
-      const std::uint64_t v =
-          services::pull_snapshot(resolve(*addr, false).requests, *out, *version,
-                                  client_socket(*curve), std::chrono::milliseconds(*timeout_ms));
-      std::cout << "wrote " << *out << " (policy version " << v << ")\n";
+    cmd->callback([addr, out, version, best, curve, timeout_ms] {
+      const std::uint64_t v = services::pull_snapshot(
+          resolve(*addr, false).requests, *out, {.version = *version, .best = *best},
+          client_socket(*curve), std::chrono::milliseconds(*timeout_ms));
+      std::cout << "wrote " << *out << " (policy version " << v << (*best ? ", the run's best" : "")
+                << ")\n";
     });
   }
   register_bench_cluster(*app.get_subcommand("bench"));

@@ -194,7 +194,7 @@ struct BridgeService::Impl {
             "it has written no snapshot yet (it writes one every evaluation.every_env_steps env "
             "steps; try pull_policy again later)");
       }
-      v = services::pull_snapshot(o.learner, dest, 0, socket, o.learner_timeout);
+      v = services::pull_snapshot(o.learner, dest, {}, socket, o.learner_timeout);
     } catch (const std::exception& e) {
       throw std::runtime_error(
           "no policy from the learner at " + o.learner + ": " + e.what() +

@@ -78,13 +78,21 @@ std::string status_table(const proto::StatusReply& s) {
 }
 
 std::uint64_t pull_snapshot(const std::string& endpoint, const std::string& out,
-                            std::uint64_t version, const transport::SocketOptions& socket,
+                            SnapshotChoice choice, const transport::SocketOptions& socket,
                             std::chrono::milliseconds timeout) {
+  if (choice.best && choice.version != 0)
+    throw std::invalid_argument("ask for a snapshot version or for the best, not both");
   proto::Request request;
-  request.mutable_snapshot()->set_version(version);
+  request.mutable_snapshot()->set_version(choice.version);
+  request.mutable_snapshot()->set_best(choice.best);
   proto::Reply reply = ask(endpoint, request, timeout, socket);
   if (!reply.has_snapshot())
     throw std::runtime_error("learner answered the snapshot request with another body");
+  if (choice.best && !reply.snapshot().best())
+    throw std::runtime_error("the learner at " + endpoint +
+                             " does not know the best snapshot (an older build sends its "
+                             "latest instead); nothing written. Pull --version N of the best "
+                             "evaluation in RUN_DIR/eval/ instead");
   const std::string& bytes = reply.snapshot().snapshot_file();
   // Verified as if read from disk before anything is written.
   policy::parse_snapshot(bytes, "snapshot from " + endpoint);

@@ -61,6 +61,40 @@ std::string reuse_port(const std::string& bind, const std::string& previous) {
   return bind.substr(0, bind.size() - 1) + previous.substr(colon + 1);
 }
 
+// A snapshot request for the run's best (snapshots/best, kept by the
+// evaluator): the file and the version best.json names, or why not.
+void answer_best_snapshot(const proto::SnapshotRequest& request, const std::string& run_dir,
+                          proto::Reply& reply) {
+  if (request.version() != 0) {
+    reply.mutable_error()->set_code(proto::ERROR_BAD_REQUEST);
+    reply.mutable_error()->set_message(
+        "a snapshot request names a version or asks for the best, not both");
+    return;
+  }
+  const fs::path file = fs::path(run_dir) / "snapshots" / "best";
+  try {
+    const auto record = training::read_best_record(run_dir);
+    std::error_code ec;
+    if (!record || !fs::exists(file, ec)) {
+      reply.mutable_error()->set_code(proto::ERROR_NOT_FOUND);
+      reply.mutable_error()->set_message(
+          "no snapshot evaluated yet: snapshots/best appears after the evaluator's first "
+          "evaluation (is an evaluator running on this run?)");
+      return;
+    }
+    const std::string bytes = common::read_file(file.string());
+    auto* sr = reply.mutable_snapshot();
+    sr->set_snapshot_file(bytes);
+    sr->set_version(record->policy_version);
+    sr->set_best(true);
+  } catch (const std::exception& e) {
+    // (error and snapshot are one oneof: setting the error drops the snapshot)
+    reply.mutable_error()->set_code(proto::ERROR_NOT_FOUND);
+    reply.mutable_error()->set_message(std::string("the run's best snapshot cannot be read: ") +
+                                       e.what());
+  }
+}
+
 // The newest RUN_DIR/eval/policy-<N>.json with N > `after`, parsed; nullopt
 // if none (or it does not parse yet: it is written atomically, so that means
 // not ours).
@@ -532,6 +566,8 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
         as->set_transitions(a.transitions);
         as->set_batches_lost(a.batches_lost);
       }
+    } else if (request.has_snapshot() && request.snapshot().best()) {
+      answer_best_snapshot(request.snapshot(), o.run_dir, reply);
     } else if (request.has_snapshot()) {
       const std::uint64_t v = request.snapshot().version();
       const fs::path dir = fs::path(o.run_dir) / "snapshots";

@@ -2,6 +2,7 @@
 // "Reliability" and "Bad input"): real `freefloat learner|actor|train`
 // processes, bounded in time.
 #include "cluster_support.hpp"
+#include "freefloat/policy/random_policy.hpp"
 #include "freefloat/policy/snapshot.hpp"
 
 TEST(LocalCluster, TwoActorRunProducesSnapshotsEvaluationsAndDataFromBoth) {
@@ -387,7 +388,7 @@ TEST(LearnerService, WithoutKeysOrAllowRemoteItBindsOnlyLoopback) {
 
 // `freefloat pull` (issue 4's contract flags) writes a verified snapshot, and
 // against silence it gives up after its --timeout-ms x 3 attempts, naming them.
-TEST(PullCli, WritesTheLatestSnapshotAndSilenceEndsWithTheAttemptsNamed) {
+TEST(PullCli, WritesTheLatestOrTheBestSnapshotAndSilenceEndsWithTheAttemptsNamed) {
   TempDir dir("pull");
   const fs::path config = write_config(dir.path());
   const fs::path run = dir.path() / "run";
@@ -405,6 +406,53 @@ TEST(PullCli, WritesTheLatestSnapshotAndSilenceEndsWithTheAttemptsNamed) {
   EXPECT_NE(read_text(dir.path() / "pull.log").find("wrote " + out.string()), std::string::npos);
   const auto snapshot = freefloat::policy::load_snapshot(out.string());  // verified on read
   EXPECT_GE(snapshot.metadata.policy_version, s.latest_snapshot_version());
+
+  // --best: before any evaluation a clear error and nothing written; once the
+  // run has a best (what the evaluator keeps, written here by hand), that one.
+  const fs::path best_out = dir.path() / "best.pb";
+  Process no_best(
+      {"pull", "--requests", ep.addresses.requests, "--out", best_out.string(), "--best"},
+      dir.path() / "no-best.log");
+  EXPECT_EQ(no_best.wait(60s), 1);
+  EXPECT_NE(read_text(dir.path() / "no-best.log").find("no snapshot evaluated yet"),
+            std::string::npos)
+      << read_text(dir.path() / "no-best.log");
+  EXPECT_FALSE(fs::exists(best_out));
+  freefloat::evaluator::EvalSummary figures;
+  figures.episodes = 2;
+  figures.success_rate = 0.5;
+  freefloat::training::update_best_snapshot(run.string(), snapshot, figures);
+  Process pull_best(
+      {"pull", "--requests", ep.addresses.requests, "--out", best_out.string(), "--best"},
+      dir.path() / "best.log");
+  ASSERT_EQ(pull_best.wait(60s), 0) << read_text(dir.path() / "best.log");
+  EXPECT_NE(read_text(dir.path() / "best.log")
+                .find("(policy version " + std::to_string(snapshot.metadata.policy_version) +
+                      ", the run's best)"),
+            std::string::npos)
+      << read_text(dir.path() / "best.log");
+  EXPECT_EQ(freefloat::policy::load_snapshot(best_out.string()).metadata.policy_version,
+            snapshot.metadata.policy_version);
+  Process both({"pull", "--requests", ep.addresses.requests, "--out", best_out.string(), "--best",
+                "--version", "1"},
+               dir.path() / "both.log");
+  EXPECT_NE(both.wait(60s), 0);
+  {  // The learner itself refuses a request for both.
+    namespace tr = freefloat::transport;
+    tr::Context ctx;
+    tr::RequestClient client(ctx, ep.addresses.requests, {.timeout = 3000ms, .attempts = 3});
+    freefloat::proto::Request request;
+    *request.mutable_header() = tr::make_header("", 0);
+    request.mutable_snapshot()->set_version(1);
+    request.mutable_snapshot()->set_best(true);
+    const auto answer = client.request(tr::encode(request));
+    ASSERT_TRUE(answer.has_value());
+    freefloat::proto::Reply reply;
+    ASSERT_TRUE(tr::decode_reply(*answer, tr::Expectations{}, reply).ok());
+    ASSERT_TRUE(reply.has_error());
+    EXPECT_EQ(reply.error().code(), freefloat::proto::ERROR_BAD_REQUEST);
+    EXPECT_NE(reply.error().message().find("not both"), std::string::npos);
+  }
   actor.kill(SIGTERM);
   learner.kill(SIGTERM);
   EXPECT_EQ(learner.wait(60s), 0);
@@ -642,4 +690,43 @@ TEST(LearnerService, StatusCountsDivergedEpisodesLive) {
   actor.kill(SIGTERM);
   learner.kill(SIGTERM);
   EXPECT_EQ(learner.wait(60s), 0);
+}
+
+// A learner built before SnapshotRequest.best ignores the field and sends its
+// latest: `pull --best` must refuse that rather than write the wrong policy.
+TEST(PullCli, AnOlderLearnerThatIgnoresBestIsRefusedAndNothingIsWritten) {
+  namespace tr = freefloat::transport;
+  TempDir dir("pull-old");
+  freefloat::policy::RandomPolicyOptions po;
+  po.observation_size = 9;
+  po.action_size = 3;
+  po.hidden = {8};
+  const std::string file =
+      freefloat::policy::serialize_snapshot(freefloat::policy::make_random_snapshot(po));
+  tr::Context ctx;
+  tr::ReplyServer rep(ctx, "tcp://127.0.0.1:*");
+  const fs::path out = dir.path() / "best.pb";
+  Process pull({"pull", "--requests", rep.endpoint(), "--out", out.string(), "--best",
+                "--timeout-ms", "3000"},
+               dir.path() / "pull.log");
+  bool asked_for_best = false;
+  const auto answer_as_before = [&](std::string_view frame, std::string& reply_frame) {
+    freefloat::proto::Request request;
+    asked_for_best = request.ParseFromArray(frame.data(), static_cast<int>(frame.size())) &&
+                     request.snapshot().best();
+    freefloat::proto::Reply reply;
+    *reply.mutable_header() = tr::make_header("old", 0);
+    reply.mutable_snapshot()->set_version(7);
+    reply.mutable_snapshot()->set_snapshot_file(file);  // no `best` echo
+    tr::encode(reply, reply_frame);
+  };
+  const auto deadline = std::chrono::steady_clock::now() + 30s;
+  while (!rep.serve_once(answer_as_before, 100ms) && std::chrono::steady_clock::now() < deadline) {
+  }
+  EXPECT_TRUE(asked_for_best);
+  EXPECT_EQ(pull.wait(60s), 1);
+  EXPECT_NE(read_text(dir.path() / "pull.log").find("does not know the best snapshot"),
+            std::string::npos)
+      << read_text(dir.path() / "pull.log");
+  EXPECT_FALSE(fs::exists(out));
 }

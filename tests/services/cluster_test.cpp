@@ -158,11 +158,17 @@ TEST(LearnerService, KilledActorDoesNotStopTrainingAndARestartedOneRejoins) {
   EXPECT_TRUE(fs::exists(run / "summary.json"));
 }
 
-// A learner that may ingest only a trickle (8 updates per env step of a
-// (256, 256) network) holds its actor back: the actor waits instead of
-// stepping on, so it is never more than its bounded queue plus the few
-// frames libzmq holds ahead of the learner's env-step count, and it drops
-// nothing. (Before session 3 the actor ran ahead by thousands of frames.)
+// A learner that may ingest only a trickle (8 updates per env step) holds
+// its actor back: the actor waits instead of stepping on, so it is never
+// more than its bounded queue plus the few frames libzmq holds ahead of the
+// learner's env-step count, and it drops nothing. (Before session 3 the
+// actor ran ahead by thousands of frames.) The network is (64, 64), not
+// larger: the window lets go when acks stop for 2 s (a learner that is
+// away), and with (256, 256) under ASan on a loaded 2-core host one frame's
+// 256 updates took that long (session 7), which is the fallback working,
+// not the window failing. With (64, 64) the learner still takes about a
+// quarter of the env steps per second the actor could make (530 vs ~2 000,
+// Release on the loaded 2-core VM), so the actor waits thousands of times.
 TEST(LearnerService, ARateLimitedLearnerHoldsItsActorsBack) {
   TempDir dir("backpressure");
   const fs::path config = dir.path() / "slow.yaml";
@@ -175,7 +181,7 @@ random_steps: 64
 updates_per_env_step: 8
 report_seconds: 0.5
 learner:
-  hidden: [256, 256]
+  hidden: [64, 64]
   batch_size: 64
 evaluation:
   every_env_steps: 0
@@ -270,7 +276,14 @@ TEST(LearnerService, HostileIngestFramesAreRejectedByReasonWhileValidTrafficCont
         frame = valid;
         break;
     }
-    if (push.send(frame, 2000ms) == freefloat::transport::SendResult::kSent) ++sent;
+    // A learner behind on a loaded host may hold the pipe full for a while
+    // (its ingest has a high-water mark): retry, so every frame arrives.
+    for (int attempt = 0; attempt < 30; ++attempt) {
+      if (push.send(frame, 2000ms) == freefloat::transport::SendResult::kSent) {
+        ++sent;
+        break;
+      }
+    }
   }
   ASSERT_EQ(sent, kHostile);
   const auto before = s.transitions_received();

@@ -29,6 +29,7 @@ struct ReproduceArgs {
   int actors = 0;
   std::string overlay;
   long long max_env_steps = 0;
+  std::uint64_t best_eval_seed = 424242;
   bool list = false;
 };
 
@@ -61,13 +62,14 @@ void run_reproduce(const ReproduceArgs& args) {
   o.eval_episodes = args.eval_episodes;
   o.actors = args.actors;
   o.overlay = args.overlay;
+  o.best_eval_seed = args.best_eval_seed;
   if (args.max_env_steps > 0)
     o.train_args = {"--max-env-steps", std::to_string(args.max_env_steps)};
   const auto outcomes = report::run_reproduction(o);
   std::cout << report::results_markdown(
-      outcomes,
-      {args.budget_minutes,
-       args.overlay.empty() ? std::string() : report::resolve_overlay(args.overlay).first});
+      outcomes, {args.budget_minutes,
+                 args.overlay.empty() ? std::string() : report::resolve_overlay(args.overlay).first,
+                 args.best_eval_seed});
   std::cout << "\nresults: " << args.run_root << "/results.md, " << args.run_root
             << "/results.json\n";
   int failed = 0;
@@ -130,6 +132,9 @@ void register_report_commands(CLI::App& app) {
   rp->add_option("--max-env-steps", pargs->max_env_steps,
                  "Also stop each case at this many env steps (whichever budget ends first)")
       ->check(CLI::PositiveNumber);
+  rp->add_option("--best-eval-seed", pargs->best_eval_seed,
+                 "Suite seed the run's best snapshot is scored on (not any case's evaluation seed)")
+      ->capture_default_str();
   rp->add_flag("--list", pargs->list, "List the cases and the built-in overlays and exit");
   rp->callback([pargs] { run_reproduce(*pargs); });
 }

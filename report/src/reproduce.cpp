@@ -3,6 +3,9 @@
 #include "embedded_assets.hpp"
 #include "figures.hpp"
 #include "freefloat/common/atomic_file.hpp"
+#include "freefloat/evaluator/evaluate.hpp"
+#include "freefloat/policy/policy.hpp"
+#include "freefloat/policy/snapshot.hpp"
 #include "freefloat/report/report.hpp"
 #include "freefloat/training/run_files.hpp"
 #include "freefloat/training/train_config.hpp"
@@ -155,9 +158,23 @@ void fill_from_run(CaseOutcome& o, const ReproduceOptions& options, std::ostream
     if (const auto best = training::read_best_record(o.run_dir)) {
       o.best_training_success = 100.0 * best->eval.success_rate;
       o.best_training_episodes = best->eval.episodes;
+      if (options.best_eval_seed == config.evaluation.seed) {
+        throw std::runtime_error("--best-eval-seed " + std::to_string(options.best_eval_seed) +
+                                 " is the run's own evaluation seed; pick another");
+      }
+      const policy::Policy best_policy(
+          policy::load_snapshot((fs::path(o.run_dir) / "snapshots" / "best").string()));
+      evaluator::SuiteOptions suite;
+      suite.episodes = options.eval_episodes;
+      suite.seed = options.best_eval_seed;
+      const evaluator::EvalSummary b = evaluator::evaluate(best_policy, config.scenario, suite);
+      o.best_success = 100.0 * b.success_rate;
+      o.best_capture_avoid = 100.0 * b.capture_avoid_rate;
+      o.best_final_d_mean = b.final_d_mean;
+      o.best_version = best->policy_version;
     }
-  } catch (const std::runtime_error& e) {
-    log << "[reproduce]   note: no best-in-training figure: " << e.what() << "\n";
+  } catch (const std::exception& e) {
+    log << "[reproduce]   note: the best snapshot was not scored: " << e.what() << "\n";
   }
   for (const auto& m : files.messages) log << "[reproduce]   note: " << m << "\n";
   o.ok = true;
@@ -285,11 +302,14 @@ std::string results_markdown(const std::vector<CaseOutcome>& outcomes,
                                  : " with the overlay " + context.overlay +
                                        " laid over each (a stated deviation; see its header)")
      << ". Ours: the final snapshot on the final seeded suite; min d / min ϑ: the smallest over "
-        "the suite's episodes (mean of the per-episode minima in brackets); best in training: "
-        "the run's best-ranked evaluation on its own suite (RUN_DIR/best.json, episodes in "
-        "brackets). Dissertation: spec §6 and the source named per row.\n\n";
+        "the suite's episodes (mean of the per-episode minima in brackets); best snapshot: "
+        "RUN_DIR/snapshots/best (picked by the run's own evaluations during training) scored on "
+        "a fresh suite of as many episodes, seed "
+     << context.best_eval_seed
+     << ", success % / capture+avoid %. Dissertation: spec §6 and the source named per "
+        "row.\n\n";
   md << "| case | section | ours: success % | ours: capture+avoid % | ours: min d (m) | ours: "
-        "min ϑ (°) | ours: best in training % | env steps | episodes | wall s | diss.: success % "
+        "min ϑ (°) | ours: best snapshot % | env steps | episodes | wall s | diss.: success % "
         "| diss.: capture+avoid % | diss.: min d (m) | diss.: min ϑ (°) | diss.: episodes | "
         "diss.: CPU s | source |\n";
   md << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
@@ -300,9 +320,8 @@ std::string results_markdown(const std::vector<CaseOutcome>& outcomes,
       md << fmt(o.success, 0) << " | " << fmt(o.capture_avoid, 0) << " | " << fmt(o.min_d, 4)
          << " (" << fmt(o.min_d_mean, 3) << ") | " << fmt(o.min_theta_deg, 2) << " ("
          << fmt(o.min_theta_deg_mean, 1) << ") | "
-         << (o.best_training_success < 0 ? std::string("—")
-                                         : fmt(o.best_training_success, 0) + " (" +
-                                               std::to_string(o.best_training_episodes) + ")")
+         << (o.best_success < 0 ? std::string("—")
+                                : fmt(o.best_success, 0) + " / " + fmt(o.best_capture_avoid, 0))
          << " | " << o.env_steps << " | " << fmt(o.episodes, 0) << " | " << fmt(o.wall_seconds, 0)
          << " | ";
     } else {
@@ -323,40 +342,48 @@ std::string results_json(const std::vector<CaseOutcome>& outcomes, const TableCo
   const auto refnum = [](double v) { return v < 0 ? nlohmann::json() : nlohmann::json(v); };
   for (const auto& o : outcomes) {
     const auto& r = o.info.reference;
-    rows.push_back({{"case", o.info.name},
-                    {"section", o.info.section},
-                    {"title", o.info.title},
-                    {"ok", o.ok},
-                    {"error", o.error},
-                    {"run_dir", o.run_dir},
-                    {"config", o.config_path},
-                    {"report", o.report},
-                    {"ours",
-                     {{"success_pct", num(o.success)},
-                      {"capture_avoid_pct", num(o.capture_avoid)},
-                      {"min_d", num(o.min_d)},
-                      {"min_theta_deg", num(o.min_theta_deg)},
-                      {"min_d_mean", num(o.min_d_mean)},
-                      {"min_theta_deg_mean", num(o.min_theta_deg_mean)},
-                      {"eval_episodes", o.eval_episodes},
-                      {"env_steps", o.env_steps},
-                      {"episodes", num(o.episodes)},
-                      {"first_success_episodes", o.first_success_episodes < 0
-                                                     ? nlohmann::json()
-                                                     : nlohmann::json(o.first_success_episodes)},
-                      {"wall_seconds", num(o.wall_seconds)},
-                      {"best_training_success_pct", o.best_training_success < 0
-                                                        ? nlohmann::json()
-                                                        : nlohmann::json(o.best_training_success)},
-                      {"best_training_eval_episodes", o.best_training_episodes}}},
-                    {"dissertation",
-                     {{"success_pct", refnum(r.success)},
-                      {"capture_avoid_pct", refnum(r.capture_avoid)},
-                      {"min_d", refnum(r.min_d)},
-                      {"min_theta_deg", refnum(r.min_theta_deg)},
-                      {"episodes", refnum(r.episodes)},
-                      {"cpu_seconds", refnum(r.cpu_seconds)},
-                      {"source", r.source}}}});
+    rows.push_back(
+        {{"case", o.info.name},
+         {"section", o.info.section},
+         {"title", o.info.title},
+         {"ok", o.ok},
+         {"error", o.error},
+         {"run_dir", o.run_dir},
+         {"config", o.config_path},
+         {"report", o.report},
+         {"ours",
+          {{"success_pct", num(o.success)},
+           {"capture_avoid_pct", num(o.capture_avoid)},
+           {"min_d", num(o.min_d)},
+           {"min_theta_deg", num(o.min_theta_deg)},
+           {"min_d_mean", num(o.min_d_mean)},
+           {"min_theta_deg_mean", num(o.min_theta_deg_mean)},
+           {"eval_episodes", o.eval_episodes},
+           {"env_steps", o.env_steps},
+           {"episodes", num(o.episodes)},
+           {"first_success_episodes", o.first_success_episodes < 0
+                                          ? nlohmann::json()
+                                          : nlohmann::json(o.first_success_episodes)},
+           {"wall_seconds", num(o.wall_seconds)},
+           {"best_training_success_pct", o.best_training_success < 0
+                                             ? nlohmann::json()
+                                             : nlohmann::json(o.best_training_success)},
+           {"best_training_eval_episodes", o.best_training_episodes},
+           {"best_snapshot", o.best_success < 0
+                                 ? nlohmann::json()
+                                 : nlohmann::json({{"policy_version", o.best_version},
+                                                   {"suite_seed", context.best_eval_seed},
+                                                   {"success_pct", o.best_success},
+                                                   {"capture_avoid_pct", o.best_capture_avoid},
+                                                   {"final_d_mean", o.best_final_d_mean}})}}},
+         {"dissertation",
+          {{"success_pct", refnum(r.success)},
+           {"capture_avoid_pct", refnum(r.capture_avoid)},
+           {"min_d", refnum(r.min_d)},
+           {"min_theta_deg", refnum(r.min_theta_deg)},
+           {"episodes", refnum(r.episodes)},
+           {"cpu_seconds", refnum(r.cpu_seconds)},
+           {"source", r.source}}}});
   }
   return nlohmann::json({{"budget_minutes", context.budget_minutes},
                          {"overlay", context.overlay.empty() ? nlohmann::json()
@@ -377,7 +404,7 @@ std::vector<CaseOutcome> run_reproduction(const ReproduceOptions& options) {
   const auto cases = select_cases(options.cases);
   std::pair<std::string, std::string> overlay;  // (source, text)
   if (!options.overlay.empty()) overlay = resolve_overlay(options.overlay);
-  const TableContext context{options.budget_minutes, overlay.first};
+  const TableContext context{options.budget_minutes, overlay.first, options.best_eval_seed};
   std::ostream& log = options.log ? *options.log : std::cerr;
   const std::string binary =
       options.binary.empty() ? fs::read_symlink("/proc/self/exe").string() : options.binary;

@@ -46,6 +46,15 @@ TEST(Cli, ReproduceOnATinyBudgetThenReportAndEvaluateReport) {
   EXPECT_GT(row["ours"]["min_d"].get<double>(), 0.0);
   EXPECT_LT(row["ours"]["wall_seconds"].get<double>(), 120.0);
   EXPECT_EQ(row["dissertation"]["min_d"], 0.0513);
+  // The run's best snapshot, scored on a suite of its own (the run's
+  // evaluator scores at least the final snapshot, so there is one).
+  const auto& best = row["ours"]["best_snapshot"];
+  ASSERT_TRUE(best.is_object()) << row.dump();
+  EXPECT_EQ(best["suite_seed"], 424242);
+  EXPECT_GE(best["success_pct"].get<double>(), 0.0);
+  EXPECT_LE(best["success_pct"].get<double>(), 100.0);
+  EXPECT_GT(best["final_d_mean"].get<double>(), 0.0);
+  EXPECT_GT(best["policy_version"].get<int>(), 0);
   const fs::path run_dir = root / "s5.3.1-reach";
   EXPECT_TRUE(fs::exists(run_dir / "report.html"));
   EXPECT_THAT(common::read_file((root / "results.md").string()), HasSubstr("| s5.3.1-reach |"));

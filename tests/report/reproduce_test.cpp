@@ -180,6 +180,8 @@ TEST(Reproduce, AFailingTrainingIsARowWithItsErrorAndTheTableIsStillWritten) {
   const auto j = nlohmann::json::parse(common::read_file((root / "results.json").string()));
   EXPECT_EQ(j["cases"].size(), 18u);
   EXPECT_EQ(j["cases"][0]["dissertation"]["episodes"], 2869);
+  EXPECT_TRUE(j["cases"][0]["ours"]["best_snapshot"].is_null());  // no run, no best
+  EXPECT_THAT(md, HasSubstr("scored on a fresh suite of as many episodes, seed 424242"));
   EXPECT_THAT(log.str(), HasSubstr("[reproduce] 18/18 s6.3.3-random-all-noisy"));
   fs::remove_all(root);
 }

@@ -11,6 +11,7 @@
 // ReproduceOptions::configs_dir reads them from a directory instead).
 #pragma once
 
+#include <cstdint>
 #include <iosfwd>
 #include <string>
 #include <utility>
@@ -47,9 +48,14 @@ struct ReproduceOptions {
   std::vector<std::string> cases;  // names or groups (select_cases)
   double budget_minutes = 5.0;     // wall-clock budget per case (> 0)
   std::string run_root = "runs/reproduce";
-  std::string binary;                   // the freefloat binary; default /proc/self/exe
-  std::string configs_dir;              // empty: the embedded configs/reproduce
-  int eval_episodes = 100;              // final evaluation suite size (seed: the config's)
+  std::string binary;       // the freefloat binary; default /proc/self/exe
+  std::string configs_dir;  // empty: the embedded configs/reproduce
+  int eval_episodes = 100;  // final evaluation suite size (seed: the config's)
+  // The suite the run's best snapshot (snapshots/best) is scored on: as many
+  // episodes, this seed, which must differ from every case's
+  // evaluation.seed (the best was picked on that suite, so scoring it there
+  // again would count its luck).
+  std::uint64_t best_eval_seed = 424242;
   int actors = 0;                       // train --actors; 0: train's default
   std::vector<std::string> train_args;  // extra `freefloat train` arguments
   // Laid over every case config (common::merge_yaml) before training: a
@@ -76,10 +82,15 @@ struct CaseOutcome {
   long long env_steps = 0;
   double episodes = 0.0;                 // env_steps / episode length
   double first_success_episodes = -1.0;  // episodes at the first evaluation with success > 0
-  // The run's best-ranked evaluation during training (best.json, the
+  // The run's best-ranked evaluation during training (RUN_DIR/best.json, the
   // run's own suite): success % and its episodes count; < 0 if none.
   double best_training_success = -1.0;
   int best_training_episodes = 0;
+  // snapshots/best scored on the fresh suite (best_eval_seed); < 0 if none.
+  double best_success = -1.0;        // %
+  double best_capture_avoid = -1.0;  // %
+  double best_final_d_mean = -1.0;   // m
+  std::uint64_t best_version = 0;
   double wall_seconds = 0.0;
   std::string report;  // RUN_DIR/report.html
 };
@@ -103,7 +114,8 @@ std::vector<std::string> overlay_names();
 // How a table was made, for its header.
 struct TableContext {
   double budget_minutes = 0.0;
-  std::string overlay;  // the overlay's source ("" for none)
+  std::string overlay;                    // the overlay's source ("" for none)
+  std::uint64_t best_eval_seed = 424242;  // ReproduceOptions::best_eval_seed
 };
 
 // The comparison table: markdown and JSON.

@@ -125,9 +125,7 @@ bool ranks_above(const evaluator::EvalSummary& a, const evaluator::EvalSummary& 
 }
 
 namespace {
-fs::path best_record_path(const std::string& run_dir) {
-  return fs::path(run_dir) / "best.json";
-}
+fs::path best_record_path(const std::string& run_dir) { return fs::path(run_dir) / "best.json"; }
 }  // namespace
 
 std::optional<BestRecord> read_best_record(const std::string& run_dir) {

@@ -27,9 +27,22 @@ echo
 echo "== 3/3 training on a local cluster (learner + 2 actors + evaluator processes):"
 echo "   3-DOF fixed-base reach, random targets (configs/reach3-fixed-base-random-target.yaml) =="
 run_dir="runs/demo-$(date -u +%Y%m%d-%H%M%S)"
-# 100 000 env steps by default (a few minutes on 2 cores); pass your own flags to change it.
-if [ $# -eq 0 ]; then set -- --max-env-steps 100000; fi
-"$ff" train --actors 2 --config configs/reach3-fixed-base-random-target.yaml --run-dir "$run_dir" "$@"
+# 100 000 env steps by default (a few minutes on 2 cores) unless a budget is
+# passed; a --run-dir of yours replaces the default directory.
+own_run_dir=0 own_budget=0 prev=""
+for arg in "$@"; do
+  case "$arg" in
+    --run-dir=*) run_dir="${arg#--run-dir=}"; own_run_dir=1 ;;
+    --max-env-steps|--max-env-steps=*|--max-minutes|--max-minutes=*) own_budget=1 ;;
+  esac
+  if [ "$prev" = --run-dir ]; then run_dir="$arg"; own_run_dir=1; fi
+  prev="$arg"
+done
+if [ "$own_budget" -eq 0 ]; then set -- --max-env-steps 100000 "$@"; fi
+if [ "$own_run_dir" -eq 0 ]; then set -- --run-dir "$run_dir" "$@"; fi
+"$ff" train --actors 2 --config configs/reach3-fixed-base-random-target.yaml "$@"
 echo
 echo "Evaluate the newest snapshot again with:"
 echo "  $ff evaluate --policy $run_dir/snapshots/latest --episodes 100 --seed 7"
+echo "or the best-evaluated one (docs/operations.md, \"The best snapshot\"):"
+echo "  $ff evaluate --policy $run_dir/snapshots/best --config $run_dir/config.yaml --episodes 100 --seed 7"

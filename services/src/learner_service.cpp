@@ -8,6 +8,7 @@
 #include "freefloat/learner/ddpg.hpp"
 #include "freefloat/learner/rate_limiter.hpp"
 #include "freefloat/learner/replay.hpp"
+#include "freefloat/policy/snapshot.hpp"
 #include "freefloat/training/checkpoint.hpp"
 #include "freefloat/training/run_files.hpp"
 #include "freefloat/transport/codec.hpp"
@@ -62,7 +63,8 @@ std::string reuse_port(const std::string& bind, const std::string& previous) {
 }
 
 // A snapshot request for the run's best (snapshots/best, kept by the
-// evaluator): the file and the version best.json names, or why not.
+// evaluator): the file and its version, or why not. The version comes from
+// the file itself, not best.json, which the evaluator writes just after it.
 void answer_best_snapshot(const proto::SnapshotRequest& request, const std::string& run_dir,
                           proto::Reply& reply) {
   if (request.version() != 0) {
@@ -73,9 +75,8 @@ void answer_best_snapshot(const proto::SnapshotRequest& request, const std::stri
   }
   const fs::path file = fs::path(run_dir) / "snapshots" / "best";
   try {
-    const auto record = training::read_best_record(run_dir);
     std::error_code ec;
-    if (!record || !fs::exists(file, ec)) {
+    if (!fs::exists(file, ec)) {
       reply.mutable_error()->set_code(proto::ERROR_NOT_FOUND);
       reply.mutable_error()->set_message(
           "no snapshot evaluated yet: snapshots/best appears after the evaluator's first "
@@ -83,9 +84,11 @@ void answer_best_snapshot(const proto::SnapshotRequest& request, const std::stri
       return;
     }
     const std::string bytes = common::read_file(file.string());
+    const std::uint64_t version =
+        policy::parse_snapshot(bytes, file.string()).metadata.policy_version;
     auto* sr = reply.mutable_snapshot();
     sr->set_snapshot_file(bytes);
-    sr->set_version(record->policy_version);
+    sr->set_version(version);
     sr->set_best(true);
   } catch (const std::exception& e) {
     // (error and snapshot are one oneof: setting the error drops the snapshot)

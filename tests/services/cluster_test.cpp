@@ -2,6 +2,7 @@
 // "Reliability" and "Bad input"): real `freefloat learner|actor|train`
 // processes, bounded in time.
 #include "cluster_support.hpp"
+#include "freefloat/common/atomic_file.hpp"
 #include "freefloat/policy/random_policy.hpp"
 #include "freefloat/policy/snapshot.hpp"
 
@@ -446,6 +447,16 @@ TEST(PullCli, WritesTheLatestOrTheBestSnapshotAndSilenceEndsWithTheAttemptsNamed
       << read_text(dir.path() / "best.log");
   EXPECT_EQ(freefloat::policy::load_snapshot(best_out.string()).metadata.policy_version,
             snapshot.metadata.policy_version);
+  // A torn best file is refused by the learner, never sent.
+  freefloat::common::write_file_atomically((run / "snapshots" / "best").string(), "torn");
+  Process torn({"pull", "--requests", ep.addresses.requests, "--out",
+                (dir.path() / "torn.pb").string(), "--best"},
+               dir.path() / "torn.log");
+  EXPECT_EQ(torn.wait(60s), 1);
+  EXPECT_NE(read_text(dir.path() / "torn.log").find("best snapshot cannot be read"),
+            std::string::npos)
+      << read_text(dir.path() / "torn.log");
+  EXPECT_FALSE(fs::exists(dir.path() / "torn.pb"));
   Process both({"pull", "--requests", ep.addresses.requests, "--out", best_out.string(), "--best",
                 "--version", "1"},
                dir.path() / "both.log");
@@ -453,7 +464,8 @@ TEST(PullCli, WritesTheLatestOrTheBestSnapshotAndSilenceEndsWithTheAttemptsNamed
   {  // The learner itself refuses a request for both.
     namespace tr = freefloat::transport;
     tr::Context ctx;
-    tr::RequestClient client(ctx, ep.addresses.requests, {.timeout = 3000ms, .attempts = 3});
+    tr::RequestClient client(ctx, ep.addresses.requests,
+                             {.timeout = 3000ms, .attempts = 3, .socket = {}});
     freefloat::proto::Request request;
     *request.mutable_header() = tr::make_header("", 0);
     request.mutable_snapshot()->set_version(1);

@@ -2,6 +2,7 @@
 // reproduce` (the dissertation's tables, docs/results.md); docs/reports.md.
 #include "commands.hpp"
 
+#include "freefloat/common/atomic_file.hpp"
 #include "freefloat/report/report.hpp"
 #include "freefloat/report/reproduce.hpp"
 
@@ -66,10 +67,7 @@ void run_reproduce(const ReproduceArgs& args) {
   if (args.max_env_steps > 0)
     o.train_args = {"--max-env-steps", std::to_string(args.max_env_steps)};
   const auto outcomes = report::run_reproduction(o);
-  std::cout << report::results_markdown(
-      outcomes, {args.budget_minutes,
-                 args.overlay.empty() ? std::string() : report::resolve_overlay(args.overlay).first,
-                 args.best_eval_seed});
+  std::cout << common::read_file(args.run_root + "/results.md");
   std::cout << "\nresults: " << args.run_root << "/results.md, " << args.run_root
             << "/results.json\n";
   int failed = 0;

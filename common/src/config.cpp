@@ -43,6 +43,19 @@ std::string describe_range(const Range& r) {
   return "any finite number";
 }
 
+YAML::Node load_mapping(std::string_view text, const std::string& source) {
+  YAML::Node node;
+  try {
+    node = YAML::Load(std::string(text));
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(source + ": not valid YAML: " + e.what());
+  }
+  if (node.IsNull()) return YAML::Node(YAML::NodeType::Map);
+  if (!node.IsMap())
+    throw ConfigError(source + ": expected a mapping of key: value pairs at the top level");
+  return node;
+}
+
 }  // namespace
 
 ConfigMap::ConfigMap(std::shared_ptr<Impl> impl) : impl_(std::move(impl)) {}
@@ -53,15 +66,7 @@ ConfigMap::~ConfigMap() = default;
 ConfigMap ConfigMap::parse(std::string_view yaml_text, std::string source) {
   auto impl = std::make_shared<Impl>();
   impl->source = std::move(source);
-  try {
-    impl->node = YAML::Load(std::string(yaml_text));
-  } catch (const YAML::Exception& e) {
-    throw ConfigError(impl->source + ": not valid YAML: " + e.what());
-  }
-  if (impl->node.IsNull()) impl->node = YAML::Node(YAML::NodeType::Map);
-  if (!impl->node.IsMap()) {
-    throw ConfigError(impl->source + ": expected a mapping of key: value pairs at the top level");
-  }
+  impl->node = load_mapping(yaml_text, impl->source);
   return ConfigMap(std::move(impl));
 }
 
@@ -302,19 +307,6 @@ void ConfigMap::finish() const {
 }
 
 namespace {
-
-YAML::Node load_mapping(std::string_view text, const std::string& source) {
-  YAML::Node node;
-  try {
-    node = YAML::Load(std::string(text));
-  } catch (const YAML::Exception& e) {
-    throw ConfigError(source + ": not valid YAML: " + e.what());
-  }
-  if (node.IsNull()) return YAML::Node(YAML::NodeType::Map);
-  if (!node.IsMap())
-    throw ConfigError(source + ": expected a mapping of key: value pairs at the top level");
-  return node;
-}
 
 void merge_into(YAML::Node base, const YAML::Node& overlay) {
   for (const auto& kv : overlay) {

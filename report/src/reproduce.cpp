@@ -158,10 +158,6 @@ void fill_from_run(CaseOutcome& o, const ReproduceOptions& options, std::ostream
     if (const auto best = training::read_best_record(o.run_dir)) {
       o.best_training_success = 100.0 * best->eval.success_rate;
       o.best_training_episodes = best->eval.episodes;
-      if (options.best_eval_seed == config.evaluation.seed) {
-        throw std::runtime_error("--best-eval-seed " + std::to_string(options.best_eval_seed) +
-                                 " is the run's own evaluation seed; pick another");
-      }
       const policy::Policy best_policy(
           policy::load_snapshot((fs::path(o.run_dir) / "snapshots" / "best").string()));
       evaluator::SuiteOptions suite;
@@ -361,13 +357,9 @@ std::string results_json(const std::vector<CaseOutcome>& outcomes, const TableCo
            {"eval_episodes", o.eval_episodes},
            {"env_steps", o.env_steps},
            {"episodes", num(o.episodes)},
-           {"first_success_episodes", o.first_success_episodes < 0
-                                          ? nlohmann::json()
-                                          : nlohmann::json(o.first_success_episodes)},
+           {"first_success_episodes", refnum(o.first_success_episodes)},
            {"wall_seconds", num(o.wall_seconds)},
-           {"best_training_success_pct", o.best_training_success < 0
-                                             ? nlohmann::json()
-                                             : nlohmann::json(o.best_training_success)},
+           {"best_training_success_pct", refnum(o.best_training_success)},
            {"best_training_eval_episodes", o.best_training_episodes},
            {"best_snapshot", o.best_success < 0
                                  ? nlohmann::json()
@@ -435,8 +427,14 @@ std::vector<CaseOutcome> run_reproduction(const ReproduceOptions& options) {
                " laid over it (freefloat reproduce --overlay; docs/results.md)\n" +
                common::merge_yaml(text, case_source, overlay.second, overlay.first);
       }
-      // Parsed here so a broken config fails before a subprocess is started.
-      training::parse_train_config(text, o.config_path);
+      // Parsed here so a broken config (or a best-snapshot suite that is the
+      // run's own) fails before a subprocess is started.
+      const training::TrainConfig parsed = training::parse_train_config(text, o.config_path);
+      if (options.best_eval_seed == parsed.evaluation.seed) {
+        throw std::invalid_argument("--best-eval-seed " + std::to_string(options.best_eval_seed) +
+                                    " is this case's own evaluation seed (the best snapshot is "
+                                    "picked on that suite); pick another");
+      }
       common::write_file_atomically(o.config_path, text);
       fs::remove_all(o.run_dir);  // a re-run starts clean: old snapshots would be mixed in
       std::vector<std::string> argv = {

@@ -206,6 +206,14 @@ TEST(Reproduce, BadOptionsAreRefused) {
   ASSERT_EQ(outcomes.size(), 1u);
   EXPECT_THAT(outcomes[0].error,
               HasSubstr("/nonexistent-freefloat-configs/s5.3.1-reach.yaml not found"));
+  // Scoring the best snapshot on the suite it was picked on is refused
+  // before anything trains.
+  o.configs_dir.clear();
+  o.best_eval_seed = 1000;  // the cases' evaluation.seed
+  const auto same_seed = run_reproduction(o);
+  EXPECT_THAT(same_seed[0].error,
+              HasSubstr("--best-eval-seed 1000 is this case's own evaluation seed"));
+  EXPECT_LT(same_seed[0].wall_seconds, 5.0);
   fs::remove_all(o.run_root);
 }
 

@@ -16,8 +16,9 @@ namespace {
 using ::testing::HasSubstr;
 
 TEST(Model, BuiltinNamesAreTheSpecModels) {
-  EXPECT_THAT(builtin_model_names(),
-              ::testing::UnorderedElementsAre("ffsm3", "ffsm6", "ffsm6-heavy-coupling"));
+  EXPECT_THAT(builtin_model_names(), ::testing::UnorderedElementsAre(
+                                         "ffsm3", "ffsm6", "ffsm6-heavy-coupling",
+                                         "ffsm6-roll-wrist", "ffsm6-heavy-coupling-roll-wrist"));
 }
 
 TEST(Model, Ffsm6MatchesSpec21) {
@@ -36,9 +37,10 @@ TEST(Model, Ffsm6MatchesSpec21) {
   const double masses[] = {5, 5, 50, 10, 50, 5};
   const double ixx[] = {0.0292, 0.0292, 26.1, 0.215, 26.1, 0.0292};
   const double izz[] = {0.0063, 0.0063, 0.0625, 0.0125, 0.0625, 0.0063};
+  // Yaw, shoulder and elbow pitch, forearm roll, two wrist pitches (spec §2.1).
   const Eigen::Vector3d axes[] = {Eigen::Vector3d::UnitZ(), Eigen::Vector3d::UnitY(),
                                   Eigen::Vector3d::UnitY(), Eigen::Vector3d::UnitZ(),
-                                  Eigen::Vector3d::UnitY(), Eigen::Vector3d::UnitZ()};
+                                  Eigen::Vector3d::UnitY(), Eigen::Vector3d::UnitY()};
   for (int i = 0; i < 6; ++i) {
     SCOPED_TRACE(i);
     EXPECT_DOUBLE_EQ(m.links[i].length, lengths[i]);
@@ -61,6 +63,38 @@ TEST(Model, HeavyCouplingMatchesSpec21) {
   EXPECT_DOUBLE_EQ(m.arm_mass(), 125.0);
   EXPECT_NEAR(m.arm_mass() / m.base.mass, 0.294, 5e-4);
   EXPECT_NEAR(m.home_ee_position().z(), 2.725, 1e-12);
+}
+
+// The heavy-coupling arm is ffsm6's, and each roll-wrist variant differs
+// from its pitching twin in J6's axis alone.
+TEST(Model, VariantsDifferOnlyWhereTheyShould) {
+  const auto same_links = [](const ModelDescription& a, const ModelDescription& b, int skip_axis) {
+    ASSERT_EQ(a.links.size(), b.links.size());
+    for (std::size_t i = 0; i < a.links.size(); ++i) {
+      SCOPED_TRACE(i);
+      EXPECT_EQ(a.links[i].mass, b.links[i].mass);
+      EXPECT_EQ(a.links[i].length, b.links[i].length);
+      EXPECT_EQ(a.links[i].inertia, b.links[i].inertia);
+      EXPECT_EQ(a.links[i].torque_limit, b.links[i].torque_limit);
+      if (static_cast<int>(i) != skip_axis) {
+        EXPECT_EQ(a.links[i].joint_axis, b.links[i].joint_axis);
+      }
+    }
+  };
+  const ModelDescription pitch = load_model("ffsm6"), heavy = load_model("ffsm6-heavy-coupling");
+  const ModelDescription roll = load_model("ffsm6-roll-wrist");
+  const ModelDescription heavy_roll = load_model("ffsm6-heavy-coupling-roll-wrist");
+  same_links(pitch, heavy, -1);
+  same_links(pitch, roll, 5);
+  same_links(heavy, heavy_roll, 5);
+  EXPECT_EQ(roll.links[5].joint_axis, Eigen::Vector3d::UnitZ());
+  EXPECT_EQ(heavy_roll.links[5].joint_axis, Eigen::Vector3d::UnitZ());
+  EXPECT_EQ(pitch.links[5].joint_axis, Eigen::Vector3d::UnitY());
+  EXPECT_EQ(roll.base.mass, pitch.base.mass);
+  EXPECT_EQ(heavy_roll.base.mass, heavy.base.mass);
+  EXPECT_EQ(heavy_roll.base.inertia, heavy.base.inertia);
+  EXPECT_EQ(roll.name, "ffsm6-roll-wrist");
+  EXPECT_EQ(heavy_roll.name, "ffsm6-heavy-coupling-roll-wrist");
 }
 
 TEST(Model, Ffsm3MatchesSpec22) {
@@ -238,9 +272,14 @@ TEST(Model, DefaultSubstepsPerModel) {
   EXPECT_EQ(PhysicsOptions::preset("default", m3).substeps, 12);
   EXPECT_EQ(PhysicsOptions::preset("fast", m3).substeps, PhysicsOptions::preset("fast").substeps);
   EXPECT_EQ(PhysicsOptions::preset("default", with_fixed_base(m3)).substeps, 12);
+  // ffsm6's pitching wrist needs 10 (docs/physics.md §3); the roll wrist the preset's own.
   const ModelDescription m6 = load_model("ffsm6");
-  EXPECT_EQ(m6.default_substeps, 0);
-  EXPECT_EQ(PhysicsOptions::preset("default", m6).substeps, PhysicsOptions{}.substeps);
+  EXPECT_EQ(m6.default_substeps, 10);
+  EXPECT_EQ(PhysicsOptions::preset("default", m6).substeps, 10);
+  EXPECT_EQ(load_model("ffsm6-heavy-coupling").default_substeps, 10);
+  const ModelDescription roll = load_model("ffsm6-roll-wrist");
+  EXPECT_EQ(roll.default_substeps, 0);
+  EXPECT_EQ(PhysicsOptions::preset("default", roll).substeps, PhysicsOptions{}.substeps);
   try {
     parse_model(
         "name: x\ndefault_substeps: -2\nbase: {mass: 1, size: 1, inertia: [1, 1, 1]}\n"

@@ -266,9 +266,9 @@ TEST(Physics, WrongSizesAndBadOptionsAreRefused) {
 }
 
 TEST(Physics, JointAnglesAreUnwrappedPastPi) {
-  // J6 (roll of the last link, tiny inertia) spun by a constant torque
-  // passes pi many times; q must grow continuously, not wrap.
-  const ModelDescription m = load_model("ffsm6");
+  // A roll wrist (J6 about the last link's axis, tiny inertia) spun by a
+  // constant torque passes pi many times; q must grow continuously, not wrap.
+  const ModelDescription m = load_model("ffsm6-roll-wrist");
   Physics sim(m);
   JointVector u = JointVector::Zero(6);
   u[5] = 0.05;

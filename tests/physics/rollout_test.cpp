@@ -195,7 +195,7 @@ TEST(RolloutCli, RoundTripMatchesTheLibrary) {
   std::ifstream file(out);
   std::stringstream text;
   text << file.rdbuf();
-  Physics sim(m);
+  Physics sim(m, PhysicsOptions::preset("default", m));  // the model's default substeps, as the CLI
   EXPECT_EQ(text.str(), rollout_csv(sim, t));
   const auto rows = lines_of(text.str());
   ASSERT_EQ(rows.size(), 42u);

@@ -26,11 +26,12 @@ bool finite(const ArmState& s) {
 }
 
 // Full torque on every joint, the same sign for the whole run: the fastest
-// spin-up the limits allow (ffsm6's wrist roll gains ~480 rad/s per second).
+// spin-up the limits allow (a roll wrist, ffsm6-roll-wrist's J6, gains ~480
+// rad/s per second; ffsm6's pitching J6 ~40).
 JointVector full_torque(const ModelDescription& m) { return m.torque_limits(); }
 
 TEST(PhysicsRunaway, FixedSubstepsStopCleanlyInsteadOfAborting) {
-  const ModelDescription m = load_model("ffsm6");
+  const ModelDescription m = load_model("ffsm6-roll-wrist");
   PhysicsOptions o = PhysicsOptions::preset("fast");
   o.max_substep_rotation = 0.0;  // no adaptive split: the guard must catch it
   Physics sim(m, o);
@@ -72,8 +73,8 @@ TEST(PhysicsRunaway, NonFiniteTorquesAreRefusedBeforeOde) {
   EXPECT_TRUE(finite(sim.state()));
 }
 
-TEST(PhysicsRunaway, AdaptiveSubstepsFollowAFullTorqueSpinUp) {
-  const ModelDescription m = load_model("ffsm6");
+TEST(PhysicsRunaway, AdaptiveSubstepsFollowAFullTorqueSpinUpOfARollWrist) {
+  const ModelDescription m = load_model("ffsm6-roll-wrist");
   const JointVector u = full_torque(m);
   for (const char* preset : {"default", "fast"}) {
     SCOPED_TRACE(preset);
@@ -111,6 +112,47 @@ TEST(PhysicsRunaway, AdaptiveSubstepsFollowAFullTorqueSpinUp) {
   }
 }
 
+// ffsm6's pitching wrist under full torque on every joint: J6 reaches ~100
+// rad/s in 2.5 s with link 6's CoM whirling round its hinge, the hardest case
+// for ODE's maximal coordinates per radian turned. Against fixed 256
+// substeps, measured: default (0.05 rad per substep) 2.4 cm / |L| 0.013,
+// fast (0.1) EE and |L| as printed; at 0.25 rad per substep the default
+// preset was 0.39 m off.
+TEST(PhysicsRunaway, AdaptiveSubstepsFollowAFullTorqueSpinUpOfThePitchingWrist) {
+  const ModelDescription m = load_model("ffsm6");
+  const JointVector u = full_torque(m);
+  for (const char* preset : {"default", "fast"}) {
+    SCOPED_TRACE(preset);
+    const PhysicsOptions o = PhysicsOptions::preset(preset);
+    Physics sim(m, o);
+    PhysicsOptions ro = o;
+    ro.substeps = 256;
+    ro.max_substep_rotation = 0.0;
+    Physics ref(m, ro);
+    int most = 0;
+    double worst_ee = 0.0, worst_l = 0.0;
+    ArmState s, r;
+    for (int k = 0; k < 100; ++k) {
+      sim.step(u);
+      ref.step(u);
+      ASSERT_FALSE(sim.diverged()) << sim.divergence_message();
+      most = std::max(most, sim.last_substeps());
+      sim.read_state(s);
+      ref.read_state(r);
+      worst_ee = std::max(worst_ee, (s.ee.position - r.ee.position).norm());
+      worst_l = std::max(worst_l, s.angular_momentum.norm());
+    }
+    EXPECT_GT(r.dq[5], 90.0);
+    EXPECT_GT(most, o.substeps * 2) << "the split must engage at these rates";
+    std::printf("%s: peak %d substeps, EE error %.3g m, |L| %.3g kg m^2/s\n", preset, most,
+                worst_ee, worst_l);
+    const bool fast = std::string(preset) == "fast";
+    EXPECT_LT(worst_ee, fast ? 0.4 : 0.04);
+    EXPECT_LT(worst_l, fast ? 0.3 : 0.03);
+    EXPECT_LT(s.linear_momentum.norm(), 1e-9);
+  }
+}
+
 TEST(PhysicsRunaway, AdaptiveSplitDoesNotEngageAtModerateRates) {
   // The accuracy study's torques (peaks ~10 rad/s) run at the preset's substeps.
   const ModelDescription m = load_model("ffsm6");
@@ -130,7 +172,7 @@ TEST(PhysicsRunaway, FastSpinKeepsEnergyAndUnwrapsTheAngle) {
   // about z the spin stays constant, so q6(t) = 300 t. 7.5 rad per control
   // step: unwrapping from the angle alone would alias; and the split must
   // keep the kinetic energy.
-  const ModelDescription m = load_model("ffsm6");
+  const ModelDescription m = load_model("ffsm6-roll-wrist");
   Physics sim(m);
   JointVector dq = JointVector::Zero(6);
   dq[5] = 300.0;
@@ -163,7 +205,7 @@ TEST(PhysicsRunaway, OptionsAreValidated) {
 }
 
 TEST(PhysicsRunaway, RolloutRefusesToWriteADivergedMotion) {
-  const ModelDescription m = load_model("ffsm6");
+  const ModelDescription m = load_model("ffsm6-roll-wrist");
   PhysicsOptions o = PhysicsOptions::preset("fast");
   o.max_substep_rotation = 0.0;
   TorqueTable t;

@@ -1,5 +1,5 @@
-// Runaway rates at the task level: session 1's abort inside ODE (the
-// `bench env --physics fast --envs 4` reproduction), full-torque random
+// Runaway rates at the task level: the action stream that once aborted ODE
+// (a `bench env --physics fast --envs 4` run), full-torque random
 // policies at both presets, and a diverged episode ending truncated, flagged
 // and counted.
 #include "freefloat/common/random.hpp"
@@ -32,16 +32,16 @@ ScenarioConfig reach_with(const std::string& model, const std::string& physics) 
   return s;
 }
 
-// The exact action stream of session 1's `freefloat bench env --model ffsm6
-// --scenario reach --physics fast --envs 4 --seconds 5`, which aborted the
+// The exact action stream of a `freefloat bench env --model ffsm6-roll-wrist
+// --scenario reach --physics fast --envs 4 --seconds 5` that once aborted the
 // process (`!bSafeNormalize4Fault` in dxNormalize4): a bank of 64 uniform
 // draws from Rng(1), 20 warm-up steps, then the bank cycled from its start.
 // Cycling repeats a non-zero mean torque, so the wrist roll of env 1 spins
 // to ~900 rad/s within 400 steps; with fixed 4 substeps the guard would stop
 // env 1 at step 103, env 0 at 208 and env 3 at 376, and ODE itself aborted
 // around step 800. The adaptive substeps integrate through all of it.
-TEST(EnvRunaway, SessionOneBenchReproductionRunsThrough) {
-  const ScenarioConfig s = reach_with("ffsm6", "fast");
+TEST(EnvRunaway, CycledRandomActionsSpinTheRollWristAndRunThrough) {
+  const ScenarioConfig s = reach_with("ffsm6-roll-wrist", "fast");
   EnvPool pool(s, {.num_envs = 4, .threads = 1, .seed = 1});
   constexpr int kBank = 64;
   std::vector<RowMatrixXf> bank;
@@ -69,7 +69,10 @@ TEST(EnvRunaway, SessionOneBenchReproductionRunsThrough) {
 
 TEST(EnvRunaway, PresetSubstepsFollowTheModel) {
   EXPECT_EQ(Env(load_scenario("reach3")).physics_substeps(), 12);  // ffsm3: default_substeps
-  EXPECT_EQ(Env(load_scenario("reach")).physics_substeps(), 8);
+  EXPECT_EQ(Env(load_scenario("reach")).physics_substeps(), 10);   // ffsm6: default_substeps
+  ScenarioConfig roll = load_scenario("reach");
+  roll.model = "ffsm6-roll-wrist";
+  EXPECT_EQ(Env(roll).physics_substeps(), 8);  // the preset's own
   ScenarioConfig fast3 = load_scenario("reach3");
   fast3.physics = "fast";
   EXPECT_EQ(Env(fast3).physics_substeps(), 4);
@@ -121,7 +124,8 @@ TEST(EnvRunaway, BenchEnvReportsCpuTimeBesideWallClock) {
 // divergence, momentum still near zero. Episodes are shortened here; the
 // slow test runs many full ones.
 TEST(EnvRunaway, FullTorquePoliciesAtBothPresetsOnEveryModel) {
-  for (const char* model : {"ffsm6", "ffsm6-heavy-coupling", "ffsm3"}) {
+  for (const char* model : {"ffsm6", "ffsm6-heavy-coupling", "ffsm6-roll-wrist",
+                            "ffsm6-heavy-coupling-roll-wrist", "ffsm3"}) {
     for (const char* physics : {"default", "fast"}) {
       SCOPED_TRACE(std::string(model) + " / " + physics);
       ScenarioConfig s = reach_with(model, physics);
@@ -133,9 +137,11 @@ TEST(EnvRunaway, FullTorquePoliciesAtBothPresetsOnEveryModel) {
       EXPECT_TRUE(st.all_finite);
       EXPECT_GT(st.episodes, 0);
       EXPECT_LT(st.max_linear_momentum, 1e-8);
-      // |L| from rest, which is 0 in exact dynamics: at these rates (hundreds
-      // to ~2 400 rad/s of wrist roll) measured up to 0.34 (default) and 1.2
-      // (fast), against ~0.002 at moderate rates (docs/physics.md, "Runaway rates").
+      // |L| from rest, which is 0 in exact dynamics: at these rates (~190
+      // rad/s of wrist pitch, whose link whirls its CoM round the hinge, or
+      // thousands of rad/s of wrist roll) measured up to 0.68 (default) and
+      // 2.0 (fast), against ~0.002 at moderate rates (docs/physics.md,
+      // "Runaway rates").
       EXPECT_LT(st.max_angular_momentum, std::string(physics) == "fast" ? 2.5 : 0.75);
       std::printf("%s %s: peak joint rate %.0f rad/s, max substeps %d, |L| %.3g\n", model, physics,
                   st.max_joint_rate, st.max_substeps, st.max_angular_momentum);

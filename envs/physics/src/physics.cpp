@@ -41,7 +41,7 @@ PhysicsOptions PhysicsOptions::preset(const std::string& name) {
   if (name == "default") return o;
   if (name == "fast") {
     o.substeps = 4;
-    o.max_substep_rotation = 0.5;
+    o.max_substep_rotation = 0.1;
     return o;
   }
   throw std::invalid_argument("unknown physics preset '" + name + "'; allowed: default, fast");

@@ -41,13 +41,14 @@ struct PhysicsOptions {
   bool leapfrog = true;
   bool finite_rotation = true;  // dBodySetFiniteRotationMode: exact exp-map attitude update
   // Adaptive substeps. A light link under full torque spins up to hundreds of
-  // rad/s (ffsm6's wrist roll: ~480 rad/s per second at 3 N·m), and ODE's
-  // maximal-coordinate step loses the hinged chain once a body turns by a
-  // large angle per substep. A control step is therefore split into
+  // rad/s (ffsm6's wrist pitch: ~40 rad/s per second at 3 N·m, a roll wrist
+  // ~480), and ODE's maximal-coordinate step loses accuracy once a body
+  // turns by a large angle per substep (most of all a pitching link, whose
+  // CoM whirls round its hinge). A control step is therefore split into
   // ceil(max|w| dt / max_substep_rotation) substeps when that exceeds
   // `substeps` (never fewer), at most max(max_substeps, substeps). 0 = fixed substeps.
   // At the rates of the accuracy study (~10 rad/s) it never engages.
-  double max_substep_rotation = 0.25;  // rad per substep, 0 or [0.01, 1]; preset fast: 0.5
+  double max_substep_rotation = 0.05;  // rad per substep, 0 or [0.01, 1]; preset fast: 0.1
   int max_substeps = 256;              // [1, 100000]
   // Named presets: "default" (accuracy of docs/physics.md) and "fast" (training).
   // Throws std::invalid_argument naming the allowed names.

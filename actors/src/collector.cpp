@@ -58,7 +58,7 @@ class HindsightEpisode {
         std::copy_n(obs_.row(t).data(), obs_.cols(), scratch_obs_.data());
         std::copy_n(next_obs_.row(t).data(), obs_.cols(), scratch_next_.data());
         const float reward = relabel.relabel(scratch_obs_.data(), scratch_next_.data(),
-                                             rewards_[static_cast<std::size_t>(t)], goal, t == 0);
+                                             rewards_[static_cast<std::size_t>(t)], goal);
         const bool terminal = last_terminated && t == size_ - 1;
         emit(learner::NStepTransition{scratch_obs_.data(), actions_.row(t).data(), reward,
                                       scratch_next_.data(), terminal ? 0.0f : gamma, true});

@@ -187,9 +187,56 @@ TEST(Env, ObservationContentAndQuaternionSign) {
   EXPECT_NEAR(n.obs[L.index("target_qy")], std::sqrt(0.5), 1e-6);
   for (int k = 0; k < 50; ++k) {
     auto s = env.step(Eigen::VectorXf::Constant(6, 1.0f));
-    EXPECT_GE(s.obs[L.index("ee_qw")], 0.0f);
     EXPECT_GE(s.obs[L.index("target_qw")], 0.0f);
+    const Eigen::Vector4d ee(s.obs[L.index("ee_qw")], s.obs[L.index("ee_qx")],
+                             s.obs[L.index("ee_qy")], s.obs[L.index("ee_qz")]);
+    const Eigen::Vector4d target(s.obs[L.index("target_qw")], s.obs[L.index("target_qx")],
+                                 s.obs[L.index("target_qy")], s.obs[L.index("target_qz")]);
+    EXPECT_GE(ee.dot(target), 0.0) << "EE quaternion outside the target's hemisphere, step " << k;
   }
+}
+
+// The EE quaternion is continuous where the EE passes 180 degrees from home
+// (a w >= 0 rule flips all four entries there): the arm reaching out along
+// +x with the wrist pitched down to 170 degrees about y, the wrist pitching
+// on through 180 degrees, 90 degrees or more from the target
+// (0.707, 0, 0.707, 0) all the way.
+TEST(Env, EeQuaternionIsContinuousThroughHalfATurnFromHome) {
+  Env env(with("reach", "joints: {q_deg: [0, 90, 0, 0, 80, 0]}"));
+  const auto& L = env.observation_layout();
+  const auto ee_of = [&](const Eigen::VectorXf& o) {
+    return Eigen::Vector4d(o[L.index("ee_qw")], o[L.index("ee_qx")], o[L.index("ee_qy")],
+                           o[L.index("ee_qz")]);
+  };
+  Eigen::Vector4d previous = ee_of(env.reset(0).obs);
+  bool negative_w = false, positive_w = false;
+  Eigen::VectorXf action = Eigen::VectorXf::Zero(6);
+  action[5] = 0.05f;  // J6: pitch on, ~2 rad/s^2
+  for (int k = 0; k < 40; ++k) {
+    const Eigen::Vector4d ee = ee_of(env.step(action).obs);
+    ASSERT_LT((ee - previous).norm(), 0.1) << "jump at step " << k;
+    negative_w |= ee[0] < -0.01;
+    positive_w |= ee[0] > 0.01;
+    previous = ee;
+  }
+  EXPECT_TRUE(negative_w && positive_w) << "the EE never passed 180 degrees from home";
+}
+
+// With the sin/cos features on, the angles themselves are wrapped into
+// (-pi, pi]; without them they are the unwrapped angles.
+TEST(Env, JointAnglesAreWrappedWhenSinCosFeaturesAreOn) {
+  const std::string start = "joints: {q_deg: [200, 0, 0, 0, 0, 500]}\n";
+  Env plain(with("reach", start));
+  Env rich(with("reach", start + "observation: {joint_sincos: true}\n"));
+  const auto a = plain.reset(0).obs;
+  const auto b = rich.reset(0).obs;
+  const auto& L = rich.observation_layout();
+  EXPECT_NEAR(a[L.index("q1")], 200.0 * M_PI / 180.0, 1e-5);
+  EXPECT_NEAR(b[L.index("q1")], -160.0 * M_PI / 180.0, 1e-5);
+  EXPECT_NEAR(a[L.index("q6")], 500.0 * M_PI / 180.0, 1e-5);
+  EXPECT_NEAR(b[L.index("q6")], 140.0 * M_PI / 180.0, 1e-5);
+  EXPECT_NEAR(b[L.index("sin_q1")], std::sin(200.0 * M_PI / 180.0), 1e-6);
+  EXPECT_NEAR(b[L.index("cos_q6")], std::cos(140.0 * M_PI / 180.0), 1e-6);
 }
 
 TEST(Env, LearningFeaturesAreAppendedAndConsistent) {
@@ -210,7 +257,15 @@ TEST(Env, LearningFeaturesAreAppendedAndConsistent) {
   for (int k = 0; k < 40; ++k) {
     const auto sa = a.step(Eigen::VectorXf::Constant(6, 0.7f));
     const auto sb = b.step(Eigen::VectorXf::Constant(6, 0.7f));
-    for (int i = 0; i < a.observation_size(); ++i) ASSERT_EQ(sa.obs[i], sb.obs[i]) << i;
+    // Bit-identical, but for the joint angles: wrapped into (-pi, pi] with
+    // the sin/cos features on.
+    for (int i = 0; i < a.observation_size(); ++i) {
+      if (i < 6) {
+        ASSERT_NEAR(std::remainder(sa.obs[i], 2.0 * M_PI), sb.obs[i], 1e-5) << i;
+      } else {
+        ASSERT_EQ(sa.obs[i], sb.obs[i]) << i;
+      }
+    }
     for (int j = 1; j <= 6; ++j) {
       const double q = sb.obs[L.index("q" + std::to_string(j))];
       EXPECT_NEAR(sb.obs[L.index("sin_q" + std::to_string(j))], std::sin(q), 1e-5);

@@ -62,8 +62,8 @@ void expect_relabel_matches_env_with_that_target(const std::string& features) {
   for (int k = 0; k < 40; ++k) {
     Eigen::VectorXf obs = chase_obs[static_cast<std::size_t>(k)];
     Eigen::VectorXf next = chase_obs[static_cast<std::size_t>(k + 1)];
-    const float r = relabel.relabel(obs.data(), next.data(),
-                                    chase_rewards[static_cast<std::size_t>(k)], goal, k == 0);
+    const float r =
+        relabel.relabel(obs.data(), next.data(), chase_rewards[static_cast<std::size_t>(k)], goal);
     for (int i = 0; i < obs.size(); ++i) {
       ASSERT_NEAR(obs[i], reference_obs[static_cast<std::size_t>(k)][i], 2e-5) << "k " << k;
       ASSERT_NEAR(next[i], reference_obs[static_cast<std::size_t>(k + 1)][i], 2e-5) << "k " << k;
@@ -95,7 +95,7 @@ TEST(Hindsight, RelabelToOwnTargetKeepsTheTransition) {
   own.orientation = Eigen::Quaterniond(0.707, 0, 0.707, 0).normalized();
   Eigen::VectorXf o = obs[2];
   Eigen::VectorXf n = obs[3];
-  EXPECT_NEAR(relabel.relabel(o.data(), n.data(), rewards[2], own, false), rewards[2], 1e-5);
+  EXPECT_NEAR(relabel.relabel(o.data(), n.data(), rewards[2], own), rewards[2], 1e-5);
   for (int i = 0; i < o.size(); ++i) EXPECT_NEAR(o[i], obs[2][i], 1e-5) << i;
 }
 

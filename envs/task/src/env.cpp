@@ -19,6 +19,13 @@ Eigen::Quaterniond sign_fixed(const Eigen::Quaterniond& q) {
   return q.w() < 0.0 ? Eigen::Quaterniond(-q.w(), -q.x(), -q.y(), -q.z()) : q;
 }
 
+// Into (-pi, pi].
+double wrap_angle(double a) {
+  constexpr double kPi = 3.14159265358979323846;
+  a = std::remainder(a, 2.0 * kPi);
+  return a <= -kPi ? a + 2.0 * kPi : a;
+}
+
 }  // namespace
 
 struct Env::Impl {
@@ -58,10 +65,20 @@ struct Env::Impl {
     const int n = static_cast<int>(arm.q.size());
     int k = 0;
     const auto put = [&](double v) { obs[k++] = static_cast<float>(v); };
-    for (int i = 0; i < n; ++i) put(arm.q[i]);
+    // With the sin/cos features on, the angle itself is given in (-pi, pi]:
+    // the unwrapped angle of a spinning joint grows without bound.
+    const bool wrap_q = scenario.observation.joint_sincos;
+    for (int i = 0; i < n; ++i) put(wrap_q ? wrap_angle(arm.q[i]) : arm.q[i]);
     for (int i = 0; i < n; ++i) put(arm.dq[i]);
     for (int i = 0; i < 3; ++i) put(arm.ee.position[i]);
-    const Eigen::Quaterniond ee_q = sign_fixed(arm.ee.orientation.normalized());
+    // q and -q are one rotation. The EE's sign is taken in the target's
+    // hemisphere, so the observed EE quaternion is continuous everywhere
+    // except 180 degrees away from the target, the pose farthest from
+    // success (a w >= 0 rule would jump at 180 degrees from home instead,
+    // wherever the target is).
+    const Eigen::Quaterniond target_q = sign_fixed(geometry.target.orientation);
+    Eigen::Quaterniond ee_q = arm.ee.orientation.normalized();
+    if (ee_q.dot(target_q) < 0.0) ee_q.coeffs() = -ee_q.coeffs();
     put(ee_q.w());
     put(ee_q.x());
     put(ee_q.y());
@@ -73,7 +90,7 @@ struct Env::Impl {
     for (int i = 0; i < 3; ++i) put(target_p[i]);
     // Each component noised as eq. 5.5 says, then renormalised so the
     // observation stays a rotation.
-    const Eigen::Quaterniond tq = sign_fixed(geometry.target.orientation);
+    const Eigen::Quaterniond& tq = target_q;
     Eigen::Quaterniond nq(noisy(tq.w()), noisy(tq.x()), noisy(tq.y()), noisy(tq.z()));
     nq = sign_fixed(nq.norm() > 1e-12 ? nq.normalized() : tq);
     put(nq.w());

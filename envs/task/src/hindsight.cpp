@@ -67,6 +67,11 @@ void GoalRelabeler::write_goal(float* obs, const Pose& goal) const {
     obs[target_position_ + i] = static_cast<float>(goal.position[i]);
     obs[relative_ + i] = static_cast<float>(goal.position[i] - ee.position[i]);
   }
+  // The EE quaternion's sign follows the goal's hemisphere, as the env
+  // writes it (docs/observation.md).
+  if (ee.orientation.dot(q) < 0.0) {
+    for (int i = 0; i < 4; ++i) obs[ee_quaternion_ + i] = -obs[ee_quaternion_ + i];
+  }
   obs[target_quaternion_ + 0] = static_cast<float>(q.w());
   obs[target_quaternion_ + 1] = static_cast<float>(q.x());
   obs[target_quaternion_ + 2] = static_cast<float>(q.y());
@@ -79,16 +84,15 @@ void GoalRelabeler::write_goal(float* obs, const Pose& goal) const {
   }
 }
 
-float GoalRelabeler::relabel(float* obs, float* next_obs, float reward, const Pose& goal,
-                             bool first_step) const {
+float GoalRelabeler::relabel(float* obs, float* next_obs, float reward, const Pose& goal) const {
   // The original goal terms, from the observations the env wrote.
   RewardTerms original;
-  const double previous_d = first_step ? -1.0 : static_cast<double>(obs[d_]);
+  const double previous_d = static_cast<double>(obs[d_]);
   evaluate_goal_terms(reward_, target_of(next_obs), achieved_goal(next_obs), previous_d, original);
   write_goal(obs, goal);
   write_goal(next_obs, goal);
   RewardTerms relabelled;
-  const double new_previous_d = first_step ? -1.0 : static_cast<double>(obs[d_]);
+  const double new_previous_d = static_cast<double>(obs[d_]);
   evaluate_goal_terms(reward_, goal, achieved_goal(next_obs), new_previous_d, relabelled);
   return static_cast<float>(static_cast<double>(reward) - goal_reward(original) +
                             goal_reward(relabelled));

@@ -7,7 +7,7 @@
 //
 //   GoalRelabeler relabel(scenario);            // throws if it cannot apply
 //   const Pose goal = relabel.achieved_goal(next_obs_of_a_later_step);
-//   float r = relabel.relabel(obs, next_obs, reward, goal, first_step);
+//   float r = relabel.relabel(obs, next_obs, reward, goal);
 //
 // The reward is R' = R - goal_reward(original target) + goal_reward(goal)
 // (reward.hpp), both evaluated from the observations, so the goal-independent
@@ -36,9 +36,10 @@ class GoalRelabeler {
 
   // Rewrites the target entries of obs and next_obs (target pose, target -
   // EE, d, ϑ, and the ϑ-vector when present) for `goal` and returns the
-  // reward of the step obs -> next_obs under that goal. `first_step`: obs is
-  // an episode's reset observation (the change-of-distance term is 0 there).
-  float relabel(float* obs, float* next_obs, float reward, const Pose& goal, bool first_step) const;
+  // reward of the step obs -> next_obs under that goal. The change-of-distance
+  // term takes the previous d from obs, as the env does (its reset
+  // observation holds the reset d, and the first step is guided from it).
+  float relabel(float* obs, float* next_obs, float reward, const Pose& goal) const;
 
  private:
   Pose target_of(const float* obs) const;

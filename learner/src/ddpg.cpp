@@ -366,9 +366,9 @@ void Ddpg::member_work(int m, Batch& batch, bool actor_step) {
   for (int j = c0; j < c0 + n; ++j) {  // rows [0, od) still hold s from the critic step
     float* a = cw.input().col(j).data() + od;
     std::memcpy(a, actor_ws_.output().col(j).data(), sizeof(float) * ad);
-    // dQ/da then reaches the network's output unchanged (straight through
-    // the clamp): the feedback term has no parameters, and a clamp's zero
-    // gradient would leave a saturated joint's output untaught.
+    // The feedback term has no parameters: dQ/da reaches the network's
+    // output unchanged where the clamp is inactive, and not at all where it
+    // is active (below), as the chain rule says.
     apply_feedback(rates_, j, a);
   }
   critic_.forward(critic_params_[0].data(), cw, c0, n);
@@ -384,6 +384,15 @@ void Ddpg::member_work(int m, Batch& batch, bool actor_step) {
   for (int j = c0; j < c0 + n; ++j) {
     std::memcpy(actor_ws_.output_grad().col(j).data(), cw.input_grad().col(j).data() + od,
                 sizeof(float) * ad);
+    // A saturated clamp makes the critic's action independent of the
+    // network's output: passing dQ/da straight through would keep pushing
+    // that output further into saturation, changing nothing the critic sees.
+    if (!feedback_.empty()) {
+      for (int k = 0; k < ad; ++k) {
+        const float unclamped = actor_ws_.output()(k, j) - feedback_.gain(k) * rates_(k, j);
+        if (unclamped > 1.0f || unclamped < -1.0f) actor_ws_.output_grad()(k, j) = 0.0f;
+      }
+    }
     if (l2_scale != 0.0f) actor_ws_.output_grad().col(j) += l2_scale * actor_ws_.output().col(j);
   }
   actor_.backward(actor_params_.data(), actor_ws_, c0, n, false);

@@ -65,12 +65,15 @@ Eigen::MatrixXd stack(const Eigen::MatrixXd& s, const Eigen::MatrixXd& a) {
   return x;
 }
 
-// The actor gradient of J = -1/B sum Q(s, to_action(mu(s))) in double, with
-// dQ/da passed unchanged to mu (to_action: identity, or the rate feedback).
-template <typename ToAction>
+// The actor gradient of J = -1/B sum Q(s, to_action(mu(s))) in double, by
+// the chain rule: to_action is element-wise, and passes(mu) is its derivative
+// d to_action / d mu (identity: all ones; the rate feedback's clamp: 0 where
+// it saturates, 1 elsewhere).
+template <typename ToAction, typename Passes>
 std::vector<double> reference_actor_gradient(const Nets& n, const std::vector<double>& pa,
                                              const std::vector<double>& pc,
-                                             const Eigen::MatrixXd& s, ToAction to_action) {
+                                             const Eigen::MatrixXd& s, ToAction to_action,
+                                             Passes passes) {
   const int cols = static_cast<int>(s.cols());
   MlpWorkspace<double> aw = n.actor.make_workspace(cols);
   aw.input() = s;
@@ -80,7 +83,7 @@ std::vector<double> reference_actor_gradient(const Nets& n, const std::vector<do
   n.critic.forward(pc.data(), cw, 0, cols);
   cw.output_grad().setConstant(-1.0 / cols);
   n.critic.backward(pc.data(), cw, 0, cols, true);
-  aw.output_grad() = cw.input_grad().bottomRows(kAct);
+  aw.output_grad() = cw.input_grad().bottomRows(kAct).cwiseProduct(passes(aw.output()));
   n.actor.backward(pa.data(), aw, 0, cols, false);
   std::vector<double> ga(pa.size());
   n.actor.weight_gradients(aw, cols, ga.data(), 0, 1);
@@ -141,8 +144,9 @@ void check_update_gradients(int threads) {
   std::vector<double> gc(pc.size());
   n.critic.weight_gradients(cw, kBatch, gc.data(), 0, 1);
   // Actor: J = -1/B sum Q(s, mu(s)).
-  const std::vector<double> ga =
-      reference_actor_gradient(n, pa, pc, s, [](const Eigen::MatrixXd& mu) { return mu; });
+  const std::vector<double> ga = reference_actor_gradient(
+      n, pa, pc, s, [](const Eigen::MatrixXd& mu) { return mu; },
+      [](const Eigen::MatrixXd& mu) { return Eigen::MatrixXd::Ones(mu.rows(), mu.cols()); });
   EXPECT_LT(relative_error(d.critic_gradient(), gc), 1e-5);
   EXPECT_LT(relative_error(d.actor_gradient(), ga), 1e-5);
   EXPECT_GT(std::abs(ga[0]) + std::abs(ga[1]) + std::abs(ga[100]), 0.0);
@@ -348,6 +352,15 @@ Eigen::MatrixXd damped(const Eigen::MatrixXd& mu, const Eigen::MatrixXd& s) {
   return a;
 }
 
+// d damped / d mu: 1 where the clamp is inactive, 0 where it saturates.
+Eigen::MatrixXd damped_passes(const Eigen::MatrixXd& mu, const Eigen::MatrixXd& s) {
+  Eigen::MatrixXd pass(mu.rows(), mu.cols());
+  for (Eigen::Index j = 0; j < mu.cols(); ++j)
+    for (int k = 0; k < kAct; ++k)
+      pass(k, j) = std::abs(mu(k, j) - kRateGain[k] * s(kRateIndex[k], j)) > 1.0 ? 0.0 : 1.0;
+  return pass;
+}
+
 class RateFeedbackUpdate : public ::testing::TestWithParam<int> {};  // threads
 
 TEST_P(RateFeedbackUpdate, EntersTheTargetAndTheActorStep) {
@@ -372,11 +385,21 @@ TEST_P(RateFeedbackUpdate, EntersTheTargetAndTheActorStep) {
       forward_ref(n.critic, to_double(d.critic_target_params()), stack(s2, a2));
   for (int j = 0; j < kBatch; ++j)
     EXPECT_NEAR(d.targets()[j], b.reward[j] + b.discount[j] * q2(0, j), 1e-5) << j;
-  // Actor: ascend Q(s, clamp(mu(s) - g s[i])), dQ/da straight through to mu.
+  // Actor: ascend Q(s, clamp(mu(s) - g s[i])); where the clamp saturates,
+  // the action does not depend on mu and that sample teaches mu nothing.
+  const std::vector<double> pa = to_double(d.actor_params());
+  const Eigen::MatrixXd mu = forward_ref(n.actor, pa, s);
+  EXPECT_GT((damped_passes(mu, s).array() == 0.0).count(), 0) << "no actor-step sample saturated";
+  const auto to_action = [&s](const Eigen::MatrixXd& m) { return damped(m, s); };
   const std::vector<double> ga =
-      reference_actor_gradient(n, to_double(d.actor_params()), to_double(d.critic_params()), s,
-                               [&s](const Eigen::MatrixXd& mu) { return damped(mu, s); });
+      reference_actor_gradient(n, pa, to_double(d.critic_params()), s, to_action,
+                               [&s](const Eigen::MatrixXd& m) { return damped_passes(m, s); });
   EXPECT_LT(relative_error(d.actor_gradient(), ga), 1e-5);
+  // The straight-through gradient (the clamp ignored) is a different one.
+  const std::vector<double> straight = reference_actor_gradient(
+      n, pa, to_double(d.critic_params()), s, to_action,
+      [](const Eigen::MatrixXd& m) { return Eigen::MatrixXd::Ones(m.rows(), m.cols()); });
+  EXPECT_GT(relative_error(d.actor_gradient(), straight), 1e-3);
   // And it matters: the same learner without feedback computes other targets.
   LearnerOptions plain_options = o;
   plain_options.joint_rate_feedback.clear();

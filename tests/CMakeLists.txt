@@ -31,7 +31,7 @@ endfunction()
 freefloat_add_tests(common freefloat::common)
 # tests/physics and tests/task both test envs/ (its two layers).
 freefloat_add_tests(physics freefloat::physics freefloat::common)
-freefloat_add_tests(task freefloat::envs freefloat::physics freefloat::common)
+freefloat_add_tests(task freefloat::envs freefloat::physics freefloat::common nlohmann_json::nlohmann_json)
 freefloat_add_tests(policy freefloat::policy freefloat::common nlohmann_json::nlohmann_json)
 freefloat_add_tests(evaluator freefloat::evaluator freefloat::policy freefloat::envs freefloat::common)
 freefloat_add_tests(actors freefloat::actors freefloat::envs freefloat::learner freefloat::common)

@@ -29,5 +29,7 @@ void register_services_commands(CLI::App& app);
 void register_bridge_commands(CLI::App& app);
 // report, reproduce (cmd_report.cpp)
 void register_report_commands(CLI::App& app);
+// reachability (cmd_reachability.cpp)
+void register_reachability_commands(CLI::App& app);
 
 }  // namespace freefloat::app

@@ -24,6 +24,7 @@ int main(int argc, char** argv) {
   freefloat::app::register_services_commands(app);
   freefloat::app::register_bridge_commands(app);
   freefloat::app::register_report_commands(app);
+  freefloat::app::register_reachability_commands(app);
 
   try {
     app.parse(argc, argv);

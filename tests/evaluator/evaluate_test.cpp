@@ -210,7 +210,7 @@ TEST(Evaluate, TrainingStartsNeverReachTheEvaluationSuite) {
   envs::apply_scenario_overrides(assisted, "training_starts: {toward_target: 1, along: [1, 1]}",
                                  "test");
   envs::Env trained_on(assisted);
-  trained_on.reset(5);
+  trained_on.reset(1);  // a seed whose target the arm can take (training starts need one)
   ASSERT_FALSE(trained_on.arm_state().q.isZero());  // the actors' env does start elsewhere
   const envs::Env probe(plain);
   const auto policy = still_policy(probe.observation_size(), probe.action_size());

@@ -222,8 +222,9 @@ TEST(ScenarioSampler, RedrawsAndGivesUpWithAClearError) {
 }
 
 // Training starts (ScenarioConfig::training_starts): with along = [1, 1] the
-// reset puts the EE on the drawn target pose, at rest; the targets are the
-// scenario's own draws; evaluation_scenario turns it off.
+// reset puts the EE on a success pose of the drawn target, at rest; the
+// targets are the scenario's own draws; evaluation_scenario turns it off.
+// More in tests/task/reachability_test.cpp (TrainingStartsKeepTheTarget.*).
 TEST(TrainingStarts, AlongOnePutsTheEndEffectorOnTheTargetPose) {
   ScenarioConfig s = load_scenario("random-target");
   const ModelDescription model = scenario_model(s);
@@ -238,22 +239,21 @@ TEST(TrainingStarts, AlongOnePutsTheEndEffectorOnTheTargetPose) {
   for (std::uint64_t seed = 0; seed < kDraws; ++seed) {
     plain.draw(seed, home);
     assisted.draw(seed, start);
-    if (start.redraws == 0) {  // a redraw draws a different target
-      EXPECT_EQ(start.target.position, home.target.position);
-    }
+    EXPECT_EQ(start.target.position, home.target.position);  // never redrawn
     EXPECT_EQ(home.q, JointVector::Zero(6));
     forward_kinematics(model, Pose{}, start.q, arm);
     const double d = (arm.ee.position - start.target.position).norm();
     const double theta = arm.ee.orientation.angularDistance(start.target.orientation);
-    if (d < 0.01 && theta < 1.0 * kDeg) ++on_target;
+    if (d < s.reward.d0 && theta < s.reward.theta0) ++on_target;
     for (int j = 0; j < 6; ++j) {
       EXPECT_GT(start.q[j], -3.1416);
       EXPECT_LE(start.q[j], 3.1416);
     }
   }
-  // Every spec §5 random-target pose is reachable by the 2.35 m arm with the
-  // §5.4 orientation; the solver must find (nearly) all of them.
-  EXPECT_GE(on_target, 95) << on_target << " of " << kDraws << " starts on the target";
+  // `freefloat reachability --scenario random-target`: 98 of 100 targets
+  // admit a success pose (d < d0, ϑ < ϑ0) without collision; the solver must
+  // find (nearly) all of them.
+  EXPECT_GE(on_target, 95) << on_target << " of " << kDraws << " starts on a success pose";
 }
 
 TEST(TrainingStarts, AlphaSpreadsStartsBetweenHomeAndTheTarget) {

@@ -7,6 +7,7 @@
 #include "reach_ik.hpp"
 
 #include <cmath>
+#include <numbers>
 #include <stdexcept>
 
 namespace freefloat::envs {
@@ -422,19 +423,42 @@ bool ScenarioSampler::in_collision(const InitialConditions& ic) {
 }
 
 void ScenarioSampler::start_toward_target(common::Rng& rng, InitialConditions& out) {
-  // Orientation weighted 0.5 m/rad: 15 deg (spec §6's theta0) counts as 0.13 m.
-  constexpr double kOrientationWeight = 0.5;
-  constexpr int kRandomIkSeeds = 3;
-  detail::solve_reach_ik(model_, out.target, kOrientationWeight, kRandomIkSeeds, rng, reach_q_,
-                         scratch_);
+  // A start counts only if the IK pose at alpha = 1 meets the success rule
+  // (d < d0, and ϑ < ϑ0 where success needs it) and is collision-free, and
+  // the start pose alpha * q itself is collision-free. The solver tries home,
+  // then random starts near home (every joint in [-pi/2, pi/2]). When none
+  // qualifies, the scenario's own start (already in out.q, collision-free)
+  // stays. The target is never redrawn for a training start.
+  constexpr int kRandomIkStarts = 8;
   const double alpha = draw_in(scenario_.training_starts.along, rng);
-  out.q = alpha * reach_q_;
+  detail::ReachSolver solver(model_, scenario_.reward, scenario_.obstacle_radius);
+  detail::ReachTask task;
+  task.target = out.target;
+  task.has_obstacle = out.has_obstacle;
+  task.obstacle = out.obstacle;
+  const int n = model_.joint_count();
+  JointVector start = JointVector::Zero(n);
+  detail::ReachCandidate solution;
+  for (int attempt = 0; attempt <= kRandomIkStarts; ++attempt) {
+    if (attempt > 0) {
+      for (int j = 0; j < n; ++j) start[j] = rng.uniform(-0.5, 0.5) * std::numbers::pi;
+    }
+    solver.descend(task, start, solution);
+    if (!solution.success || !solution.collision_free) continue;
+    reach_q_ = alpha * solution.q;
+    if (!solver.collision_free(task, reach_q_)) continue;
+    out.q = reach_q_;
+    return;
+  }
 }
 
 void ScenarioSampler::draw(std::uint64_t seed, InitialConditions& out) {
   common::Rng rng(seed);
   const int n = model_.joint_count();
   out.redraws = 0;
+  // The scenario's own draw, redrawn while its start is in collision (§6.1).
+  // It does not depend on training_starts, so the targets (and obstacles) of
+  // a seed are the same with training starts on or off.
   for (;;) {
     out.q.setZero(n);
     for (std::size_t i = 0; i < scenario_.joints.size(); ++i) {
@@ -456,12 +480,7 @@ void ScenarioSampler::draw(std::uint64_t seed, InitialConditions& out) {
     } else {
       out.obstacle.setZero();
     }
-    // Drawn last, and only when on, so the scenario's own draws are unchanged.
-    if (scenario_.training_starts.enabled() &&
-        rng.uniform() < scenario_.training_starts.toward_target) {
-      start_toward_target(rng, out);
-    }
-    if (!in_collision(out)) return;
+    if (!in_collision(out)) break;
     if (out.redraws >= scenario_.max_redraws) {
       throw std::runtime_error(
           "scenario '" + scenario_.name + "': " + std::to_string(out.redraws + 1) +
@@ -470,6 +489,11 @@ void ScenarioSampler::draw(std::uint64_t seed, InitialConditions& out) {
           "reward.d_l / reward.d_ob, or raise max_redraws");
     }
     ++out.redraws;
+  }
+  // Drawn after the scenario's draw, and only when on, so that draw is unchanged.
+  if (scenario_.training_starts.enabled() &&
+      rng.uniform() < scenario_.training_starts.toward_target) {
+    start_toward_target(rng, out);
   }
 }
 

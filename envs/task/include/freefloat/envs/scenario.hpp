@@ -53,13 +53,15 @@ struct TerminationConfig {
 
 // Training-only start distribution (docs/learning.md, "Starts along the way"):
 // with probability `toward_target` a reset puts the arm, at rest, at
-// alpha * q_reach with alpha ~ U(along), where q_reach is the inverse kinematics
-// of the drawn target pose (the EE on the target). The other resets keep the
-// scenario's own starts. Evaluation never uses it (evaluation_scenario), so a
-// run's evaluator still scores the spec §5 scenario.
+// alpha * q_reach with alpha ~ U(along), where q_reach is an inverse-kinematics
+// solution for the drawn target that meets the success rule without collision
+// (and alpha * q_reach is collision-free too). The drawn target is always
+// kept; where no such solution is found the reset keeps the scenario's own
+// start, as the other resets do. Evaluation never uses it
+// (evaluation_scenario), so a run's evaluator still scores the spec §5 scenario.
 struct TrainingStarts {
   double toward_target = 0.0;  // probability per reset, [0, 1]; 0 = off
-  Interval along{0.0, 1.0};    // alpha's range, within [0, 1]; 1 = the EE on the target
+  Interval along{0.0, 1.0};    // alpha's range, within [0, 1]; 1 = at the solution
   bool enabled() const { return toward_target > 0.0; }
 };
 
@@ -124,7 +126,8 @@ struct InitialConditions {
 // any process. Draws that start in self-collision, base contact or too close
 // to the obstacle (by the scenario's reward measures) are redrawn, at most
 // max_redraws times; then std::runtime_error says the scenario cannot
-// produce a valid start. Allocation-free after construction.
+// produce a valid start. The training start, when on, comes after that draw
+// and never changes its target. Allocation-free after construction.
 class ScenarioSampler {
  public:
   ScenarioSampler(const ScenarioConfig& scenario, const ModelDescription& model);

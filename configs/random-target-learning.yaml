@@ -27,9 +27,10 @@
 #   drawn target pose, so the bonus region is visited at all.
 # - Learning features sin/cos(q) and the orientation-error vector appended to
 #   the observation (docs/observation.md).
-# - 3-step returns, exploration sigma 0.1 scaled per joint (the wrist roll J6
-#   x 0.05: one sigma spins its 0.0063 kg m^2 far faster than the shoulder),
-#   no uniform-random warm-up (it spins every joint).
+# - 3-step returns, exploration sigma 0.1 scaled per joint (J1 x 0.5, the
+#   forearm roll J4 x 0.3: its link turns about its own light axis), no
+#   uniform-random warm-up (it spins every joint). The pitching wrist J6
+#   takes factor 1 in the noise and the rate feedback, as J5.
 # - No hindsight relabelling: with 4 relabelled goals per step the critic
 #   grew optimistic about moving anywhere and the return fell (run L).
 # - Replay 1 000 000 (spec §6 allows larger), 0.5 updates per env step,
@@ -58,8 +59,8 @@ learner:
   noise_sigma: 0.1
   n_step: 3
   actor_action_l2: 1.0
-  action_noise_scale: [0.5, 1, 1, 0.3, 1, 0.05]
-  joint_rate_feedback: [0.25, 1, 1, 0.25, 1, 0.039]
+  action_noise_scale: [0.5, 1, 1, 0.3, 1, 1]
+  joint_rate_feedback: [0.25, 1, 1, 0.25, 1, 1]
 evaluation:
   every_env_steps: 50000
   episodes: 30

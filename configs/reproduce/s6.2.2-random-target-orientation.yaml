@@ -12,6 +12,8 @@
 # Replay 200 000 (spec §6 allows larger than 50 000). gamma 0.99, batch 128,
 # critic lr 0.001 as spec §6.
 scenario: random-target-orientation
+scenario_overrides:
+  reward: {p_j: 0.005}      # the velocity term of eq. 6.1, spec §4
 seed: 1
 envs: 8
 max_env_steps: 6000000   # the dissertation's 15000 episodes x 400 steps

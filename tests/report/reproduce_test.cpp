@@ -76,8 +76,11 @@ TEST(Reproduce, EveryCaseHasAConfigFileThatParsesToItsScenario) {
   for (const auto& c : reproduction_cases()) {
     const auto cfg = training::load_train_config((dir / (c.name + ".yaml")).string());
     const bool noisy = c.name.find("noisy") != std::string::npos;
+    // The velocity term -p_j * sum dq^2: the "velocity penalty" and "noisy"
+    // variants, §5.3.3, and every §6.2 case (eq. 6.1); 0 in the "no velocity
+    // penalty" column of Table 6.7 and the plain §5.3.1 / §5.4.1 cases.
     const bool vc = c.name.find("velocity-penalty") != std::string::npos || noisy ||
-                    c.name == "s5.3.3-reach-heavy-coupling";
+                    c.name == "s5.3.3-reach-heavy-coupling" || c.name.rfind("s6.2.", 0) == 0;
     EXPECT_EQ(cfg.scenario.noise.kind != envs::NoiseKind::kNone, noisy) << c.name;
     EXPECT_EQ(cfg.scenario.reward.p_j, vc ? 0.005 : 0.0) << c.name;  // spec §4 table
     EXPECT_GT(cfg.max_env_steps, 0) << c.name;

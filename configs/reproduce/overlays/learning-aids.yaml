@@ -36,8 +36,8 @@ learner:
   noise_sigma: 0.1
   n_step: 3
   actor_action_l2: 1.0
-  action_noise_scale: [0.5, 1, 1, 0.3, 1, 0.05]
-  joint_rate_feedback: [0.25, 1, 1, 0.25, 1, 0.039]
+  action_noise_scale: [0.5, 1, 1, 0.3, 1, 1]
+  joint_rate_feedback: [0.25, 1, 1, 0.25, 1, 1]
 evaluation:
   every_env_steps: 50000
   episodes: 30

@@ -19,6 +19,7 @@
 //    and 190 are in the search since the stop after the last waypoint
 //    brakes inside the joint ranges: session 3 refused 190, J2 at 160.3 deg.)
 #include "bridge_e2e_util.hpp"
+#include "freefloat/common/atomic_file.hpp"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -101,16 +102,23 @@ TEST(BridgeE2eSlow, TrainedPolicyIsStreamedWhereARobotCanFollowItAndRefusedElsew
   check_e2e(rp, p);
 }
 
-// 3. A policy that learned to approach its targets (tests/data/README.md:
-//    session 6's §6.2.1 run N): its whole 400-step §7.6 mission plans, both
-//    controllers follow it without an alarm, and the logged commands
-//    reproduce the simulated EE and target paths. ~2 min, most of it the
-//    71 s stream (8 859 samples, the plan slowed 6.1x to fit the limits).
+// 3. A policy that learned to approach its targets (tests/data/README.md):
+//    its whole 400-step §7.6 mission plans, both controllers follow it
+//    without an alarm, and the logged commands reproduce the simulated EE
+//    and target paths. ~2 min, most of it the 71 s stream (8 859 samples,
+//    the plan slowed 6.1x to fit the limits). The snapshot was trained on
+//    the roll-wrist chain, so the mission simulates that arm.
 TEST(BridgeE2eSlow, AnApproachingPolicyStreamsTheWhole400StepMission) {
   const TempDir dir("bridge-e2e-approaching");
+  std::string scenario = common::read_file(source_path("envs/scenarios/random-target.yaml"));
+  const std::string model_line = "\nmodel: ffsm6\n";
+  ASSERT_NE(scenario.find(model_line), std::string::npos);
+  scenario.replace(scenario.find(model_line), model_line.size(), "\nmodel: ffsm6-roll-wrist\n");
+  const std::string scenario_file = dir.path + "/random-target.yaml";
+  common::write_file_atomically(scenario_file, scenario);
   E2eOptions e;
   e.policy = source_path("tests/data/ffsm6-random-target-run-n-v16198.pb");
-  e.scenario = "random-target";
+  e.scenario = scenario_file;
   e.out = dir.path + "/mission";
   e.max_steps = 400;
   const E2eResult r = run_e2e(e);

@@ -1,6 +1,9 @@
 # ffsm6-heavy-coupling-roll-wrist: ffsm6-heavy-coupling with J6 rolling
 # about z (as ffsm6-roll-wrist). Format: docs/physics.md.
 name: ffsm6-heavy-coupling-roll-wrist
+# The rolling link turns about its own CoM axis: the adaptive split may take
+# 0.25 rad per substep (fast: 0.5) where the pitching wrist needs 0.05.
+substep_rotation: 0.25
 base:
   mass: 425                        # kg
   size: 0.75                       # m, cube edge

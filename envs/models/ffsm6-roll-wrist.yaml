@@ -7,6 +7,9 @@
 # envs/models/ffsm6.yaml.
 # Format: docs/physics.md.
 name: ffsm6-roll-wrist
+# The rolling link turns about its own CoM axis: the adaptive split may take
+# 0.25 rad per substep (fast: 0.5) where the pitching wrist needs 0.05.
+substep_rotation: 0.25
 base:
   mass: 1700                       # kg
   size: 0.75                       # m, cube edge

@@ -280,6 +280,23 @@ TEST(Model, DefaultSubstepsPerModel) {
   const ModelDescription roll = load_model("ffsm6-roll-wrist");
   EXPECT_EQ(roll.default_substeps, 0);
   EXPECT_EQ(PhysicsOptions::preset("default", roll).substeps, PhysicsOptions{}.substeps);
+  // The split: the presets' own for ffsm6, the model's (fast: twice) for the roll wrist.
+  EXPECT_EQ(m6.substep_rotation, 0.0);
+  EXPECT_EQ(PhysicsOptions::preset("default", m6).max_substep_rotation, 0.05);
+  EXPECT_EQ(PhysicsOptions::preset("fast", m6).max_substep_rotation, 0.1);
+  EXPECT_EQ(roll.substep_rotation, 0.25);
+  EXPECT_EQ(PhysicsOptions::preset("default", roll).max_substep_rotation, 0.25);
+  EXPECT_EQ(PhysicsOptions::preset("fast", roll).max_substep_rotation, 0.5);
+  EXPECT_EQ(load_model("ffsm6-heavy-coupling-roll-wrist").substep_rotation, 0.25);
+  for (const char* bad : {"substep_rotation: 0.001\n", "substep_rotation: 0.9\n"}) {
+    EXPECT_THROW(parse_model(std::string("name: x\n") + bad +
+                                 "base: {mass: 1, size: 1, inertia: [1, 1, 1]}\n"
+                                 "links:\n  - {mass: 1, length: 1, inertia: [1, 1, 1], axis: [0, "
+                                 "0, 1], torque_limit: 1}\n",
+                             "t.yaml"),
+                 common::ConfigError)
+        << bad;
+  }
   try {
     parse_model(
         "name: x\ndefault_substeps: -2\nbase: {mass: 1, size: 1, inertia: [1, 1, 1]}\n"

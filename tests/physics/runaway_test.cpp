@@ -78,7 +78,7 @@ TEST(PhysicsRunaway, AdaptiveSubstepsFollowAFullTorqueSpinUpOfARollWrist) {
   const JointVector u = full_torque(m);
   for (const char* preset : {"default", "fast"}) {
     SCOPED_TRACE(preset);
-    const PhysicsOptions o = PhysicsOptions::preset(preset);
+    const PhysicsOptions o = PhysicsOptions::preset(preset, m);  // 0.25 / 0.5 rad per substep
     Physics sim(m, o);
     // Reference: fixed 256 substeps (0.1 ms; at most 0.12 rad per substep here).
     PhysicsOptions ro = o;

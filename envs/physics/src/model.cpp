@@ -129,6 +129,10 @@ ModelDescription parse_model(const std::string& yaml_text, const std::string& so
   if (model.name.empty()) map.fail("name", "must not be empty");
   model.base = parse_base(map.child("base"));
   model.default_substeps = static_cast<int>(map.integer("default_substeps", 0, {0, 100000}));
+  model.substep_rotation = map.number("substep_rotation", 0.0, {0.0, 0.5});
+  if (model.substep_rotation > 0.0 && model.substep_rotation < 0.01) {
+    map.fail("substep_rotation", "must be 0 (the presets' own) or in [0.01, 0.5] rad");
+  }
   const std::vector<ConfigMap> links = map.list("links");
   if (links.empty()) map.fail("links", "needs at least one link");
   if (static_cast<int>(links.size()) > kMaxLinks) {

@@ -50,6 +50,9 @@ PhysicsOptions PhysicsOptions::preset(const std::string& name) {
 PhysicsOptions PhysicsOptions::preset(const std::string& name, const ModelDescription& model) {
   PhysicsOptions o = preset(name);
   if (name == "default" && model.default_substeps > 0) o.substeps = model.default_substeps;
+  if (model.substep_rotation > 0.0) {
+    o.max_substep_rotation = (name == "fast" ? 2.0 : 1.0) * model.substep_rotation;
+  }
   return o;
 }
 

@@ -53,6 +53,11 @@ struct ModelDescription {
   // own (8). For arms that need more to meet the accuracy target (ffsm3: 12,
   // docs/physics.md). The "fast" preset is not affected.
   int default_substeps = 0;
+  // Rotation per substep at which the presets' adaptive split engages, rad:
+  // "default" uses it, "fast" twice it; 0 = the presets' own (0.05 / 0.1).
+  // An arm without a light off-axis link may take larger steps (the
+  // roll-wrist variants: 0.25, docs/physics.md "Runaway rates").
+  double substep_rotation = 0.0;
 
   int joint_count() const;            // number of revolute (actuated) joints
   JointVector torque_limits() const;  // of the revolute joints, in order

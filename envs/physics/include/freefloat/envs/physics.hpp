@@ -53,7 +53,8 @@ struct PhysicsOptions {
   // Named presets: "default" (accuracy of docs/physics.md) and "fast" (training).
   // Throws std::invalid_argument naming the allowed names.
   static PhysicsOptions preset(const std::string& name);
-  // The same for `model`: "default" takes the model's default_substeps when set.
+  // The same for `model`: "default" takes the model's default_substeps when
+  // set, and both take the model's substep_rotation (fast: twice it).
   static PhysicsOptions preset(const std::string& name, const ModelDescription& model);
   // Throws std::invalid_argument naming the field, the value and the allowed range.
   void validate() const;

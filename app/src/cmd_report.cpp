@@ -124,9 +124,10 @@ void register_report_commands(CLI::App& app) {
       ->capture_default_str();
   rp->add_option("--actors", pargs->actors, "Actor processes per training run (default train's)")
       ->check(CLI::Range(1, 64));
-  rp->add_option("--overlay", pargs->overlay,
-                 "YAML laid over every case config: a built-in name (learning-aids; --list) or a "
-                 "file (docs/results.md)");
+  rp->add_option(
+      "--overlay", pargs->overlay,
+      "YAML laid over every case config: a built-in name (learning-aids, baseline; --list) or a "
+      "file (docs/results.md)");
   rp->add_option("--max-env-steps", pargs->max_env_steps,
                  "Also stop each case at this many env steps (whichever budget ends first)")
       ->check(CLI::PositiveNumber);

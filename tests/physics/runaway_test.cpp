@@ -73,83 +73,77 @@ TEST(PhysicsRunaway, NonFiniteTorquesAreRefusedBeforeOde) {
   EXPECT_TRUE(finite(sim.state()));
 }
 
+// 2.5 s (100 control steps) of full torque on every joint at a preset,
+// against the same scheme at fixed 256 substeps (0.1 ms).
+struct SpinUp {
+  int most_substeps = 0;
+  double worst_ee = 0.0;  // m, against the reference
+  double worst_l = 0.0;   // kg m^2/s, |L| from rest (0 in the true dynamics)
+  ArmState last, reference;
+};
+
+SpinUp full_torque_spin_up(const ModelDescription& m, const PhysicsOptions& o) {
+  const JointVector u = full_torque(m);
+  Physics sim(m, o);
+  PhysicsOptions ro = o;
+  ro.substeps = 256;
+  ro.max_substep_rotation = 0.0;
+  Physics ref(m, ro);
+  SpinUp out;
+  for (int k = 0; k < 100; ++k) {
+    sim.step(u);
+    ref.step(u);
+    EXPECT_FALSE(sim.diverged()) << sim.divergence_message();
+    EXPECT_FALSE(ref.diverged()) << ref.divergence_message();
+    if (sim.diverged() || ref.diverged()) break;
+    out.most_substeps = std::max(out.most_substeps, sim.last_substeps());
+    sim.read_state(out.last);
+    ref.read_state(out.reference);
+    out.worst_ee =
+        std::max(out.worst_ee, (out.last.ee.position - out.reference.ee.position).norm());
+    out.worst_l = std::max(out.worst_l, out.last.angular_momentum.norm());
+  }
+  std::printf("%s: peak %d substeps, EE error %.3g m, |L| %.3g kg m^2/s\n", m.name.c_str(),
+              out.most_substeps, out.worst_ee, out.worst_l);
+  return out;
+}
+
+// The roll wrist to ~1 200 rad/s. Measured (docs/physics.md, "Runaway
+// rates"): default 1.6 mm / |L| 0.061, fast 6.4 mm / 0.24.
 TEST(PhysicsRunaway, AdaptiveSubstepsFollowAFullTorqueSpinUpOfARollWrist) {
   const ModelDescription m = load_model("ffsm6-roll-wrist");
-  const JointVector u = full_torque(m);
   for (const char* preset : {"default", "fast"}) {
     SCOPED_TRACE(preset);
     const PhysicsOptions o = PhysicsOptions::preset(preset, m);  // 0.25 / 0.5 rad per substep
-    Physics sim(m, o);
-    // Reference: fixed 256 substeps (0.1 ms; at most 0.12 rad per substep here).
-    PhysicsOptions ro = o;
-    ro.substeps = 256;
-    ro.max_substep_rotation = 0.0;
-    Physics ref(m, ro);
-    int most = 0;
-    double worst_ee = 0.0;
-    ArmState s, r;
-    for (int k = 0; k < 100; ++k) {  // 2.5 s: wrist roll to ~1 200 rad/s
-      sim.step(u);
-      ref.step(u);
-      ASSERT_FALSE(sim.diverged()) << sim.divergence_message();
-      ASSERT_FALSE(ref.diverged()) << ref.divergence_message();
-      most = std::max(most, sim.last_substeps());
-      sim.read_state(s);
-      ref.read_state(r);
-      worst_ee = std::max(worst_ee, (s.ee.position - r.ee.position).norm());
-    }
-    EXPECT_GT(r.dq[5], 1000.0);
-    EXPECT_GT(most, o.substeps * 4) << "the split must engage at these rates";
-    EXPECT_LE(most, o.max_substeps);
-    std::printf("%s: peak %d substeps, EE error %.3g m, |L| %.3g kg m^2/s\n", preset, most,
-                worst_ee, s.angular_momentum.norm());
-    // Measured (docs/physics.md, "Runaway rates"): default 2.6 mm / |L| 0.067,
-    // fast 8.9 mm / 0.24 at ~1 200 rad/s of wrist roll.
+    const SpinUp r = full_torque_spin_up(m, o);
+    EXPECT_GT(r.reference.dq[5], 1000.0);
+    EXPECT_GT(r.most_substeps, o.substeps * 4) << "the split must engage at these rates";
+    EXPECT_LE(r.most_substeps, o.max_substeps);
     const bool fast = std::string(preset) == "fast";
-    EXPECT_LT(worst_ee, fast ? 0.02 : 0.01);
-    EXPECT_LT(s.angular_momentum.norm(), fast ? 0.5 : 0.15);
-    EXPECT_LT(s.linear_momentum.norm(), 1e-9);
+    EXPECT_LT(r.worst_ee, fast ? 0.02 : 0.01);
+    EXPECT_LT(r.last.angular_momentum.norm(), fast ? 0.5 : 0.15);
+    EXPECT_LT(r.last.linear_momentum.norm(), 1e-9);
   }
 }
 
-// ffsm6's pitching wrist under full torque on every joint: J6 reaches ~100
-// rad/s in 2.5 s with link 6's CoM whirling round its hinge, the hardest case
-// for ODE's maximal coordinates per radian turned. Against fixed 256
-// substeps, measured: default (0.05 rad per substep) 2.4 cm / |L| 0.013,
-// fast (0.1) EE and |L| as printed; at 0.25 rad per substep the default
+// ffsm6's pitching wrist: J6 reaches ~100 rad/s in 2.5 s with link 6's CoM
+// whirling round its hinge, the hardest case for ODE's maximal coordinates
+// per radian turned. Measured: default (0.05 rad per substep) 24 mm / |L|
+// 0.013, fast (0.1) 0.18 m / 0.052; at 0.25 rad per substep the default
 // preset was 0.39 m off.
 TEST(PhysicsRunaway, AdaptiveSubstepsFollowAFullTorqueSpinUpOfThePitchingWrist) {
   const ModelDescription m = load_model("ffsm6");
-  const JointVector u = full_torque(m);
   for (const char* preset : {"default", "fast"}) {
     SCOPED_TRACE(preset);
-    const PhysicsOptions o = PhysicsOptions::preset(preset);
-    Physics sim(m, o);
-    PhysicsOptions ro = o;
-    ro.substeps = 256;
-    ro.max_substep_rotation = 0.0;
-    Physics ref(m, ro);
-    int most = 0;
-    double worst_ee = 0.0, worst_l = 0.0;
-    ArmState s, r;
-    for (int k = 0; k < 100; ++k) {
-      sim.step(u);
-      ref.step(u);
-      ASSERT_FALSE(sim.diverged()) << sim.divergence_message();
-      most = std::max(most, sim.last_substeps());
-      sim.read_state(s);
-      ref.read_state(r);
-      worst_ee = std::max(worst_ee, (s.ee.position - r.ee.position).norm());
-      worst_l = std::max(worst_l, s.angular_momentum.norm());
-    }
-    EXPECT_GT(r.dq[5], 90.0);
-    EXPECT_GT(most, o.substeps * 2) << "the split must engage at these rates";
-    std::printf("%s: peak %d substeps, EE error %.3g m, |L| %.3g kg m^2/s\n", preset, most,
-                worst_ee, worst_l);
+    PhysicsOptions o = PhysicsOptions::preset(preset, m);
+    o.substeps = PhysicsOptions::preset(preset).substeps;  // the figures above: 8 / 4 base
+    const SpinUp r = full_torque_spin_up(m, o);
+    EXPECT_GT(r.reference.dq[5], 90.0);
+    EXPECT_GT(r.most_substeps, o.substeps * 2) << "the split must engage at these rates";
     const bool fast = std::string(preset) == "fast";
-    EXPECT_LT(worst_ee, fast ? 0.4 : 0.04);
-    EXPECT_LT(worst_l, fast ? 0.3 : 0.03);
-    EXPECT_LT(s.linear_momentum.norm(), 1e-9);
+    EXPECT_LT(r.worst_ee, fast ? 0.4 : 0.04);
+    EXPECT_LT(r.worst_l, fast ? 0.3 : 0.03);
+    EXPECT_LT(r.last.linear_momentum.norm(), 1e-9);
   }
 }
 

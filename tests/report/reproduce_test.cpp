@@ -119,9 +119,64 @@ TEST(Reproduce, TheLearningAidsOverlayKeepsEveryCasesVariantAndAddsItsSettings) 
   }
   EXPECT_THAT([] { resolve_overlay("no-such-overlay"); },
               ::testing::ThrowsMessage<std::invalid_argument>(
-                  HasSubstr("no such built-in overlay (built-in: learning-aids")));
+                  HasSubstr("no such built-in overlay (built-in: baseline, learning-aids")));
   EXPECT_THAT([] { resolve_overlay("/nonexistent/overlay.yaml"); },
               ::testing::ThrowsMessage<std::runtime_error>(HasSubstr("no such file")));
+}
+
+// The baseline overlay is the dissertation's method on every case: DDPG as
+// spec §6 gives it, OU noise of sigma 0.3 N·m and attraction 0.15 1/s stepped
+// every control step, and the case's own plain reward.
+TEST(Reproduce, TheBaselineOverlayIsTheDissertationsDdpgOnEveryCase) {
+  const auto [source, overlay] = resolve_overlay("baseline");
+  EXPECT_EQ(source, "configs/reproduce/overlays/baseline.yaml");
+  const fs::path dir = fs::path(FREEFLOAT_SOURCE_DIR) / "configs" / "reproduce";
+  for (const auto& c : reproduction_cases()) {
+    SCOPED_TRACE(c.name);
+    const std::string case_text = common::read_file((dir / (c.name + ".yaml")).string());
+    const auto plain = training::parse_train_config(case_text, c.name);
+    const auto base = training::parse_train_config(
+        common::merge_yaml(case_text, c.name, overlay, source), c.name + " + baseline");
+    const auto& l = base.learner;
+    EXPECT_EQ(l.algorithm, learner::Algorithm::kDdpg);
+    EXPECT_EQ(l.hidden, (std::vector<int>{400, 300}));
+    EXPECT_EQ(l.actor_lr, 1e-3);
+    EXPECT_EQ(l.critic_lr, 1e-3);
+    EXPECT_EQ(l.tau, 1e-3);
+    EXPECT_EQ(l.gamma, 0.99);
+    EXPECT_EQ(l.batch_size, 128);
+    EXPECT_EQ(l.replay_capacity, 50000);
+    EXPECT_EQ(l.n_step, 1);
+    EXPECT_FALSE(l.normalize_observations);
+    EXPECT_FALSE(l.prioritized_replay);
+    EXPECT_TRUE(l.joint_rate_feedback.empty());
+    EXPECT_EQ(base.updates_per_env_step, 1.0);
+    EXPECT_EQ(base.learning_starts, 128);
+    EXPECT_EQ(base.collector.random_steps, 0);
+    // OU in torque units: sigma * scale * limit = 0.3 N·m on every joint.
+    EXPECT_EQ(l.noise, learner::NoiseKind::kOrnsteinUhlenbeck);
+    EXPECT_EQ(l.ou_theta, 0.15);
+    EXPECT_EQ(l.ou_dt, 0.025);  // the process's step in seconds, as theta's unit
+    const auto limits = envs::scenario_model(base.scenario).torque_limits();
+    ASSERT_EQ(l.action_noise_scale.size(), static_cast<std::size_t>(limits.size()));
+    for (Eigen::Index j = 0; j < limits.size(); ++j) {
+      EXPECT_NEAR(l.noise_sigma * l.action_noise_scale[static_cast<std::size_t>(j)] * limits[j],
+                  0.3, 1e-12)
+          << "joint " << j + 1;
+    }
+    // The case's own task: scenario, variant, plain reward, seed, budget.
+    EXPECT_EQ(base.scenario.name, plain.scenario.name);
+    EXPECT_EQ(base.scenario.model, plain.scenario.model);
+    EXPECT_EQ(base.scenario.reward.k_d, plain.scenario.reward.k_d);
+    EXPECT_EQ(base.scenario.reward.k_theta, plain.scenario.reward.k_theta);
+    EXPECT_EQ(base.scenario.reward.p_j, plain.scenario.reward.p_j);
+    EXPECT_EQ(base.scenario.noise.kind, plain.scenario.noise.kind);
+    EXPECT_FALSE(base.scenario.training_starts.enabled());
+    EXPECT_FALSE(base.scenario.observation.joint_sincos);
+    EXPECT_EQ(base.seed, plain.seed);
+    EXPECT_EQ(base.max_env_steps, plain.max_env_steps);
+  }
+  EXPECT_THAT(overlay_names(), ::testing::Contains("baseline"));
 }
 
 TEST(Reproduce, AnOverlaidRunWritesTheMergedConfigsAndNamesTheOverlayInTheTable) {

@@ -117,6 +117,11 @@ else
 # --- 1. base image, offline ------------------------------------------------
 base=freefloat/bookworm-base:latest
 if [ "$rebuild_base" = 1 ] || ! docker image inspect "$base" >/dev/null 2>&1; then
+  if ! command -v debootstrap >/dev/null; then  # a Debian package; only this step needs it
+    echo "e2e-docker: installing debootstrap (apt-get)"
+    apt-get update >/dev/null && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends debootstrap >/dev/null ||
+      fail "debootstrap is missing and could not be installed (apt-get install debootstrap)"
+  fi
   bash docker/build-base-image.sh --tag "$base" || fail "docker/build-base-image.sh"
 else
   echo "e2e-docker: $base exists (--rebuild-base to rebuild it)"
@@ -208,7 +213,9 @@ docker run --rm -v "$work:/w:ro" "$image" freefloat policy-info --policy /w/pull
 phase "fleet checks"
 
 # --- 4. kill an actor, the learner carries on ----------------------------------
-victim=$(dc ps -q actor | head -n1)
+# Not `| head -n1`: under pipefail, head exiting first kills the pipeline with SIGPIPE (141).
+actor_ids=$(dc ps -q actor)
+victim=${actor_ids%%$'\n'*}
 [ -n "$victim" ] || fail "no actor container"
 steps_before=$(metric freefloat_learner_env_steps)
 docker kill "$victim" >/dev/null || fail "docker kill $victim"

@@ -286,6 +286,33 @@ TEST(Env, LearningFeaturesAreAppendedAndConsistent) {
   EXPECT_THROW(with("reach", "observation: {joint_sin: true}"), common::ConfigError);
 }
 
+// The change terms are potential-based shaping F = g*Phi(s') - Phi(s) with
+// Phi = -(k_dd*d + k_dtheta*theta_deg): over an episode their discounted sum
+// telescopes to g^T*Phi(s_T) - Phi(s_0), whatever the policy did.
+TEST(Env, ChangeTermsArePotentialBasedShaping) {
+  constexpr double kDd = 2.0, kDtheta = 0.01, kGamma = 0.99;
+  Env env(with("reach", "reward: {k_dd: 2, k_dtheta: 0.01, shaping_gamma: 0.99}"));
+  const auto phi = [&](const StepInfo& i) {
+    return -(kDd * i.terms.d + kDtheta * i.terms.theta * 180.0 / M_PI);
+  };
+  const double phi0 = phi(env.reset(3).info);
+  double shaped = 0.0, discount = 1.0, phi_t = phi0;
+  int orientation_steps = 0;
+  for (int k = 0; k < 120; ++k) {
+    Eigen::VectorXf a(6);
+    for (int j = 0; j < 6; ++j) a[j] = 0.9f * static_cast<float>(std::sin(0.07 * k + j));
+    const auto s = env.step(a);
+    shaped += discount * (s.info.terms.distance_change + s.info.terms.orientation_change);
+    orientation_steps += s.info.terms.orientation_change != 0.0;
+    discount *= kGamma;
+    phi_t = phi(s.info);
+  }
+  EXPECT_NEAR(shaped, discount * phi_t - phi0, 1e-9 * (1.0 + std::abs(phi0)));
+  EXPECT_GT(orientation_steps, 100);
+  EXPECT_THROW(with("reach", "reward: {shaping_gamma: 1.5}"), common::ConfigError);
+  EXPECT_THROW(with("reach", "reward: {k_dtheta: -1}"), common::ConfigError);
+}
+
 TEST(Env, LearningFeaturesAreRecoveredFromARecordedLayout) {
   for (const bool sincos : {false, true}) {
     for (const bool error : {false, true}) {

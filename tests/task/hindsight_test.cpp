@@ -38,8 +38,8 @@ std::vector<Eigen::VectorXf> run(Env& env, int steps, std::vector<float>& reward
 void expect_relabel_matches_env_with_that_target(const std::string& features) {
   // A reward with every goal term on, distance-change guidance included.
   const std::string reward =
-      "reward: {k_d: 0.3, k_theta: 0.002, k_dd: 5, d0: 2.0, theta0_deg: 60, r_d: 1, r_theta: 2, "
-      "p_j: 0.001}";
+      "reward: {k_d: 0.3, k_theta: 0.002, k_dd: 5, k_dtheta: 0.02, shaping_gamma: 0.99, d0: 2.0, "
+      "theta0_deg: 60, r_d: 1, r_theta: 2, p_j: 0.001}";
   Env chase(with("reach", reward + "\n" + features));
   std::vector<float> chase_rewards;
   const auto chase_obs = run(chase, 40, chase_rewards);

@@ -44,6 +44,7 @@ struct Env::Impl {
   common::Rng noise_rng;
   StepInfo episode;  // running statistics of the current episode
   double previous_d = -1.0;
+  double previous_theta = -1.0;
   bool active = false;
 
   Impl(const ScenarioConfig& s, ModelDescription m)
@@ -126,8 +127,10 @@ struct Env::Impl {
   }
 
   void update_terms(StepInfo& info) {
-    evaluate_reward(scenario.reward, geometry, arm, radii.data(), previous_d, info.terms);
+    evaluate_reward(scenario.reward, geometry, arm, radii.data(), previous_d, previous_theta,
+                    info.terms);
     previous_d = info.terms.d;
+    previous_theta = info.terms.theta;
   }
 };
 
@@ -164,6 +167,7 @@ void Env::reset(std::uint64_t seed, Eigen::Ref<Eigen::VectorXf> obs, StepInfo& i
   m.physics.reset(m.initial);
   m.physics.read_state(m.arm);
   m.previous_d = -1.0;
+  m.previous_theta = -1.0;
 
   StepInfo& e = m.episode;
   e = StepInfo{};

@@ -88,12 +88,16 @@ float GoalRelabeler::relabel(float* obs, float* next_obs, float reward, const Po
   // The original goal terms, from the observations the env wrote.
   RewardTerms original;
   const double previous_d = static_cast<double>(obs[d_]);
-  evaluate_goal_terms(reward_, target_of(next_obs), achieved_goal(next_obs), previous_d, original);
+  const double previous_theta = static_cast<double>(obs[theta_]);
+  evaluate_goal_terms(reward_, target_of(next_obs), achieved_goal(next_obs), previous_d,
+                      previous_theta, original);
   write_goal(obs, goal);
   write_goal(next_obs, goal);
   RewardTerms relabelled;
   const double new_previous_d = static_cast<double>(obs[d_]);
-  evaluate_goal_terms(reward_, goal, achieved_goal(next_obs), new_previous_d, relabelled);
+  const double new_previous_theta = static_cast<double>(obs[theta_]);
+  evaluate_goal_terms(reward_, goal, achieved_goal(next_obs), new_previous_d, new_previous_theta,
+                      relabelled);
   return static_cast<float>(static_cast<double>(reward) - goal_reward(original) +
                             goal_reward(relabelled));
 }

@@ -160,12 +160,21 @@ double min_base_clearance(const ArmState& arm, const double* radii, double base_
 
 void evaluate_goal_terms(const RewardConfig& c, const Pose& target, const Pose& ee,
                          double previous_d, RewardTerms& out) {
+  evaluate_goal_terms(c, target, ee, previous_d, -1.0, out);
+}
+
+void evaluate_goal_terms(const RewardConfig& c, const Pose& target, const Pose& ee,
+                         double previous_d, double previous_theta, RewardTerms& out) {
   out.d = (target.position - ee.position).norm();
   out.theta = orientation_error(target.orientation, ee.orientation);
 
   out.position = -c.k_d * out.d;
   out.orientation = -c.k_theta * out.theta * kRadToDeg;
-  out.distance_change = previous_d >= 0.0 ? -c.k_dd * (out.d - previous_d) : 0.0;
+  out.distance_change = previous_d >= 0.0 ? -c.k_dd * (c.shaping_gamma * out.d - previous_d) : 0.0;
+  out.orientation_change =
+      previous_theta >= 0.0
+          ? -c.k_dtheta * kRadToDeg * (c.shaping_gamma * out.theta - previous_theta)
+          : 0.0;
 
   const bool near = out.d < c.d0;
   const bool aligned = out.theta < c.theta0;
@@ -180,14 +189,20 @@ void evaluate_goal_terms(const RewardConfig& c, const Pose& target, const Pose& 
 }
 
 double goal_reward(const RewardTerms& t) {
-  return t.position + t.orientation + t.distance_change + t.position_bonus + t.orientation_bonus +
-         t.cone;
+  return t.position + t.orientation + t.distance_change + t.orientation_change + t.position_bonus +
+         t.orientation_bonus + t.cone;
 }
 
 void evaluate_reward(const RewardConfig& c, const TaskGeometry& g, const ArmState& arm,
                      const double* radii, double previous_d, RewardTerms& out) {
+  evaluate_reward(c, g, arm, radii, previous_d, -1.0, out);
+}
+
+void evaluate_reward(const RewardConfig& c, const TaskGeometry& g, const ArmState& arm,
+                     const double* radii, double previous_d, double previous_theta,
+                     RewardTerms& out) {
   out = RewardTerms{};
-  evaluate_goal_terms(c, g.target, arm.ee, previous_d, out);
+  evaluate_goal_terms(c, g.target, arm.ee, previous_d, previous_theta, out);
 
   out.min_self_distance = min_self_distance(c.self_measure, arm, radii);
   out.self_collision_flag = out.min_self_distance < c.d_l;

@@ -69,6 +69,8 @@ void read_reward(const ConfigMap& m, RewardConfig& r) {
   r.k_d = m.number("k_d", r.k_d, nonneg);
   r.k_theta = m.number("k_theta", r.k_theta, nonneg);
   r.k_dd = m.number("k_dd", r.k_dd, nonneg);
+  r.k_dtheta = m.number("k_dtheta", r.k_dtheta, nonneg);
+  r.shaping_gamma = m.number("shaping_gamma", r.shaping_gamma, {0.0, 1.0});
   r.d0 = m.number("d0", r.d0, Range::positive());
   r.theta0 = m.number("theta0_deg", r.theta0 / kDeg, {1e-9, 180.0}) * kDeg;
   r.r_d = m.number("r_d", r.r_d, nonneg);
@@ -370,13 +372,17 @@ void validate_scenario(const ScenarioConfig& s, const ModelDescription& model) {
   if (!(s.obstacle_radius > 0.0))
     throw std::invalid_argument(where + "obstacle.radius must be > 0");
   const RewardConfig& r = s.reward;
-  const double nonneg[] = {r.k_d, r.k_theta, r.k_dd, r.r_d,    r.r_theta,
-                           r.p_l, r.p_base,  r.p_ob, r.p_cone, r.p_j};
+  const double nonneg[] = {r.k_d, r.k_theta, r.k_dd, r.k_dtheta, r.r_d, r.r_theta,
+                           r.p_l, r.p_base,  r.p_ob, r.p_cone,   r.p_j};
   for (double v : nonneg) {
     if (!(v >= 0.0) || !std::isfinite(v)) {
       throw std::invalid_argument(where + "reward coefficients must be finite and >= 0, got " +
                                   std::to_string(v));
     }
+  }
+  if (!(r.shaping_gamma >= 0.0 && r.shaping_gamma <= 1.0)) {
+    throw std::invalid_argument(where + "reward.shaping_gamma must be in [0, 1], got " +
+                                std::to_string(r.shaping_gamma));
   }
   if (!(r.d0 > 0.0) || !(r.theta0 > 0.0)) {
     throw std::invalid_argument(where + "reward.d0 and reward.theta0_deg must be > 0");

@@ -47,8 +47,15 @@ struct RewardConfig {
   // Guidance (eq. 4.42); k_theta is per degree of ϑ (spec §4 table).
   double k_d = 0.0;
   double k_theta = 0.0;
-  // §5.2.3 change-of-distance guidance: -k_dd·(d_t - d_{t-1}); 0 at an episode's first step.
+  // §5.2.3 change-of-distance guidance -k_dd·(γ_s·d_t - d_{t-1}), and the same
+  // for ϑ (k_dtheta, per degree); the first step is guided from the reset.
+  // Both are potential-based shaping F = γ_s·Φ(s') - Φ(s) with
+  // Φ = -(k_dd·d + k_dtheta·ϑ_deg): with γ_s the learner's γ they leave the
+  // optimal policy of the rest of the reward unchanged (Ng et al. 1999);
+  // γ_s = 1 is the dissertation's §5.2.3 term.
   double k_dd = 0.0;
+  double k_dtheta = 0.0;
+  double shaping_gamma = 1.0;  // γ_s, [0, 1]
   // Sparse terms (eq. 4.43-4.44). d0 and theta0 are also the success thresholds (spec §6).
   double d0 = 0.15;                    // m
   double theta0 = 0.2617993877991494;  // rad (15°); YAML gives theta0_deg
@@ -88,16 +95,17 @@ struct TaskGeometry {
 
 // Each term's signed contribution to R, the error measures and the flags.
 struct RewardTerms {
-  double position = 0.0;           // -k_d·d
-  double orientation = 0.0;        // -k_ϑ·ϑ_deg
-  double distance_change = 0.0;    // -k_dd·(d - d_prev)
-  double position_bonus = 0.0;     // +r_d
-  double orientation_bonus = 0.0;  // +r_ϑ
-  double self_collision = 0.0;     // -p_l
-  double base_contact = 0.0;       // -p_base
-  double obstacle = 0.0;           // -p_ob
-  double cone = 0.0;               // -p_cone
-  double joint_velocity = 0.0;     // -p_j·Σφ̇²
+  double position = 0.0;            // -k_d·d
+  double orientation = 0.0;         // -k_ϑ·ϑ_deg
+  double distance_change = 0.0;     // -k_dd·(γ_s·d - d_prev)
+  double orientation_change = 0.0;  // -k_dtheta·(γ_s·ϑ_deg - ϑ_prev_deg)
+  double position_bonus = 0.0;      // +r_d
+  double orientation_bonus = 0.0;   // +r_ϑ
+  double self_collision = 0.0;      // -p_l
+  double base_contact = 0.0;        // -p_base
+  double obstacle = 0.0;            // -p_ob
+  double cone = 0.0;                // -p_cone
+  double joint_velocity = 0.0;      // -p_j·Σφ̇²
   double total = 0.0;
 
   double d = 0.0;                      // m, eq. 4.38
@@ -116,6 +124,11 @@ struct RewardTerms {
 // only those fields of `out`; goal_reward() is their sum. evaluate_reward()
 // uses the same code, so R = goal_reward + the goal-independent terms exactly;
 // hindsight relabelling (hindsight.hpp) swaps the first part for a new goal.
+// previous_d / previous_theta (rad): the last step's d and ϑ, < 0 for none
+// (the change terms are then 0).
+void evaluate_goal_terms(const RewardConfig& config, const Pose& target, const Pose& ee,
+                         double previous_d, double previous_theta, RewardTerms& out);
+// The same with no previous ϑ (the change-of-orientation term is 0).
 void evaluate_goal_terms(const RewardConfig& config, const Pose& target, const Pose& ee,
                          double previous_d, RewardTerms& out);
 double goal_reward(const RewardTerms& terms);
@@ -149,8 +162,11 @@ double min_obstacle_distance(CollisionMeasure measure, const ArmState& arm, cons
 // Smallest capsule clearance between a link (except the first) and the base cube.
 double min_base_clearance(const ArmState& arm, const double* radii, double base_size);
 
-// Evaluates every term. `previous_d` < 0 means "no previous step" (the change
-// term is then 0). `radii` has arm.link_count entries.
+// Evaluates every term. `previous_d` / `previous_theta` < 0 mean "no
+// previous step" (the change terms are then 0). `radii` has arm.link_count entries.
+void evaluate_reward(const RewardConfig& config, const TaskGeometry& geometry, const ArmState& arm,
+                     const double* radii, double previous_d, double previous_theta,
+                     RewardTerms& out);
 void evaluate_reward(const RewardConfig& config, const TaskGeometry& geometry, const ArmState& arm,
                      const double* radii, double previous_d, RewardTerms& out);
 

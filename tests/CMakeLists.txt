@@ -43,5 +43,7 @@ if(TARGET freefloat::transport)
 endif()
 freefloat_add_tests(bridge freefloat::bridge freefloat::policy freefloat::envs freefloat::common)
 freefloat_add_tests(report freefloat::report freefloat::evaluator freefloat::common)
+# The shipped snapshots of policies/ against their documented success rates.
+freefloat_add_tests(zoo freefloat::training freefloat::evaluator freefloat::policy freefloat::envs freefloat::common)
 # Deployment checks (compose file, k8s manifests): parse YAML with yaml-cpp.
 freefloat_add_tests(deploy freefloat::common yaml-cpp)

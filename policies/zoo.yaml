@@ -1,0 +1,10 @@
+# The trained snapshots shipped with the repository (policies/README.md).
+# tests/zoo/zoo_test.cpp evaluates each on its suite and fails when its
+# success falls more than 10 points below success_pct.
+policies:
+  - name: s5.3.1-reach
+    snapshot: s5.3.1-reach/policy.pb
+    config: s5.3.1-reach/config.yaml
+    suite: {episodes: 5, seed: 424242}
+    success_pct: 100
+    measured: "freefloat evaluate --policy policies/s5.3.1-reach/policy.pb --config policies/s5.3.1-reach/config.yaml --episodes 100 --seed 424242 (2-core AMD EPYC VM, 2026-12-20): 100 %"

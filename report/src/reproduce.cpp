@@ -294,9 +294,10 @@ std::string results_markdown(const std::vector<CaseOutcome>& outcomes,
   std::ostringstream md;
   md << "Budget " << fmt(context.budget_minutes, 2)
      << " min of wall-clock training per case. Configs: configs/reproduce/<case>.yaml"
-     << (context.overlay.empty() ? std::string(" as they are")
-                                 : " with the overlay " + context.overlay +
-                                       " laid over each (a stated deviation; see its header)")
+     << (context.overlay.empty()
+             ? std::string(" as they are")
+             : " with the overlay " + context.overlay +
+                   " laid over each (its header says what it changes from the case)")
      << ". Ours: the final snapshot on the final seeded suite; min d / min ϑ: the smallest over "
         "the suite's episodes (mean of the per-episode minima in brackets); best snapshot: "
         "RUN_DIR/snapshots/best (picked by the run's own evaluations during training) scored on "

@@ -1,4 +1,4 @@
-# Learning run of issue 4 ("done means"): spec §5 `random-target`, the
+# Learning run: spec §5 `random-target`, the
 # dissertation's §6.2.1 scenario (6-DOF ffsm6, target position drawn per
 # episode), trained by `freefloat train` on the local cluster. The spec §6
 # success definition is unchanged (d < 0.15 m and theta < 15 deg at the end of
@@ -8,7 +8,7 @@
 # What differs from spec §6 and why (docs/learning.md, "ffsm6 after the
 # ingest window" and "Rate feedback in the policy", has the runs behind each):
 # - TD3 with actor lr 3e-4 and tau 0.005, smaller networks (128, 128) and
-#   observation normalisation: the settings that made the issue 3 learning
+#   observation normalisation: the settings that made the 3-DOF learning
 #   check learn within a CI budget; the dissertation needed 45 h for 72 % with
 #   spec §6's DDPG, far beyond what a 2-core VM shares.
 # - Rate feedback in the policy (learner.joint_rate_feedback, per rad/s):

@@ -1,4 +1,4 @@
-# Learning check of the learning core (issue 3): the 3-DOF fixed-base reach of
+# Learning check of the learning core: the 3-DOF fixed-base reach of
 # spec §5 `reach3-fixed-base` (dissertation §5.2.1), with the target drawn per
 # episode inside the arm's reach (a randomised-target variant). Success: d <
 # 0.1 m at the end of the episode (spec §6 with the §5.2.2 d0).

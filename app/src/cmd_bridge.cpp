@@ -1,4 +1,4 @@
-// The hardware bridge (issue 6, spec §8, docs/stream-motion.md, docs/bridge.md):
+// The hardware bridge (spec §8, docs/stream-motion.md, docs/bridge.md):
 // `robot-sim` (a simulated FANUC controller on UDP), `bridge` (one capture
 // mission streamed to robots A and B) and `bridge serve` (the testbed's
 // long-running service).

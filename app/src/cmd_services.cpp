@@ -1,4 +1,4 @@
-// Cluster services (issue 4, docs/operations.md): `learner`, `actor`,
+// Cluster services (docs/operations.md): `learner`, `actor`,
 // `evaluator`, and the tools `status` and `pull`. `train` (cmd_training.cpp)
 // starts all three services as child processes of this binary.
 #include "commands.hpp"

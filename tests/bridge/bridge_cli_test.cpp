@@ -151,7 +151,7 @@ TEST(BridgeCli, ServeCurveFlagsComeInPairs) {
   EXPECT_THAT(r.output, HasSubstr("holds no *.public key file"));
 }
 
-// The end-to-end check of issue 6 with an untrained (but gentle) snapshot:
+// The end-to-end check with an untrained (but gentle) snapshot:
 // the plumbing, the no-alarm guarantee and the path reproduction. The slow
 // test (bridge_e2e_slowtest.cpp) repeats it with a briefly trained policy.
 TEST(BridgeCli, MissionOnTwoRobotSimsReproducesTheSimulatedPaths) {

@@ -1,4 +1,4 @@
-// The end-to-end check of issue 6 with a TRAINED snapshot (label slow): the
+// The end-to-end check with a TRAINED snapshot (label slow): the
 // test trains its own policy with `freefloat train --single-process` on
 // `reach` (seed 3, 60 000 env steps: a fixed budget, not wall time; the
 // joint-velocity penalty variant p_j = 0.005 of spec §4, which calms the
@@ -17,7 +17,7 @@
 //    runs) is streamed for real: no alarm, path reproduced. At least the
 //    first second of the trained policy's motion must be streamable. (195
 //    and 190 are in the search since the stop after the last waypoint
-//    brakes inside the joint ranges: session 3 refused 190, J2 at 160.3 deg.)
+//    brakes inside the joint ranges: 190 was once refused, J2 at 160.3 deg.)
 #include "bridge_e2e_util.hpp"
 #include "freefloat/common/atomic_file.hpp"
 

@@ -163,7 +163,7 @@ inline E2eResult run_e2e(const E2eOptions& e) {
   // MOTN-603 after 600 ms without a command, not 200: here the controllers
   // are threads of the test process and the bridge another process, on a
   // 2-core VM that CI loads with other slow tests, so a starved scheduler,
-  // not the bridge, is what a tight window measures (session 4: one slow e2e
+  // not the bridge, is what a tight window measures (once, one slow e2e
   // run under load 6-8 lost robot A mid-stream; the same stream passed twice
   // against robot-sim processes). What this test checks is the path and the
   // limit alarms; MOTN-603 itself has its own test (robot_sim_test.cpp).

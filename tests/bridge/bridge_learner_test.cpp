@@ -1,5 +1,5 @@
-// `bridge serve --learner` against a learner that runs CURVE (issue 6;
-// docs/bridge.md "Service"): a real `freefloat learner` (CURVE server, ZAP
+// `bridge serve --learner` against a learner that runs CURVE
+// (docs/bridge.md "Service"): a real `freefloat learner` (CURVE server, ZAP
 // allow-list) fed by a CURVE actor until it writes a snapshot, then the
 // bridge pulls it with the listed client key, in process and through the
 // CLI flags, and reports its version; with an unlisted key, or none, it gets

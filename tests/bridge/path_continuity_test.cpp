@@ -1,6 +1,6 @@
 // IK continuity along a path (kinematics.hpp continue_path, mission.hpp
 // plan_robot), on synthetic flange paths with a spinning wrist: the cause of
-// session 2's refused trained snapshot ("IK jump 68.7 deg on J2"), where a
+// a refused trained snapshot ("IK jump 68.7 deg on J2"), where a
 // briefly trained policy spins the simulated wrist roll. The flange turns
 // about its own axis; the robot must follow on one branch with J6 unwrapped
 // across ±180°, slow down for a spin faster than J6, and refuse, naming the

@@ -1,4 +1,4 @@
-// Deployment files (issue 5, docs/deployment.md) checked without a Docker
+// Deployment files (docs/deployment.md) checked without a Docker
 // engine: docker-compose validates the compose file; the k8s manifests parse
 // and run the same image, ports and command lines as the compose services;
 // every `freefloat ...` command line of both is accepted by the real binary's

@@ -1,4 +1,4 @@
-// The compose fleet's topology without a Docker engine (issue 5): the
+// The compose fleet's topology without a Docker engine: the
 // learner, three actors and the evaluator of deploy/docker-compose.yml run as
 // local processes with the compose file's own command lines, through the
 // image's entrypoint, with what docker provides done by hand: service names

@@ -1,4 +1,4 @@
-// Learning check of the cluster (issue 4): the issue 3 config
+// Learning check of the cluster: the 3-DOF check config
 // (configs/reach3-fixed-base-random-target.yaml, 3-DOF fixed-base reach to
 // a target drawn per episode) trained by `freefloat train --actors 2` - a
 // learner, two actor processes and an evaluator talking over loopback - must
@@ -11,7 +11,7 @@
 // 400 000 env steps, twice the single process's budget. The cluster does not
 // learn as well as one process yet (95 % there at 200 000 steps): its actors
 // act on weights ~2 000 updates old, and it is not deterministic, so its
-// newest snapshot swings between evaluations. Four session 7 runs, best
+// newest snapshot swings between evaluations. Four measured runs, best
 // snapshot on these 100 episodes: 68 / 90 % at 200 000 steps, 94 / 78 % at
 // 400 000 (newest: 62 / 76 %, 79 %; docs/learning.md, "The cluster's data
 // lag"); the bound, 60 %, sits below all four. From 0 % at the start.

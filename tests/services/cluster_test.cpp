@@ -1,5 +1,5 @@
-// Multi-process tests of the cluster services on loopback (issue 4,
-// "Reliability" and "Bad input"): real `freefloat learner|actor|train`
+// Multi-process tests of the cluster services on loopback
+// (reliability and bad input): real `freefloat learner|actor|train`
 // processes, bounded in time.
 #include "cluster_support.hpp"
 #include "freefloat/common/atomic_file.hpp"
@@ -117,7 +117,7 @@ TEST(LearnerService, KilledActorDoesNotStopTrainingAndARestartedOneRejoins) {
       60s);
   EXPECT_GT(s.updates(), updates_at_kill + 50) << "learner stopped training after kill -9";
   // Restart: it joins and sends again, with the current weights, within a
-  // second of starting (issue 4), measured from the spawn to its join line.
+  // second of starting, measured from the spawn to its join line.
   const std::uint64_t version_before = query_status(ep.addresses.requests).weights_version();
   const auto restart = std::chrono::steady_clock::now();
   a1 = std::make_unique<Process>(actor_args(ep, 1), dir.path() / "a1b.log");
@@ -162,11 +162,11 @@ TEST(LearnerService, KilledActorDoesNotStopTrainingAndARestartedOneRejoins) {
 // A learner that may ingest only a trickle (8 updates per env step) holds
 // its actor back: the actor waits instead of stepping on, so it is never
 // more than its bounded queue plus the few frames libzmq holds ahead of the
-// learner's env-step count, and it drops nothing. (Before session 3 the
+// learner's env-step count, and it drops nothing. (Before the ingest fix the
 // actor ran ahead by thousands of frames.) The network is (64, 64), not
 // larger: the window lets go when acks stop for 2 s (a learner that is
 // away), and with (256, 256) under ASan on a loaded 2-core host one frame's
-// 256 updates took that long (session 7), which is the fallback working,
+// 256 updates took that long (measured), which is the fallback working,
 // not the window failing. With (64, 64) the learner still takes about a
 // quarter of the env steps per second the actor could make (530 vs ~2 000,
 // Release on the loaded 2-core VM), so the actor waits thousands of times.
@@ -400,7 +400,7 @@ TEST(LearnerService, WithoutKeysOrAllowRemoteItBindsOnlyLoopback) {
   EXPECT_NE(read_text(dir.path() / "half.log").find("--curve-server-key"), std::string::npos);
 }
 
-// `freefloat pull` (issue 4's contract flags) writes a verified snapshot, and
+// `freefloat pull` (its contract flags) writes a verified snapshot, and
 // against silence it gives up after its --timeout-ms x 3 attempts, naming them.
 TEST(PullCli, WritesTheLatestOrTheBestSnapshotAndSilenceEndsWithTheAttemptsNamed) {
   TempDir dir("pull");
@@ -541,7 +541,7 @@ TEST(BenchCluster, PrintsOneJsonLinePerActorCount) {
   }
 }
 
-// n-step returns (issue 4): the actor sends each transition's bootstrap
+// n-step returns: the actor sends each transition's bootstrap
 // discount, so the short tails an episode end flushes carry gamma^m (m < n),
 // not gamma^n. This test plays the learner itself to see the frames.
 TEST(ActorService, SendsTheNStepDiscountOfEachTransitionIncludingShortTails) {
@@ -610,7 +610,7 @@ TEST(ActorService, SendsTheNStepDiscountOfEachTransitionIncludingShortTails) {
   EXPECT_GE(episodes, 9);
 }
 
-// Issue 2, end to end: on the featherweight wrist (tests/actors/
+// End to end: on the featherweight wrist (tests/actors/
 // featherweight_model.hpp) the random warm-up alone diverges episode after
 // episode. Every finished episode reaches the learner flagged; its status,
 // /metrics (as metrics.jsonl), episodes.jsonl and summary.json count the same

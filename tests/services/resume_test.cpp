@@ -1,5 +1,5 @@
 // Recovery of the cluster: a killed learner resumed from its checkpoint,
-// `train --resume`, and `learner --resume-if-checkpoint` (issue 4).
+// `train --resume`, and `learner --resume-if-checkpoint`.
 #include "cluster_support.hpp"
 
 TEST(LearnerService, KilledLearnerResumesFromItsCheckpointAndActorsReconnectOnTheirOwn) {
@@ -118,7 +118,7 @@ std::uint64_t newest_snapshot_version(const fs::path& run) {
 
 }  // namespace
 
-// `train --resume RUN_DIR` (issue 4): a run trained to a small budget
+// `train --resume RUN_DIR`: a run trained to a small budget
 // continues to a larger one with its own config; counters, snapshot
 // versions and episodes.jsonl continue instead of starting over.
 TEST(LocalCluster, TrainResumeContinuesCountersSnapshotsAndEpisodes) {

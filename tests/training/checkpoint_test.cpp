@@ -1,7 +1,7 @@
-// Learner checkpoints (issue 4, "Reliability"): a restored learner continues
+// Learner checkpoints: a restored learner continues
 // bit for bit; a torn or modified checkpoint is refused with a clear error and
 // the previous good one is used; and RUN_DIR/episodes.jsonl has the keys the
-// report (issue 7) reads.
+// report reads.
 #include "freefloat/training/checkpoint.hpp"
 #include "freefloat/training/run_files.hpp"
 
@@ -256,7 +256,7 @@ TEST(EpisodeLog, OneJsonLinePerEpisodeWithTheReportKeys) {
   EXPECT_FALSE(std::getline(in, line));
 }
 
-// The report and scripts read these keys: session 2's, in their order, then
+// The report and scripts read these keys: the first format's, in their order, then
 // "diverged" (added last, so a reader of the old keys sees the same line start).
 TEST(EpisodeLog, KeepsTheExistingKeysInOrderAndAddsDivergedLast) {
   TempDir dir("episode-keys");
@@ -335,7 +335,7 @@ TEST(CheckpointRng, StreamsAreStoredAsPortableWords) {
     ASSERT_EQ(a.update_from(ra).critic_loss, b.update_from(rb).critic_loss) << i;
 }
 
-// What a format 1 (session 2) checkpoint held: the Rng object's bytes.
+// What a format 1 checkpoint held: the Rng object's bytes.
 std::string raw_bytes(const common::RngState& state) {
   common::Rng rng;
   rng.set_state(state);
@@ -344,7 +344,7 @@ std::string raw_bytes(const common::RngState& state) {
   return out;
 }
 
-// Format 1 (session 2: raw Rng bytes) is still read when the layout fits.
+// Format 1 (raw Rng bytes) is still read when the layout fits.
 TEST(CheckpointRng, FormatOneFilesAreStillReadAndContinue) {
   const auto opts = small_options(true, false);
   learner::Ddpg a(kObs, kAct, opts);

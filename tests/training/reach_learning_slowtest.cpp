@@ -1,4 +1,4 @@
-// Learning check of the learning core (issue 3): on the 3-DOF fixed-base
+// Learning check of the learning core: on the 3-DOF fixed-base
 // reach (spec §5 `reach3-fixed-base`, dissertation §5.2.1) with the target
 // drawn per episode, a fixed env-step budget of training must give a policy
 // that ends within d < 0.1 m of the target in at least 90 % of 100 seeded

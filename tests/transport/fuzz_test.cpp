@@ -1,4 +1,4 @@
-// The ingest edge under hostile traffic (issue 4, "Bad input"): at least
+// The ingest edge under hostile traffic: at least
 // 100 000 frames of garbage, damaged and invalid messages, interleaved with
 // valid ones. Every hostile frame is refused with the right reason; every
 // valid one is accepted; nothing crashes (CI also runs this under ASan/UBSan).

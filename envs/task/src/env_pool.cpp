@@ -35,7 +35,7 @@ struct EnvPool::Impl {
   // worker that wakes late costs nothing (the caller ran its envs), and a
   // slow env (one that needs many adaptive substeps) does not hold up a
   // fixed slice. Each env's result depends on nothing but that env: results
-  // are the same whichever thread ran it. Session 1's mutex + condition
+  // are the same whichever thread ran it. The former mutex + condition
   // variable hand-off put a futex wake-up of the worker on every step's
   // critical path and gave 1.2x on 2 cores.
   std::vector<std::thread> workers;

@@ -1,6 +1,6 @@
 // Ties the learner's update rate to the rate at which transitions arrive, in
 // the manner of Reverb's SampleToInsertRatio rate limiter, so that a run's
-// results do not depend on how many actors feed it (issue 4).
+// results do not depend on how many actors feed it.
 //
 //   RateLimiter limiter({.updates_per_insert = 0.25, .min_size_to_update = 10000,
 //                        .error_buffer = 256});

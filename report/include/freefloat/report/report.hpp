@@ -1,5 +1,5 @@
 // Self-contained HTML reports of a policy and its training run, with the same
-// figures as JSON beside them (docs/reports.md; issue 7).
+// figures as JSON beside them (docs/reports.md).
 //
 //   // `freefloat report RUN_DIR`: the whole run, newest snapshot evaluated again
 //   ReportFiles f = write_run_report("runs/r1");          // runs/r1/report.html + .json

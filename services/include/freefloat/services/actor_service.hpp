@@ -1,4 +1,4 @@
-// `freefloat actor`: one process of the actor fleet (issue 4).
+// `freefloat actor`: one process of the actor fleet.
 //
 // Subscribes to the weights broadcast, then joins the learner (REQ, retried
 // until it answers or `stop`) and receives the run's config, seed and

@@ -1,4 +1,4 @@
-// `freefloat learner`: the cluster's learner process (issue 4).
+// `freefloat learner`: the cluster's learner process.
 //
 // Binds ingest (PULL), broadcast (PUB) and requests (REP) plus a /metrics
 // HTTP endpoint; every ingest frame is decoded and validated

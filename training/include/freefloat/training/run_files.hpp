@@ -121,7 +121,7 @@ std::string evaluation_jsonl(std::uint64_t version, std::int64_t env_steps, std:
 // env_steps is the learner's (or trainer's) total env steps when the episode
 // arrived; wall_seconds the learner's wall time then (summed over resumes);
 // actor is the actor id (0 in the single-process trainer). The report
-// (issue 7) reads these keys for the training curve: keep them. diverged
+// reads these keys for the training curve: keep them. diverged
 // (added last): the physics ran away and the env cut the episode short.
 struct EpisodeRecord {
   std::int64_t env_steps = 0;

@@ -6,7 +6,7 @@
 //   require_local_unless_allowed(a, allow_remote, "--allow-remote");
 //   socket.bind(a.to_string());
 //
-// Services bind to loopback unless told otherwise (issue 4, "Security"):
+// Services bind to loopback unless told otherwise:
 // binding a non-loopback tcp address needs an explicit opt-in.
 #pragma once
 

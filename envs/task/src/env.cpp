@@ -1,5 +1,6 @@
 #include "freefloat/envs/env.hpp"
 
+#include "angles.hpp"
 #include "freefloat/common/random.hpp"
 
 #include <algorithm>
@@ -17,13 +18,6 @@ constexpr std::uint64_t kNoiseStream = 1;
 
 Eigen::Quaterniond sign_fixed(const Eigen::Quaterniond& q) {
   return q.w() < 0.0 ? Eigen::Quaterniond(-q.w(), -q.x(), -q.y(), -q.z()) : q;
-}
-
-// Into (-pi, pi].
-double wrap_angle(double a) {
-  constexpr double kPi = 3.14159265358979323846;
-  a = std::remainder(a, 2.0 * kPi);
-  return a <= -kPi ? a + 2.0 * kPi : a;
 }
 
 }  // namespace
@@ -69,7 +63,7 @@ struct Env::Impl {
     // With the sin/cos features on, the angle itself is given in (-pi, pi]:
     // the unwrapped angle of a spinning joint grows without bound.
     const bool wrap_q = scenario.observation.joint_sincos;
-    for (int i = 0; i < n; ++i) put(wrap_q ? wrap_angle(arm.q[i]) : arm.q[i]);
+    for (int i = 0; i < n; ++i) put(wrap_q ? detail::wrap_angle(arm.q[i]) : arm.q[i]);
     for (int i = 0; i < n; ++i) put(arm.dq[i]);
     for (int i = 0; i < 3; ++i) put(arm.ee.position[i]);
     // q and -q are one rotation. The EE's sign is taken in the target's

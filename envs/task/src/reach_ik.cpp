@@ -1,5 +1,6 @@
 #include "reach_ik.hpp"
 
+#include "angles.hpp"
 #include "freefloat/common/random.hpp"
 
 #include <Eigen/Dense>
@@ -34,11 +35,6 @@ constexpr int kMaxIterations = 100;
 constexpr double kFdStep = 1e-7;       // rad, forward differences
 constexpr double kMaxJointStep = 0.5;  // rad per iteration: stay on one branch
 constexpr double kExact = 1e-6;        // d (m) and ϑ (rad) below this: the pose itself
-
-double wrap(double a) {
-  a = std::remainder(a, 2.0 * kPi);
-  return a <= -kPi ? a + 2.0 * kPi : a;
-}
 
 }  // namespace
 
@@ -195,7 +191,7 @@ bool ReachSolver::collision_free(const ReachTask& task, const JointVector& q) {
 
 void ReachSolver::judge(const ReachTask& task, const JointVector& q, ReachCandidate& out) {
   out.q = q;
-  for (int j = 0; j < joints_; ++j) out.q[j] = wrap(out.q[j]);
+  for (int j = 0; j < joints_; ++j) out.q[j] = wrap_angle(out.q[j]);
   out.collision_free = collision_free(task, out.q);  // leaves exact_ at out.q
   RewardTerms terms;
   evaluate_goal_terms(reward_, task.target, exact_.ee, -1.0, terms);

@@ -1,5 +1,5 @@
 # bridge: from a trained policy to FANUC joint streams on the HIL testbed
-# (issue 6, spec §8, docs/bridge.md): M-20iD/25 kinematics and Ceres IK,
+# (spec §8, docs/bridge.md): M-20iD/25 kinematics and Ceres IK,
 # kinematic equivalence, capture-mission planning, trajectory shaping, the
 # safety layer, gravity compensation, the Stream Motion protocol and client,
 # the robot simulator, and the long-running bridge service.

@@ -1,4 +1,4 @@
-# The freefloat training fleet on docker compose (issue 5; how to run it:
+# The freefloat training fleet on docker compose (how to run it:
 # docs/deployment.md). One learner, N actors, one evaluator; the HIL bridge
 # and its robot simulators under the `hil` profile; Prometheus under the
 # `monitoring` profile. The same file deploys as a Docker Swarm stack

@@ -1,4 +1,4 @@
-# freefloat container image (issue 5, docs/deployment.md).
+# freefloat container image (docs/deployment.md).
 #
 #   docker build -f docker/Dockerfile -t freefloat:latest .
 #   # offline (no registry): a local bookworm base from Debian's packages

@@ -1,6 +1,6 @@
 # report: self-contained HTML evaluation/training reports with their figures
-# as JSON, and the reproduction of the dissertation's tables (issue 7,
-# docs/reports.md, docs/results.md).
+# as JSON, and the reproduction of the dissertation's tables
+# (docs/reports.md, docs/results.md).
 file(GLOB FREEFLOAT_REPORT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 
 # Chart.js (libjs-chart.js) and three.js (libjs-three), both MIT ("Expat"),

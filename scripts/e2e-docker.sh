@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# End-to-end test of the docker deployment (issue 5, docs/deployment.md):
+# End-to-end test of the docker deployment (docs/deployment.md):
 #   1. the offline base image (docker/build-base-image.sh: debootstrap + docker import),
 #   2. the project image (docker/Dockerfile on that base),
 #   3. `docker-compose up` of deploy/docker-compose.yml: 1 learner, 3 actors,

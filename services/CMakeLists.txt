@@ -1,4 +1,4 @@
-# services: the processes of the distributed training cluster (issue 4):
+# services: the processes of the distributed training cluster:
 # learner (replay + DDPG behind ingest/broadcast/request sockets), actor
 # (Collector fed by broadcast weights), evaluator (follows snapshots), the
 # local cluster launcher behind `freefloat train`, and the status/pull clients.

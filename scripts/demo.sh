@@ -27,22 +27,35 @@ echo
 echo "== 3/3 training on a local cluster (learner + 2 actors + evaluator processes):"
 echo "   3-DOF fixed-base reach, random targets (configs/reach3-fixed-base-random-target.yaml) =="
 run_dir="runs/demo-$(date -u +%Y%m%d-%H%M%S)"
-# 100 000 env steps by default (a few minutes on 2 cores) unless a budget is
-# passed; a --run-dir of yours replaces the default directory.
-own_run_dir=0 own_budget=0 prev=""
+# The config's budget (200 000 env steps, about 4 minutes on 2 cores) unless
+# one is passed; a --run-dir of yours replaces the default directory.
+own_run_dir=0 prev=""
 for arg in "$@"; do
   case "$arg" in
     --run-dir=*) run_dir="${arg#--run-dir=}"; own_run_dir=1 ;;
-    --max-env-steps|--max-env-steps=*|--max-minutes|--max-minutes=*) own_budget=1 ;;
   esac
   if [ "$prev" = --run-dir ]; then run_dir="$arg"; own_run_dir=1; fi
   prev="$arg"
 done
-if [ "$own_budget" -eq 0 ]; then set -- --max-env-steps 100000 "$@"; fi
 if [ "$own_run_dir" -eq 0 ]; then set -- --run-dir "$run_dir" "$@"; fi
 "$ff" train --actors 2 --config configs/reach3-fixed-base-random-target.yaml "$@"
+
 echo
-echo "Evaluate the newest snapshot again with:"
-echo "  $ff evaluate --policy $run_dir/snapshots/latest --episodes 100 --seed 7"
-echo "or the best-evaluated one (docs/operations.md, \"The best snapshot\"):"
+echo "== the result: the run's best snapshot on 100 episodes it never saw (suite seed 424242) =="
+suite=(--config "$run_dir/config.yaml" --episodes 100 --seed 424242)
+if [ -f "$run_dir/snapshots/best" ]; then
+  "$ff" evaluate --policy "$run_dir/snapshots/best" "${suite[@]}" 2>/dev/null > "$work/best.txt"
+  success=$(sed -n 's/^success  *\([0-9.]*\) %.*/\1/p' "$work/best.txt")
+  cat "$work/best.txt"
+  echo
+  echo "Result: the best snapshot ($run_dir/snapshots/best) captures ${success} % of 100 unseen"
+  echo "episodes (success: d < 0.1 m at the end of the episode; a full-budget run here reaches"
+  echo "about 90 %, docs/learning.md \"The main job\")."
+else
+  echo "no best snapshot yet (the run ended before its first evaluation)"
+fi
+echo
+echo "Evaluate a snapshot again with (the run's config gives its random targets):"
+echo "  $ff evaluate --policy $run_dir/snapshots/latest --config $run_dir/config.yaml --episodes 100 --seed 7"
 echo "  $ff evaluate --policy $run_dir/snapshots/best --config $run_dir/config.yaml --episodes 100 --seed 7"
+echo "(docs/operations.md, \"The best snapshot\")."

@@ -10,5 +10,6 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release
-cmake --build build -j2
+# Only what the main job runs; scripts/test.sh builds the rest.
+cmake --build build -j2 --target freefloat
 exec bash scripts/demo.sh "$@"

@@ -1,8 +1,10 @@
-// `freefloat report RUN_DIR` (HTML + JSON run report) and `freefloat
-// reproduce` (the dissertation's tables, docs/results.md); docs/reports.md.
+// `freefloat report RUN_DIR` (HTML + JSON run report), `freefloat
+// reproduce` (the dissertation's tables, docs/results.md; docs/reports.md)
+// and `freefloat bench learning` (docs/learning.md, "The learning benchmark").
 #include "commands.hpp"
 
 #include "freefloat/common/atomic_file.hpp"
+#include "freefloat/report/learning_bench.hpp"
 #include "freefloat/report/report.hpp"
 #include "freefloat/report/reproduce.hpp"
 
@@ -80,7 +82,7 @@ void run_reproduce(const ReproduceArgs& args) {
 
 }  // namespace
 
-void register_report_commands(CLI::App& app) {
+void register_report_commands(CLI::App& app, CLI::App& bench) {
   auto rargs = std::make_shared<ReportArgs>();
   CLI::App* rep = app.add_subcommand(
       "report",
@@ -136,6 +138,47 @@ void register_report_commands(CLI::App& app) {
       ->capture_default_str();
   rp->add_flag("--list", pargs->list, "List the cases and the built-in overlays and exit");
   rp->callback([pargs] { run_reproduce(*pargs); });
+
+  auto largs = std::make_shared<report::LearningBenchOptions>();
+  CLI::App* lb = bench.add_subcommand(
+      "learning",
+      "Train one case under a fixed budget with K seeds and score each run's final and best "
+      "snapshots on one fresh seeded suite (JSON lines; docs/learning.md)");
+  lb->add_option("--case", largs->case_name,
+                 "A reproduction case (freefloat reproduce --list) or a training config .yaml")
+      ->required();
+  lb->add_option("--minutes", largs->minutes, "Wall-clock training budget per seed")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  lb->add_option("--max-env-steps", largs->max_env_steps,
+                 "Also stop at this many env steps (whichever budget ends first; 0: none)")
+      ->check(CLI::NonNegativeNumber);
+  lb->add_option("--seeds", largs->seeds, "Runs, with seeds --first-seed, --first-seed + 1, ...")
+      ->check(CLI::Range(1, 100))
+      ->capture_default_str();
+  lb->add_option("--first-seed", largs->first_seed, "Seed of the first run")->capture_default_str();
+  lb->add_option("--overlay", largs->overlay,
+                 "YAML laid over the case config: a built-in name (learning-aids, baseline) or a "
+                 "file");
+  lb->add_option("--actors", largs->actors, "Actor processes (default train's)")
+      ->check(CLI::Range(1, 64));
+  lb->add_flag("--single-process", largs->single_process,
+               "Train in one process (train --single-process)");
+  lb->add_option("--episodes", largs->eval_episodes, "Episodes of the fresh suite")
+      ->check(CLI::Range(1, 100000))
+      ->capture_default_str();
+  lb->add_option("--suite-seed", largs->suite_seed,
+                 "Seed of the fresh suite (not the case's own evaluation seed)")
+      ->capture_default_str();
+  lb->add_option("--run-root", largs->run_root, "Where the runs go (RUN_ROOT/seed-S/)")
+      ->capture_default_str();
+  lb->callback([largs] {
+    const auto s = report::run_learning_bench(*largs, std::cout);
+    if (s.failed > 0) {
+      throw std::runtime_error(std::to_string(s.failed) + " of " + std::to_string(largs->seeds) +
+                               " runs failed (their JSON lines say why)");
+    }
+  });
 }
 
 }  // namespace freefloat::app

@@ -101,6 +101,7 @@ Ddpg::Ddpg(int obs_dim, int act_dim, const LearnerOptions& options,
   for (std::size_t i = 0; i < output_step_scale_.size(); ++i)
     actor_params_[last0 + i] *= output_step_scale_[i];
   actor_target_ = actor_params_;  // Table 4.1: targets start as copies
+  if (options_.policy_average_tau > 0) actor_average_ = actor_params_;
   actor_grad_.assign(actor_params_.size(), 0.0f);
   actor_adam_ =
       std::make_unique<Adam>(actor_.param_count(), adam_options(options_, options_.actor_lr));
@@ -200,6 +201,7 @@ DdpgState Ddpg::save_state() const {
   s.updates = updates_;
   s.actor = actor_params_;
   s.actor_target = actor_target_;
+  s.actor_average = actor_average_;
   s.critics = critic_params_;
   s.critic_targets = critic_target_;
   s.actor_adam = {actor_adam_->step(), actor_adam_->first_moment(), actor_adam_->second_moment()};
@@ -223,6 +225,10 @@ void Ddpg::restore_state(const DdpgState& s) {
   if (s.updates < 0) throw std::invalid_argument("learner state: negative update count");
   check_size(s.actor.size(), actor_params_.size(), "actor");
   check_size(s.actor_target.size(), actor_target_.size(), "actor target");
+  // A state saved without averaging restores into an averaging learner with
+  // the average at the actor (as a fresh one starts); the reverse drops it.
+  if (!actor_average_.empty() && !s.actor_average.empty())
+    check_size(s.actor_average.size(), actor_average_.size(), "actor average");
   check_size(s.critics.size(), critic_params_.size(), "critic count");
   check_size(s.critic_targets.size(), critic_target_.size(), "critic target count");
   check_size(s.critic_adam.size(), critic_adam_.size(), "critic optimiser count");
@@ -257,6 +263,7 @@ void Ddpg::restore_state(const DdpgState& s) {
     critic_adam_[k]->restore(s.critic_adam[k].step, s.critic_adam[k].m, s.critic_adam[k].v);
   actor_params_ = s.actor;
   actor_target_ = s.actor_target;
+  if (!actor_average_.empty()) actor_average_ = s.actor_average.empty() ? s.actor : s.actor_average;
   critic_params_ = s.critics;
   critic_target_ = s.critic_targets;
   rng_ = restored_rng;
@@ -430,6 +437,10 @@ void Ddpg::member_work(int m, Batch& batch, bool actor_step) {
   const float tau = static_cast<float>(options_.tau);
   soft_update(actor_target_.data(), actor_params_.data(), split(PA, m, T), split(PA, m + 1, T),
               tau);
+  if (!actor_average_.empty()) {
+    soft_update(actor_average_.data(), actor_params_.data(), split(PA, m, T), split(PA, m + 1, T),
+                static_cast<float>(options_.policy_average_tau));
+  }
   const std::int64_t PC = critic_.param_count();
   for (int k = 0; k < K; ++k) {
     soft_update(critic_target_[static_cast<std::size_t>(k)].data(),
@@ -457,7 +468,7 @@ void Ddpg::apply_feedback(const Eigen::MatrixXf& rates, int j, float* a) const {
 void Ddpg::act(const float* obs, float* action) {
   std::memcpy(act_ws_.input().data(), obs, sizeof(float) * obs_dim_);
   if (normalizer_) normalizer_->normalize(act_ws_.input().leftCols(1));
-  actor_.forward(actor_params_.data(), act_ws_, 0, 1);
+  actor_.forward(policy_params().data(), act_ws_, 0, 1);
   std::memcpy(action, act_ws_.output().data(), sizeof(float) * act_dim_);
   damp(feedback_, action, [&](Eigen::Index k) {
     return obs[feedback_.observation_index[static_cast<std::size_t>(k)]];
@@ -469,7 +480,7 @@ void Ddpg::observe(const Eigen::Ref<const Eigen::MatrixXf>& observations) {
 }
 
 policy::NetworkWeights Ddpg::export_actor() const {
-  return actor_.export_weights(actor_params_.data());
+  return actor_.export_weights(policy_params().data());
 }
 
 policy::NormalizerState Ddpg::export_normalizer() const {

@@ -49,6 +49,7 @@ LearnerOptions load_learner_options(const common::ConfigMap& m) {
   o.adam_epsilon = m.number("adam_epsilon", o.adam_epsilon, Range::positive());
   o.grad_clip_norm = m.number("grad_clip_norm", o.grad_clip_norm, Range::at_least(0.0));
   o.actor_action_l2 = m.number("actor_action_l2", o.actor_action_l2, Range::at_least(0.0));
+  o.policy_average_tau = m.number("policy_average_tau", o.policy_average_tau, {0.0, 1.0});
   o.final_layer_init = m.number("final_layer_init", o.final_layer_init, Range::positive());
   o.batch_size = static_cast<int>(m.integer("batch_size", o.batch_size, {1, 65536}));
   o.replay_capacity = m.integer("replay_capacity", o.replay_capacity, {1, 2147483648.0});
@@ -121,6 +122,8 @@ void validate(const LearnerOptions& o) {
   if (!(o.grad_clip_norm >= 0)) bad("grad_clip_norm", o.grad_clip_norm, ">= 0 (0 = off)");
   if (!(o.actor_action_l2 >= 0) || !std::isfinite(o.actor_action_l2))
     bad("actor_action_l2", o.actor_action_l2, ">= 0 (0 = off)");
+  if (!(o.policy_average_tau >= 0 && o.policy_average_tau <= 1))
+    bad("policy_average_tau", o.policy_average_tau, "[0, 1] (0 = off)");
   if (o.batch_size < 1) bad("batch_size", o.batch_size, ">= 1");
   if (o.replay_capacity < 1) bad("replay_capacity", double(o.replay_capacity), ">= 1");
   if (o.n_step < 1) bad("n_step", o.n_step, ">= 1");

@@ -67,6 +67,7 @@ std::string ref_cell(double v, int digits, const char* unit = "") {
 }
 
 std::string config_text(const CaseInfo& c, const std::string& dir) {
+  if (!c.config_file.empty()) return common::read_file(c.config_file);
   if (!dir.empty()) {
     const fs::path p = fs::path(dir) / (c.name + ".yaml");
     if (!fs::exists(p)) {
@@ -143,6 +144,7 @@ void fill_from_run(CaseOutcome& o, const ReproduceOptions& options, std::ostream
   const auto snapshot =
       policy::load_snapshot((fs::path(o.run_dir) / "snapshots" / "latest").string());
   o.env_steps = static_cast<long long>(snapshot.metadata.env_steps);
+  o.updates = static_cast<long long>(snapshot.metadata.training_step);
   o.episodes = static_cast<double>(o.env_steps) / episode_steps;
   std::vector<std::string> ignored;
   for (const auto& j :
@@ -154,16 +156,23 @@ void fill_from_run(CaseOutcome& o, const ReproduceOptions& options, std::ostream
       break;
     }
   }
+  evaluator::SuiteOptions fresh_suite;
+  fresh_suite.episodes = options.eval_episodes;
+  fresh_suite.seed = options.best_eval_seed;
+  {
+    const evaluator::EvalSummary f =
+        evaluator::evaluate(policy::Policy(snapshot), config.scenario, fresh_suite);
+    o.final_fresh_success = 100.0 * f.success_rate;
+    o.final_fresh_final_d_mean = f.final_d_mean;
+  }
   try {
     if (const auto best = training::read_best_record(o.run_dir)) {
       o.best_training_success = 100.0 * best->eval.success_rate;
       o.best_training_episodes = best->eval.episodes;
       const policy::Policy best_policy(
           policy::load_snapshot((fs::path(o.run_dir) / "snapshots" / "best").string()));
-      evaluator::SuiteOptions suite;
-      suite.episodes = options.eval_episodes;
-      suite.seed = options.best_eval_seed;
-      const evaluator::EvalSummary b = evaluator::evaluate(best_policy, config.scenario, suite);
+      const evaluator::EvalSummary b =
+          evaluator::evaluate(best_policy, config.scenario, fresh_suite);
       o.best_success = 100.0 * b.success_rate;
       o.best_capture_avoid = 100.0 * b.capture_avoid_rate;
       o.best_final_d_mean = b.final_d_mean;
@@ -182,59 +191,119 @@ std::vector<CaseInfo> reproduction_cases() {
   // Figures: spec §6 and the dissertation's Table 5.5, §5.4.1-5.4.3 text,
   // §6.2.1-6.2.2 text and Table 6.7 (min d / min ϑ as the dissertation reports them).
   return {
-      {"s5.3.1-reach", "§5.3.1", "6-DOF reach, no velocity penalty",
-       ref(-1, -1, 0.0513, 7.0795, 2869, 58136, "Table 5.5 case 1")},
-      {"s5.3.2-reach-velocity-penalty", "§5.3.2", "6-DOF reach, velocity penalty p_j 0.005",
-       ref(-1, -1, 0.0509, 5.0899, 3072, 52302, "Table 5.5 case 2")},
-      {"s5.3.3-reach-heavy-coupling", "§5.3.3",
+      {"s5.3.1-reach",
+       "§5.3.1",
+       "6-DOF reach, no velocity penalty",
+       ref(-1, -1, 0.0513, 7.0795, 2869, 58136, "Table 5.5 case 1"),
+       {}},
+      {"s5.3.2-reach-velocity-penalty",
+       "§5.3.2",
+       "6-DOF reach, velocity penalty p_j 0.005",
+       ref(-1, -1, 0.0509, 5.0899, 3072, 52302, "Table 5.5 case 2"),
+       {}},
+      {"s5.3.3-reach-heavy-coupling",
+       "§5.3.3",
        "6-DOF reach, 30 % mass ratio (ffsm6-heavy-coupling), velocity penalty",
-       ref(-1, -1, 0.0192, 5.8835, 3751, 51549, "Table 5.5 case 3")},
-      {"s5.3.4-reach-noisy", "§5.3.4",
+       ref(-1, -1, 0.0192, 5.8835, 3751, 51549, "Table 5.5 case 3"),
+       {}},
+      {"s5.3.4-reach-noisy",
+       "§5.3.4",
        "6-DOF reach, Gaussian observation noise (eq. 5.5), "
        "velocity penalty",
-       ref(-1, -1, 0.0567, 13.3055, 4567, 103510, "Table 5.5 case 4")},
-      {"s5.4.1-obstacle", "§5.4.1", "6-DOF reach past an obstacle, no velocity penalty",
-       ref(-1, -1, 0.058, 4.85, 10000, -1, "§5.4.1 text, Fig. 5.35")},
-      {"s5.4.2-obstacle-velocity-penalty", "§5.4.2", "obstacle, velocity penalty",
-       ref(-1, -1, 0.088, 6.61, 10000, -1, "§5.4.2 text, Fig. 5.39")},
-      {"s5.4.3-obstacle-noisy", "§5.4.3",
+       ref(-1, -1, 0.0567, 13.3055, 4567, 103510, "Table 5.5 case 4"),
+       {}},
+      {"s5.4.1-obstacle",
+       "§5.4.1",
+       "6-DOF reach past an obstacle, no velocity penalty",
+       ref(-1, -1, 0.058, 4.85, 10000, -1, "§5.4.1 text, Fig. 5.35"),
+       {}},
+      {"s5.4.2-obstacle-velocity-penalty",
+       "§5.4.2",
+       "obstacle, velocity penalty",
+       ref(-1, -1, 0.088, 6.61, 10000, -1, "§5.4.2 text, Fig. 5.39"),
+       {}},
+      {"s5.4.3-obstacle-noisy",
+       "§5.4.3",
        "obstacle, uniform observation noise (eq. 5.6), velocity penalty",
-       ref(-1, -1, 0.048, 7.79, 10000, -1, "§5.4.3 text, Fig. 5.43")},
-      {"s6.2.1-random-target", "§6.2.1", "random target positions",
-       ref(72, -1, 0.0214, 0.898, 10000, 45 * 3600.0, "§6.2.1 text (45 h), Fig. 6.1")},
-      {"s6.2.2-random-target-orientation", "§6.2.2", "random target positions and orientations",
-       ref(71, -1, 0.0161, 3.2838, 15000, -1, "§6.2.2 text, Fig. 6.5")},
-      {"s6.3.1-random-joints", "§6.3.1", "random start joints (Table 6.7 normal)",
-       ref(94, 40, 0.0031, 4.4, 10000, -1, "Table 6.7 row 1")},
-      {"s6.3.1-random-joints-velocity-penalty", "§6.3.1", "random joints, velocity penalty",
-       ref(98, 63, 0.011, 4.3, 10000, -1, "Table 6.7 row 2")},
-      {"s6.3.1-random-joints-noisy", "§6.3.1", "random joints, noise + velocity penalty",
-       ref(87, 50, 0.0038, 2.23, 10000, -1, "Table 6.7 row 3")},
-      {"s6.3.2-random-joints-obstacle", "§6.3.2", "random joints and obstacle",
-       ref(97, 86, 0.0061, 3.035, 10000, -1, "Table 6.7 row 4")},
-      {"s6.3.2-random-joints-obstacle-velocity-penalty", "§6.3.2",
+       ref(-1, -1, 0.048, 7.79, 10000, -1, "§5.4.3 text, Fig. 5.43"),
+       {}},
+      {"s6.2.1-random-target",
+       "§6.2.1",
+       "random target positions",
+       ref(72, -1, 0.0214, 0.898, 10000, 45 * 3600.0, "§6.2.1 text (45 h), Fig. 6.1"),
+       {}},
+      {"s6.2.2-random-target-orientation",
+       "§6.2.2",
+       "random target positions and orientations",
+       ref(71, -1, 0.0161, 3.2838, 15000, -1, "§6.2.2 text, Fig. 6.5"),
+       {}},
+      {"s6.3.1-random-joints",
+       "§6.3.1",
+       "random start joints (Table 6.7 normal)",
+       ref(94, 40, 0.0031, 4.4, 10000, -1, "Table 6.7 row 1"),
+       {}},
+      {"s6.3.1-random-joints-velocity-penalty",
+       "§6.3.1",
+       "random joints, velocity penalty",
+       ref(98, 63, 0.011, 4.3, 10000, -1, "Table 6.7 row 2"),
+       {}},
+      {"s6.3.1-random-joints-noisy",
+       "§6.3.1",
+       "random joints, noise + velocity penalty",
+       ref(87, 50, 0.0038, 2.23, 10000, -1, "Table 6.7 row 3"),
+       {}},
+      {"s6.3.2-random-joints-obstacle",
+       "§6.3.2",
+       "random joints and obstacle",
+       ref(97, 86, 0.0061, 3.035, 10000, -1, "Table 6.7 row 4"),
+       {}},
+      {"s6.3.2-random-joints-obstacle-velocity-penalty",
+       "§6.3.2",
        "random joints and obstacle, velocity penalty",
-       ref(97, 88, 0.0067, 2.093, 10000, -1, "Table 6.7 row 5")},
-      {"s6.3.2-random-joints-obstacle-noisy", "§6.3.2",
+       ref(97, 88, 0.0067, 2.093, 10000, -1, "Table 6.7 row 5"),
+       {}},
+      {"s6.3.2-random-joints-obstacle-noisy",
+       "§6.3.2",
        "random joints and obstacle, noise + velocity penalty",
-       ref(100, 89, 0.0072, 2.6, 10000, -1, "Table 6.7 row 6")},
-      {"s6.3.3-random-all", "§6.3.3", "random joints, obstacle and target",
-       ref(86, 82, 0.008, 3.13, 10000, -1, "Table 6.7 row 7")},
-      {"s6.3.3-random-all-velocity-penalty", "§6.3.3", "random all, velocity penalty",
-       ref(97, 86, 0.0094, 6.98, 10000, -1, "Table 6.7 row 8")},
-      {"s6.3.3-random-all-noisy", "§6.3.3", "random all, noise + velocity penalty",
-       ref(75, 60, 0.0085, 2.317, 15000, -1, "Table 6.7 row 9, Fig. 6.32")},
+       ref(100, 89, 0.0072, 2.6, 10000, -1, "Table 6.7 row 6"),
+       {}},
+      {"s6.3.3-random-all",
+       "§6.3.3",
+       "random joints, obstacle and target",
+       ref(86, 82, 0.008, 3.13, 10000, -1, "Table 6.7 row 7"),
+       {}},
+      {"s6.3.3-random-all-velocity-penalty",
+       "§6.3.3",
+       "random all, velocity penalty",
+       ref(97, 86, 0.0094, 6.98, 10000, -1, "Table 6.7 row 8"),
+       {}},
+      {"s6.3.3-random-all-noisy",
+       "§6.3.3",
+       "random all, noise + velocity penalty",
+       ref(75, 60, 0.0085, 2.317, 15000, -1, "Table 6.7 row 9, Fig. 6.32"),
+       {}},
   };
 }
 
 std::vector<CaseInfo> select_cases(const std::vector<std::string>& names) {
   const auto all = reproduction_cases();
   std::vector<bool> chosen(all.size(), false);
+  std::vector<CaseInfo> files;  // cases given as config files
   for (const auto& raw : names) {
     std::stringstream split(raw);
     std::string name;
     while (std::getline(split, name, ',')) {
       if (name.empty()) continue;
+      if (name.size() > 5 && name.compare(name.size() - 5, 5, ".yaml") == 0) {
+        if (!fs::is_regular_file(name)) {
+          throw std::invalid_argument("case config file '" + name + "' not found");
+        }
+        const std::string stem = fs::path(name).stem().string();
+        bool seen = false;
+        for (const auto& f : files) seen = seen || f.config_file == name;
+        if (!seen) files.push_back({stem, "", "config " + name, Reference{}, name});
+        continue;
+      }
       bool matched = false;
       std::string prefix;
       if (name == "all") {
@@ -263,6 +332,7 @@ std::vector<CaseInfo> select_cases(const std::vector<std::string>& names) {
   for (std::size_t i = 0; i < all.size(); ++i) {
     if (chosen[i]) out.push_back(all[i]);
   }
+  out.insert(out.end(), files.begin(), files.end());
   if (out.empty()) throw std::invalid_argument("no reproduction case selected (--cases LIST)");
   return out;
 }
@@ -303,13 +373,15 @@ std::string results_markdown(const std::vector<CaseOutcome>& outcomes,
         "RUN_DIR/snapshots/best (picked by the run's own evaluations during training) scored on "
         "a fresh suite of as many episodes, seed "
      << context.best_eval_seed
-     << ", success % / capture+avoid %. Dissertation: spec §6 and the source named per "
+     << ", success % / capture+avoid %, and the final snapshot on that same suite. "
+        "Dissertation: spec §6 and the source named per "
         "row.\n\n";
   md << "| case | section | ours: success % | ours: capture+avoid % | ours: min d (m) | ours: "
-        "min ϑ (°) | ours: best snapshot % | env steps | episodes | wall s | diss.: success % "
+        "min ϑ (°) | ours: best snapshot % | ours: final snapshot, fresh suite % | env steps | "
+        "episodes | wall s | diss.: success % "
         "| diss.: capture+avoid % | diss.: min d (m) | diss.: min ϑ (°) | diss.: episodes | "
         "diss.: CPU s | source |\n";
-  md << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  md << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& o : outcomes) {
     const auto& r = o.info.reference;
     md << "| " << o.info.name << " | " << o.info.section << " | ";
@@ -319,10 +391,11 @@ std::string results_markdown(const std::vector<CaseOutcome>& outcomes,
          << fmt(o.min_theta_deg_mean, 1) << ") | "
          << (o.best_success < 0 ? std::string("—")
                                 : fmt(o.best_success, 0) + " / " + fmt(o.best_capture_avoid, 0))
+         << " | " << (o.final_fresh_success < 0 ? std::string("—") : fmt(o.final_fresh_success, 0))
          << " | " << o.env_steps << " | " << fmt(o.episodes, 0) << " | " << fmt(o.wall_seconds, 0)
          << " | ";
     } else {
-      md << "failed: " << o.error.substr(0, 120) << " | | | | | | | " << fmt(o.wall_seconds, 0)
+      md << "failed: " << o.error.substr(0, 120) << " | | | | | | | | " << fmt(o.wall_seconds, 0)
          << " | ";
     }
     md << ref_cell(r.success, 0) << " | " << ref_cell(r.capture_avoid, 0) << " | "
@@ -368,7 +441,14 @@ std::string results_json(const std::vector<CaseOutcome>& outcomes, const TableCo
                                                    {"suite_seed", context.best_eval_seed},
                                                    {"success_pct", o.best_success},
                                                    {"capture_avoid_pct", o.best_capture_avoid},
-                                                   {"final_d_mean", o.best_final_d_mean}})}}},
+                                                   {"final_d_mean", o.best_final_d_mean}})},
+           {"final_snapshot_fresh_suite",
+            o.final_fresh_success < 0
+                ? nlohmann::json()
+                : nlohmann::json({{"suite_seed", context.best_eval_seed},
+                                  {"success_pct", o.final_fresh_success},
+                                  {"final_d_mean", o.final_fresh_final_d_mean}})},
+           {"updates", o.updates}}},
          {"dissertation",
           {{"success_pct", refnum(r.success)},
            {"capture_avoid_pct", refnum(r.capture_avoid)},
@@ -416,14 +496,16 @@ std::vector<CaseOutcome> run_reproduction(const ReproduceOptions& options) {
     const std::string log_path =
         (fs::path(options.run_root) / (o.info.name + ".train.log")).string();
     log << "[reproduce] " << (i + 1) << "/" << cases.size() << " " << o.info.name << " ("
-        << o.info.section << ", " << o.info.title << "): training " << options.budget_minutes
-        << " min, log " << log_path << "\n"
+        << (o.info.section.empty() ? "" : o.info.section + ", ") << o.info.title << "): training "
+        << options.budget_minutes << " min, log " << log_path << "\n"
         << std::flush;
     const auto start = std::chrono::steady_clock::now();
     try {
       std::string text = config_text(o.info, options.configs_dir);
       if (!overlay.first.empty()) {
-        const std::string case_source = "configs/reproduce/" + o.info.name + ".yaml";
+        const std::string case_source = o.info.config_file.empty()
+                                            ? "configs/reproduce/" + o.info.name + ".yaml"
+                                            : o.info.config_file;
         text = "# " + case_source + " with " + overlay.first +
                " laid over it (freefloat reproduce --overlay; docs/results.md)\n" +
                common::merge_yaml(text, case_source, overlay.second, overlay.first);

@@ -257,6 +257,62 @@ TEST(Td3, ActorAndTargetsUpdateOnlyEveryDelaySteps) {
   EXPECT_NE(d.critic_target_params(0), t0);
 }
 
+// The acting/exported policy is the moving average of the actor over actor
+// steps: a_k = a_{k-1} + rho (theta_k - a_{k-1}), a_0 = theta_0, computed here
+// in double from the recorded actor parameters; the training itself (actor,
+// critics, targets) is bit for bit what it is without averaging, and a
+// checkpoint carries the average.
+TEST(Ddpg, PolicyAveragingActsAndExportsTheActorsMovingAverage) {
+  for (int threads : {1, 2}) {
+    LearnerOptions o = small_options();
+    o.algorithm = Algorithm::kTd3;
+    o.td3_policy_delay = 2;
+    o.threads = threads;
+    LearnerOptions avg = o;
+    avg.policy_average_tau = 0.3;
+    Ddpg plain(kObs, kAct, o), averaged(kObs, kAct, avg);
+    std::vector<double> expected = to_double(averaged.actor_params());
+    for (int u = 0; u < 6; ++u) {
+      Batch b1 = random_batch(40 + u), b2 = random_batch(40 + u);
+      plain.update(b1);
+      if (averaged.update(b2).actor_updated) {
+        for (std::size_t i = 0; i < expected.size(); ++i)
+          expected[i] += 0.3 * (averaged.actor_params()[i] - expected[i]);
+      }
+    }
+    EXPECT_EQ(plain.actor_params(), averaged.actor_params()) << "training unchanged";
+    EXPECT_EQ(plain.critic_params(1), averaged.critic_params(1));
+    EXPECT_EQ(plain.actor_target_params(), averaged.actor_target_params());
+    ASSERT_EQ(averaged.policy_params().size(), expected.size());
+    double max_gap = 0.0;
+    for (std::size_t i = 0; i < expected.size(); ++i) {
+      EXPECT_NEAR(averaged.policy_params()[i], expected[i], 1e-5);
+      max_gap = std::max(max_gap, std::abs(expected[i] - averaged.actor_params()[i]));
+    }
+    EXPECT_GT(max_gap, 1e-4) << "the average lags the actor";
+    EXPECT_EQ(plain.policy_params(), plain.actor_params());
+    // act() and export_actor() use the average.
+    const Batch probe = random_batch(99);
+    float a_avg[kAct], a_plain[kAct];
+    averaged.act(probe.obs.col(0).data(), a_avg);
+    plain.act(probe.obs.col(0).data(), a_plain);
+    const Nets n;
+    const Eigen::MatrixXd want =
+        forward_ref(n.actor, expected, probe.obs.col(0).cast<double>().eval());
+    for (int k = 0; k < kAct; ++k) EXPECT_NEAR(a_avg[k], want(k, 0), 1e-5);
+    EXPECT_NE(a_avg[0], a_plain[0]);
+    const policy::NetworkWeights w = averaged.export_actor();
+    EXPECT_NEAR(w.layers[0].weight(0, 0), expected[0], 1e-5);
+    // Checkpoints: the average round-trips; a state without one starts it at the actor.
+    Ddpg restored(kObs, kAct, avg);
+    restored.restore_state(averaged.save_state());
+    EXPECT_EQ(restored.policy_params(), averaged.policy_params());
+    Ddpg from_plain(kObs, kAct, avg);
+    from_plain.restore_state(plain.save_state());
+    EXPECT_EQ(from_plain.policy_params(), plain.actor_params());
+  }
+}
+
 std::vector<float> train_weights(const LearnerOptions& o, int updates) {
   ReplayOptions ro;
   ro.capacity = 500;

@@ -44,6 +44,28 @@ TEST(Reproduce, GroupsSelectTheDissertationsTables) {
   EXPECT_THROW(select_cases({}), std::invalid_argument);
 }
 
+TEST(Reproduce, AConfigFileIsACaseOfItsOwnAfterTheBuiltInOnes) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("freefloat-case-file-" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const fs::path file = dir / "my-reach.yaml";
+  common::write_file_atomically(file.string(), "scenario: reach3\n");
+  const auto cases = select_cases({file.string() + ",s5.3.1-reach", file.string()});
+  ASSERT_EQ(cases.size(), 2u);  // no duplicate of the file
+  EXPECT_EQ(cases[0].name, "s5.3.1-reach");
+  EXPECT_TRUE(cases[0].config_file.empty());
+  EXPECT_EQ(cases[1].name, "my-reach");
+  EXPECT_EQ(cases[1].config_file, file.string());
+  EXPECT_LT(cases[1].reference.success, 0);  // no dissertation figures for it
+  try {
+    select_cases({(dir / "missing.yaml").string()});
+    FAIL() << "expected an error";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_THAT(e.what(), HasSubstr("missing.yaml' not found"));
+  }
+  fs::remove_all(dir);
+}
+
 TEST(Reproduce, ReferenceFiguresAreTheSpecs) {
   const auto cases = reproduction_cases();
   const auto find = [&](const std::string& n) {

@@ -115,6 +115,7 @@ std::string serialize_checkpoint(const LearnerCheckpoint& c) {
   const learner::DdpgState& s = c.learner;
   put(s.actor, p.mutable_actor());
   put(s.actor_target, p.mutable_actor_target());
+  put(s.actor_average, p.mutable_actor_average());
   for (const auto& v : s.critics) put(v, p.add_critics()->mutable_values());
   for (const auto& v : s.critic_targets) put(v, p.add_critic_targets()->mutable_values());
   put_adam(s.actor_adam, p.mutable_actor_adam());
@@ -199,6 +200,7 @@ LearnerCheckpoint parse_checkpoint(std::string_view bytes, std::string_view sour
   s.updates = p.updates();
   s.actor = get<float>(p.actor());
   s.actor_target = get<float>(p.actor_target());
+  s.actor_average = get<float>(p.actor_average());
   for (const auto& v : p.critics()) s.critics.push_back(get<float>(v.values()));
   for (const auto& v : p.critic_targets()) s.critic_targets.push_back(get<float>(v.values()));
   s.actor_adam = get_adam(p.actor_adam());

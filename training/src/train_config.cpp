@@ -130,6 +130,9 @@ std::string to_yaml(const TrainConfig& c) {
   out << YAML::Key << "adam_epsilon" << YAML::Value << l.adam_epsilon;
   out << YAML::Key << "grad_clip_norm" << YAML::Value << l.grad_clip_norm;
   out << YAML::Key << "actor_action_l2" << YAML::Value << l.actor_action_l2;
+  if (l.policy_average_tau > 0) {  // written only when set: older runs keep their hash
+    out << YAML::Key << "policy_average_tau" << YAML::Value << l.policy_average_tau;
+  }
   out << YAML::Key << "final_layer_init" << YAML::Value << l.final_layer_init;
   out << YAML::Key << "batch_size" << YAML::Value << l.batch_size;
   out << YAML::Key << "replay_capacity" << YAML::Value << l.replay_capacity;

@@ -16,6 +16,10 @@
 // gradient passes the clamp straight through to the network's output) and
 // act(); the action L2 term stays on the network's tanh output.
 //
+// With options.policy_average_tau = rho > 0 the policy that acts and is
+// exported is an average of the actor: a <- a + rho (theta - a) after every
+// actor step (a starts as theta); the updates above still use theta.
+//
 // Networks: actor s -> 400 relu -> 300 relu -> act tanh; critic [s, a] ->
 // 400 relu -> 300 relu -> 1 linear (the action enters at the input, as the
 // dissertation's Fig. 4.6; docs/learning.md says why).
@@ -63,6 +67,7 @@ struct AdamMoments {
 struct DdpgState {
   std::int64_t updates = 0;
   std::vector<float> actor, actor_target;
+  std::vector<float> actor_average;  // options.policy_average_tau > 0 only, else empty
   std::vector<std::vector<float>> critics, critic_targets;  // 1 (DDPG) or 2 (TD3)
   AdamMoments actor_adam;
   std::vector<AdamMoments> critic_adam;
@@ -124,6 +129,11 @@ class Ddpg {
   // Parameters (flat, layout of Mlp) and the last gradients, pre-clipping.
   std::vector<float>& actor_params() { return actor_params_; }
   std::vector<float>& actor_target_params() { return actor_target_; }
+  // The acting/published policy's parameters: the average
+  // (options.policy_average_tau > 0) or the trained actor itself.
+  const std::vector<float>& policy_params() const {
+    return actor_average_.empty() ? actor_params_ : actor_average_;
+  }
   std::vector<float>& critic_params(int k = 0) {
     return critic_params_[static_cast<std::size_t>(k)];
   }
@@ -148,6 +158,7 @@ class Ddpg {
   Mlp<float> actor_;
   Mlp<float> critic_;
   std::vector<float> actor_params_, actor_target_, actor_grad_;
+  std::vector<float> actor_average_;  // empty unless options.policy_average_tau > 0
   std::vector<std::vector<float>> critic_params_, critic_target_, critic_grad_;
   std::unique_ptr<Adam> actor_adam_;
   std::vector<std::unique_ptr<Adam>> critic_adam_;

@@ -31,6 +31,16 @@ struct LearnerOptions {
   // action_l2 of OpenAI's HER/DDPG): keeps a deterministic actor off the
   // tanh saturation it otherwise climbs into (docs/learning.md). 0 = Table 4.1.
   double actor_action_l2 = 0.0;
+  // Policy averaging: the policy that acts and is published (act(),
+  // export_actor(), so actors, snapshots, evaluator and bridge) is an
+  // exponential moving average of the trained actor, a <- a + rho (actor -
+  // a) after every actor step, rho = policy_average_tau (1/rho actor steps
+  // of memory); the critic and the actor's own gradient steps are
+  // unchanged. Why: the trained actor of a late run swings between
+  // evaluations (success 100 % / 0 % / 100 % on the same suite); its average
+  // keeps what the recent steps agree on (docs/learning.md, "Policy
+  // averaging"). 0 = off (Table 4.1: the trained actor itself).
+  double policy_average_tau = 0.0;
   double final_layer_init = 3e-3;  // last-layer init range (Lillicrap et al.)
   int batch_size = 128;            // minibatch (spec §6)
 

@@ -35,13 +35,18 @@ struct CaseInfo {
   std::string section;  // dissertation section, e.g. "§6.3.2"
   std::string title;    // one line
   Reference reference;
+  // A case given as a training config file (its path; name = the file's
+  // stem, no reference figures); empty for the built-in cases.
+  std::string config_file;
 };
 
 // Every case, in table order. Names are the --cases vocabulary; "all",
 // "table5.5", "s5.4", "s6.2" and "table6.7" select groups.
 std::vector<CaseInfo> reproduction_cases();
 // Expands a list of names and group names (unknown names throw
-// std::invalid_argument listing the allowed ones); keeps table order, no duplicates.
+// std::invalid_argument listing the allowed ones); keeps table order, no
+// duplicates. A name ending in ".yaml" is a training config file of its own
+// (it must exist), appended after the built-in cases.
 std::vector<CaseInfo> select_cases(const std::vector<std::string>& names);
 
 struct ReproduceOptions {
@@ -91,6 +96,11 @@ struct CaseOutcome {
   double best_capture_avoid = -1.0;  // %
   double best_final_d_mean = -1.0;   // m
   std::uint64_t best_version = 0;
+  // The final snapshot scored on the same fresh suite as the best one, so
+  // the two compare directly (success above uses the run's own seed).
+  double final_fresh_success = -1.0;       // %
+  double final_fresh_final_d_mean = -1.0;  // m
+  long long updates = 0;                   // learner updates behind the final snapshot
   double wall_seconds = 0.0;
   std::string report;  // RUN_DIR/report.html
 };

@@ -3,6 +3,7 @@ add_library(freefloat_common
   src/random.cpp
   src/atomic_file.cpp
   src/sha256.cpp
+  src/progress.cpp
 )
 add_library(freefloat::common ALIAS freefloat_common)
 target_include_directories(freefloat_common PUBLIC include)

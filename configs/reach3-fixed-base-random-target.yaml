@@ -3,6 +3,11 @@
 # episode inside the arm's reach (a randomised-target variant). Success: d <
 # 0.1 m at the end of the episode (spec §6 with the §5.2.2 d0).
 #
+# 3-step returns (learner.n_step 3): on the local cluster the best and final
+# snapshots reached 99-100 % of 100 fresh episodes in 3 of 3 seeds at 200 000
+# env steps, against 90 / 78 % with one-step returns (docs/learning.md, "The
+# main job").
+#
 # Reward: the spec §4 §5.2.2 row (k_d 30, r_d 0.2) scaled by 0.01. Scaling
 # every term by one positive factor leaves the optimal policy unchanged; it
 # keeps Q values near 1 instead of ~-3000, which DDPG with a 0.001 learning
@@ -35,6 +40,7 @@ learner:
   normalize_observations: true
   noise: gaussian
   noise_sigma: 0.2
+  n_step: 3
 evaluation:
   every_env_steps: 25000
   episodes: 20

@@ -49,8 +49,8 @@ if [ -f "$run_dir/snapshots/best" ]; then
   cat "$work/best.txt"
   echo
   echo "Result: the best snapshot ($run_dir/snapshots/best) captures ${success} % of 100 unseen"
-  echo "episodes (success: d < 0.1 m at the end of the episode; a full-budget run here reaches"
-  echo "about 90 %, docs/learning.md \"The main job\")."
+  echo "episodes (success: d < 0.1 m at the end of the episode). Full-budget runs on a 2-core"
+  echo "machine scored 99-100 % in three of three seeds (docs/learning.md, \"The main job\")."
 else
   echo "no best snapshot yet (the run ended before its first evaluation)"
 fi

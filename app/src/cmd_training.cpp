@@ -12,8 +12,10 @@
 #include <optional>
 #include <stdexcept>
 
+#include <unistd.h>
 #include <atomic>
 #include <chrono>
+
 #include <csignal>
 #include <ctime>
 #include <iomanip>
@@ -170,6 +172,7 @@ void run_resume(const TrainArgs& args) {
   cluster.actors = args.actors > 0 ? args.actors : 2;
   cluster.envs_per_actor = args.envs;
   cluster.stop = &stop_flag();
+  cluster.redraw_progress = ::isatty(STDERR_FILENO) == 1;
   std::signal(SIGINT, handle_stop_signal);
   std::signal(SIGTERM, handle_stop_signal);
   print_cluster_summary(run_dir, services::run_local_cluster(cluster));
@@ -204,6 +207,7 @@ void run_train(const TrainArgs& args) {
     cluster.actors = args.actors > 0 ? args.actors : 2;
     cluster.envs_per_actor = args.envs;
     cluster.stop = &stop_flag();
+    cluster.redraw_progress = ::isatty(STDERR_FILENO) == 1;
     print_cluster_summary(run_dir, services::run_local_cluster(cluster));
     if (!args.no_report) write_final_report(run_dir);
     return;

@@ -1,6 +1,7 @@
 #include "freefloat/services/local_cluster.hpp"
 
 #include "freefloat/common/atomic_file.hpp"
+#include "freefloat/common/progress.hpp"
 #include "freefloat/services/client.hpp"
 #include "freefloat/training/run_files.hpp"
 
@@ -12,7 +13,10 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <iomanip>
@@ -154,6 +158,12 @@ LocalClusterSummary run_local_cluster(const LocalClusterOptions& o) {
 
   LocalClusterSummary summary;
   const auto start = Clock::now();
+  // Ends an in-place progress line before any other output.
+  bool line_open = false;
+  const auto end_line = [&] {
+    if (line_open) out << "\n";
+    line_open = false;
+  };
   auto last_report = Clock::now() - std::chrono::hours(1);
   std::int64_t last_steps = 0, last_updates = 0;
   bool have_previous = false;  // rates need two samples (a resumed run starts at its totals)
@@ -166,9 +176,11 @@ LocalClusterSummary run_local_cluster(const LocalClusterOptions& o) {
     }
     for (auto& a : actors) {
       int status = 0;
-      if (a.running() && reap(a, &status))
+      if (a.running() && reap(a, &status)) {
+        end_line();
         out << "[train] " << a.name << " exited (status " << status << "); see " << logfile(a.name)
             << "\n";
+      }
     }
     if (Clock::now() - last_report >= std::chrono::duration<double>(config.report_seconds)) {
       last_report = Clock::now();
@@ -179,16 +191,34 @@ LocalClusterSummary run_local_cluster(const LocalClusterOptions& o) {
             have_previous ? std::chrono::duration<double>(Clock::now() - last_t).count() : 0.0;
         const auto steps = static_cast<std::int64_t>(s.env_steps());
         const auto updates = static_cast<std::int64_t>(s.updates());
-        out << std::fixed << std::setprecision(0) << "[train] "
-            << std::chrono::duration<double>(Clock::now() - start).count() << " s  env steps "
-            << steps;
-        if (max_env_steps > 0) out << "/" << max_env_steps;
-        out << "  updates " << updates << "  episodes " << s.episodes() << "  success(last 100) "
-            << std::setprecision(1) << 100.0 * s.recent_success_rate() << " %  "
-            << std::setprecision(0) << (dt > 0 ? (steps - last_steps) / dt : 0.0) << " steps/s  "
-            << (dt > 0 ? (updates - last_updates) / dt : 0.0) << " updates/s  weights v"
-            << s.weights_version() << "  actors " << s.actors_size() << "\n"
-            << std::flush;
+        const double elapsed = std::chrono::duration<double>(Clock::now() - start).count();
+        const double step_rate = dt > 0 ? (steps - last_steps) / dt : 0.0;
+        std::ostringstream line;
+        line << std::fixed << std::setprecision(0) << "[train] " << elapsed << " s  env steps "
+             << steps;
+        if (max_env_steps > 0) line << "/" << max_env_steps;
+        line << "  updates " << updates << "  episodes " << s.episodes() << "  success(last 100) "
+             << std::setprecision(1) << 100.0 * s.recent_success_rate() << " %";
+        if (s.eval_policy_version() > 0) {
+          line << "  eval " << std::setprecision(0) << 100.0 * s.eval_success_rate() << " % (v"
+               << s.eval_policy_version() << ")";
+        }
+        line << "  " << std::setprecision(0) << step_rate << " steps/s  "
+             << (dt > 0 ? (updates - last_updates) / dt : 0.0) << " updates/s  weights v"
+             << s.weights_version() << "  actors " << s.actors_size();
+        if (const double eta = common::remaining_seconds(
+                steps, max_env_steps, step_rate, elapsed,
+                // a resumed run's minutes count its past too
+                o.resume ? 0.0 : o.max_minutes.value_or(config.max_minutes));
+            eta >= 0) {
+          line << "  ETA " << common::format_duration(eta);
+        }
+        if (o.redraw_progress) {
+          out << "\r\33[2K" << line.str() << std::flush;  // clear the line, redraw
+          line_open = true;
+        } else {
+          out << line.str() << "\n" << std::flush;
+        }
         last_steps = steps;
         last_updates = updates;
         last_t = Clock::now();
@@ -202,6 +232,7 @@ LocalClusterSummary run_local_cluster(const LocalClusterOptions& o) {
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
+  end_line();
   // Learner first (final snapshot), then actors, then the evaluator, which
   // scores the final snapshot before it exits.
   stop_and_wait(learner, std::chrono::seconds(60));

@@ -1,4 +1,4 @@
-// Steady-state updates must not allocate (team rule; spec'd in the brief).
+// Steady-state updates must not allocate (the project's rule for hot paths: docs/performance.md).
 // Counts operator new calls in this test binary while a flag is set.
 #include <freefloat/learner/ddpg.hpp>
 #include <freefloat/learner/replay.hpp>

@@ -6,15 +6,15 @@
 // Before the ingest window (docs/protocol.md) this run stayed at 0 %: the
 // learner trained on data acted by weights 22 000-43 000 updates old.
 //
-// What is checked is the run's best snapshot (snapshots/best, picked by the
-// run's own 20-episode evaluations) on 100 episodes it never saw, after
-// 400 000 env steps, twice the single process's budget. The cluster does not
-// learn as well as one process yet (95 % there at 200 000 steps): its actors
-// act on weights ~2 000 updates old, and it is not deterministic, so its
-// newest snapshot swings between evaluations. Four measured runs, best
-// snapshot on these 100 episodes: 68 / 90 % at 200 000 steps, 94 / 78 % at
-// 400 000 (newest: 62 / 76 %, 79 %; docs/learning.md, "The cluster's data
-// lag"); the bound, 60 %, sits below all four. From 0 % at the start.
+// What is checked: after the config's 200 000 env steps, the run's best
+// snapshot (snapshots/best, picked by the run's own 20-episode evaluations)
+// and its newest snapshot, each on 100 episodes the run never saw. Three
+// measured runs (seeds 1-3, `freefloat bench learning --case
+// configs/reach3-fixed-base-random-target.yaml --max-env-steps 200000
+// --seeds 3`): 99 / 100 / 99 % for both snapshots (docs/learning.md, "The
+// main job"); the bounds, 80 % and 70 %, leave room for the cluster's
+// run-to-run spread (it is not deterministic: which weights act on which
+// step depends on timing). From near 0 % at the first evaluation.
 // Not a timing: only the env-step budget is fixed.
 #include "cluster_support.hpp"
 
@@ -38,12 +38,12 @@ std::uint64_t lowest_eval_version(const fs::path& run) {
   return lowest;
 }
 
-TEST(ClusterLearning, TwoActorsLearnTheIssue3Reach) {
+TEST(ClusterLearning, TwoActorsLearnTheRandomTargetReach) {
   TempDir dir("cluster-learning");
   const std::string config_path =
       std::string(FREEFLOAT_SOURCE_DIR) + "/configs/reach3-fixed-base-random-target.yaml";
   const fs::path run = dir.path() / "run";
-  Process train({"train", "--config", config_path, "--actors", "2", "--max-env-steps", "400000",
+  Process train({"train", "--config", config_path, "--actors", "2", "--max-env-steps", "200000",
                  "--run-dir", run.string(), "--no-report"},
                 dir.path() / "train.log");
   ASSERT_EQ(train.wait(std::chrono::minutes(40)), 0) << read_text(dir.path() / "train.log");
@@ -73,7 +73,13 @@ TEST(ClusterLearning, TwoActorsLearnTheIssue3Reach) {
   suite.seed = 424242;
   const auto eval = freefloat::evaluator::evaluate(policy, config.scenario, suite);
   std::cerr << freefloat::evaluator::to_text(eval);
-  EXPECT_GE(eval.success_rate, 0.60);
+  EXPECT_GE(eval.success_rate, 0.80);
+
+  const freefloat::policy::Policy newest(
+      freefloat::policy::load_snapshot((run / "snapshots" / "latest").string()));
+  const auto final_eval = freefloat::evaluator::evaluate(newest, config.scenario, suite);
+  std::cerr << freefloat::evaluator::to_text(final_eval);
+  EXPECT_GE(final_eval.success_rate, 0.70);
 }
 
 }  // namespace

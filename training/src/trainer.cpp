@@ -4,6 +4,7 @@
 
 #include "freefloat/actors/collector.hpp"
 #include "freefloat/common/atomic_file.hpp"
+#include "freefloat/common/progress.hpp"
 #include "freefloat/envs/model.hpp"
 #include "freefloat/learner/ddpg.hpp"
 #include "freefloat/learner/replay.hpp"
@@ -201,8 +202,13 @@ RunSummary train_single_process(const TrainConfig& config, const std::string& ru
     progress << "  updates " << ddpg.updates() << "  episodes " << sink.episodes()
              << "  success(last 100) " << std::setprecision(1) << 100.0 * sink.recent_success_rate()
              << " %  return " << std::setprecision(2) << sink.recent_return() << "  "
-             << std::setprecision(0) << steps_rate << " steps/s  " << update_rate << " updates/s\n"
-             << std::flush;
+             << std::setprecision(0) << steps_rate << " steps/s  " << update_rate << " updates/s";
+    if (const double eta = common::remaining_seconds(collector.env_steps(), config.max_env_steps,
+                                                     steps_rate, elapsed(), config.max_minutes);
+        eta >= 0) {
+      progress << "  ETA " << common::format_duration(eta);
+    }
+    progress << "\n" << std::flush;
     last_report = now;
     last_report_steps = collector.env_steps();
     last_report_updates = ddpg.updates();

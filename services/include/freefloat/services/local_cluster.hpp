@@ -31,6 +31,9 @@ struct LocalClusterOptions {
   std::string binary = "/proc/self/exe";
   const StopFlag* stop = nullptr;
   std::ostream* progress = nullptr;  // std::cerr when null
+  // Progress on a terminal: one line redrawn in place (carriage return) every
+  // report interval; otherwise one line per interval (logs, pipes).
+  bool redraw_progress = false;
 };
 
 struct LocalClusterSummary {

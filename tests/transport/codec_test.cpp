@@ -124,6 +124,26 @@ TEST(Codec, EachInvalidBatchVariantHasItsReason) {
   expect_rejected(variant([&](auto& b) { b.mutable_episodes(0)->set_min_distance_m(nan); }),
                   RejectReason::kNonFinite);
   expect_rejected(variant([&](auto& b) { b.set_action(3, 1.0001f); }), RejectReason::kOutOfRange);
+  // Finite but absurd: rewards and observations beyond +-1e6 (the defaults).
+  expect_rejected(variant([&](auto& b) { b.set_reward(1, 1e38f); }), RejectReason::kOutOfRange);
+  expect_rejected(variant([&](auto& b) { b.set_reward(1, -2e6f); }), RejectReason::kOutOfRange);
+  expect_rejected(variant([&](auto& b) { b.set_obs(3, 3e6f); }), RejectReason::kOutOfRange);
+  expect_rejected(variant([&](auto& b) { b.set_next_obs(5, -1e30f); }), RejectReason::kOutOfRange);
+  {
+    proto::TransitionBatch b = good;
+    b.set_reward(1, 1e38f);
+    proto::TransitionBatch decoded;
+    const Status s = decode_batch(encode(b), e, decoded);
+    EXPECT_NE(s.detail().find("reward beyond +-1e+06"), std::string::npos) << s.detail();
+  }
+  // At the bound and just inside it: accepted.
+  {
+    proto::TransitionBatch b = good;
+    b.set_reward(1, -1e6f);
+    b.set_obs(3, 9.99e5f);
+    proto::TransitionBatch decoded;
+    EXPECT_TRUE(decode_batch(encode(b), e, decoded));
+  }
 
   Expectations small = e;
   small.max_transitions = 4;

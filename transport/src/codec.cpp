@@ -7,6 +7,7 @@
 
 #include <bit>
 #include <climits>
+#include <cstdio>
 #include <stdexcept>
 
 namespace freefloat::transport {
@@ -15,6 +16,11 @@ namespace {
 using google::protobuf::RepeatedField;
 
 std::string num(std::uint64_t v) { return std::to_string(v); }
+std::string num_float(float v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", static_cast<double>(v));
+  return buf;
+}
 
 Status reject(RejectReason r, std::string detail) { return Status::rejected(r, std::move(detail)); }
 
@@ -36,6 +42,12 @@ bool all_finite(const RepeatedField<float>& f) {
 bool finite(double v) {
   const std::uint64_t bits = std::bit_cast<std::uint64_t>(v);
   return (bits & 0x7ff0000000000000ull) != 0x7ff0000000000000ull;
+}
+
+bool all_within(const RepeatedField<float>& f, float bound) {
+  std::uint32_t bad = 0;
+  for (float v : f) bad |= static_cast<std::uint32_t>(!(v >= -bound && v <= bound));
+  return bad == 0;
 }
 
 bool all_in_unit_range(const RepeatedField<float>& f) {
@@ -216,6 +228,17 @@ Status validate_batch(const proto::TransitionBatch& b, const Expectations& want)
                     "batch from actor " + num(b.actor_id()) +
                         " has a discount outside [0, 1]: " + std::to_string(d));
     }
+  }
+  if (!all_within(b.reward(), want.max_abs_reward)) {
+    return reject(RejectReason::kOutOfRange, "batch from actor " + num(b.actor_id()) +
+                                                 " has a reward beyond +-" +
+                                                 num_float(want.max_abs_reward));
+  }
+  if (!all_within(b.obs(), want.max_abs_observation) ||
+      !all_within(b.next_obs(), want.max_abs_observation)) {
+    return reject(RejectReason::kOutOfRange, "batch from actor " + num(b.actor_id()) +
+                                                 " has an observation beyond +-" +
+                                                 num_float(want.max_abs_observation));
   }
   if (!all_in_unit_range(b.action())) {
     return reject(RejectReason::kOutOfRange,

@@ -90,6 +90,12 @@ struct Expectations {
   std::size_t max_frame_bytes = std::size_t{64} << 20;
   // Transitions per batch, and episode summaries per batch.
   std::uint32_t max_transitions = 65536;
+  // Largest |value| accepted in a batch's rewards and observations. Finite
+  // but absurd values (1e38) would still wreck the critic (squared TD
+  // errors overflow); the real ones stay far below (a joint turning at
+  // 10^4 rad/s is a physics divergence the env cuts short first).
+  float max_abs_reward = 1e6f;
+  float max_abs_observation = 1e6f;
 };
 
 // Header checks. Strict: every field must equal the expectation (transitions,

@@ -67,6 +67,8 @@ std::string status_table(const proto::StatusReply& s) {
   row("latest snapshot", s.latest_snapshot_version());
   t << std::left << std::setw(26) << "success (last 100 train)" << std::fixed
     << std::setprecision(1) << 100.0 * s.recent_success_rate() << " %\n";
+  t << std::left << std::setw(26) << "learner busy (updates)" << std::fixed << std::setprecision(0)
+    << 100.0 * s.update_busy_ratio() << " % of the last ~2 s\n";
   t << "\nactor  last seen (s)  transitions  batches lost\n";
   for (const auto& a : s.actors()) {
     t << std::right << std::setw(5) << a.actor_id() << "  " << std::setw(13) << std::setprecision(1)

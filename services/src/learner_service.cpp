@@ -247,6 +247,9 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
   auto& m_success = m.gauge("freefloat_learner_train_success_ratio",
                             "Success rate of the last 100 training episodes (with noise).");
   auto& m_actors = m.gauge("freefloat_learner_actors", "Actors seen in the last 10 s.");
+  auto& m_busy = m.gauge("freefloat_learner_update_busy_ratio",
+                         "Share of wall time spent in updates over the last ~2 s (near 1: the "
+                         "learner is the bottleneck; lower: it waits for the actors' data).");
   auto& m_lost = m.counter("freefloat_learner_batches_lost_total",
                            "Gaps in actors' batch sequence numbers (dropped on the way).");
   auto& m_checkpoints =
@@ -562,6 +565,7 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
       st->set_eval_policy_version(last_eval_seen);
       st->set_eval_success_rate(m_eval_success.value());
       st->set_recent_success_rate(success_rate());
+      st->set_update_busy_ratio(m_busy.value());
       for (const auto& [id, a] : actors) {
         auto* as = st->add_actors();
         as->set_actor_id(id);
@@ -611,12 +615,20 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
     if (max_env_steps > 0 && env_steps >= max_env_steps) return true;
     return max_minutes > 0 && wall_now() >= 60.0 * max_minutes;
   };
+  // Time in updates per window, for freefloat_learner_update_busy_ratio.
+  double update_seconds = 0.0;
+  auto busy_window_start = Clock::now();
   while (true) {
     if (o.stop && o.stop->load()) {
       summary.stopped_early = true;
       break;
     }
     if (budget_reached()) break;
+    if (const double window = seconds_since(busy_window_start); window >= 2.0) {
+      m_busy.set(std::min(1.0, update_seconds / window));
+      update_seconds = 0.0;
+      busy_window_start = Clock::now();
+    }
     bool busy = false;
     // Ingest: only while the rate limiter lets inserts through, so a learner
     // that is behind leaves frames in the (bounded) socket queues and the
@@ -642,7 +654,9 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
     // Updates, bounded per round so requests and ingest stay responsive.
     const auto round_start = Clock::now();
     while (seconds_since(round_start) < 0.02 && limiter.try_update()) {
+      const auto update_start = Clock::now();
       stats = ddpg.update_from(replay);
+      update_seconds += seconds_since(update_start);
       busy = true;
       if (ddpg.updates() - last_publish_updates >= o.publish_every_updates) publish();
     }

@@ -205,7 +205,8 @@ LocalClusterSummary run_local_cluster(const LocalClusterOptions& o) {
         }
         line << "  " << std::setprecision(0) << step_rate << " steps/s  "
              << (dt > 0 ? (updates - last_updates) / dt : 0.0) << " updates/s  weights v"
-             << s.weights_version() << "  actors " << s.actors_size();
+             << s.weights_version() << "  actors " << s.actors_size() << "  learner busy "
+             << std::setprecision(0) << 100.0 * s.update_busy_ratio() << " %";
         if (const double eta = common::remaining_seconds(
                 steps, max_env_steps, step_rate, elapsed,
                 // a resumed run's minutes count its past too

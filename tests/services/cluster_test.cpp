@@ -197,6 +197,10 @@ evaluation:
   // Long enough that an actor without backpressure would be far past the
   // bound (it steps ~2 000 env steps/s here).
   std::this_thread::sleep_for(6s);
+  // Eight updates per env step: the learner is the bottleneck, and says so.
+  const double busy = query_status(ep.addresses.requests).update_busy_ratio();
+  EXPECT_GT(busy, 0.3);
+  EXPECT_LE(busy, 1.0);
   actor.kill(SIGTERM);
   ASSERT_EQ(actor.wait(30s), 0) << read_text(dir.path() / "a0.log");
   const std::string log = read_text(dir.path() / "a0.log");

@@ -18,6 +18,10 @@
 # - TD3 settings of run N: 3-step returns, exploration sigma 0.1 scaled per
 #   joint, no uniform-random warm-up, action L2 1.0, replay 1 000 000, 0.5
 #   updates per env step; evaluation of every 50 000 env steps on 30 episodes.
+# - Policy averaging (learner.policy_average_tau 1e-4): the acting and
+#   published policy is a moving average of the trained actor; on §5.3.1 the
+#   final snapshot then scored as the best (100 %) where without it the final
+#   one had left the target (docs/results.md, "The pitching wrist").
 scenario_overrides:
   observation: {joint_sincos: true, orientation_error: true}
   reward: {k_d: 1.0, k_theta: 0.01}
@@ -36,6 +40,7 @@ learner:
   noise_sigma: 0.1
   n_step: 3
   actor_action_l2: 1.0
+  policy_average_tau: 0.0001
   action_noise_scale: [0.5, 1, 1, 0.3, 1, 1]
   joint_rate_feedback: [0.25, 1, 1, 0.25, 1, 1]
 evaluation:

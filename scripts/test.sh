@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The README's test command: installs what is missing, builds (Release) and
-# runs the whole test suite (fast and slow labels). `-L fast` runs the fast set only.
+# runs the whole test suite (labels fast-unit, fast-integration, slow; ctest -L takes a
+# regular expression: `-L fast` runs the fast set only, `-L unit` its unit tests).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh

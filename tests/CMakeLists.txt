@@ -2,19 +2,46 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 # freefloat_add_tests(MODULE LIBS...)
-# tests/<module>/*_test.cpp     -> freefloat_<module>_tests       (ctest label "fast")
+# tests/<module>/*_test.cpp     -> freefloat_<module>_tests       (ctest label "fast-unit"
+#                                  or "fast-integration"; `ctest -L` takes a regular
+#                                  expression, so -L fast selects both, -L unit one)
 # tests/<module>/*_slowtest.cpp -> freefloat_<module>_slow_tests  (ctest label "slow")
 # The fast set runs in a few minutes and also under ASan/UBSan in CI; the
 # slow set (learning runs, long convergence studies) runs in the full suite.
+# A binary is "integration" when its tests start the freefloat binary (its
+# sources name FREEFLOAT_BINARY or the child-process helper): only those
+# wait for it to be built. Per-test time limits: unit 300 s, integration
+# 600 s, slow 1800 s (room for the sanitizer build's slowdown; a test past
+# its limit fails by name instead of stalling the suite).
 function(freefloat_add_tests module)
   set(libs ${ARGN})
+  set(runs_binary OFF)
+  file(GLOB module_files ${CMAKE_CURRENT_SOURCE_DIR}/${module}/*.cpp
+       ${CMAKE_CURRENT_SOURCE_DIR}/${module}/*.hpp)
+  foreach(f ${module_files})
+    file(READ ${f} text)
+    string(FIND "${text}" "FREEFLOAT_BINARY" at_binary)
+    string(FIND "${text}" "child_process.hpp" at_child)
+    if(at_binary GREATER -1 OR at_child GREATER -1)
+      set(runs_binary ON)
+    endif()
+  endforeach()
   foreach(kind fast slow)
     if(kind STREQUAL fast)
       file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/*_test.cpp)
       set(exe freefloat_${module}_tests)
+      if(runs_binary)
+        set(labels fast-integration)
+        set(limit 600)
+      else()
+        set(labels fast-unit)
+        set(limit 300)
+      endif()
     else()
       file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/*_slowtest.cpp)
       set(exe freefloat_${module}_slow_tests)
+      set(labels slow)
+      set(limit 1800)
     endif()
     if(srcs)
       add_executable(${exe} ${srcs})
@@ -22,8 +49,10 @@ function(freefloat_add_tests module)
       target_compile_definitions(${exe} PRIVATE
         FREEFLOAT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
         FREEFLOAT_BINARY="$<TARGET_FILE:freefloat>")
-      add_dependencies(${exe} freefloat)
-      gtest_discover_tests(${exe} PROPERTIES LABELS ${kind} DISCOVERY_TIMEOUT 60)
+      if(runs_binary OR kind STREQUAL slow)
+        add_dependencies(${exe} freefloat)
+      endif()
+      gtest_discover_tests(${exe} PROPERTIES LABELS ${labels} TIMEOUT ${limit} DISCOVERY_TIMEOUT 60)
     endif()
   endforeach()
 endfunction()

@@ -1,4 +1,5 @@
 #include "freefloat/policy/snapshot.hpp"
+#include "freefloat/policy/snapshot_proto.hpp"
 
 #include "freefloat/common/atomic_file.hpp"
 #include "freefloat/common/sealed_envelope.hpp"
@@ -39,7 +40,7 @@ Eigen::VectorXf to_vector(const Field& values) {
   return v;
 }
 
-proto::PolicySnapshot to_proto(const PolicySnapshot& s) {
+proto::PolicySnapshot message_of(const PolicySnapshot& s) {
   proto::PolicySnapshot p;
   for (const DenseLayer& layer : s.network.layers) {
     proto::DenseLayer* l = p.add_layers();
@@ -81,7 +82,7 @@ proto::PolicySnapshot to_proto(const PolicySnapshot& s) {
   return p;
 }
 
-PolicySnapshot from_proto(const proto::PolicySnapshot& p, std::string_view source) {
+PolicySnapshot snapshot_of(const proto::PolicySnapshot& p, std::string_view source) {
   PolicySnapshot s;
   for (int i = 0; i < p.layers_size(); ++i) {
     const proto::DenseLayer& l = p.layers(i);
@@ -195,7 +196,7 @@ std::string serialize_snapshot(const PolicySnapshot& snapshot) {
     google::protobuf::io::StringOutputStream stream(&payload);
     google::protobuf::io::CodedOutputStream coded(&stream);
     coded.SetSerializationDeterministic(true);
-    if (!to_proto(snapshot).SerializeToCodedStream(&coded)) {
+    if (!message_of(snapshot).SerializeToCodedStream(&coded)) {
       throw SnapshotError("snapshot could not be serialised (over 2 GiB?)");
     }
   }
@@ -257,7 +258,18 @@ PolicySnapshot parse_snapshot(std::string_view bytes, std::string_view source) {
                                  "snapshot says format version 1 but has rate feedback "
                                  "(a version 2 field); written by a broken tool?"));
   }
-  PolicySnapshot snapshot = from_proto(payload, source);
+  PolicySnapshot snapshot = snapshot_of(payload, source);
+  validate_snapshot(snapshot, source);
+  return snapshot;
+}
+
+proto::PolicySnapshot to_proto(const PolicySnapshot& snapshot) {
+  validate_snapshot(snapshot, "snapshot to send");
+  return message_of(snapshot);
+}
+
+PolicySnapshot from_proto(const proto::PolicySnapshot& message, std::string_view source) {
+  PolicySnapshot snapshot = snapshot_of(message, source);
   validate_snapshot(snapshot, source);
   return snapshot;
 }

@@ -1,7 +1,8 @@
 #include "freefloat/services/cluster.hpp"
 
+#include "freefloat/policy/snapshot_proto.hpp"
+
 #include "freefloat/common/atomic_file.hpp"
-#include "freefloat/common/sealed_envelope.hpp"
 #include "freefloat/proto/snapshot.pb.h"
 
 #include <nlohmann/json.hpp>
@@ -71,24 +72,11 @@ std::uint64_t wire_config_hash(const training::TrainConfig& config) {
 }
 
 proto::PolicySnapshot to_wire(const policy::PolicySnapshot& snapshot) {
-  // The envelope's payload is exactly the PolicySnapshot message; going
-  // through it keeps one conversion (policy/) and its validation.
-  proto::SnapshotEnvelope envelope;
-  if (!envelope.ParseFromString(policy::serialize_snapshot(snapshot)))
-    throw std::logic_error("serialize_snapshot produced an unparseable envelope");
-  proto::PolicySnapshot out;
-  if (!out.ParseFromString(envelope.payload()))
-    throw std::logic_error("serialize_snapshot produced an unparseable payload");
-  return out;
+  return policy::to_proto(snapshot);
 }
 
 policy::PolicySnapshot from_wire(const proto::PolicySnapshot& message, const std::string& source) {
-  std::string payload;
-  message.SerializeToString(&payload);
-  proto::SnapshotEnvelope envelope;
-  common::seal(envelope, policy::kSnapshotMagic, policy::kSnapshotFormatVersion,
-               std::move(payload));
-  return policy::parse_snapshot(envelope.SerializeAsString(), source);
+  return policy::from_proto(message, source);
 }
 
 }  // namespace freefloat::services

@@ -1,5 +1,6 @@
 #include "freefloat/policy/snapshot.hpp"
 #include "freefloat/policy/random_policy.hpp"
+#include "freefloat/policy/snapshot_proto.hpp"
 
 #include "freefloat/common/sealed_envelope.hpp"
 #include "freefloat/proto/snapshot.pb.h"
@@ -110,6 +111,36 @@ TEST(Snapshot, EmptyNormaliserRoundTrips) {
   const PolicySnapshot t = parse_snapshot(serialize_snapshot(s), "mem");
   EXPECT_EQ(t.normalizer.mean.size(), 0);
   EXPECT_EQ(t.normalizer.stddev.size(), 0);
+}
+
+// The message form (what the cluster's weights broadcast carries) is the
+// file's payload: one conversion each way, the same bytes, the same checks.
+TEST(SnapshotMessage, IsTheFilesPayloadAndIsValidatedBothWays) {
+  PolicySnapshot s = sample();
+  s.rate_feedback.observation_index = {2, 2, 0};
+  s.rate_feedback.gain.resize(3);
+  s.rate_feedback.gain << 0.25f, 0.0f, 1.5f;
+  const proto::PolicySnapshot m = to_proto(s);
+  proto::SnapshotEnvelope e;
+  ASSERT_TRUE(e.ParseFromString(serialize_snapshot(s)));
+  proto::PolicySnapshot payload;
+  ASSERT_TRUE(payload.ParseFromString(e.payload()));
+  EXPECT_EQ(m.SerializeAsString(), payload.SerializeAsString());
+  const PolicySnapshot t = from_proto(m, "weights v3");
+  EXPECT_EQ(serialize_snapshot(t), serialize_snapshot(s));
+  // A message whose layers do not chain is refused with its source named.
+  proto::PolicySnapshot bad = m;
+  bad.mutable_layers(1)->set_inputs(99);
+  try {
+    from_proto(bad, "weights v4");
+    FAIL() << "expected SnapshotError";
+  } catch (const SnapshotError& err) {
+    EXPECT_THAT(err.what(), HasSubstr("weights v4"));
+  }
+  // And an invalid snapshot is never turned into a message.
+  PolicySnapshot nan = s;
+  nan.network.layers[0].bias(0) = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_THROW(to_proto(nan), SnapshotError);
 }
 
 std::uint32_t format_version_of(const std::string& bytes) {

@@ -44,9 +44,10 @@ LearnerEndpoints read_endpoints(const std::string& run_dir);
 // The 16-hex-digit config_hash() as the Header's fixed64.
 std::uint64_t wire_config_hash(const training::TrainConfig& config);
 
-// Snapshot <-> the PolicySnapshot message inside PolicyWeights. from_wire
-// runs the same checks as reading a snapshot file (policy::parse_snapshot)
-// and throws policy::SnapshotError naming `source`.
+// Snapshot <-> the PolicySnapshot message inside PolicyWeights, one
+// conversion each way (policy::to_proto / from_proto, no file envelope in
+// between). Both validate as a snapshot file is validated
+// (policy::validate_snapshot) and throw policy::SnapshotError naming `source`.
 proto::PolicySnapshot to_wire(const policy::PolicySnapshot& snapshot);
 policy::PolicySnapshot from_wire(const proto::PolicySnapshot& message, const std::string& source);
 

@@ -21,6 +21,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <limits>
 
 namespace freefloat::training {
 namespace {
@@ -215,6 +216,35 @@ TEST(Checkpoint, KeepsOnlyTheNewest) {
   EXPECT_THAT(all[1], HasSubstr("000000000050"));
   EXPECT_THROW(write_checkpoint(dir.str(), make_checkpoint(ddpg, nullptr, 60), 0),
                std::invalid_argument);
+}
+
+// A diverged learner (NaN weights) is never checkpointed: the newest good
+// checkpoint stays the one a resume starts from; a file that holds such a
+// state anyway is refused on reading, naming the part.
+TEST(Checkpoint, ADivergedLearnerIsNeitherWrittenNorReadBack) {
+  learner::Ddpg ddpg(kObs, kAct, small_options(false, false));
+  TempDir dir("diverged");
+  const std::string good = write_checkpoint(dir.str(), make_checkpoint(ddpg, nullptr, 10), 3);
+  LearnerCheckpoint bad = make_checkpoint(ddpg, nullptr, 20);
+  bad.learner.critics[0][3] = std::numeric_limits<float>::quiet_NaN();
+  try {
+    write_checkpoint(dir.str(), bad, 3);
+    FAIL() << "expected CheckpointError";
+  } catch (const CheckpointError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("refusing to write a checkpoint at 20 env steps"));
+    EXPECT_THAT(e.what(), HasSubstr("critic 1 holds NaN or infinite values"));
+  }
+  EXPECT_EQ(list_checkpoints(dir.str()), std::vector<std::string>{good});
+  EXPECT_EQ(load_latest_checkpoint(dir.str()).path, good);
+  // Bytes of such a state (another tool, an older build) are refused on reading.
+  bad.learner.critics[0][3] = 0.0f;
+  bad.learner.actor_target[1] = std::numeric_limits<float>::infinity();
+  try {
+    parse_checkpoint(serialize_checkpoint(bad), "x.pb");
+    FAIL() << "expected CheckpointError";
+  } catch (const CheckpointError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("x.pb: the target actor holds NaN or infinite values"));
+  }
 }
 
 TEST(EpisodeLog, OneJsonLinePerEpisodeWithTheReportKeys) {

@@ -6,6 +6,7 @@
 #include "freefloat/proto/checkpoint.pb.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -88,6 +89,27 @@ std::string file_name(std::int64_t env_steps) {
   char buf[64];
   std::snprintf(buf, sizeof buf, "checkpoint-%012lld.pb", static_cast<long long>(env_steps));
   return buf;
+}
+
+// The first part of a learner state holding a NaN or an infinity ("" if
+// none): a diverged update, which a checkpoint must neither keep nor bring
+// back on resume.
+std::string first_non_finite(const learner::DdpgState& s) {
+  const auto bad = [](const std::vector<float>& v) {
+    return std::any_of(v.begin(), v.end(), [](float x) { return !std::isfinite(x); });
+  };
+  if (bad(s.actor)) return "the actor";
+  if (bad(s.actor_target)) return "the target actor";
+  if (bad(s.actor_average)) return "the averaged actor";
+  for (std::size_t k = 0; k < s.critics.size(); ++k) {
+    if (bad(s.critics[k])) return "critic " + std::to_string(k + 1);
+    if (k < s.critic_targets.size() && bad(s.critic_targets[k]))
+      return "target critic " + std::to_string(k + 1);
+  }
+  if (bad(s.actor_adam.m) || bad(s.actor_adam.v)) return "the actor's optimiser moments";
+  for (const auto& a : s.critic_adam)
+    if (bad(a.m) || bad(a.v)) return "a critic's optimiser moments";
+  return "";
 }
 
 }  // namespace
@@ -235,6 +257,10 @@ LearnerCheckpoint parse_checkpoint(std::string_view bytes, std::string_view sour
     r.max_priority = q.max_priority();
     c.replay = std::move(r);
   }
+  if (const std::string part = first_non_finite(c.learner); !part.empty()) {
+    throw CheckpointError(where + ": " + part + " holds NaN or infinite values (written by a " +
+                          "diverged learner); resume from an earlier checkpoint");
+  }
   return c;
 }
 
@@ -245,6 +271,13 @@ std::string write_checkpoint(const std::string& run_dir, const LearnerCheckpoint
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec) throw CheckpointError("cannot create " + dir.string() + ": " + ec.message());
+  if (const std::string part = first_non_finite(c.learner); !part.empty()) {
+    // The newest good checkpoint stays the one a resume starts from.
+    throw CheckpointError("refusing to write a checkpoint at " +
+                          std::to_string(c.counters.env_steps) + " env steps: " + part +
+                          " holds NaN or infinite values (the updates diverged; lower the " +
+                          "learning rates or set learner.grad_clip_norm)");
+  }
   const std::string path = (dir / file_name(c.counters.env_steps)).string();
   common::write_file_atomically(path, serialize_checkpoint(c));
   const std::vector<std::string> all = list_checkpoints(run_dir);

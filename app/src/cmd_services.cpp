@@ -11,6 +11,7 @@
 #include "freefloat/training/checkpoint.hpp"
 #include "freefloat/training/train_config.hpp"
 #include "freefloat/transport/address.hpp"
+#include "freefloat/transport/codec.hpp"
 #include "freefloat/transport/curve.hpp"
 
 #include <nlohmann/json.hpp>
@@ -291,10 +292,12 @@ void register_services_commands(CLI::App& app) {
     cmd->add_option("--learner", a->addr.learner,
                     "Learner HOST[:BASE] (ports BASE..BASE+2, default 5555)");
     add_address_options(cmd, a->addr, false);
-    cmd->add_option("--id", a->id, "Actor id (seed stream derive_seed(run seed, id))")->required();
+    cmd->add_option("--id", a->id, "Actor id (seed stream derive_seed(run seed, id))")
+        ->required()
+        ->check(CLI::Range(0, static_cast<int>(transport::kMaxActorId)));
     cmd->add_option("--fleet-size", a->fleet_size,
                     "Actors in the run (K): this one does random_steps / K of the warm-up")
-        ->check(CLI::Range(1, 100000));
+        ->check(CLI::Range(1, static_cast<int>(transport::kMaxActorId) + 1));
     add_client_curve_options(cmd, a->curve);
     cmd->add_option("--envs", a->envs, "Environments (default: the run config's)")
         ->check(CLI::Range(1, 4096));

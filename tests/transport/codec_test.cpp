@@ -124,6 +124,15 @@ TEST(Codec, EachInvalidBatchVariantHasItsReason) {
   expect_rejected(variant([&](auto& b) { b.mutable_episodes(0)->set_min_distance_m(nan); }),
                   RejectReason::kNonFinite);
   expect_rejected(variant([&](auto& b) { b.set_action(3, 1.0001f); }), RejectReason::kOutOfRange);
+  // Actor ids are bounded (the learner keeps per-id state and metrics).
+  expect_rejected(variant([&](auto& b) { b.set_actor_id(kMaxActorId + 1); }),
+                  RejectReason::kOutOfRange);
+  {
+    proto::TransitionBatch b = good;
+    b.set_actor_id(kMaxActorId);
+    proto::TransitionBatch decoded;
+    EXPECT_TRUE(decode_batch(encode(b), e, decoded));
+  }
   // Finite but absurd: rewards and observations beyond +-1e6 (the defaults).
   expect_rejected(variant([&](auto& b) { b.set_reward(1, 1e38f); }), RejectReason::kOutOfRange);
   expect_rejected(variant([&](auto& b) { b.set_reward(1, -2e6f); }), RejectReason::kOutOfRange);

@@ -181,6 +181,11 @@ Status check_header(const proto::Header& header, const Expectations& want, Heade
 
 Status validate_batch(const proto::TransitionBatch& b, const Expectations& want) {
   if (Status s = check_header(b.header(), want, HeaderMatch::kStrict); !s) return s;
+  if (b.actor_id() > want.max_actor_id) {
+    return reject(RejectReason::kOutOfRange, "actor id " + num(b.actor_id()) +
+                                                 " is beyond the largest allowed, " +
+                                                 num(want.max_actor_id));
+  }
   if (b.obs_dim() != want.obs_dim || b.act_dim() != want.act_dim) {
     return reject(RejectReason::kShape, "actor " + num(b.actor_id()) + " sends obs_dim " +
                                             num(b.obs_dim()) + " / act_dim " + num(b.act_dim()) +

@@ -80,6 +80,10 @@ class Status {
 
 // What a receiver accepts. run_id, config_hash and the dims come from the
 // learner's resolved config.
+// Actor ids run 0 .. kMaxActorId (`freefloat actor --id`, --fleet-size up to
+// kMaxActorId + 1).
+inline constexpr std::uint32_t kMaxActorId = 4095;
+
 struct Expectations {
   std::uint32_t schema_version = kClusterSchemaVersion;
   std::string run_id;
@@ -96,6 +100,9 @@ struct Expectations {
   // 10^4 rad/s is a physics divergence the env cuts short first).
   float max_abs_reward = 1e6f;
   float max_abs_observation = 1e6f;
+  // Largest actor id accepted in a batch: the learner keeps a table entry,
+  // metric series and a log line per id, so ids are bounded (actor --id).
+  std::uint32_t max_actor_id = kMaxActorId;
 };
 
 // Header checks. Strict: every field must equal the expectation (transitions,

@@ -247,6 +247,8 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
   auto& m_success = m.gauge("freefloat_learner_train_success_ratio",
                             "Success rate of the last 100 training episodes (with noise).");
   auto& m_actors = m.gauge("freefloat_learner_actors", "Actors seen in the last 10 s.");
+  auto& m_joins = m.counter("freefloat_learner_joins_total",
+                            "Join requests answered (the log shows at most 10 per 10 s).");
   auto& m_busy = m.gauge("freefloat_learner_update_busy_ratio",
                          "Share of wall time spent in updates over the last ~2 s (near 1: the "
                          "learner is the bottleneck; lower: it waits for the actors' data).");
@@ -517,6 +519,10 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
 
   proto::Request request;
   proto::Reply reply;
+  constexpr int kJoinLinesPerWindow = 10;
+  auto join_window_start = Clock::now();
+  int join_lines = 0;
+  std::int64_t joins_not_logged = 0;
   const auto handle = [&](std::string_view frame, std::string& out) {
     reply.Clear();
     *reply.mutable_header() = transport::make_header(run_id, hash);
@@ -544,9 +550,26 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
       j->set_run_seed(config.seed);
       j->set_env_steps(static_cast<std::uint64_t>(env_steps));
       if (!discovery) {
-        log << "[learner] actor " << request.join().actor_id() << " joined (pid "
-            << request.join().pid() << "), weights version " << version << "\n"
-            << std::flush;
+        m_joins.inc();
+        // A peer re-joining in a loop must not flood the log: at most
+        // kJoinLinesPerWindow lines per 10 s, the rest counted.
+        if (seconds_since(join_window_start) >= 10.0) {
+          join_window_start = Clock::now();
+          join_lines = 0;
+        }
+        if (join_lines < kJoinLinesPerWindow) {
+          ++join_lines;
+          log << "[learner] actor " << request.join().actor_id() << " joined (pid "
+              << request.join().pid() << "), weights version " << version;
+          if (joins_not_logged > 0) {
+            log << " (" << joins_not_logged << " earlier joins not logged, "
+                << "freefloat_learner_joins_total counts them all)";
+            joins_not_logged = 0;
+          }
+          log << "\n" << std::flush;
+        } else {
+          ++joins_not_logged;
+        }
       }
     } else if (request.has_status()) {
       auto* st = reply.mutable_status();

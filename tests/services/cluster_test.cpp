@@ -496,6 +496,66 @@ TEST(PullCli, WritesTheLatestOrTheBestSnapshotAndSilenceEndsWithTheAttemptsNamed
   EXPECT_FALSE(fs::exists(dir.path() / "never.pb"));
 }
 
+// A peer that joins over and over does not flood the learner's log: at most
+// 10 join lines per 10 s; freefloat_learner_joins_total counts every join.
+TEST(LearnerService, JoinLinesAreRateLimitedAndEveryJoinIsCounted) {
+  TempDir dir("joins");
+  const fs::path config = write_config(dir.path());
+  const fs::path run = dir.path() / "run";
+  Process learner(learner_args(config, run), dir.path() / "learner.log");
+  const auto ep = wait_for_endpoints(run);
+  freefloat::transport::Context ctx;
+  freefloat::transport::RequestClient client(ctx, ep.addresses.requests,
+                                             {.timeout = 2000ms, .attempts = 3, .socket = {}});
+  const auto ask = [&](freefloat::proto::Request& req) {
+    *req.mutable_header() = freefloat::transport::make_header("", 0);
+    const auto answer = client.request(freefloat::transport::encode(req));
+    EXPECT_TRUE(answer.has_value());
+    freefloat::proto::Reply reply;
+    if (answer) {
+      const auto st =
+          freefloat::transport::decode_reply(*answer, freefloat::transport::Expectations{}, reply);
+      // Asked with wildcards, the learner's reply carries its own hash: parsed
+      // in full, refused only for that (as the actor's discovery join does).
+      EXPECT_TRUE(st.ok() || st.reason() == freefloat::transport::RejectReason::kConfigHash)
+          << st.detail();
+    }
+    return reply;
+  };
+  // Discovery (dims and hash 0) tells the run's hash and dims; not logged.
+  freefloat::proto::Request discover;
+  discover.mutable_join()->set_actor_id(0);
+  const freefloat::proto::Reply found = ask(discover);
+  ASSERT_TRUE(found.has_join()) << found.DebugString();
+  const auto& layers = found.join().weights().policy().layers();
+  ASSERT_GT(layers.size(), 0);
+  constexpr int kJoins = 30;
+  for (int i = 0; i < kJoins; ++i) {
+    freefloat::proto::Request join;
+    auto* j = join.mutable_join();
+    j->set_actor_id(static_cast<std::uint32_t>(i));
+    j->set_obs_dim(layers[0].inputs());
+    j->set_act_dim(layers[layers.size() - 1].outputs());
+    j->set_config_hash(found.join().config_hash());
+    j->set_pid(1000 + static_cast<std::uint32_t>(i));
+    ASSERT_TRUE(ask(join).has_join()) << "join " << i;
+  }
+  const auto joins_total = [&] {
+    const std::string line = metrics_value_line(run);
+    if (line.empty()) return 0.0;
+    return nlohmann::json::parse(line).value("freefloat_learner_joins_total", 0.0);
+  };
+  for (int i = 0; i < 100 && joins_total() < kJoins; ++i) std::this_thread::sleep_for(100ms);
+  EXPECT_EQ(joins_total(), kJoins);
+  const std::string log = read_text(dir.path() / "learner.log");
+  std::size_t lines = 0;
+  for (std::size_t at = log.find(" joined (pid "); at != std::string::npos;
+       at = log.find(" joined (pid ", at + 1)) {
+    ++lines;
+  }
+  EXPECT_EQ(lines, 10u) << log;
+}
+
 TEST(LearnerService, NewestEvaluationAppearsInTheLearnersMetrics) {
   TempDir dir("evalmetrics");
   const fs::path config = write_config(dir.path());

@@ -638,6 +638,8 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
     if (max_env_steps > 0 && env_steps >= max_env_steps) return true;
     return max_minutes > 0 && wall_now() >= 60.0 * max_minutes;
   };
+  // metrics.jsonl write errors (a full disk) are logged once per outage.
+  bool metrics_failing = false;
   // Time in updates per window, for freefloat_learner_update_busy_ratio.
   double update_seconds = 0.0;
   auto busy_window_start = Clock::now();
@@ -722,7 +724,19 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
     int live = 0;
     for (const auto& [id, a] : actors) live += seconds_since(a.last_seen) < 10.0 ? 1 : 0;
     m_actors.set(live);
-    jsonl.maybe_write();
+    const std::uint64_t lost_before = jsonl.lines_lost();
+    const bool wrote = jsonl.maybe_write();
+    if (jsonl.lines_lost() > lost_before && !metrics_failing) {
+      log << "[learner] " << jsonl.last_error()
+          << "; training goes on, metrics lines are lost (counted) until it can write again\n"
+          << std::flush;
+      metrics_failing = true;
+    } else if (wrote && metrics_failing) {
+      log << "[learner] metrics.jsonl is written again (" << jsonl.lines_lost()
+          << " lines lost in all)\n"
+          << std::flush;
+      metrics_failing = false;
+    }
   }
   limiter.close();
   snapshot();

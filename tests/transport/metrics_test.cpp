@@ -252,5 +252,20 @@ TEST(MetricsJsonlWriter, AppendsOneObjectPerInterval) {
   EXPECT_THROW(MetricsJsonlWriter("/nonexistent-dir/x.jsonl", m), std::runtime_error);
 }
 
+// A full disk loses lines, counted, and never throws: metrics must not stop
+// the learner they measure. /dev/full fails every write with ENOSPC.
+TEST(MetricsJsonlWriter, AFullDiskLosesLinesWithoutThrowing) {
+  if (!std::filesystem::exists("/dev/full")) GTEST_SKIP() << "no /dev/full here";
+  MetricsRegistry m;
+  m.counter("freefloat_env_steps_total", "Env steps.").inc(3);
+  MetricsJsonlWriter w("/dev/full", m, std::chrono::milliseconds(0));
+  // The stream buffers: a line of a few hundred bytes fails at its flush.
+  EXPECT_FALSE(w.write());
+  EXPECT_FALSE(w.maybe_write());
+  EXPECT_EQ(w.lines_lost(), 2u);
+  EXPECT_NE(w.last_error().find("/dev/full"), std::string::npos) << w.last_error();
+  EXPECT_NE(w.last_error().find("disk full?"), std::string::npos) << w.last_error();
+}
+
 }  // namespace
 }  // namespace freefloat::transport

@@ -366,23 +366,31 @@ MetricsJsonlWriter::MetricsJsonlWriter(std::string path, const MetricsRegistry& 
   }
 }
 
-void MetricsJsonlWriter::write() {
+bool MetricsJsonlWriter::write() {
   const auto now = std::chrono::steady_clock::now();
   nlohmann::json line;
   line["time_unix_ms"] = unix_ms();
   line["elapsed_seconds"] = std::chrono::duration<double>(now - start_).count();
   for (const MetricSample& s : registry_.collect()) line[s.key()] = s.value;
+  errno = 0;
   out_ << line.dump() << '\n';
   out_.flush();
-  if (!out_) throw std::runtime_error("cannot write to " + path_ + " (disk full?)");
   last_ = now;
   wrote_ = true;
+  if (!out_) {
+    ++lines_lost_;
+    last_error_ = "cannot write to " + path_ + ": " +
+                  (errno != 0 ? std::string(std::strerror(errno)) : std::string("write failed")) +
+                  " (disk full?)";
+    out_.clear();  // try again at the next line
+    return false;
+  }
+  return true;
 }
 
 bool MetricsJsonlWriter::maybe_write() {
   if (wrote_ && std::chrono::steady_clock::now() - last_ < interval_) return false;
-  write();
-  return true;
+  return write();
 }
 
 }  // namespace freefloat::transport

@@ -146,11 +146,16 @@ class MetricsJsonlWriter {
   // Opens (creates) `path` for appending; throws std::runtime_error naming it.
   MetricsJsonlWriter(std::string path, const MetricsRegistry& registry,
                      std::chrono::milliseconds interval = std::chrono::seconds(10));
-  // Appends a line now and flushes it; throws std::runtime_error on a write error.
-  void write();
+  // Appends a line now and flushes it; returns false when the write failed
+  // (a full disk): the line is lost and counted, nothing throws, and the
+  // next write tries again. Metrics must never stop what they measure.
+  bool write();
   // write() if `interval` has passed since the last line (or none was
   // written yet); returns whether it wrote.
   bool maybe_write();
+  // Lines that could not be written, and why the newest one failed.
+  std::uint64_t lines_lost() const { return lines_lost_; }
+  const std::string& last_error() const { return last_error_; }
 
  private:
   std::string path_;
@@ -159,6 +164,8 @@ class MetricsJsonlWriter {
   std::chrono::steady_clock::time_point start_;
   std::chrono::steady_clock::time_point last_{};
   bool wrote_ = false;
+  std::uint64_t lines_lost_ = 0;
+  std::string last_error_;
   std::ofstream out_;
 };
 

@@ -46,6 +46,17 @@ void write_file_atomically(const std::string& path, std::string_view contents) {
     ::unlink(temp.c_str());
     fail("rename into place", path);
   }
+  // The rename lives in the directory: without this fsync a power cut can
+  // bring the old file back (or none). Best effort: some file systems refuse
+  // fsync on a directory, and the file itself is already complete.
+  const std::size_t slash = path.rfind('/');
+  const std::string dir =
+      slash == std::string::npos ? std::string(".") : (slash == 0 ? "/" : path.substr(0, slash));
+  const int dir_fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (dir_fd >= 0) {
+    (void)::fsync(dir_fd);
+    ::close(dir_fd);
+  }
 }
 
 std::string read_file(const std::string& path) {

@@ -1,5 +1,6 @@
 // Crash-safe file writes: write to a temporary name beside the target,
-// fsync, then rename over it, so a reader never sees a half-written file.
+// fsync, then rename over it and fsync the directory, so a reader never sees a
+// half-written file and a power cut keeps the old or the new one.
 #pragma once
 
 #include <string>

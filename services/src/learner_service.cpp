@@ -447,6 +447,8 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
     return s / static_cast<double>(recent_success.size());
   };
 
+  // episodes.jsonl write errors, likewise.
+  bool episodes_failing = false;
   const auto accept_batch = [&] {
     const auto& b = decoder.batch();
     if (const Published& p = published_at[b.policy_version() % kPublishedKept];
@@ -487,7 +489,19 @@ LearnerSummary run_learner(const LearnerServiceOptions& o) {
     }
     episodes_diverged += diverged_in_batch;
     m_diverged.inc(static_cast<double>(diverged_in_batch));
-    if (b.episodes_size() > 0) episode_log.flush();
+    if (b.episodes_size() > 0) {
+      const bool written = episode_log.flush();
+      if (written == episodes_failing) {  // the state changed: say so once
+        episodes_failing = !written;
+        log << "[learner] " << episode_log.path()
+            << (written ? " is written again (" + std::to_string(episode_log.records_lost()) +
+                              " episode records lost in all)"
+                        : ": cannot write (disk full?); training goes on, episode records are "
+                          "lost (counted) until it can write again")
+            << "\n"
+            << std::flush;
+      }
+    }
     m_episodes.inc(b.episodes_size());
     auto [it, fresh] = actors.try_emplace(b.actor_id());
     ActorState& a = it->second;

@@ -288,6 +288,24 @@ TEST(EpisodeLog, OneJsonLinePerEpisodeWithTheReportKeys) {
 
 // The report and scripts read these keys: the first format's, in their order, then
 // "diverged" (added last, so a reader of the old keys sees the same line start).
+// A full disk loses records, counted, and never throws; writing resumes
+// when it can. (episodes.jsonl is a link to /dev/full, which fails every write.)
+TEST(EpisodeLog, AFullDiskLosesRecordsWithoutThrowing) {
+  if (!fs::exists("/dev/full")) GTEST_SKIP() << "no /dev/full here";
+  TempDir dir("episodes-full");
+  fs::create_symlink("/dev/full", dir.path() / "episodes.jsonl");
+  EpisodeLog log(dir.str());
+  EpisodeRecord r;
+  r.env_steps = 400;
+  r.length = 400;
+  for (int i = 0; i < 3; ++i) log.append(r);
+  EXPECT_FALSE(log.flush());
+  EXPECT_EQ(log.records_lost(), 3u);
+  log.append(r);
+  EXPECT_FALSE(log.flush());
+  EXPECT_EQ(log.records_lost(), 4u);
+}
+
 TEST(EpisodeLog, KeepsTheExistingKeysInOrderAndAddsDivergedLast) {
   TempDir dir("episode-keys");
   {

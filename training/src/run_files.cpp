@@ -213,9 +213,19 @@ void EpisodeLog::append(const EpisodeRecord& r) {
       static_cast<long long>(r.env_steps), r.actor, ret, r.length, r.success ? "true" : "false",
       r.capture_avoid ? "true" : "false", wall, d, th, r.diverged ? "true" : "false");
   if (n > 0) out_.write(line, std::min<std::streamsize>(n, sizeof line - 1));
+  ++pending_;
 }
 
-void EpisodeLog::flush() { out_.flush(); }
+bool EpisodeLog::flush() {
+  out_.flush();
+  const bool ok = static_cast<bool>(out_);
+  if (!ok) {
+    records_lost_ += pending_;
+    out_.clear();
+  }
+  pending_ = 0;
+  return ok;
+}
 
 std::string evaluation_jsonl(std::uint64_t version, std::int64_t env_steps, std::int64_t updates,
                              double wall_seconds, const evaluator::EvalSummary& eval) {

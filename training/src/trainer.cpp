@@ -217,6 +217,7 @@ RunSummary train_single_process(const TrainConfig& config, const std::string& ru
   progress << "[train] run directory " << run_dir << ": scenario " << config.scenario.name
            << " (model " << model.name << ", " << obs_dim << " observations, " << act_dim
            << " actions), " << config.collector.envs << " envs, seed " << config.seed << "\n";
+  bool episodes_failing = false;
   while (true) {
     if (config.max_env_steps > 0 && collector.env_steps() >= config.max_env_steps) break;
     if (config.max_minutes > 0 && elapsed() >= 60.0 * config.max_minutes) break;
@@ -228,7 +229,11 @@ RunSummary train_single_process(const TrainConfig& config, const std::string& ru
     sink.env_steps_after_step = collector.env_steps() + collector.envs();
     sink.wall_seconds = elapsed();
     collector.step(act, sink);
-    episode_log.flush();
+    if (!episode_log.flush() && !episodes_failing) {
+      episodes_failing = true;  // said once; the records are counted
+      progress << "[train] " << episode_log.path()
+               << ": cannot write (disk full?); training goes on, episode records are lost\n";
+    }
     if (replay.size() >= config.learning_starts) {
       owed_updates += config.updates_per_env_step * collector.envs();
       while (owed_updates >= 1.0) {

@@ -144,12 +144,17 @@ class EpisodeLog {
   // Throws std::runtime_error naming the file if it cannot be opened.
   explicit EpisodeLog(const std::string& run_dir);
   void append(const EpisodeRecord& record);
-  void flush();
+  // Writes the appended records out; false when that failed (a full disk):
+  // they are lost and counted, nothing throws, the next flush tries again.
+  bool flush();
+  std::uint64_t records_lost() const { return records_lost_; }
   const std::string& path() const { return path_; }
 
  private:
   std::string path_;
   std::ofstream out_;
+  std::uint64_t pending_ = 0;  // appended since the last flush
+  std::uint64_t records_lost_ = 0;
 };
 
 }  // namespace freefloat::training

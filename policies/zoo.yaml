@@ -8,9 +8,21 @@ policies:
     suite: {episodes: 5, seed: 424242}
     success_pct: 100
     measured: "freefloat evaluate --policy policies/s5.3.1-reach/policy.pb --config policies/s5.3.1-reach/config.yaml --episodes 100 --seed 424242 (2-core AMD EPYC VM, 2026-12-20): 100 %"
+  - name: s5.3.2-reach-velocity-penalty
+    snapshot: s5.3.2-reach-velocity-penalty/policy.pb
+    config: s5.3.2-reach-velocity-penalty/config.yaml
+    suite: {episodes: 5, seed: 424242}
+    success_pct: 100
+    measured: "freefloat evaluate --policy policies/s5.3.2-reach-velocity-penalty/policy.pb --config policies/s5.3.2-reach-velocity-penalty/config.yaml --episodes 100 --seed 424242 (2-core AMD EPYC VM, 2026-12-20): 100 %"
   - name: reach3-fixed-base-random-target
     snapshot: reach3-fixed-base-random-target/policy.pb
     config: reach3-fixed-base-random-target/config.yaml
     suite: {episodes: 20, seed: 424242}
     success_pct: 100
     measured: "freefloat evaluate --policy policies/reach3-fixed-base-random-target/policy.pb --config policies/reach3-fixed-base-random-target/config.yaml --episodes 100 --seed 424242 (2-core AMD EPYC VM, 2026-12-20): 100 %"
+  - name: s5.4.1-obstacle
+    snapshot: s5.4.1-obstacle/policy.pb
+    config: s5.4.1-obstacle/config.yaml
+    suite: {episodes: 5, seed: 424242}
+    success_pct: 100
+    measured: "freefloat evaluate --policy policies/s5.4.1-obstacle/policy.pb --config policies/s5.4.1-obstacle/config.yaml --episodes 100 --seed 424242 (2-core AMD EPYC VM, 2026-12-20): 100 %, capture + avoid 100 %"

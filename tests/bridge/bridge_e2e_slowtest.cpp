@@ -22,8 +22,8 @@ std::string mission_json(const std::string& dir) {
 
 // 1. The policy zoo's §5.3.1 reach snapshot (policies/README.md, trained on
 //    the pitching-wrist ffsm6): it flies the mission's target, which it was
-//    not trained on, and streams it whole (about 45 s of stream, the plan
-//    slowed 3.9x to fit the limits; measured 2026-12-20).
+//    not trained on, and streams it whole (about 38 s of stream, the plan
+//    slowed 3.3x to fit the limits; measured 2026-12-20).
 TEST(BridgeE2eSlow, TheZoosReachSnapshotStreamsTheWhole400StepMission) {
   const TempDir dir("bridge-e2e-zoo");
   E2eOptions e;

@@ -79,7 +79,9 @@ TEST(RngState, RestoredStreamContinuesIdentically) {
     if (!odd_normals) a.normal();
     const RngState saved = a.state();
     EXPECT_EQ(saved.has_spare_normal, odd_normals);
-    if (!odd_normals) EXPECT_EQ(saved.spare_normal_bits, 0u);
+    if (!odd_normals) {
+      EXPECT_EQ(saved.spare_normal_bits, 0u);
+    }
     Rng b(1);  // a different stream, overwritten
     b.normal();
     b.set_state(saved);

@@ -1,0 +1,249 @@
+// The learner's request channel against real `freefloat learner` processes
+// on loopback: joins, status, snapshot pulls (`freefloat pull`) and the
+// evaluations it reports.
+#include "cluster_support.hpp"
+#include "freefloat/common/atomic_file.hpp"
+#include "freefloat/policy/random_policy.hpp"
+#include "freefloat/policy/snapshot.hpp"
+
+// `freefloat pull` (its contract flags) writes a verified snapshot, and
+// against silence it gives up after its --timeout-ms x 3 attempts, naming them.
+TEST(PullCli, WritesTheLatestOrTheBestSnapshotAndSilenceEndsWithTheAttemptsNamed) {
+  TempDir dir("pull");
+  const fs::path config = write_config(dir.path());
+  const fs::path run = dir.path() / "run";
+  Process learner(learner_args(config, run), dir.path() / "learner.log");
+  const auto ep = wait_for_endpoints(run);
+  Process actor(actor_args(ep, 0), dir.path() / "a0.log");
+  const auto s = wait_status(
+      ep.addresses.requests, [](const auto& st) { return st.latest_snapshot_version() > 0; }, 90s);
+  ASSERT_GT(s.latest_snapshot_version(), 0u) << read_text(dir.path() / "learner.log");
+  const fs::path out = dir.path() / "pulled.pb";
+  Process pull(
+      {"pull", "--requests", ep.addresses.requests, "--out", out.string(), "--timeout-ms", "3000"},
+      dir.path() / "pull.log");
+  ASSERT_EQ(pull.wait(60s), 0) << read_text(dir.path() / "pull.log");
+  EXPECT_NE(read_text(dir.path() / "pull.log").find("wrote " + out.string()), std::string::npos);
+  const auto snapshot = freefloat::policy::load_snapshot(out.string());  // verified on read
+  EXPECT_GE(snapshot.metadata.policy_version, s.latest_snapshot_version());
+
+  // --best: before any evaluation a clear error and nothing written; once the
+  // run has a best (what the evaluator keeps, written here by hand), that one.
+  const fs::path best_out = dir.path() / "best.pb";
+  Process no_best(
+      {"pull", "--requests", ep.addresses.requests, "--out", best_out.string(), "--best"},
+      dir.path() / "no-best.log");
+  EXPECT_EQ(no_best.wait(60s), 1);
+  EXPECT_NE(read_text(dir.path() / "no-best.log").find("no snapshot evaluated yet"),
+            std::string::npos)
+      << read_text(dir.path() / "no-best.log");
+  EXPECT_FALSE(fs::exists(best_out));
+  freefloat::evaluator::EvalSummary figures;
+  figures.episodes = 2;
+  figures.success_rate = 0.5;
+  freefloat::training::update_best_snapshot(run.string(), snapshot, figures);
+  Process pull_best(
+      {"pull", "--requests", ep.addresses.requests, "--out", best_out.string(), "--best"},
+      dir.path() / "best.log");
+  ASSERT_EQ(pull_best.wait(60s), 0) << read_text(dir.path() / "best.log");
+  EXPECT_NE(read_text(dir.path() / "best.log")
+                .find("(policy version " + std::to_string(snapshot.metadata.policy_version) +
+                      ", the run's best)"),
+            std::string::npos)
+      << read_text(dir.path() / "best.log");
+  EXPECT_EQ(freefloat::policy::load_snapshot(best_out.string()).metadata.policy_version,
+            snapshot.metadata.policy_version);
+  // A torn best file is refused by the learner, never sent.
+  freefloat::common::write_file_atomically((run / "snapshots" / "best").string(), "torn");
+  Process torn({"pull", "--requests", ep.addresses.requests, "--out",
+                (dir.path() / "torn.pb").string(), "--best"},
+               dir.path() / "torn.log");
+  EXPECT_EQ(torn.wait(60s), 1);
+  EXPECT_NE(read_text(dir.path() / "torn.log").find("best snapshot cannot be read"),
+            std::string::npos)
+      << read_text(dir.path() / "torn.log");
+  EXPECT_FALSE(fs::exists(dir.path() / "torn.pb"));
+  Process both({"pull", "--requests", ep.addresses.requests, "--out", best_out.string(), "--best",
+                "--version", "1"},
+               dir.path() / "both.log");
+  EXPECT_NE(both.wait(60s), 0);
+  {  // The learner itself refuses a request for both.
+    namespace tr = freefloat::transport;
+    tr::Context ctx;
+    tr::RequestClient client(ctx, ep.addresses.requests,
+                             {.timeout = 3000ms, .attempts = 3, .socket = {}});
+    freefloat::proto::Request request;
+    *request.mutable_header() = tr::make_header("", 0);
+    request.mutable_snapshot()->set_version(1);
+    request.mutable_snapshot()->set_best(true);
+    const auto answer = client.request(tr::encode(request));
+    ASSERT_TRUE(answer.has_value());
+    freefloat::proto::Reply reply;
+    ASSERT_TRUE(tr::decode_reply(*answer, tr::Expectations{}, reply).ok());
+    ASSERT_TRUE(reply.has_error());
+    EXPECT_EQ(reply.error().code(), freefloat::proto::ERROR_BAD_REQUEST);
+    EXPECT_NE(reply.error().message().find("not both"), std::string::npos);
+  }
+  actor.kill(SIGTERM);
+  learner.kill(SIGTERM);
+  EXPECT_EQ(learner.wait(60s), 0);
+
+  // Nobody answers on this port (the learner is gone): a clear error, soon.
+  Process silent({"pull", "--requests", ep.addresses.requests, "--out",
+                  (dir.path() / "never.pb").string(), "--timeout-ms", "150"},
+                 dir.path() / "silent.log");
+  EXPECT_NE(silent.wait(30s), 0);
+  const std::string said = read_text(dir.path() / "silent.log");
+  EXPECT_NE(said.find("3 attempts of 150 ms"), std::string::npos) << said;
+  EXPECT_FALSE(fs::exists(dir.path() / "never.pb"));
+}
+
+// A peer that joins over and over does not flood the learner's log: at most
+// 10 join lines per 10 s; freefloat_learner_joins_total counts every join.
+TEST(LearnerService, JoinLinesAreRateLimitedAndEveryJoinIsCounted) {
+  TempDir dir("joins");
+  const fs::path config = write_config(dir.path());
+  const fs::path run = dir.path() / "run";
+  Process learner(learner_args(config, run), dir.path() / "learner.log");
+  const auto ep = wait_for_endpoints(run);
+  freefloat::transport::Context ctx;
+  freefloat::transport::RequestClient client(ctx, ep.addresses.requests,
+                                             {.timeout = 2000ms, .attempts = 3, .socket = {}});
+  const auto ask = [&](freefloat::proto::Request& req) {
+    *req.mutable_header() = freefloat::transport::make_header("", 0);
+    const auto answer = client.request(freefloat::transport::encode(req));
+    EXPECT_TRUE(answer.has_value());
+    freefloat::proto::Reply reply;
+    if (answer) {
+      const auto st =
+          freefloat::transport::decode_reply(*answer, freefloat::transport::Expectations{}, reply);
+      // Asked with wildcards, the learner's reply carries its own hash: parsed
+      // in full, refused only for that (as the actor's discovery join does).
+      EXPECT_TRUE(st.ok() || st.reason() == freefloat::transport::RejectReason::kConfigHash)
+          << st.detail();
+    }
+    return reply;
+  };
+  // Discovery (dims and hash 0) tells the run's hash and dims; not logged.
+  freefloat::proto::Request discover;
+  discover.mutable_join()->set_actor_id(0);
+  const freefloat::proto::Reply found = ask(discover);
+  ASSERT_TRUE(found.has_join()) << found.DebugString();
+  const auto& layers = found.join().weights().policy().layers();
+  ASSERT_GT(layers.size(), 0);
+  constexpr int kJoins = 30;
+  for (int i = 0; i < kJoins; ++i) {
+    freefloat::proto::Request join;
+    auto* j = join.mutable_join();
+    j->set_actor_id(static_cast<std::uint32_t>(i));
+    j->set_obs_dim(layers[0].inputs());
+    j->set_act_dim(layers[layers.size() - 1].outputs());
+    j->set_config_hash(found.join().config_hash());
+    j->set_pid(1000 + static_cast<std::uint32_t>(i));
+    ASSERT_TRUE(ask(join).has_join()) << "join " << i;
+  }
+  const auto joins_total = [&] {
+    const std::string line = metrics_value_line(run);
+    if (line.empty()) return 0.0;
+    return nlohmann::json::parse(line).value("freefloat_learner_joins_total", 0.0);
+  };
+  for (int i = 0; i < 100 && joins_total() < kJoins; ++i) std::this_thread::sleep_for(100ms);
+  EXPECT_EQ(joins_total(), kJoins);
+  const std::string log = read_text(dir.path() / "learner.log");
+  std::size_t lines = 0;
+  for (std::size_t at = log.find(" joined (pid "); at != std::string::npos;
+       at = log.find(" joined (pid ", at + 1)) {
+    ++lines;
+  }
+  EXPECT_EQ(lines, 10u) << log;
+}
+
+TEST(LearnerService, NewestEvaluationAppearsInTheLearnersMetrics) {
+  TempDir dir("evalmetrics");
+  const fs::path config = write_config(dir.path());
+  const fs::path run = dir.path() / "run";
+  Process learner(learner_args(config, run), dir.path() / "learner.log");
+  const auto ep = wait_for_endpoints(run);
+  // What the evaluator writes (training::write_evaluation), for two snapshots.
+  std::ofstream(run / "eval" / "policy-3.json")
+      << R"({"episodes":4,"success_rate":0.25,"capture_avoid_rate":0.25,"min_d_mean":0.3,)"
+      << R"("min_theta_deg_mean":20.0})";
+  std::ofstream(run / "eval" / "policy-12.json")
+      << R"({"episodes":4,"success_rate":0.75,"capture_avoid_rate":0.5,"min_d_mean":0.05,)"
+      << R"("min_theta_deg_mean":4.5})";
+  const auto s = wait_status(
+      ep.addresses.requests, [](const auto& st) { return st.eval_policy_version() == 12; }, 30s);
+  EXPECT_EQ(s.eval_policy_version(), 12u);
+  EXPECT_DOUBLE_EQ(s.eval_success_rate(), 0.75);
+  learner.kill(SIGTERM);
+  EXPECT_EQ(learner.wait(60s), 0);
+  const auto j = nlohmann::json::parse(metrics_value_line(run));
+  EXPECT_DOUBLE_EQ(j.value("freefloat_eval_policy_version", 0.0), 12.0);
+  EXPECT_DOUBLE_EQ(j.value("freefloat_eval_success_ratio", 0.0), 0.75);
+  EXPECT_DOUBLE_EQ(j.value("freefloat_eval_capture_avoid_ratio", 0.0), 0.5);
+  EXPECT_DOUBLE_EQ(j.value("freefloat_eval_min_distance_meters", 0.0), 0.05);
+  EXPECT_DOUBLE_EQ(j.value("freefloat_eval_min_orientation_degrees", 0.0), 4.5);
+}
+
+// The learner's status reply carries the same count while it runs.
+TEST(LearnerService, StatusCountsDivergedEpisodesLive) {
+  TempDir dir("diverged-status");
+  const std::string model = freefloat::testing_support::write_featherweight_model(dir.path());
+  const fs::path config = dir.path() / "feather.yaml";
+  std::ofstream(config) << "scenario: reach\nscenario_overrides:\n  model: " << model
+                        << "\n  physics: fast\n"
+                        << "seed: 3\nenvs: 2\nlearning_starts: 256\nrandom_steps: 100000\n"
+                           "updates_per_env_step: 0.1\nlearner:\n  hidden: [16, 16]\n"
+                           "  batch_size: 32\nevaluation:\n  every_env_steps: 0\n";
+  const fs::path run = dir.path() / "run";
+  Process learner(learner_args(config, run), dir.path() / "learner.log");
+  const auto ep = wait_for_endpoints(run);
+  Process actor(actor_args(ep, 0), dir.path() / "actor.log");
+  const auto s = wait_status(
+      ep.addresses.requests, [](const auto& st) { return st.episodes_diverged() >= 5; }, 60s);
+  EXPECT_GE(s.episodes_diverged(), 5u) << read_text(dir.path() / "actor.log");
+  EXPECT_LE(s.episodes_diverged(), s.episodes());
+  EXPECT_NE(freefloat::services::status_table(s).find("episodes diverged"), std::string::npos);
+  actor.kill(SIGTERM);
+  learner.kill(SIGTERM);
+  EXPECT_EQ(learner.wait(60s), 0);
+}
+
+// A learner built before SnapshotRequest.best ignores the field and sends its
+// latest: `pull --best` must refuse that rather than write the wrong policy.
+TEST(PullCli, AnOlderLearnerThatIgnoresBestIsRefusedAndNothingIsWritten) {
+  namespace tr = freefloat::transport;
+  TempDir dir("pull-old");
+  freefloat::policy::RandomPolicyOptions po;
+  po.observation_size = 9;
+  po.action_size = 3;
+  po.hidden = {8};
+  const std::string file =
+      freefloat::policy::serialize_snapshot(freefloat::policy::make_random_snapshot(po));
+  tr::Context ctx;
+  tr::ReplyServer rep(ctx, "tcp://127.0.0.1:*");
+  const fs::path out = dir.path() / "best.pb";
+  Process pull({"pull", "--requests", rep.endpoint(), "--out", out.string(), "--best",
+                "--timeout-ms", "3000"},
+               dir.path() / "pull.log");
+  bool asked_for_best = false;
+  const auto answer_as_before = [&](std::string_view frame, std::string& reply_frame) {
+    freefloat::proto::Request request;
+    asked_for_best = request.ParseFromArray(frame.data(), static_cast<int>(frame.size())) &&
+                     request.snapshot().best();
+    freefloat::proto::Reply reply;
+    *reply.mutable_header() = tr::make_header("old", 0);
+    reply.mutable_snapshot()->set_version(7);
+    reply.mutable_snapshot()->set_snapshot_file(file);  // no `best` echo
+    tr::encode(reply, reply_frame);
+  };
+  const auto deadline = std::chrono::steady_clock::now() + 30s;
+  while (!rep.serve_once(answer_as_before, 100ms) && std::chrono::steady_clock::now() < deadline) {
+  }
+  EXPECT_TRUE(asked_for_best);
+  EXPECT_EQ(pull.wait(60s), 1);
+  EXPECT_NE(read_text(dir.path() / "pull.log").find("does not know the best snapshot"),
+            std::string::npos)
+      << read_text(dir.path() / "pull.log");
+  EXPECT_FALSE(fs::exists(out));
+}

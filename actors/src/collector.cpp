@@ -106,6 +106,22 @@ struct Collector::Impl {
     }
     if (o.hindsight_goals > 0) relabel = std::make_unique<envs::GoalRelabeler>(scenario);
     noise_scale = learner::resolve_per_action(o.noise_scale, "action_noise_scale", act);
+    if (o.decision_interval > 1) {
+      if (!o.held_rate_feedback.empty()) {
+        check(static_cast<int>(o.held_rate_feedback.size()) == act,
+              "held_rate_feedback has " + std::to_string(o.held_rate_feedback.size()) +
+                  " gains but the action has " + std::to_string(act) + " entries");
+        for (int k = 0; k < act; ++k) {
+          feedback_gain.push_back(
+              static_cast<float>(o.held_rate_feedback[static_cast<std::size_t>(k)]));
+          feedback_index.push_back(pool.observation_layout().index("dq" + std::to_string(k + 1)));
+        }
+      }
+      decisions.resize(o.envs, act);
+      decision_obs.resize(o.envs, obs);
+      hold_reward.assign(static_cast<std::size_t>(o.envs), 0.0);
+      hold_steps.assign(static_cast<std::size_t>(o.envs), 0);
+    }
     actions.resize(o.envs, act);
     obs_before.resize(o.envs, obs);
     noise_sample.resize(act);
@@ -124,6 +140,14 @@ struct Collector::Impl {
   std::vector<float> noise_sample;
   std::vector<double> noise_scale;  // one factor per action
   std::vector<double> returns;
+  // Decision interval > 1: each env's held decision (noise included), the
+  // observation it was taken on, its reward sum and control steps so far
+  // (0 = the next step decides), and the feedback on the held decision.
+  envs::RowMatrixXf decisions, decision_obs;
+  std::vector<double> hold_reward;
+  std::vector<int> hold_steps;
+  std::vector<float> feedback_gain;
+  std::vector<int> feedback_index;
   common::Rng random_rng;
   std::int64_t env_steps = 0;
   std::int64_t episodes = 0;
@@ -140,6 +164,13 @@ Collector::Collector(const envs::ScenarioConfig& scenario, const CollectorOption
   check(options.random_steps >= 0, "random_steps must be >= 0");
   check(options.hindsight_goals >= 0 && options.hindsight_goals <= 64,
         "hindsight_goals must be in [0, 64], got " + std::to_string(options.hindsight_goals));
+  check(options.decision_interval >= 1 && options.decision_interval <= 1000,
+        "decision_interval must be in [1, 1000] control steps, got " +
+            std::to_string(options.decision_interval));
+  check(options.decision_interval == 1 || options.hindsight_goals == 0,
+        "hindsight relabelling (hindsight_goals " + std::to_string(options.hindsight_goals) +
+            ") works on single control steps; it needs decision_interval 1, got " +
+            std::to_string(options.decision_interval));
   impl_ = std::make_unique<Impl>(scenario, options);
 }
 
@@ -156,6 +187,10 @@ std::int64_t Collector::relabelled_transitions() const { return impl_->relabelle
 const envs::RowMatrixXf& Collector::observations() const { return impl_->pool.observations(); }
 
 void Collector::step(const ActFunction& act, TransitionSink& sink) {
+  if (impl_->options.decision_interval > 1) {
+    step_held(act, sink);
+    return;
+  }
   Impl& s = *impl_;
   const int n = s.pool.size();
   const int act_dim = s.pool.action_size();
@@ -204,24 +239,94 @@ void Collector::step(const ActFunction& act, TransitionSink& sink) {
                                    static_cast<float>(s.options.gamma),
                                    [&sink](const learner::NStepTransition& t) { sink.add(t); });
       }
-      EpisodeSummary summary;
-      summary.env = i;
-      summary.episode = s.pool.episodes_done(i) - 1;
-      summary.episode_return = s.returns[idx];
-      summary.length = info.step;
-      summary.success = info.terms.success;
-      summary.capture_avoid = info.success_and_avoid;
-      summary.min_d = info.min_d;
-      summary.min_theta = info.min_theta;
-      summary.final_d = info.terms.d;
-      summary.diverged = info.diverged;
-      sink.episode_end(summary);
-      s.returns[idx] = 0.0;
-      s.noise[idx]->reset();
-      ++s.episodes;
-      if (info.diverged) ++s.diverged_episodes;
+      finish_episode(i, sink);
     }
   }
+}
+
+void Collector::step_held(const ActFunction& act, TransitionSink& sink) {
+  Impl& s = *impl_;
+  const int n = s.pool.size();
+  const int act_dim = s.pool.action_size();
+  const int interval = s.options.decision_interval;
+  const auto& obs = s.pool.observations();
+  bool any_decides = false;
+  for (int i = 0; i < n; ++i)
+    any_decides = any_decides || s.hold_steps[static_cast<std::size_t>(i)] == 0;
+  const bool random = s.env_steps < s.options.random_steps;
+  if (any_decides && !random) act(obs, s.actions);  // decisions for every row; deciding rows kept
+  for (int i = 0; i < n; ++i) {
+    const auto idx = static_cast<std::size_t>(i);
+    if (s.hold_steps[idx] != 0) continue;
+    s.decision_obs.row(i) = obs.row(i);
+    if (random) {
+      for (int k = 0; k < act_dim; ++k)
+        s.decisions(i, k) = static_cast<float>(s.random_rng.uniform(-1.0, 1.0));
+    } else {
+      s.noise[idx]->sample(s.noise_sample.data());
+      for (int k = 0; k < act_dim; ++k) {
+        const auto kk = static_cast<std::size_t>(k);
+        s.decisions(i, k) =
+            std::clamp(s.actions(i, k) + static_cast<float>(s.noise_scale[kk]) * s.noise_sample[kk],
+                       -1.0f, 1.0f);
+      }
+    }
+    s.hold_reward[idx] = 0.0;
+  }
+  // The control step: the held decisions, damped by the current rates.
+  s.actions = s.decisions;
+  if (!s.feedback_gain.empty()) {
+    for (int i = 0; i < n; ++i) {
+      for (int k = 0; k < act_dim; ++k) {
+        const auto kk = static_cast<std::size_t>(k);
+        s.actions(i, k) = std::clamp(
+            s.actions(i, k) - s.feedback_gain[kk] * obs(i, s.feedback_index[kk]), -1.0f, 1.0f);
+      }
+    }
+  }
+  s.pool.step(s.actions);
+  s.env_steps += n;
+
+  const auto& final_obs = s.pool.final_observations();
+  const auto& rewards = s.pool.rewards();
+  const auto& terminated = s.pool.terminated();
+  const auto& truncated = s.pool.truncated();
+  for (int i = 0; i < n; ++i) {
+    const auto idx = static_cast<std::size_t>(i);
+    s.returns[idx] += rewards[i];
+    s.hold_reward[idx] += rewards[i];
+    const bool episode_ends = terminated[idx] || truncated[idx];
+    if (++s.hold_steps[idx] == interval || episode_ends) {
+      s.nstep[idx].push(s.decision_obs.row(i).data(), s.decisions.row(i).data(),
+                        static_cast<float>(s.hold_reward[idx] / s.hold_steps[idx]),
+                        final_obs.row(i).data(), terminated[idx] != 0, truncated[idx] != 0,
+                        [&sink](const learner::NStepTransition& t) { sink.add(t); });
+      s.hold_steps[idx] = 0;
+    }
+    if (episode_ends) finish_episode(i, sink);
+  }
+}
+
+void Collector::finish_episode(int i, TransitionSink& sink) {
+  Impl& s = *impl_;
+  const auto idx = static_cast<std::size_t>(i);
+  const envs::StepInfo& info = s.pool.infos()[idx];
+  EpisodeSummary summary;
+  summary.env = i;
+  summary.episode = s.pool.episodes_done(i) - 1;
+  summary.episode_return = s.returns[idx];
+  summary.length = info.step;
+  summary.success = info.terms.success;
+  summary.capture_avoid = info.success_and_avoid;
+  summary.min_d = info.min_d;
+  summary.min_theta = info.min_theta;
+  summary.final_d = info.terms.d;
+  summary.diverged = info.diverged;
+  sink.episode_end(summary);
+  s.returns[idx] = 0.0;
+  s.noise[idx]->reset();
+  ++s.episodes;
+  if (info.diverged) ++s.diverged_episodes;
 }
 
 }  // namespace freefloat::actors

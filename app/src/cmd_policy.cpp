@@ -119,7 +119,8 @@ void run_policy_info(const std::string& path, bool as_json) {
         {"parameters", parameters},
         {"normalizer", normalised ? nlohmann::json{{"clip", s.normalizer.clip}} : nlohmann::json()},
         {"torque_limits", limits},
-        {"rate_feedback", feedback}};
+        {"rate_feedback", feedback},
+        {"decision_interval", s.decision_interval}};
     std::cout << j.dump(2) << "\n";
     return;
   }
@@ -141,6 +142,9 @@ void run_policy_info(const std::string& path, bool as_json) {
             << "\n"
             << "rate feedback:  "
             << (feedback.is_null() ? std::string(" none") : feedback_text.str()) << "\n"
+            << "decision:        every " << s.decision_interval << " control step"
+            << (s.decision_interval == 1 ? "" : "s (held in between; rate feedback every step)")
+            << "\n"
             << "actions (limit N*m):";
   for (std::size_t i = 0; i < m.action_names.size(); ++i) {
     std::cout << " " << m.action_names[i] << "=" << limits[i];

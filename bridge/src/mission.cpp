@@ -389,8 +389,9 @@ SimulatedMission simulate_mission(const policy::Policy& policy, const TargetEsti
     };
     record(0);
     sim.min_d = std::numeric_limits<double>::infinity();
+    policy::Controller controller(policy);  // as trained: decisions held, feedback every step
     for (int k = 1; k <= steps && !info.terminated && !info.truncated; ++k) {
-      policy.act(obs, action, ws);
+      controller.act(obs, action, ws);
       env.step(action, obs, info);
       record(k);
       sim.min_d = std::min(sim.min_d, info.terms.d);

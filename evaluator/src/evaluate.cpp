@@ -115,8 +115,9 @@ EpisodeResult run_episode(const policy::Policy& policy, policy::PolicyWorkspace&
   }
   double final_time = 0.0;
   int capture_start_step = -1;
+  policy::Controller controller(policy);  // holds decisions of a decision interval > 1
   while (!info.terminated && !info.truncated) {
-    policy.act(obs, action, workspace);
+    controller.act(obs, action, workspace);
     env.step(action, obs, info);
     result.episode_return += info.reward;
     const auto& state = env.arm_state();

@@ -76,6 +76,11 @@ Ddpg::Ddpg(int obs_dim, int act_dim, const LearnerOptions& options,
                          .cast<float>();
     rates_.setZero(act_dim, b);
     next_rates_.setZero(act_dim, b);
+    exported_feedback_ = feedback_;
+    // With decisions held over K > 1 control steps the feedback acts inside
+    // the hold, on rates the decision's observation does not show: it is
+    // part of the environment there, and the critic judges the decision.
+    if (options_.decision_interval > 1) feedback_ = {};
   } else if (!rate_observation_index.empty()) {
     throw std::invalid_argument(
         "Ddpg: rate feedback observation indices given but learner.joint_rate_feedback is off");

@@ -1,5 +1,7 @@
 #include "freefloat/learner/options.hpp"
 
+#include "freefloat/policy/network.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -82,6 +84,8 @@ LearnerOptions load_learner_options(const common::ConfigMap& m) {
                    std::to_string(g));
     }
   }
+  o.decision_interval = static_cast<int>(
+      m.integer("decision_interval", o.decision_interval, {1, policy::kMaxDecisionInterval}));
   o.normalize_observations = m.boolean("normalize_observations", o.normalize_observations);
   o.observation_clip = m.number("observation_clip", o.observation_clip, Range::positive());
   o.normalizer_window = m.number("normalizer_window", o.normalizer_window, Range::at_least(0.0));
@@ -135,6 +139,9 @@ void validate(const LearnerOptions& o) {
   check_factors("actor_output_step_scale", o.actor_output_step_scale);
   for (double g : o.joint_rate_feedback)
     if (!(g >= 0.0) || !std::isfinite(g)) bad("joint_rate_feedback[i]", g, "finite, >= 0");
+  if (o.decision_interval < 1 || o.decision_interval > policy::kMaxDecisionInterval)
+    bad("decision_interval", o.decision_interval,
+        "1 to " + std::to_string(policy::kMaxDecisionInterval) + " control steps");
   if (!(o.normalizer_window == 0 || o.normalizer_window >= 2))
     bad("normalizer_window", o.normalizer_window, "0 (off) or >= 2");
   if (o.td3_policy_delay < 1) bad("td3_policy_delay", o.td3_policy_delay, ">= 1");

@@ -39,6 +39,29 @@ std::string comment_safe(std::string s) {
   return s;
 }
 
+// The header comment's usage lines: one call per control step, or a
+// decision every `interval` steps held in between.
+std::string usage(const std::string& prefix, const std::string& upper, int interval) {
+  std::ostringstream os;
+  os << " *   float torques[" << upper << "_ACTION_SIZE];\n";
+  if (interval == 1) {
+    os << " *   if (" << prefix
+       << "_forward(obs, torques) != 0) { ...non-finite observation... }\n";
+  } else {
+    os << " *   float decision[" << upper << "_ACTION_SIZE];\n"
+       << " *   every control step k (k = 0 at the episode start):\n"
+       << " *     if (k % " << upper << "_DECISION_INTERVAL == 0 &&\n"
+       << " *         " << prefix
+       << "_decide(obs, decision) != 0) { ...non-finite observation... }\n"
+       << " *     " << prefix << "_control(obs, decision, torques);\n"
+       << " * The network decides every " << interval
+       << " control steps and its decision is held in between;\n"
+       << " * the torques follow the current observation on every step (Controller).\n";
+  }
+  os << " *\n";
+  return os.str();
+}
+
 }  // namespace
 
 std::string export_c_header(const PolicySnapshot& snapshot, const std::string& prefix) {
@@ -65,9 +88,7 @@ std::string export_c_header(const PolicySnapshot& snapshot, const std::string& p
   os << "/* " << prefix << ".h: a freefloat policy, exported by `freefloat export --format c`.\n"
      << " * C99, no dependencies beyond <math.h> (link with -lm), no allocation.\n"
      << " *\n"
-     << " *   float torques[" << upper << "_ACTION_SIZE];\n"
-     << " *   if (" << prefix << "_forward(obs, torques) != 0) { ...non-finite observation... }\n"
-     << " *\n"
+     << usage(prefix, upper, snapshot.decision_interval)
      << " * Computes torque = limit * tanh(MLP(clamp((obs - mean) / stddev, -clip, clip)))"
      << (snapshot.rate_feedback.empty()
              ? ",\n"
@@ -94,7 +115,8 @@ std::string export_c_header(const PolicySnapshot& snapshot, const std::string& p
      << "#ifndef " << upper << "_H_\n#define " << upper << "_H_\n\n#include <math.h>\n\n"
      << "#define " << upper << "_OBSERVATION_SIZE " << net.input_size() << "\n"
      << "#define " << upper << "_ACTION_SIZE " << net.output_size() << "\n"
-     << "#define " << upper << "_MAX_WIDTH " << width << "\n\n";
+     << "#define " << upper << "_MAX_WIDTH " << width << "\n"
+     << "#define " << upper << "_DECISION_INTERVAL " << snapshot.decision_interval << "\n\n";
 
   if (norm) {
     const NormalizerState& n = snapshot.normalizer;
@@ -141,14 +163,21 @@ std::string export_c_header(const PolicySnapshot& snapshot, const std::string& p
      << "    out[r] = acc;\n"
      << "  }\n"
      << "}\n\n"
-     << "/* Returns 0, or -1 (torques all 0) if an observation is NaN or infinite. */\n"
-     << "static inline int " << prefix << "_forward(const float* obs, float* torques) {\n"
+     << (snapshot.decision_interval == 1
+             ? "/* Returns 0, or -1 (torques all 0) if an observation is NaN or infinite. */\n"
+             : "/* The network's decision (held for " + std::to_string(snapshot.decision_interval) +
+                   " control steps); returns 0, or -1 (decision all 0) if an\n"
+                   " * observation is NaN or infinite. */\n")
+     << "static inline int " << prefix
+     << (snapshot.decision_interval == 1 ? "_forward(const float* obs, float* torques) {\n"
+                                         : "_decide(const float* obs, float* decision) {\n")
      << "  float a[" << upper << "_MAX_WIDTH];\n"
      << "  float b[" << upper << "_MAX_WIDTH];\n"
      << "  int i;\n"
      << "  for (i = 0; i < " << upper << "_OBSERVATION_SIZE; ++i) {\n"
      << "    if (!isfinite(obs[i])) {\n"
-     << "      for (i = 0; i < " << upper << "_ACTION_SIZE; ++i) torques[i] = 0.0f;\n"
+     << "      for (i = 0; i < " << upper << "_ACTION_SIZE; ++i) "
+     << (snapshot.decision_interval == 1 ? "torques" : "decision") << "[i] = 0.0f;\n"
      << "      return -1;\n"
      << "    }\n";
   if (norm) {
@@ -177,10 +206,11 @@ std::string export_c_header(const PolicySnapshot& snapshot, const std::string& p
     }
     cur = next;
   }
-  if (feedback.empty()) {
+  const int interval = snapshot.decision_interval;
+  if (interval == 1 && feedback.empty()) {
     os << "  for (i = 0; i < " << upper << "_ACTION_SIZE; ++i) torques[i] = " << prefix
        << "_torque_limits[i] * tanhf(" << cur << "[i]);\n";
-  } else {
+  } else if (interval == 1) {
     // Every obs read happens before the first torque is written, so a
     // caller may pass one buffer for both, as without feedback.
     os << "  for (i = 0; i < " << upper << "_ACTION_SIZE; ++i) {\n"
@@ -192,10 +222,36 @@ std::string export_c_header(const PolicySnapshot& snapshot, const std::string& p
        << "  }\n"
        << "  for (i = 0; i < " << upper << "_ACTION_SIZE; ++i) torques[i] = " << prefix
        << "_torque_limits[i] * " << cur << "[i];\n";
+  } else {
+    os << "  for (i = 0; i < " << upper << "_ACTION_SIZE; ++i) decision[i] = tanhf(" << cur
+       << "[i]);\n";
   }
   os << "  return 0;\n"
-     << "}\n\n"
-     << "#endif /* " << upper << "_H_ */\n";
+     << "}\n\n";
+  if (interval > 1) {
+    os << "/* One control step with the held decision: torques from decision and the\n"
+       << " * current obs" << (feedback.empty() ? "" : " (rate feedback)") << ". */\n"
+       << "static inline void " << prefix
+       << "_control(const float* obs, const float* decision, float* torques) {\n"
+       << "  int i;\n";
+    if (feedback.empty()) {
+      os << "  (void)obs;\n"
+         << "  for (i = 0; i < " << upper << "_ACTION_SIZE; ++i) torques[i] = " << prefix
+         << "_torque_limits[i] * decision[i];\n";
+    } else {
+      os << "  float u[" << upper << "_ACTION_SIZE];\n"
+         << "  for (i = 0; i < " << upper << "_ACTION_SIZE; ++i) {\n"
+         << "    u[i] = decision[i] - " << prefix << "_rate_gain[i] * obs[" << prefix
+         << "_rate_index[i]];\n"
+         << "    if (u[i] < -1.0f) u[i] = -1.0f;\n"
+         << "    if (u[i] > 1.0f) u[i] = 1.0f;\n"
+         << "  }\n"
+         << "  for (i = 0; i < " << upper << "_ACTION_SIZE; ++i) torques[i] = " << prefix
+         << "_torque_limits[i] * u[i];\n";
+    }
+    os << "}\n\n";
+  }
+  os << "#endif /* " << upper << "_H_ */\n";
   return os.str();
 }
 

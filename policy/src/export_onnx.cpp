@@ -81,6 +81,16 @@ void add_meta(onnx::ModelProto& model, const std::string& key, const std::string
 
 std::string export_onnx(const PolicySnapshot& snapshot) {
   validate_snapshot(snapshot, "snapshot to export");
+  if (snapshot.decision_interval != 1) {
+    // One graph call is one control step of a stateless function; this
+    // policy's network output must be held across calls, which the graph
+    // cannot do, and running it every step would be another policy.
+    throw std::invalid_argument(
+        "snapshot to export: the policy decides every " +
+        std::to_string(snapshot.decision_interval) +
+        " control steps and holds its decision in between; an ONNX graph is stateless and "
+        "cannot hold it. Export it with --format c (its _decide/_control pair does)");
+  }
   const NetworkWeights& net = snapshot.network;
   const SnapshotMetadata& meta = snapshot.metadata;
 

@@ -51,22 +51,22 @@ void apply_activation(Activation activation, Eigen::MatrixBase<Derived>& h) {
 }  // namespace
 
 Policy::Policy(NetworkWeights network, NormalizerState normalizer, Eigen::VectorXf torque_limits,
-               RateFeedback rate_feedback)
+               RateFeedback rate_feedback, int decision_interval)
     : network_(std::move(network)),
       normalizer_(std::move(normalizer)),
       torque_limits_(std::move(torque_limits)),
-      rate_feedback_(std::move(rate_feedback)) {
-  if (const std::string problem =
-          detail::check_policy_parts(network_, normalizer_, torque_limits_, rate_feedback_);
-      !problem.empty()) {
-    throw std::invalid_argument("invalid policy: " + problem);
-  }
+      rate_feedback_(std::move(rate_feedback)),
+      decision_interval_(decision_interval) {
+  std::string problem =
+      detail::check_policy_parts(network_, normalizer_, torque_limits_, rate_feedback_);
+  if (problem.empty()) problem = detail::check_decision_interval(decision_interval_);
+  if (!problem.empty()) throw std::invalid_argument("invalid policy: " + problem);
   has_normalizer_ = normalizer_.mean.size() > 0;
 }
 
 Policy::Policy(const PolicySnapshot& snapshot)
-    : Policy(snapshot.network, snapshot.normalizer, snapshot.torque_limits,
-             snapshot.rate_feedback) {}
+    : Policy(snapshot.network, snapshot.normalizer, snapshot.torque_limits, snapshot.rate_feedback,
+             snapshot.decision_interval) {}
 
 PolicyWorkspace Policy::make_workspace(int batch_capacity) const {
   if (batch_capacity < 1) {
@@ -163,24 +163,48 @@ void Policy::apply_rate_feedback(const Obs& raw_obs, Out& actions) const {
   }
 }
 
-void Policy::act(const Eigen::Ref<const Eigen::VectorXf>& obs, Eigen::Ref<Eigen::VectorXf> out,
-                 PolicyWorkspace& ws) const {
+void Policy::decide(const Eigen::Ref<const Eigen::VectorXf>& obs, Eigen::Ref<Eigen::VectorXf> out,
+                    PolicyWorkspace& ws) const {
   check_workspace(ws);
   check_size(obs.size(), observation_size(), "observation");
   check_finite(obs, 0);
   ws.impl_->x = obs;
   forward_single(*ws.impl_, out);
-  apply_rate_feedback(obs, out);
 }
 
-void Policy::act(const Eigen::Ref<const Eigen::VectorXd>& obs, Eigen::Ref<Eigen::VectorXf> out,
-                 PolicyWorkspace& ws) const {
+void Policy::decide(const Eigen::Ref<const Eigen::VectorXd>& obs, Eigen::Ref<Eigen::VectorXf> out,
+                    PolicyWorkspace& ws) const {
   check_workspace(ws);
   check_size(obs.size(), observation_size(), "observation");
   check_finite(obs, 0);
   ws.impl_->x = obs.cast<float>();
   check_finite(ws.impl_->x, 0);  // a finite double can overflow float
   forward_single(*ws.impl_, out);
+}
+
+void Policy::apply_feedback(const Eigen::Ref<const Eigen::VectorXf>& obs,
+                            Eigen::Ref<Eigen::VectorXf> action) const {
+  check_size(obs.size(), observation_size(), "observation");
+  check_size(action.size(), action_size(), "action");
+  apply_rate_feedback(obs, action);
+}
+
+void Policy::apply_feedback(const Eigen::Ref<const Eigen::VectorXd>& obs,
+                            Eigen::Ref<Eigen::VectorXf> action) const {
+  check_size(obs.size(), observation_size(), "observation");
+  check_size(action.size(), action_size(), "action");
+  apply_rate_feedback(obs, action);
+}
+
+void Policy::act(const Eigen::Ref<const Eigen::VectorXf>& obs, Eigen::Ref<Eigen::VectorXf> out,
+                 PolicyWorkspace& ws) const {
+  decide(obs, out, ws);
+  apply_rate_feedback(obs, out);
+}
+
+void Policy::act(const Eigen::Ref<const Eigen::VectorXd>& obs, Eigen::Ref<Eigen::VectorXf> out,
+                 PolicyWorkspace& ws) const {
+  decide(obs, out, ws);
   apply_rate_feedback(obs, out);
 }
 
@@ -198,6 +222,12 @@ void Policy::torques(const Eigen::Ref<const Eigen::VectorXd>& obs, Eigen::Ref<Ei
 
 void Policy::act_batch(const Eigen::Ref<const Eigen::MatrixXf>& obs,
                        Eigen::Ref<Eigen::MatrixXf> out, PolicyWorkspace& ws) const {
+  decide_batch(obs, out, ws);
+  apply_rate_feedback(obs, out);
+}
+
+void Policy::decide_batch(const Eigen::Ref<const Eigen::MatrixXf>& obs,
+                          Eigen::Ref<Eigen::MatrixXf> out, PolicyWorkspace& ws) const {
   check_workspace(ws);
   check_size(obs.rows(), observation_size(), "each observation column");
   if (out.rows() != action_size() || out.cols() != obs.cols()) {
@@ -231,9 +261,7 @@ void Policy::act_batch(const Eigen::Ref<const Eigen::MatrixXf>& obs,
       }
       apply_activation(layer.activation, h);
     }
-    auto actions = out.middleCols(start, n);
-    actions = w.hb.back().leftCols(n);
-    apply_rate_feedback(obs.middleCols(start, n), actions);
+    out.middleCols(start, n) = w.hb.back().leftCols(n);
   }
 }
 
@@ -241,6 +269,42 @@ void Policy::torques_batch(const Eigen::Ref<const Eigen::MatrixXf>& obs,
                            Eigen::Ref<Eigen::MatrixXf> out, PolicyWorkspace& ws) const {
   act_batch(obs, out, ws);
   out.array().colwise() *= torque_limits_.array();
+}
+
+Controller::Controller(const Policy& policy)
+    : policy_(&policy), decision_(Eigen::VectorXf::Zero(policy.action_size())) {}
+
+void Controller::reset() { steps_since_decision_ = 0; }
+
+template <typename Obs>
+void Controller::step(const Obs& obs, Eigen::Ref<Eigen::VectorXf> out, PolicyWorkspace& ws) {
+  check_size(out.size(), policy_->action_size(), "action output");
+  if (steps_since_decision_ == 0) policy_->decide(obs, decision_, ws);
+  if (++steps_since_decision_ >= policy_->decision_interval()) steps_since_decision_ = 0;
+  out = decision_;
+  policy_->apply_feedback(obs, out);
+}
+
+void Controller::act(const Eigen::Ref<const Eigen::VectorXf>& obs, Eigen::Ref<Eigen::VectorXf> out,
+                     PolicyWorkspace& ws) {
+  step(obs, out, ws);
+}
+
+void Controller::act(const Eigen::Ref<const Eigen::VectorXd>& obs, Eigen::Ref<Eigen::VectorXf> out,
+                     PolicyWorkspace& ws) {
+  step(obs, out, ws);
+}
+
+void Controller::torques(const Eigen::Ref<const Eigen::VectorXf>& obs,
+                         Eigen::Ref<Eigen::VectorXf> out, PolicyWorkspace& ws) {
+  step(obs, out, ws);
+  out.array() *= policy_->torque_limits().array();
+}
+
+void Controller::torques(const Eigen::Ref<const Eigen::VectorXd>& obs,
+                         Eigen::Ref<Eigen::VectorXf> out, PolicyWorkspace& ws) {
+  step(obs, out, ws);
+  out.array() *= policy_->torque_limits().array();
 }
 
 }  // namespace freefloat::policy

@@ -66,6 +66,8 @@ proto::PolicySnapshot message_of(const PolicySnapshot& s) {
     for (Eigen::Index i = 0; i < s.rate_feedback.gain.size(); ++i)
       f->add_gain(s.rate_feedback.gain(i));
   }
+  if (s.decision_interval != 1)
+    p.set_decision_interval(static_cast<std::uint32_t>(s.decision_interval));
 
   const SnapshotMetadata& m = s.metadata;
   p.set_model_name(m.model_name);
@@ -138,6 +140,12 @@ PolicySnapshot snapshot_of(const proto::PolicySnapshot& p, std::string_view sour
     }
     s.rate_feedback.gain = to_vector(p.rate_feedback().gain());
   }
+  // 0 is proto3's "absent": every step. Larger than any allowed value stays
+  // large so that validate_snapshot names it.
+  s.decision_interval =
+      p.decision_interval() == 0
+          ? 1
+          : static_cast<int>(std::min<std::uint32_t>(p.decision_interval(), 1U << 30));
 
   SnapshotMetadata& m = s.metadata;
   m.model_name = p.model_name();
@@ -154,6 +162,12 @@ PolicySnapshot snapshot_of(const proto::PolicySnapshot& p, std::string_view sour
   return s;
 }
 
+// The oldest format that holds the snapshot (kSnapshotFormatVersion).
+std::uint32_t format_version_of(const PolicySnapshot& s) {
+  if (s.decision_interval != 1) return 3;
+  return s.rate_feedback.empty() ? 1 : 2;
+}
+
 // The first bytes of every snapshot file: field 1 (magic) of the envelope,
 // which protobuf writes first. Checked before parsing so that "not a
 // snapshot" and "a damaged snapshot" get different messages.
@@ -168,6 +182,10 @@ std::string magic_prefix() {
 void validate_snapshot(const PolicySnapshot& s, std::string_view source) {
   if (const std::string problem =
           detail::check_policy_parts(s.network, s.normalizer, s.torque_limits, s.rate_feedback);
+      !problem.empty()) {
+    throw SnapshotError(prefixed(source, "invalid policy: " + problem));
+  }
+  if (const std::string problem = detail::check_decision_interval(s.decision_interval);
       !problem.empty()) {
     throw SnapshotError(prefixed(source, "invalid policy: " + problem));
   }
@@ -201,8 +219,7 @@ std::string serialize_snapshot(const PolicySnapshot& snapshot) {
     }
   }
   proto::SnapshotEnvelope envelope;
-  common::seal(envelope, kSnapshotMagic, snapshot.rate_feedback.empty() ? 1 : 2,
-               std::move(payload));
+  common::seal(envelope, kSnapshotMagic, format_version_of(snapshot), std::move(payload));
   return envelope.SerializeAsString();
 }
 
@@ -257,6 +274,12 @@ PolicySnapshot parse_snapshot(std::string_view bytes, std::string_view source) {
     throw SnapshotError(prefixed(source,
                                  "snapshot says format version 1 but has rate feedback "
                                  "(a version 2 field); written by a broken tool?"));
+  }
+  if (payload.decision_interval() > 1 && envelope.format_version() < 3) {
+    throw SnapshotError(prefixed(source, "snapshot says format version " +
+                                             std::to_string(envelope.format_version()) +
+                                             " but has a decision interval (a version 3 field); "
+                                             "written by a broken tool?"));
   }
   PolicySnapshot snapshot = snapshot_of(payload, source);
   validate_snapshot(snapshot, source);

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <sstream>
+#include <string>
 
 namespace freefloat::policy::detail {
 namespace {
@@ -21,6 +22,12 @@ std::string first_non_finite(const Eigen::DenseBase<Derived>& values) {
 }
 
 }  // namespace
+
+std::string check_decision_interval(int decision_interval) {
+  if (decision_interval >= 1 && decision_interval <= kMaxDecisionInterval) return {};
+  return "decision interval is " + std::to_string(decision_interval) +
+         " control steps (allowed: 1 to " + std::to_string(kMaxDecisionInterval) + ")";
+}
 
 const char* activation_name(Activation activation) {
   switch (activation) {

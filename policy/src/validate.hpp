@@ -15,6 +15,9 @@ std::string check_policy_parts(const NetworkWeights& network, const NormalizerSt
                                const Eigen::VectorXf& torque_limits,
                                const RateFeedback& rate_feedback = {});
 
+// Control steps per decision in [1, kMaxDecisionInterval].
+std::string check_decision_interval(int decision_interval);
+
 const char* activation_name(Activation activation);
 
 }  // namespace freefloat::policy::detail

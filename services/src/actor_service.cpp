@@ -278,10 +278,25 @@ ActorSummary run_actor(const ActorServiceOptions& o) {
   BatchSink sink(builder, obs_dim, act_dim, seal);
   proto::PolicyWeights incoming;
 
+  // Held decisions (decision interval > 1): the collector asks for the
+  // network's decision and applies the rate feedback itself on every step.
+  const bool held = config.collector.decision_interval > 1;
+  if (policy->decision_interval() != config.collector.decision_interval) {
+    throw std::runtime_error("the learner's weights decide every " +
+                             std::to_string(policy->decision_interval()) +
+                             " control steps but the run's config says " +
+                             std::to_string(config.collector.decision_interval) +
+                             " (learner.decision_interval); a learner of another build?");
+  }
   const auto act = [&](const envs::RowMatrixXf& obs, envs::RowMatrixXf& actions) {
     // Row-major (envs x obs) has the layout of column-major (obs x envs).
-    policy->act_batch(Eigen::Map<const Eigen::MatrixXf>(obs.data(), obs_dim, obs.rows()),
-                      Eigen::Map<Eigen::MatrixXf>(actions.data(), act_dim, actions.rows()), ws);
+    const Eigen::Map<const Eigen::MatrixXf> in(obs.data(), obs_dim, obs.rows());
+    Eigen::Map<Eigen::MatrixXf> out(actions.data(), act_dim, actions.rows());
+    if (held) {
+      policy->decide_batch(in, out, ws);
+    } else {
+      policy->act_batch(in, out, ws);
+    }
   };
 
   auto next_send_try = Clock::now();

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <stdexcept>
@@ -188,6 +189,106 @@ TEST(Collector, EpisodesThatEndAtTheTimeLimitAreNotDiverged) {
   ASSERT_EQ(sink.episodes.size(), 2u);
   for (const auto& e : sink.episodes) EXPECT_FALSE(e.diverged);
   EXPECT_EQ(collector.diverged_episodes(), 0);
+}
+
+// Every transition, copied.
+struct FullSink final : TransitionSink {
+  explicit FullSink(const Collector& c) : obs_dim(c.observation_size()), act_dim(c.action_size()) {}
+  struct Copy {
+    std::vector<float> obs, action, next_obs;
+    float reward = 0, discount = 0;
+  };
+  std::vector<Copy> transitions;
+  int episodes = 0, obs_dim, act_dim;
+  void add(const learner::NStepTransition& t) override {
+    transitions.push_back({{t.obs, t.obs + obs_dim},
+                           {t.action, t.action + act_dim},
+                           {t.next_obs, t.next_obs + obs_dim},
+                           t.reward,
+                           t.discount});
+  }
+  void episode_end(const EpisodeSummary&) override { ++episodes; }
+};
+
+// Decision interval 4 on 10-step episodes: decisions on steps 0, 4, 8 of
+// each episode (holds of 4, 4 and 2 steps), each held and damped by the
+// rate feedback on every step; one transition per decision with the mean
+// reward of its steps. Checked against an EnvPool of the same seed stepped
+// by hand with the actions that rule gives.
+TEST(Collector, AHeldDecisionIsDampedEveryStepAndMakesOneTransition) {
+  const envs::ScenarioConfig scenario = short_reach3();
+  CollectorOptions options;
+  options.envs = 2;
+  options.seed = 9;
+  options.noise_sigma = 0.0;
+  options.decision_interval = 4;
+  options.held_rate_feedback = {0.5, 0.0, 2.0};
+  Collector collector(scenario, options);
+  FullSink sink(collector);
+  int decisions_asked = 0;
+  // Decision j of every env: a constant that differs from the last one.
+  const auto policy = [&](const envs::RowMatrixXf&, envs::RowMatrixXf& actions) {
+    const float u = 0.8f * (decisions_asked % 2 == 0 ? 1.0f : -1.0f);
+    actions.setConstant(u);
+    ++decisions_asked;
+  };
+  envs::EnvPool reference(scenario, envs::EnvPoolOptions{2, 1, options.seed});
+  reference.reset();
+  const int dq1 = reference.observation_layout().index("dq1");
+  envs::RowMatrixXf applied(2, 3);
+  std::vector<std::vector<double>> expected_rewards(2);
+  for (int step = 0; step < 20; ++step) {  // two episodes
+    collector.step(policy, sink);
+    const int in_episode = step % 10;
+    const int decision = (step / 10) * 3 + in_episode / 4;
+    const float u = 0.8f * (decision % 2 == 0 ? 1.0f : -1.0f);
+    const auto& obs = reference.observations();
+    const double gains[3] = {0.5, 0.0, 2.0};
+    for (int i = 0; i < 2; ++i)
+      for (int k = 0; k < 3; ++k)
+        applied(i, k) = std::clamp(u - static_cast<float>(gains[k]) * obs(i, dq1 + k), -1.0f, 1.0f);
+    reference.step(applied);
+    for (int i = 0; i < 2; ++i)
+      expected_rewards[static_cast<std::size_t>(i)].push_back(reference.rewards()[i]);
+  }
+  EXPECT_EQ(collector.env_steps(), 40);  // env steps are control steps
+  EXPECT_EQ(collector.episodes(), 4);
+  EXPECT_EQ(sink.episodes, 4);
+  EXPECT_EQ(decisions_asked, 6);            // envs in step: one call per decision step
+  ASSERT_EQ(sink.transitions.size(), 12u);  // 2 envs x 2 episodes x 3 decisions
+  // The collector hands transitions env by env at each hold's end.
+  const int hold_start[3] = {0, 4, 8};
+  const int hold_len[3] = {4, 4, 2};
+  for (std::size_t t = 0; t < sink.transitions.size(); ++t) {
+    const auto& tr = sink.transitions[t];
+    const int env = static_cast<int>(t % 2);
+    const int decision = static_cast<int>(t / 2);
+    const int episode = decision / 3, hold = decision % 3;
+    double mean = 0.0;
+    for (int j = 0; j < hold_len[hold]; ++j)
+      mean += expected_rewards[static_cast<std::size_t>(env)]
+                              [static_cast<std::size_t>(episode * 10 + hold_start[hold] + j)];
+    mean /= hold_len[hold];
+    EXPECT_NEAR(tr.reward, mean, 1e-5 * (1 + std::abs(mean))) << "transition " << t;
+    EXPECT_FLOAT_EQ(tr.discount, 0.99f) << "gamma per decision; truncation bootstraps";
+    const float u = 0.8f * (decision % 2 == 0 ? 1.0f : -1.0f);
+    for (float a : tr.action) EXPECT_EQ(a, u) << "the stored action is the held decision";
+  }
+  // The rate feedback acted inside the holds: the joints did not follow
+  // the undamped decision (their rates were reduced).
+  EXPECT_NE(sink.transitions[0].next_obs[static_cast<std::size_t>(dq1)], 0.0f);
+}
+
+TEST(Collector, DecisionIntervalOptionsAreChecked) {
+  CollectorOptions options;
+  options.decision_interval = 0;
+  EXPECT_THROW(Collector(short_reach3(), options), std::invalid_argument);
+  options.decision_interval = 2;
+  options.hindsight_goals = 2;
+  EXPECT_THROW(Collector(short_reach3(), options), std::invalid_argument);
+  options.hindsight_goals = 0;
+  options.held_rate_feedback = {1.0, 1.0};  // reach3 has 3 joints
+  EXPECT_THROW(Collector(short_reach3(), options), std::invalid_argument);
 }
 
 }  // namespace

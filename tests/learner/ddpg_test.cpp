@@ -535,6 +535,51 @@ TEST(Ddpg, RateFeedbackActsOnTheRawObservationNotTheNormalisedOne) {
   EXPECT_TRUE(plain.rate_feedback().empty());
 }
 
+// Decisions held over K > 1 steps: the feedback acts inside the hold (the
+// environment's part), so the update and act() are those of a learner
+// without feedback, bit for bit, while the snapshot still carries it.
+TEST(Ddpg, WithHeldDecisionsTheRateFeedbackStaysOutOfTheUpdateButInTheSnapshot) {
+  LearnerOptions o = small_options();
+  o.final_layer_init = 0.3;
+  o.decision_interval = 4;
+  LearnerOptions damped_options = o;
+  damped_options.joint_rate_feedback = kRateGain;
+  Ddpg plain(kObs, kAct, o);
+  Ddpg held(kObs, kAct, damped_options, kRateIndex);
+  for (int u = 0; u < 3; ++u) {
+    Batch b1 = random_batch(11 + u), b2 = random_batch(11 + u);
+    b1.obs *= 3.0f;
+    b1.next_obs *= 3.0f;
+    b2.obs *= 3.0f;
+    b2.next_obs *= 3.0f;
+    plain.update(b1);
+    held.update(b2);
+    EXPECT_EQ(plain.targets(), held.targets()) << "update " << u;
+  }
+  EXPECT_EQ(plain.actor_params(), held.actor_params());
+  float obs[kObs] = {0.3f, 1.5f, -2.0f, -0.4f, 0.9f};
+  float a_plain[kAct], a_held[kAct];
+  plain.act(obs, a_plain);
+  held.act(obs, a_held);
+  EXPECT_EQ(a_plain[0], a_held[0]);
+  EXPECT_EQ(a_plain[1], a_held[1]);
+  ASSERT_FALSE(held.rate_feedback().empty());
+  EXPECT_EQ(held.rate_feedback().observation_index, kRateIndex);
+  // With K = 1 the same feedback does change the update (RateFeedbackUpdate).
+  damped_options.decision_interval = 1;
+  Ddpg every_step(kObs, kAct, damped_options, kRateIndex);
+  Batch b = random_batch(11);
+  b.obs *= 3.0f;
+  b.next_obs *= 3.0f;
+  every_step.update(b);
+  Ddpg plain_again(kObs, kAct, o);
+  Batch c = random_batch(11);
+  c.obs *= 3.0f;
+  c.next_obs *= 3.0f;
+  plain_again.update(c);
+  EXPECT_NE(every_step.targets(), plain_again.targets());
+}
+
 TEST(Ddpg, RateFeedbackNeedsOneGainAndOneIndexPerAction) {
   LearnerOptions o = small_options();
   o.joint_rate_feedback = {0.5};
@@ -587,7 +632,16 @@ TEST(LearnerOptions, LoadsYamlAndRejectsUnknownKeys) {
   EXPECT_THROW(
       load_learner_options(common::ConfigMap::parse("joint_rate_feedback: []\n", "t.yaml")),
       common::ConfigError);
+  EXPECT_EQ(load_learner_options(common::ConfigMap::parse("decision_interval: 8\n", "t.yaml"))
+                .decision_interval,
+            8);
+  for (const char* bad :
+       {"decision_interval: 0\n", "decision_interval: 1001\n", "decision_interval: 2.5\n"}) {
+    EXPECT_THROW(load_learner_options(common::ConfigMap::parse(bad, "t.yaml")), common::ConfigError)
+        << bad;
+  }
   const LearnerOptions def = load_learner_options(common::ConfigMap::parse("{}", "t.yaml"));
+  EXPECT_EQ(def.decision_interval, 1);
   EXPECT_TRUE(def.joint_rate_feedback.empty());
   EXPECT_EQ(def.hidden, (std::vector<int>{400, 300}));
   EXPECT_DOUBLE_EQ(def.tau, 0.001);

@@ -187,5 +187,72 @@ int main(int argc, char** argv) {
 
 INSTANTIATE_TEST_SUITE_P(RateFeedback, CExportMatches, ::testing::Bool());
 
+// A policy that decides every 4 control steps: the header has _decide and
+// _control instead of _forward, and a loop over them gives the Controller's
+// torques step for step.
+TEST(CExport, AHeldDecisionPolicyGetsDecideAndControlThatMatchTheController) {
+  if (run("command -v cc >/dev/null 2>&1") != 0) GTEST_SKIP() << "no C compiler `cc` on PATH";
+  ScratchDir dir;
+  RandomPolicyOptions o;
+  o.seed = 23;
+  PolicySnapshot s = make_random_snapshot(o);
+  add_rate_feedback(s);
+  s.decision_interval = 4;
+  const std::string header = export_c_header(s, "held");
+  EXPECT_THAT(header, ::testing::HasSubstr("#define HELD_DECISION_INTERVAL 4"));
+  EXPECT_THAT(header, ::testing::Not(::testing::HasSubstr("held_forward")));
+  std::ofstream(dir.file("held.h")) << header;
+  std::ofstream(dir.file("main.c")) << R"(#include <stdio.h>
+#include <stdlib.h>
+#include "held.h"
+int main(int argc, char** argv) {
+  float obs[HELD_OBSERVATION_SIZE], decision[HELD_ACTION_SIZE], tau[HELD_ACTION_SIZE];
+  FILE* in; FILE* out; long n, k;
+  if (argc != 4) return 2;
+  in = fopen(argv[1], "rb"); out = fopen(argv[3], "wb");
+  if (!in || !out) return 3;
+  n = atol(argv[2]);
+  for (k = 0; k < n; ++k) {
+    if (fread(obs, sizeof obs, 1, in) != 1) return 4;
+    if (k % HELD_DECISION_INTERVAL == 0 && held_decide(obs, decision) != 0) return 5;
+    held_control(obs, decision, tau);
+    fwrite(tau, sizeof tau, 1, out);
+  }
+  fclose(in); fclose(out);
+  return 0;
+}
+)";
+  const std::string exe = dir.file("prog");
+  const std::string compile = "cc -std=c99 -Wall -Wextra -Wpedantic -Werror -O2 -o " + exe + " " +
+                              dir.file("main.c") + " -I" + dir.file("") + " -lm";
+  ASSERT_EQ(run(compile), 0) << compile;
+  const Eigen::MatrixXf obs = random_observations(32, 40, 8);
+  write_floats(dir.file("obs.f32"), obs.data(), static_cast<std::size_t>(obs.size()));
+  const std::string cmd = exe + " " + dir.file("obs.f32") + " 40 " + dir.file("out.f32");
+  ASSERT_EQ(run(cmd), 0) << cmd;
+  const Eigen::MatrixXf c_out = read_floats(dir.file("out.f32"), 6, 40);
+  const Policy policy(s);
+  auto ws = policy.make_workspace(1);
+  Controller controller(policy);
+  controller.reset();
+  Eigen::MatrixXf expected(6, 40);
+  Eigen::VectorXf tau(6);
+  for (Eigen::Index c = 0; c < obs.cols(); ++c) {
+    controller.torques(obs.col(c), tau, ws);
+    expected.col(c) = tau;
+  }
+  EXPECT_LT((c_out - expected).cwiseAbs().maxCoeff(), 1e-4f);
+  // Holding mattered: the every-step policy gives other torques.
+  EXPECT_GT((cpp_torques(s, obs) - expected).cwiseAbs().maxCoeff(), 0.1f);
+}
+
+TEST(OnnxExport, RefusesAPolicyThatHoldsItsDecisions) {
+  PolicySnapshot s = make_random_snapshot({});
+  s.decision_interval = 3;
+  EXPECT_THAT([&] { export_onnx(s); },
+              ::testing::ThrowsMessage<std::invalid_argument>(::testing::HasSubstr(
+                  "decides every 3 control steps and holds its decision in between")));
+}
+
 }  // namespace
 }  // namespace freefloat::policy

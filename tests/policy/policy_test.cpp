@@ -239,6 +239,67 @@ TEST(Policy, RateFeedbackSubtractsGainTimesTheRawInputAndClamps) {
   EXPECT_NEAR(a(1), b(1) - 0.25f * 0.2f, 1e-6f);
 }
 
+TEST(Controller, WithADecisionIntervalOfOneIsPolicyAct) {
+  const Policy policy(damped_snapshot());
+  auto ws = policy.make_workspace();
+  Controller controller(policy);
+  controller.reset();
+  common::Rng rng(3);
+  Eigen::VectorXf obs(2), a(2), b(2);
+  for (int step = 0; step < 20; ++step) {
+    obs << static_cast<float>(rng.uniform(-3, 3)), static_cast<float>(rng.uniform(-3, 3));
+    EXPECT_TRUE(controller.decides_next());
+    controller.act(obs, a, ws);
+    policy.act(obs, b, ws);
+    EXPECT_EQ(a, b) << "step " << step;
+  }
+}
+
+TEST(Controller, HoldsTheNetworksDecisionAndDampsItOnEveryStep) {
+  PolicySnapshot s = damped_snapshot();
+  s.decision_interval = 3;
+  const Policy policy(s);
+  EXPECT_EQ(policy.decision_interval(), 3);
+  auto ws = policy.make_workspace();
+  Controller controller(policy);
+  controller.reset();
+  common::Rng rng(5);
+  Eigen::VectorXf obs(2), a(2), decision(2), expected(2), tau(2);
+  for (int step = 0; step < 11; ++step) {  // the last one, step 10, holds step 9's decision
+    obs << static_cast<float>(rng.uniform(-3, 3)), static_cast<float>(rng.uniform(-3, 3));
+    EXPECT_EQ(controller.decides_next(), step % 3 == 0) << "step " << step;
+    if (step % 3 == 0) policy.decide(obs, decision, ws);  // the network runs on steps 0, 3, 6, 9
+    controller.act(obs, a, ws);
+    expected = decision;
+    policy.apply_feedback(obs, expected);  // the feedback on this step's rates
+    EXPECT_EQ(a, expected) << "step " << step;
+  }
+  // The held decision is not the network's output on the later steps.
+  Eigen::VectorXf fresh(2);
+  policy.act(obs, fresh, ws);
+  EXPECT_NE(a, fresh);
+  // reset() starts a new decision at once; torques() scales by the limits.
+  controller.act(obs, a, ws);  // step 11: held
+  controller.reset();
+  controller.torques(obs, tau, ws);
+  EXPECT_NEAR(tau(0), 6.0f * fresh(0), 1e-6f);
+  EXPECT_NEAR(tau(1), 3.0f * fresh(1), 1e-6f);
+  // A NaN observation throws and leaves the hold where it was.
+  controller.reset();
+  obs(0) = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_THROW(controller.act(obs, a, ws), std::invalid_argument);
+  EXPECT_TRUE(controller.decides_next());
+}
+
+TEST(Policy, ConstructorRejectsABadDecisionInterval) {
+  for (const int bad : {0, -1, 1001}) {
+    PolicySnapshot s = tiny_snapshot();
+    s.decision_interval = bad;
+    EXPECT_THAT([&] { Policy p(s); }, ::testing::ThrowsMessage<std::invalid_argument>(HasSubstr(
+                                          "decision interval is " + std::to_string(bad))));
+  }
+}
+
 TEST(Policy, ConstructorRejectsBadRateFeedback) {
   const auto rejects = [](PolicySnapshot s, const char* message) {
     EXPECT_THAT([&] { Policy p(s); },

@@ -184,6 +184,40 @@ TEST(SnapshotLoad, RateFeedbackInAVersionOneFileOrOutOfRangeIsRefused) {
               ::testing::ThrowsMessage<SnapshotError>(HasSubstr("rate feedback has 2 gains")));
 }
 
+TEST(Snapshot, ADecisionIntervalRoundTripsAndOnlyItMakesAVersionThreeFile) {
+  PolicySnapshot s = sample();
+  s.decision_interval = 4;
+  const std::string bytes = serialize_snapshot(s);
+  EXPECT_EQ(format_version_of(bytes), 3u);
+  EXPECT_EQ(parse_snapshot(bytes, "mem").decision_interval, 4);
+  EXPECT_EQ(from_proto(to_proto(s), "wire").decision_interval, 4);
+  // Every step (1) stays the older format, and reads back as 1.
+  s.decision_interval = 1;
+  EXPECT_EQ(format_version_of(serialize_snapshot(s)), 1u);
+  EXPECT_EQ(parse_snapshot(serialize_snapshot(s), "mem").decision_interval, 1);
+  s.rate_feedback.observation_index = {2, 2, 0};
+  s.rate_feedback.gain = Eigen::VectorXf::Constant(3, 0.5f);
+  s.decision_interval = 2;
+  EXPECT_EQ(format_version_of(serialize_snapshot(s)), 3u);
+}
+
+TEST(SnapshotLoad, ADecisionIntervalInAnOlderFormatOrOutOfRangeIsRefused) {
+  PolicySnapshot s = sample();
+  s.decision_interval = 5;
+  const proto::PolicySnapshot payload = payload_of(s);
+  EXPECT_THAT([&] { parse_snapshot(envelope_for(payload, 2), "v2.pb"); },
+              ::testing::ThrowsMessage<SnapshotError>(
+                  HasSubstr("v2.pb: snapshot says format version 2 but has a decision interval")));
+  proto::PolicySnapshot bad = payload;
+  bad.set_decision_interval(5000);
+  EXPECT_THAT([&] { parse_snapshot(envelope_for(bad, 3), "big.pb"); },
+              ::testing::ThrowsMessage<SnapshotError>(
+                  HasSubstr("decision interval is 5000 control steps (allowed: 1 to 1000)")));
+  s.decision_interval = 0;
+  EXPECT_THAT([&] { serialize_snapshot(s); },
+              ::testing::ThrowsMessage<SnapshotError>(HasSubstr("decision interval is 0")));
+}
+
 TEST(SnapshotLoad, MissingFile) {
   ScratchDir dir;
   EXPECT_THAT([&] { load_snapshot(dir.file("nope.pb")); },
@@ -203,10 +237,10 @@ TEST(SnapshotLoad, NotASnapshot) {
 
 TEST(SnapshotLoad, FutureVersion) {
   ScratchDir dir;
-  write_bytes(dir.file("v3.pb"), envelope_for(payload_of(sample()), kSnapshotFormatVersion + 1));
-  EXPECT_THAT([&] { load_snapshot(dir.file("v3.pb")); },
+  write_bytes(dir.file("v4.pb"), envelope_for(payload_of(sample()), kSnapshotFormatVersion + 1));
+  EXPECT_THAT([&] { load_snapshot(dir.file("v4.pb")); },
               ::testing::ThrowsMessage<SnapshotError>(
-                  HasSubstr("format version 3 is newer than this build reads (up to 2)")));
+                  HasSubstr("format version 4 is newer than this build reads (up to 3)")));
 }
 
 TEST(SnapshotLoad, Truncated) {

@@ -97,6 +97,36 @@ TEST(LocalCluster, TwoActorRunProducesSnapshotsEvaluationsAndDataFromBoth) {
   EXPECT_GE(full_shares, 1);
 }
 
+// Decisions held over 4 control steps through the whole cluster: actors
+// ask the weights for decisions and damp them every step, the learner
+// writes the interval into its snapshots, the evaluator scores them.
+TEST(LocalCluster, HeldDecisionsRunFromActorsToEvaluatorAndTheSnapshotsRecordThem) {
+  TempDir dir("held");
+  std::string text = kTinyConfig;
+  const std::string block = "learner:\n";
+  text.replace(text.find(block), block.size(),
+               block + "  decision_interval: 4\n  joint_rate_feedback: [0.5, 0.5, 0.5]\n");
+  const fs::path config = dir.path() / "held.yaml";
+  std::ofstream(config) << text;
+  const fs::path run = dir.path() / "run";
+  const std::string cmd = std::string("timeout 240 ") + FREEFLOAT_BINARY + " train --config " +
+                          config.string() + " --actors 1 --envs 2 --max-env-steps 4000 --run-dir " +
+                          run.string() + " > " + (dir.path() / "train.log").string() + " 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << read_text(dir.path() / "train.log");
+  const auto snapshot = freefloat::policy::load_snapshot((run / "snapshots" / "latest").string());
+  EXPECT_EQ(snapshot.decision_interval, 4);
+  EXPECT_FALSE(snapshot.rate_feedback.empty());
+  int evals = 0;
+  for (const auto& e : fs::directory_iterator(run / "eval")) {
+    EXPECT_EQ(nlohmann::json::parse(read_text(e.path())).at("episodes").get<int>(), 2);
+    ++evals;
+  }
+  EXPECT_GE(evals, 1) << read_text(run / "logs" / "evaluator.log");
+  const auto summary = nlohmann::json::parse(read_text(run / "summary.json"));
+  EXPECT_GE(summary.at("env_steps").get<std::int64_t>(), 4000);
+  EXPECT_GT(summary.at("updates").get<std::int64_t>(), 0);
+}
+
 TEST(LearnerService, KilledActorDoesNotStopTrainingAndARestartedOneRejoins) {
   TempDir dir("kill");
   const fs::path config = write_config(dir.path());

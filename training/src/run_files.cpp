@@ -67,6 +67,7 @@ policy::PolicySnapshot build_snapshot(const learner::Ddpg& ddpg,
   snapshot.normalizer = ddpg.export_normalizer();
   snapshot.torque_limits = model.torque_limits().cast<float>();
   snapshot.rate_feedback = ddpg.rate_feedback();
+  snapshot.decision_interval = config.learner.decision_interval;
   auto& meta = snapshot.metadata;
   meta.model_name = model.name;
   // A snapshot records which description it was trained on (style.md, MuJoCo):

@@ -26,6 +26,8 @@ void resolve_scenario(TrainConfig& config) {
   config.collector.noise_scale = config.learner.action_noise_scale;
   config.collector.ou_theta = config.learner.ou_theta;
   config.collector.ou_dt = config.learner.ou_dt;
+  config.collector.decision_interval = config.learner.decision_interval;
+  config.collector.held_rate_feedback = config.learner.joint_rate_feedback;
   config.collector.seed = config.seed;
   config.learner.seed = common::derive_seed(config.seed, 0x6C6561726EULL);  // "learn"
 }
@@ -70,6 +72,11 @@ TrainConfig parse_train_config(const std::string& yaml_text, const std::string& 
   c.checkpoint.keep = static_cast<int>(ckpt.integer("keep", c.checkpoint.keep, {1, 1000}));
   ckpt.finish();
   map.finish();
+  if (c.learner.decision_interval > 1 && c.collector.hindsight_goals > 0) {
+    map.fail("hindsight_goals",
+             "relabels single control steps; it needs learner.decision_interval 1 (got " +
+                 std::to_string(c.learner.decision_interval) + ")");
+  }
   if (c.learning_starts < c.learner.batch_size) {
     map.fail("learning_starts",
              "must be at least learner.batch_size (" + std::to_string(c.learner.batch_size) + ")");
@@ -159,6 +166,8 @@ std::string to_yaml(const TrainConfig& c) {
   if (!l.joint_rate_feedback.empty()) {
     out << YAML::Key << "joint_rate_feedback" << YAML::Value << YAML::Flow << l.joint_rate_feedback;
   }
+  if (l.decision_interval != 1)  // written only when set: older runs keep their hash
+    out << YAML::Key << "decision_interval" << YAML::Value << l.decision_interval;
   out << YAML::Key << "normalize_observations" << YAML::Value << l.normalize_observations;
   out << YAML::Key << "observation_clip" << YAML::Value << l.observation_clip;
   if (l.normalizer_window > 0)  // written only when set: older runs keep their hash

@@ -12,6 +12,14 @@
 // summary, to the sink. During the first `random_steps` env steps actions are
 // uniform in [-1, 1] instead (a common DDPG warm-up that fills the replay
 // with varied data before the first update).
+// With a decision interval K > 1 (learner::LearnerOptions::decision_interval)
+// `act` gives decisions (the network's output without rate feedback), asked
+// for on an env's first control step and then every K steps; decision plus
+// noise is held for K control steps while held_rate_feedback damps it on
+// every step with the current joint rates, and the sink gets one transition
+// per decision: (observation at the decision, the held decision, the mean
+// reward of its control steps, the observation after the last one), n-step
+// sums and gamma per decision. A hold ends early where the episode does.
 // Everything is seeded from options.seed: env i uses derive_seed(seed, i)
 // (EnvPool), its noise derive_seed(seed ^ kNoiseStream, i). step() allocates
 // nothing in steady state.
@@ -48,6 +56,14 @@ struct CollectorOptions {
   // uniformly drawn later step of the same episode (one-step transitions,
   // flagged `relabelled`). 0 = off. Not for episodes cut by a divergence.
   int hindsight_goals = 0;
+  // Control steps per decision (see the file comment); 1 = every step, as
+  // spec §6. Hindsight relabelling needs 1.
+  int decision_interval = 1;
+  // Used only when decision_interval > 1: one gain per action (action units
+  // per rad/s of joint k's rate dq<k+1>, learner.joint_rate_feedback) applied
+  // on every control step to the held decision; empty = none. With 1 the
+  // act function applies the policy's own feedback.
+  std::vector<double> held_rate_feedback;
 };
 
 struct EpisodeSummary {
@@ -101,6 +117,8 @@ class Collector {
   const envs::RowMatrixXf& observations() const;
 
  private:
+  void step_held(const ActFunction& act, TransitionSink& sink);  // decision_interval > 1
+  void finish_episode(int env, TransitionSink& sink);
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

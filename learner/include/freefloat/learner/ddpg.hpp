@@ -102,7 +102,10 @@ class Ddpg {
   UpdateStats update_from(ReplayBuffer& replay);
 
   // Deterministic action mu(s) in [-1, 1] for one raw observation (normalised
-  // here when normalisation is on). Not to be called concurrently with update().
+  // here when normalisation is on); with options.decision_interval > 1 the
+  // decision alone, which the caller holds and damps by rate_feedback() on
+  // every control step (policy::Controller). Not to be called concurrently
+  // with update().
   void act(const float* obs, float* action);
 
   // Feeds observations into the running normaliser (no-op when it is off).
@@ -115,8 +118,9 @@ class Ddpg {
   void restore_state(const DdpgState& state);
 
   policy::NetworkWeights export_actor() const;
-  policy::NormalizerState export_normalizer() const;                       // empty (none) when off
-  const policy::RateFeedback& rate_feedback() const { return feedback_; }  // empty when off
+  policy::NormalizerState export_normalizer() const;  // empty (none) when off
+  // The policy's rate feedback, for snapshots (empty when off).
+  const policy::RateFeedback& rate_feedback() const { return exported_feedback_; }
 
   int obs_dim() const { return obs_dim_; }
   int act_dim() const { return act_dim_; }
@@ -171,8 +175,9 @@ class Ddpg {
   // actor_output_step_scale per last-layer parameter (weights, then bias),
   // and those parameters before the Adam step; empty when every factor is 1.
   std::vector<float> output_step_scale_, output_before_step_;
-  std::vector<double> sumsq_;  // per member and network, for clipping
-  policy::RateFeedback feedback_;
+  std::vector<double> sumsq_;      // per member and network, for clipping
+  policy::RateFeedback feedback_;  // in the update and act(): empty when decisions are held
+  policy::RateFeedback exported_feedback_;  // the policy's, whatever the decision interval
   Eigen::MatrixXf rates_,
       next_rates_;  // raw rates of s and s' (act_dim x batch), before normalising
   std::unique_ptr<RunningNormalizer> normalizer_;

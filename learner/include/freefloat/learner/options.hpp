@@ -89,6 +89,20 @@ struct LearnerOptions {
   // actor step; straight-through gradient at the clamp) and writes it into
   // every snapshot, so actors, evaluator and bridge run the same function.
   std::vector<double> joint_rate_feedback;
+  // Decision interval K (policy::Controller, docs/learning.md "The decision
+  // interval"): the policy decides every K control steps and its decision
+  // (the network's output plus exploration noise) is held for K steps, while
+  // the physics and the rate feedback still step every 25 ms. The learner
+  // then learns over decisions: one replay transition per decision with the
+  // mean reward of its control steps, gamma (and n_step) per decision, and
+  // the critic judges the held decision -- the rate feedback acting inside
+  // the hold belongs to the environment, not to the learner's action. Why: at
+  // 25 ms one action moves d by far less than the critic's error, and the
+  // horizon 1 / (1 - gamma) covers 2.5 s of a 10 s episode; K decisions
+  // apart, both grow K-fold. Written into every snapshot, honoured by
+  // actors, evaluator, `evaluate`, the C export and the bridge. 1 = spec §6's
+  // action every control step.
+  int decision_interval = 1;
 
   // ---- observation normalisation ----
   bool normalize_observations = false;  // running mean/std from inserted observations

@@ -12,8 +12,13 @@
 //
 //   C (C99 header, no dependencies beyond <math.h>): weights as
 //   `static const float` arrays and
-//     static inline void <prefix>_forward(const float* obs, float* torques);
+//     static inline int <prefix>_forward(const float* obs, float* torques);
 //   which uses two stack buffers of the widest layer and allocates nothing.
+//   A policy with a decision interval K > 1 (Controller, policy.hpp) gets
+//   <prefix>_decide(obs, decision), called every K control steps, and
+//   <prefix>_control(obs, decision, torques), called every step, instead;
+//   <PREFIX>_DECISION_INTERVAL is K. The ONNX export refuses such a policy
+//   (a stateless graph cannot hold the decision).
 #pragma once
 
 #include "freefloat/policy/snapshot.hpp"
@@ -22,7 +27,8 @@
 
 namespace freefloat::policy {
 
-// A serialised ONNX ModelProto. Validates the snapshot first.
+// A serialised ONNX ModelProto. Validates the snapshot first; throws
+// std::invalid_argument for a decision interval above 1.
 std::string export_onnx(const PolicySnapshot& snapshot);
 
 // Header text. `prefix` names the macros, arrays and function; it must be a

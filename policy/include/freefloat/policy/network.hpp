@@ -51,4 +51,8 @@ struct RateFeedback {
   bool empty() const { return gain.size() == 0 && observation_index.empty(); }
 };
 
+// The most control steps one network decision may be held for (Controller,
+// policy.hpp); at 25 ms per step, 25 s.
+inline constexpr int kMaxDecisionInterval = 1000;
+
 }  // namespace freefloat::policy

@@ -13,6 +13,12 @@
 //   action_k = clamp(h_k - g_k * obs[i_k], -1, 1)     (RateFeedback, network.hpp)
 //   torque = torque_limit .* action                   (spec.md section 3)
 //
+// With a decision interval K > 1 (a snapshot's decision_interval), h is
+// computed on every K-th control step only and held in between, while the
+// rate feedback still acts on every step: run such a policy through a
+// Controller (below), which keeps that state per episode. Policy::act is
+// the K = 1 function.
+//
 // Threads: a Policy is immutable after construction, so any number of threads
 // may call its const methods at once, each with its own PolicyWorkspace. A
 // workspace holds all scratch memory: calls allocate nothing on the heap.
@@ -56,7 +62,7 @@ class Policy {
   // An empty normaliser (no mean, no stddev) means "no normalisation"; an
   // empty rate feedback means none.
   Policy(NetworkWeights network, NormalizerState normalizer, Eigen::VectorXf torque_limits,
-         RateFeedback rate_feedback = {});
+         RateFeedback rate_feedback = {}, int decision_interval = 1);
   explicit Policy(const PolicySnapshot& snapshot);
 
   int observation_size() const { return network_.input_size(); }
@@ -65,6 +71,8 @@ class Policy {
   const NormalizerState& normalizer() const { return normalizer_; }
   const Eigen::VectorXf& torque_limits() const { return torque_limits_; }
   const RateFeedback& rate_feedback() const { return rate_feedback_; }
+  // Control steps each network decision is held for (1 = every step).
+  int decision_interval() const { return decision_interval_; }
 
   // Scratch for this policy; batch_capacity is the chunk size of act_batch
   // (memory grows with it; any batch size works with any capacity).
@@ -90,6 +98,22 @@ class Policy {
   void torques_batch(const Eigen::Ref<const Eigen::MatrixXf>& obs, Eigen::Ref<Eigen::MatrixXf> out,
                      PolicyWorkspace& ws) const;
 
+  // The network's decision h alone (its tanh output, no rate feedback), for
+  // one observation or a batch (shapes as act / act_batch).
+  // act(obs) == apply_feedback(obs, decide(obs)).
+  void decide(const Eigen::Ref<const Eigen::VectorXf>& obs, Eigen::Ref<Eigen::VectorXf> out,
+              PolicyWorkspace& ws) const;
+  void decide(const Eigen::Ref<const Eigen::VectorXd>& obs, Eigen::Ref<Eigen::VectorXf> out,
+              PolicyWorkspace& ws) const;
+  void decide_batch(const Eigen::Ref<const Eigen::MatrixXf>& obs, Eigen::Ref<Eigen::MatrixXf> out,
+                    PolicyWorkspace& ws) const;
+  // In place: action_k = clamp(action_k - g_k * obs[i_k], -1, 1) on the raw
+  // observation; nothing without rate feedback.
+  void apply_feedback(const Eigen::Ref<const Eigen::VectorXf>& obs,
+                      Eigen::Ref<Eigen::VectorXf> action) const;
+  void apply_feedback(const Eigen::Ref<const Eigen::VectorXd>& obs,
+                      Eigen::Ref<Eigen::VectorXf> action) const;
+
  private:
   void check_workspace(const PolicyWorkspace& ws) const;
   void forward_single(PolicyWorkspace::Impl& ws, Eigen::Ref<Eigen::VectorXf> out) const;
@@ -100,7 +124,45 @@ class Policy {
   NormalizerState normalizer_;
   Eigen::VectorXf torque_limits_;
   RateFeedback rate_feedback_;
+  int decision_interval_ = 1;
   bool has_normalizer_ = false;
+};
+
+// One episode of a policy on the control clock (spec §3's 25 ms step): the
+// network decides on the first act() after reset() and then on every
+// decision_interval()-th call, its decision is held in between, and the
+// rate feedback acts on every call with the current observation. With a
+// decision interval of 1, act() is Policy::act. Evaluation, the bridge's
+// mission simulation and `evaluate` run every policy through one.
+//
+//   policy::Controller controller(policy);
+//   controller.reset();                          // at every episode start
+//   controller.act(obs, action, ws);             // every control step
+//
+// Keeps a pointer to `policy`, which must outlive it. Not thread-safe (one
+// per episode being run); act() allocates nothing.
+class Controller {
+ public:
+  explicit Controller(const Policy& policy);
+  void reset();
+  // Whether the next act() runs the network.
+  bool decides_next() const { return steps_since_decision_ == 0; }
+  void act(const Eigen::Ref<const Eigen::VectorXf>& obs, Eigen::Ref<Eigen::VectorXf> out,
+           PolicyWorkspace& ws);
+  void act(const Eigen::Ref<const Eigen::VectorXd>& obs, Eigen::Ref<Eigen::VectorXf> out,
+           PolicyWorkspace& ws);
+  void torques(const Eigen::Ref<const Eigen::VectorXf>& obs, Eigen::Ref<Eigen::VectorXf> out,
+               PolicyWorkspace& ws);
+  void torques(const Eigen::Ref<const Eigen::VectorXd>& obs, Eigen::Ref<Eigen::VectorXf> out,
+               PolicyWorkspace& ws);
+
+ private:
+  template <typename Obs>
+  void step(const Obs& obs, Eigen::Ref<Eigen::VectorXf> out, PolicyWorkspace& ws);
+
+  const Policy* policy_;
+  Eigen::VectorXf decision_;
+  int steps_since_decision_ = 0;
 };
 
 }  // namespace freefloat::policy

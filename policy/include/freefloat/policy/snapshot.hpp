@@ -24,11 +24,13 @@
 
 namespace freefloat::policy {
 
-// The newest format version this build reads. It writes version 1 for a
-// snapshot without rate feedback (readable by every freefloat) and version 2
-// for one with it (format 2 added RateFeedback; an older reader would run
-// the policy without it, so it must refuse the file instead).
-inline constexpr std::uint32_t kSnapshotFormatVersion = 2;
+// The newest format version this build reads. It writes the oldest version
+// that holds the snapshot: 1 without rate feedback and decision interval
+// (readable by every freefloat), 2 with rate feedback (format 2 added
+// RateFeedback), 3 with a decision interval above 1 (format 3 added it). An
+// older reader would run such a policy without the part it does not know,
+// so it must refuse the file instead.
+inline constexpr std::uint32_t kSnapshotFormatVersion = 3;
 inline constexpr std::string_view kSnapshotMagic = "freefloat.policy-snapshot";
 
 class SnapshotError : public std::runtime_error {
@@ -56,6 +58,7 @@ struct PolicySnapshot {
   NormalizerState normalizer;     // empty mean/stddev: no normalisation
   Eigen::VectorXf torque_limits;  // N*m, one per output, > 0
   RateFeedback rate_feedback;     // empty: none
+  int decision_interval = 1;      // control steps per network decision, [1, kMaxDecisionInterval]
   SnapshotMetadata metadata;
 };
 
@@ -64,7 +67,8 @@ struct PolicySnapshot {
 // unknown activation, output layer not tanh, normaliser size != input size
 // or stddev <= 0 or clip <= 0, torque limits not one positive finite value
 // per output, observation/action name counts != input/output sizes, rate
-// feedback without one gain >= 0 and one observation index per output.
+// feedback without one gain >= 0 and one observation index per output,
+// decision interval outside [1, kMaxDecisionInterval].
 // `source` prefixes the message (a file name).
 void validate_snapshot(const PolicySnapshot& snapshot, std::string_view source = "snapshot");
 

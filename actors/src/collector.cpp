@@ -61,7 +61,7 @@ class HindsightEpisode {
                                              rewards_[static_cast<std::size_t>(t)], goal);
         const bool terminal = last_terminated && t == size_ - 1;
         emit(learner::NStepTransition{scratch_obs_.data(), actions_.row(t).data(), reward,
-                                      scratch_next_.data(), terminal ? 0.0f : gamma, true});
+                                      scratch_next_.data(), terminal ? 0.0f : gamma, true, 0});
         ++emitted;
       }
     }
@@ -297,10 +297,11 @@ void Collector::step_held(const ActFunction& act, TransitionSink& sink) {
     s.hold_reward[idx] += rewards[i];
     const bool episode_ends = terminated[idx] || truncated[idx];
     if (++s.hold_steps[idx] == interval || episode_ends) {
-      s.nstep[idx].push(s.decision_obs.row(i).data(), s.decisions.row(i).data(),
-                        static_cast<float>(s.hold_reward[idx] / s.hold_steps[idx]),
-                        final_obs.row(i).data(), terminated[idx] != 0, truncated[idx] != 0,
-                        [&sink](const learner::NStepTransition& t) { sink.add(t); });
+      s.nstep[idx].push(
+          s.decision_obs.row(i).data(), s.decisions.row(i).data(),
+          static_cast<float>(s.hold_reward[idx] / s.hold_steps[idx]), final_obs.row(i).data(),
+          terminated[idx] != 0, truncated[idx] != 0,
+          [&sink](const learner::NStepTransition& t) { sink.add(t); }, s.hold_steps[idx]);
       s.hold_steps[idx] = 0;
     }
     if (episode_ends) finish_episode(i, sink);

@@ -17,6 +17,7 @@ NStepAccumulator::NStepAccumulator(int obs_dim, int act_dim, int n, double gamma
   obs_.assign(static_cast<std::size_t>(n) * obs_dim, 0.0f);
   act_.assign(static_cast<std::size_t>(n) * act_dim, 0.0f);
   rewards_.assign(static_cast<std::size_t>(n), 0.0);
+  steps_.assign(static_cast<std::size_t>(n), 1);
 }
 
 void NStepAccumulator::store(const float* obs, const float* action, float reward) {

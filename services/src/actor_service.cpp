@@ -108,7 +108,7 @@ class BatchSink final : public actors::TransitionSink {
     builder_.add({t.obs, static_cast<std::size_t>(obs_dim_)},
                  {t.action, static_cast<std::size_t>(act_dim_)}, t.reward,
                  {t.next_obs, static_cast<std::size_t>(obs_dim_)}, t.discount == 0.0f, false,
-                 t.discount, !t.relabelled);
+                 t.discount, t.relabelled ? 0U : static_cast<std::uint32_t>(t.env_steps));
   }
   void episode_end(const actors::EpisodeSummary& s) override {
     summary_.Clear();

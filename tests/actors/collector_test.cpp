@@ -197,6 +197,7 @@ struct FullSink final : TransitionSink {
   struct Copy {
     std::vector<float> obs, action, next_obs;
     float reward = 0, discount = 0;
+    int env_steps = 0;
   };
   std::vector<Copy> transitions;
   int episodes = 0, obs_dim, act_dim;
@@ -205,7 +206,8 @@ struct FullSink final : TransitionSink {
                            {t.action, t.action + act_dim},
                            {t.next_obs, t.next_obs + obs_dim},
                            t.reward,
-                           t.discount});
+                           t.discount,
+                           t.env_steps});
   }
   void episode_end(const EpisodeSummary&) override { ++episodes; }
 };
@@ -271,6 +273,7 @@ TEST(Collector, AHeldDecisionIsDampedEveryStepAndMakesOneTransition) {
     mean /= hold_len[hold];
     EXPECT_NEAR(tr.reward, mean, 1e-5 * (1 + std::abs(mean))) << "transition " << t;
     EXPECT_FLOAT_EQ(tr.discount, 0.99f) << "gamma per decision; truncation bootstraps";
+    EXPECT_EQ(tr.env_steps, hold_len[hold]) << "the control steps the learner counts";
     const float u = 0.8f * (decision % 2 == 0 ? 1.0f : -1.0f);
     for (float a : tr.action) EXPECT_EQ(a, u) << "the stored action is the held decision";
   }

@@ -166,6 +166,26 @@ TEST(NStep, TerminationCutsReturnAndBootstrap) {
   EXPECT_FLOAT_EQ(tr[4].discount, 0.0f);
 }
 
+// Each transition carries the env steps of its own first step (a held
+// decision's control steps), not of the steps its return sums.
+TEST(NStep, EachTransitionCarriesTheEnvStepsOfItsFirstStep) {
+  NStepAccumulator acc(1, 1, 3, 0.5);
+  std::vector<int> steps;
+  const int per_push[5] = {4, 4, 4, 4, 2};
+  for (int t = 0; t < 5; ++t) {
+    const float s = float(t), a = 0.0f, s2 = float(t + 1);
+    acc.push(
+        &s, &a, 1.0f, &s2, false, t == 4,
+        [&](const NStepTransition& tr) { steps.push_back(tr.env_steps); }, per_push[t]);
+  }
+  EXPECT_EQ(steps, (std::vector<int>{4, 4, 4, 4, 2}));
+  // Without the argument: one step each.
+  const float s = 0, a = 0;
+  int one = 0;
+  acc.push(&s, &a, 1.0f, &s, true, false, [&](const NStepTransition& tr) { one = tr.env_steps; });
+  EXPECT_EQ(one, 1);
+}
+
 TEST(NStep, OneStepIsPlainTransitions) {
   const auto tr = run_episode(1, 3, true);
   ASSERT_EQ(tr.size(), 3u);

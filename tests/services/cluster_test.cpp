@@ -123,8 +123,16 @@ TEST(LocalCluster, HeldDecisionsRunFromActorsToEvaluatorAndTheSnapshotsRecordThe
   }
   EXPECT_GE(evals, 1) << read_text(run / "logs" / "evaluator.log");
   const auto summary = nlohmann::json::parse(read_text(run / "summary.json"));
-  EXPECT_GE(summary.at("env_steps").get<std::int64_t>(), 4000);
+  const auto learner_steps = summary.at("env_steps").get<std::int64_t>();
+  EXPECT_GE(learner_steps, 4000);
   EXPECT_GT(summary.at("updates").get<std::int64_t>(), 0);
+  // The learner counts control steps, not transitions (one per 4 steps):
+  // the actor stepped about what the learner counted.
+  const std::string actor_log = read_text(run / "logs" / "actor-0.log");
+  const auto at = actor_log.find("stopped: ");
+  ASSERT_NE(at, std::string::npos) << actor_log;
+  const std::int64_t actor_steps = std::stoll(actor_log.substr(at + 9));
+  EXPECT_LE(actor_steps, learner_steps + 2000) << actor_log;
 }
 
 TEST(LearnerService, KilledActorDoesNotStopTrainingAndARestartedOneRejoins) {

@@ -369,5 +369,32 @@ TEST(Codec, DiscountIsRequiredFiniteAndInUnitRange) {
   EXPECT_EQ(reason_with([](auto& b) { b.set_discount(0, 1.0f); }), "accepted");
 }
 
+// A transition stands for 1 control step, up to the decision interval for a
+// held decision, 0 for a relabelled copy; a batch claiming more than the
+// longest decision interval per transition would buy its actor updates.
+TEST(Codec, EnvStepsAddUpPerTransitionAndAreBoundedByTheLongestDecision) {
+  const Expectations e = test_expectations();
+  TransitionBatchBuilder builder(make_header(e.run_id, e.config_hash), 1, e.obs_dim, e.act_dim, 3);
+  std::vector<float> obs(e.obs_dim, 0.0f), act(e.act_dim, 0.0f);
+  builder.add(obs, act, 0.0f, obs, false, false, 0.99f, 4);
+  builder.add(obs, act, 0.0f, obs, false, false, 0.99f, 0);
+  builder.add(obs, act, 0.0f, obs, false, true, 0.99f, 2);
+  std::string frame;
+  builder.finish(frame);
+  proto::TransitionBatch batch;
+  ASSERT_TRUE(decode_batch(frame, e, batch).ok());
+  EXPECT_EQ(batch.env_steps(), 6u);
+  batch.set_crc32c(0);
+  batch.set_env_steps(3000);  // 1000 per transition: allowed
+  EXPECT_TRUE(decode_batch(encode(batch), e, batch).ok());
+  batch.set_crc32c(0);
+  batch.set_env_steps(3001);
+  const Status s = decode_batch(encode(batch), e, batch);
+  ASSERT_FALSE(s.ok());
+  EXPECT_EQ(reason_label(s.reason()), "out_of_range");
+  EXPECT_NE(s.detail().find("claims 3001 env steps for 3 transitions"), std::string::npos)
+      << s.detail();
+}
+
 }  // namespace
 }  // namespace freefloat::transport

@@ -234,6 +234,14 @@ Status validate_batch(const proto::TransitionBatch& b, const Expectations& want)
                         " has a discount outside [0, 1]: " + std::to_string(d));
     }
   }
+  if (b.env_steps() >
+      static_cast<std::uint64_t>(b.reward_size()) * want.max_env_steps_per_transition) {
+    return reject(RejectReason::kOutOfRange,
+                  "batch from actor " + num(b.actor_id()) + " claims " + num(b.env_steps()) +
+                      " env steps for " + num(static_cast<std::uint64_t>(b.reward_size())) +
+                      " transitions (at most " + num(want.max_env_steps_per_transition) +
+                      " per transition, the longest decision interval)");
+  }
   if (!all_within(b.reward(), want.max_abs_reward)) {
     return reject(RejectReason::kOutOfRange, "batch from actor " + num(b.actor_id()) +
                                                  " has a reward beyond +-" +
@@ -439,7 +447,7 @@ TransitionBatchBuilder::TransitionBatchBuilder(const proto::Header& header, std:
 
 void TransitionBatchBuilder::add(std::span<const float> obs, std::span<const float> action,
                                  float reward, std::span<const float> next_obs, bool terminated,
-                                 bool truncated, float discount, bool counts_as_env_step) {
+                                 bool truncated, float discount, std::uint32_t env_steps) {
   if (obs.size() != obs_dim_ || next_obs.size() != obs_dim_ || action.size() != act_dim_) {
     throw std::invalid_argument("TransitionBatchBuilder::add: got obs " + num(obs.size()) +
                                 ", next_obs " + num(next_obs.size()) + ", action " +
@@ -458,7 +466,7 @@ void TransitionBatchBuilder::add(std::span<const float> obs, std::span<const flo
   batch_.add_truncated(truncated);
   batch_.add_discount(terminated ? 0.0f : discount);
   ++size_;
-  if (counts_as_env_step) ++env_steps_;
+  env_steps_ += env_steps;
 }
 
 void TransitionBatchBuilder::add_episode(const proto::EpisodeSummary& summary) {

@@ -26,6 +26,10 @@ struct NStepTransition {
   // A hindsight-relabelled copy of a real step (envs/hindsight.hpp): it goes
   // into the replay but is not an env step of its own (counts, rate limits).
   bool relabelled = false;
+  // Control steps the transition's first step stands for: 1, or up to the
+  // decision interval for a held decision (actors/collector.hpp); 0 for a
+  // relabelled copy. What the learner's rate limiter counts.
+  int env_steps = 1;
 };
 
 class NStepAccumulator {
@@ -33,13 +37,15 @@ class NStepAccumulator {
   // Throws std::invalid_argument unless n >= 1 and 0 <= gamma <= 1.
   NStepAccumulator(int obs_dim, int act_dim, int n, double gamma);
 
-  // One environment step. `emit` is called for each finished transition
-  // (zero, one, or after an episode end up to n); the pointers it gets are
-  // valid only during the call.
+  // One environment step (or one held decision of `env_steps` control
+  // steps). `emit` is called for each finished transition (zero, one, or
+  // after an episode end up to n); the pointers it gets are valid only
+  // during the call.
   template <typename Emit>
   void push(const float* obs, const float* action, float reward, const float* next_obs,
-            bool terminated, bool truncated, Emit&& emit) {
+            bool terminated, bool truncated, Emit&& emit, int env_steps = 1) {
     store(obs, action, reward);
+    steps_[static_cast<std::size_t>(slot(count_ - 1))] = env_steps;
     if (terminated || truncated) {
       while (count_ > 0) emit_front(next_obs, terminated, emit);
     } else if (count_ == n_) {
@@ -62,7 +68,11 @@ class NStepAccumulator {
     const int s = slot(0);
     NStepTransition t{obs_.data() + static_cast<std::ptrdiff_t>(s) * obs_dim_,
                       act_.data() + static_cast<std::ptrdiff_t>(s) * act_dim_,
-                      static_cast<float>(ret), next_obs, terminal ? 0.0f : static_cast<float>(g)};
+                      static_cast<float>(ret),
+                      next_obs,
+                      terminal ? 0.0f : static_cast<float>(g),
+                      false,
+                      steps_[static_cast<std::size_t>(s)]};
     emit(t);
     head_ = (head_ + 1) % n_;
     --count_;
@@ -73,6 +83,7 @@ class NStepAccumulator {
   double gamma_;
   std::vector<float> obs_, act_;
   std::vector<double> rewards_;
+  std::vector<int> steps_;  // env steps per stored step
   int head_ = 0;
   int count_ = 0;
 };

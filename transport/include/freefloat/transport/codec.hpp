@@ -103,6 +103,11 @@ struct Expectations {
   // Largest actor id accepted in a batch: the learner keeps a table entry,
   // metric series and a log line per id, so ids are bounded (actor --id).
   std::uint32_t max_actor_id = kMaxActorId;
+  // Largest env steps a batch may claim per transition: one transition
+  // stands for at most one held decision, of at most the longest decision
+  // interval (policy::kMaxDecisionInterval). The learner's rate limiter
+  // counts these steps, so a larger claim would buy an actor updates.
+  std::uint32_t max_env_steps_per_transition = 1000;
 };
 
 // Header checks. Strict: every field must equal the expectation (transitions,
@@ -190,12 +195,13 @@ class TransitionBatchBuilder {
   // `discount` multiplies the bootstrapped value of next_obs (gamma^m of an
   // m-step return; 0 for a terminal next_obs). Throws std::invalid_argument
   // (naming the sizes) if a span has the wrong length or the batch is
-  // already full(). `counts_as_env_step` false: a hindsight-relabelled copy
-  // (actors/collector.hpp), sent like any transition but not counted in the
-  // batch's env_steps.
+  // already full(). `env_steps`: the control steps the transition stands
+  // for, added to the batch's env_steps: 1, up to the decision interval for
+  // a held decision (actors/collector.hpp), 0 for a hindsight-relabelled
+  // copy (sent like any transition but not an env step of its own).
   void add(std::span<const float> obs, std::span<const float> action, float reward,
            std::span<const float> next_obs, bool terminated, bool truncated, float discount,
-           bool counts_as_env_step = true);
+           std::uint32_t env_steps = 1);
   void add_episode(const proto::EpisodeSummary& summary);
   void set_policy_version(std::uint64_t version) { batch_.set_policy_version(version); }
 

@@ -383,8 +383,8 @@ void register_bridge_commands(CLI::App& app) {
   serve->add_option("--listen", serve_args->listen,
                     "REP bind address (default tcp://127.0.0.1:5590; port * = any)");
   serve->add_flag("--allow-remote", serve_args->allow_remote,
-                  "Permit a non-loopback --listen address (camera pipeline on another host; "
-                  "use CURVE then)");
+                  "Permit a non-loopback --listen and --metrics-host address (camera "
+                  "pipeline, Prometheus on another host; use CURVE then)");
   serve
       ->add_option("--curve-server-key", serve_args->curve_server_key,
                    "CURVE: this service's secret key file (freefloat keygen; mode 0600)")

@@ -138,6 +138,7 @@ struct BridgeService::Impl {
       transport::MetricsServerOptions m;
       m.host = o.metrics_host;
       m.port = static_cast<std::uint16_t>(o.metrics_port);
+      m.allow_remote = o.allow_remote;  // one switch for both sockets, as the learner's
       http = std::make_unique<transport::MetricsHttpServer>(metrics, m);
     }
     if (!o.policy_path.empty() && std::filesystem::exists(o.policy_path)) {

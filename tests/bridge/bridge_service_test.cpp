@@ -132,6 +132,22 @@ TEST(BridgeService, RefusesASecondMissionWhileStreamingThenCompletes) {
   EXPECT_THAT(body, HasSubstr("freefloat_bridge_last_mission_success 1"));
 }
 
+// The compose `hil` service binds its metrics on 0.0.0.0: --allow-remote
+// covers that socket as it covers --listen, and without it the refusal
+// names the flag that exists.
+TEST(BridgeService, AllowRemoteCoversTheMetricsSocketToo) {
+  const TempDir dir("svc-metrics-remote");
+  const std::string policy = write_test_policy(dir.path + "/p.pb");
+  BridgeServiceOptions o = service_options(policy, dir.path);
+  o.metrics_host = "0.0.0.0";
+  o.metrics_port = 0;
+  EXPECT_THAT([&] { BridgeService svc(o); },
+              ::testing::ThrowsMessage<std::invalid_argument>(HasSubstr("--allow-remote")));
+  o.allow_remote = true;
+  BridgeService svc(o);
+  EXPECT_GT(svc.metrics_port(), 0);
+}
+
 TEST(BridgeService, AFaultIsReportedKeptAndNeverRetried) {
   const TempDir dir("svc-fault");
   const std::string policy = write_test_policy(dir.path + "/p.pb");

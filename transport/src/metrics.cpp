@@ -197,7 +197,7 @@ MetricsHttpServer::MetricsHttpServer(const MetricsRegistry& registry, MetricsSer
   Address a;
   a.host = options_.host;
   a.port = options_.port;
-  require_local_unless_allowed(a, options_.allow_remote, "allow_remote (--metrics-allow-remote)");
+  require_local_unless_allowed(a, options_.allow_remote, "allow_remote (--allow-remote)");
   sockaddr_storage addr{};
   socklen_t len = 0;
   int family = AF_INET;

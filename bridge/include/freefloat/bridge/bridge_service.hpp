@@ -43,7 +43,9 @@ namespace freefloat::bridge {
 
 struct BridgeServiceOptions {
   std::string listen = "tcp://127.0.0.1:5590";  // REP bind address (port "*": any free)
-  bool allow_remote = false;  // permit a non-loopback listen address (camera on another host)
+  // Permit a non-loopback listen and metrics address (camera pipeline,
+  // Prometheus on another host).
+  bool allow_remote = false;
   // CURVE server keys (`--curve-server-key FILE`) and the admitted clients'
   // public keys (`--curve-authorized`); both or neither (else invalid_argument).
   std::optional<transport::KeyPair> curve;

@@ -141,9 +141,40 @@ TEST(Reproduce, TheLearningAidsOverlayKeepsEveryCasesVariantAndAddsItsSettings) 
   }
   EXPECT_THAT([] { resolve_overlay("no-such-overlay"); },
               ::testing::ThrowsMessage<std::invalid_argument>(
-                  HasSubstr("no such built-in overlay (built-in: baseline, learning-aids")));
+                  HasSubstr("no such built-in overlay (built-in: baseline, decision-interval, "
+                            "learning-aids")));
   EXPECT_THAT([] { resolve_overlay("/nonexistent/overlay.yaml"); },
               ::testing::ThrowsMessage<std::runtime_error>(HasSubstr("no such file")));
+}
+
+// The decision-interval overlay is learning-aids with decisions held for 4
+// control steps, and every case still parses with it, keeping its variant.
+TEST(Reproduce, TheDecisionIntervalOverlayHoldsDecisionsOnEveryCase) {
+  const auto [source, overlay] = resolve_overlay("decision-interval");
+  EXPECT_EQ(source, "configs/reproduce/overlays/decision-interval.yaml");
+  const auto [aids_source, aids] = resolve_overlay("learning-aids");
+  const fs::path dir = fs::path(FREEFLOAT_SOURCE_DIR) / "configs" / "reproduce";
+  for (const auto& c : reproduction_cases()) {
+    SCOPED_TRACE(c.name);
+    const std::string case_text = common::read_file((dir / (c.name + ".yaml")).string());
+    const auto plain = training::parse_train_config(case_text, c.name);
+    const auto held = training::parse_train_config(
+        common::merge_yaml(case_text, c.name, overlay, source), c.name + " + overlay");
+    const auto aided = training::parse_train_config(
+        common::merge_yaml(case_text, c.name, aids, aids_source), c.name + " + aids");
+    EXPECT_EQ(held.scenario.name, plain.scenario.name);
+    EXPECT_EQ(held.scenario.reward.p_j, plain.scenario.reward.p_j);
+    EXPECT_EQ(held.scenario.noise.kind, plain.scenario.noise.kind);
+    EXPECT_EQ(held.learner.decision_interval, 4);
+    EXPECT_EQ(held.collector.decision_interval, 4);
+    EXPECT_EQ(held.max_env_steps, 0);  // the minutes budget ends the run
+    EXPECT_DOUBLE_EQ(held.updates_per_env_step, 0.03125);
+    // Everything else as learning-aids.
+    EXPECT_EQ(held.learner.joint_rate_feedback, aided.learner.joint_rate_feedback);
+    EXPECT_EQ(held.learner.n_step, aided.learner.n_step);
+    EXPECT_DOUBLE_EQ(held.learner.policy_average_tau, aided.learner.policy_average_tau);
+    EXPECT_DOUBLE_EQ(held.scenario.reward.k_d, aided.scenario.reward.k_d);
+  }
 }
 
 // The baseline overlay is the dissertation's method on every case: DDPG as

@@ -5,6 +5,8 @@
 #include "commands.hpp"
 
 #include "freefloat/bridge/bridge_service.hpp"
+#include "freefloat/bridge/ft_readings.hpp"
+#include "freefloat/bridge/gravity.hpp"
 #include "freefloat/bridge/mission_runner.hpp"
 #include "freefloat/bridge/robot_model.hpp"
 #include "freefloat/bridge/robot_sim.hpp"
@@ -341,6 +343,54 @@ void run_serve(const ServeArgs& a) {
   std::cout << "bridge serve: stopped (state " << svc.state() << ")" << std::endl;
 }
 
+struct PayloadIdArgs {
+  std::string readings;
+  bool tared = false;
+  bool json = false;
+};
+
+// The payload on robot B's wrist sensor from static readings in several
+// poses (gravity.hpp); refusals (too few or too similar poses, bad file)
+// are the reader's and identify_payload's messages.
+void run_payload_id(const PayloadIdArgs& a) {
+  const std::vector<bridge::GravityReading> readings = bridge::read_ft_readings_csv(a.readings);
+  bridge::IdentifyOptions options;
+  options.estimate_bias = !a.tared;
+  const bridge::PayloadFit fit = bridge::identify_payload(readings, options);
+  const bridge::Payload& p = fit.payload;
+  const auto v = [](const Eigen::Vector3d& x) { return std::vector<double>{x[0], x[1], x[2]}; };
+  if (a.json) {
+    std::cout << nlohmann::json{{"readings_file", a.readings},
+                                {"readings", fit.readings},
+                                {"tared", a.tared},
+                                {"mass_kg", p.mass},
+                                {"cog_m", v(p.cog)},
+                                {"bias_force_n", v(p.bias_force)},
+                                {"bias_moment_nm", v(p.bias_moment)},
+                                {"rms_force_residual_n", fit.rms_force_residual},
+                                {"rms_moment_residual_nm", fit.rms_moment_residual}}
+                     .dump()
+              << std::endl;
+    return;
+  }
+  std::ostringstream os;
+  os.setf(std::ios::fixed);
+  os.precision(3);
+  os << "payload:   " << p.mass << " kg, centre of gravity (" << 1e3 * p.cog[0] << ", "
+     << 1e3 * p.cog[1] << ", " << 1e3 * p.cog[2] << ") mm in the sensor frame\n";
+  if (a.tared) {
+    os << "bias:      none (--tared: readings taken after zeroing the sensor)\n";
+  } else {
+    os << "bias:      force (" << p.bias_force[0] << ", " << p.bias_force[1] << ", "
+       << p.bias_force[2] << ") N, moment (" << p.bias_moment[0] << ", " << p.bias_moment[1] << ", "
+       << p.bias_moment[2] << ") N·m\n";
+  }
+  os.precision(4);
+  os << "residual:  rms " << fit.rms_force_residual << " N, " << fit.rms_moment_residual
+     << " N·m over " << fit.readings << " readings (" << a.readings << ")\n";
+  std::cout << os.str() << std::flush;
+}
+
 }  // namespace
 
 void register_bridge_commands(CLI::App& app) {
@@ -416,8 +466,23 @@ void register_bridge_commands(CLI::App& app) {
   serve->add_option("--metrics-host", serve_args->metrics_host, "Metrics bind address");
   add_mission_options(serve, serve_args->mission);
   serve->callback([serve_args] { run_serve(*serve_args); });
-  br->callback([bridge_args, serve] {
-    if (serve->parsed()) return;
+  auto payload_args = std::make_shared<PayloadIdArgs>();
+  CLI::App* payload = br->add_subcommand(
+      "payload-id",
+      "Identify the payload on robot B's F/T sensor (mass, centre of gravity, sensor bias) from "
+      "static readings in several poses (thesis §7.3; docs/bridge.md \"F/T readings\")");
+  payload
+      ->add_option("--readings", payload_args->readings,
+                   "CSV: w_deg,p_deg,r_deg (sensor orientation, FANUC W/P/R), fx_n,fy_n,fz_n, "
+                   "tx_nm,ty_nm,tz_nm, optional t_s; one static pose per line")
+      ->required()
+      ->check(CLI::ExistingFile);
+  payload->add_flag("--tared", payload_args->tared,
+                    "The readings were taken after zeroing the sensor: fit no bias");
+  payload->add_flag("--json", payload_args->json, "One JSON object instead of text");
+  payload->callback([payload_args] { run_payload_id(*payload_args); });
+  br->callback([bridge_args, serve, payload] {
+    if (serve->parsed() || payload->parsed()) return;
     run_bridge(*bridge_args);
   });
 }

@@ -1,0 +1,40 @@
+// Force/torque sensor readings from a CSV file, for identifying the payload
+// on robot B's wrist sensor (gravity.hpp, thesis §7.3; docs/bridge.md
+// "F/T readings").
+//
+//   std::vector<GravityReading> r = read_ft_readings_csv("poses.csv");
+//   PayloadFit fit = identify_payload(r);
+//
+// Format: one header line naming the columns, then one line per static
+// reading; `#` starts a comment line. The columns, in any order (the unit
+// is part of the name, so a file in other units is refused, not misread):
+//   w_deg, p_deg, r_deg    the sensor frame's orientation in the lab frame as
+//                          FANUC's W, P, R (fixed-axis X, Y, Z angles, deg):
+//                          R_lab_from_sensor = Rz(r) Ry(p) Rx(w)
+//   fx_n, fy_n, fz_n       force on the sensor, N, sensor frame
+//   tx_nm, ty_nm, tz_nm    moment on the sensor, N·m, sensor frame
+//   t_s                    optional: time of the reading, s (not used here)
+#pragma once
+
+#include "freefloat/bridge/gravity.hpp"
+
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace freefloat::bridge {
+
+// Throws std::invalid_argument naming the source, line and column: a
+// missing, repeated or unknown column (a known quantity in another unit
+// gets the unit this reader takes), a line with another number of fields,
+// a value that is not a finite number, an angle beyond ±360°, a force
+// beyond ±10 kN or a moment beyond ±1 kN·m (a file in mN or N·mm), or no
+// reading at all.
+std::vector<GravityReading> parse_ft_readings_csv(std::string_view text, std::string_view source);
+std::vector<GravityReading> read_ft_readings_csv(const std::string& path);
+
+// R_sensor_from_inertial of FANUC W, P, R angles in degrees (the
+// transpose of Rz(r) Ry(p) Rx(w)).
+Eigen::Matrix3d sensor_from_lab(double w_deg, double p_deg, double r_deg);
+
+}  // namespace freefloat::bridge

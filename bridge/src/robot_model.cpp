@@ -113,8 +113,14 @@ JointLimits with_controller_limits(const JointLimits& limits, const JointVector&
     // The published speed stays an upper bound: a controller reporting more
     // than the data sheet is more likely misread than faster.
     out.max_velocity[i] = std::min(limits.max_velocity[i], velocity_deg_s[i] * kDeg);
-    out.max_acceleration[i] = acceleration_deg_s2[i] * kDeg;
-    out.max_jerk[i] = jerk_deg_s3[i] * kDeg;
+    // Acceleration and jerk are not published, so the file's values are
+    // conservative and the controller's may be higher; but only so much: a
+    // reply far above them is more likely misread (layout, units) than
+    // true, and a lower limit only makes the shaped path gentler.
+    out.max_acceleration[i] = std::min(kMaxControllerLimitFactor * limits.max_acceleration[i],
+                                       acceleration_deg_s2[i] * kDeg);
+    out.max_jerk[i] =
+        std::min(kMaxControllerLimitFactor * limits.max_jerk[i], jerk_deg_s3[i] * kDeg);
   }
   return out;
 }

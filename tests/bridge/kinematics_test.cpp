@@ -55,6 +55,31 @@ TEST(RobotModel, LoadsPublishedNumbers) {
   EXPECT_NEAR(m.opw[0] + m.opw[4] + std::hypot(m.opw[5], m.opw[1]), 1.8306, 5e-5);
 }
 
+// The controller's limits replace the file's, within bounds: velocity never
+// above the published one, acceleration and jerk at most 4x the file's
+// conservative values (a reply far above them is misread, not true).
+TEST(RobotModel, ControllerLimitsAreUsedButCapped) {
+  const fb::JointLimits& file = kin().model().limits;
+  const JointVector low = JointVector::Constant(10.0), huge = JointVector::Constant(1e7);
+  const fb::JointLimits tight = fb::with_controller_limits(file, low, low, low);
+  for (int i = 0; i < 6; ++i) {
+    EXPECT_NEAR(tight.max_velocity[i], 10.0 * kDeg, 1e-12) << i;
+    EXPECT_NEAR(tight.max_acceleration[i], 10.0 * kDeg, 1e-12) << i;
+    EXPECT_NEAR(tight.max_jerk[i], 10.0 * kDeg, 1e-12) << i;
+  }
+  const fb::JointLimits wild = fb::with_controller_limits(file, huge, huge, huge);
+  for (int i = 0; i < 6; ++i) {
+    EXPECT_EQ(wild.max_velocity[i], file.max_velocity[i]) << i;
+    EXPECT_NEAR(wild.max_acceleration[i], fb::kMaxControllerLimitFactor * file.max_acceleration[i],
+                1e-9)
+        << i;
+    EXPECT_NEAR(wild.max_jerk[i], fb::kMaxControllerLimitFactor * file.max_jerk[i], 1e-9) << i;
+  }
+  JointVector bad = low;
+  bad[3] = std::nan("");
+  EXPECT_THROW(fb::with_controller_limits(file, low, bad, low), std::invalid_argument);
+}
+
 TEST(RobotModel, RejectsBadFilesNamingTheKey) {
   const std::string good = R"(name: r
 geometry_source: test

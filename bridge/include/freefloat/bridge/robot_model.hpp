@@ -75,11 +75,17 @@ struct RobotModel {
 RobotModel load_robot_model(const std::string& path);
 RobotModel parse_robot_model(const common::ConfigMap& map);
 
+// How far above the model file's (conservative) acceleration and jerk
+// limits a controller's reply may raise them.
+inline constexpr double kMaxControllerLimitFactor = 4.0;
+
 // A copy of `limits` with acceleration/jerk/velocity replaced by the
 // controller's (deg/s, deg/s², deg/s³ per axis, as a Stream Motion limit
 // request returns them; J3 values apply to our J3 as they are). A reading
 // that is not positive and finite throws std::invalid_argument naming the
-// axis; a controller limit above the file's velocity limit keeps the file's.
+// axis; a controller limit above the file's velocity limit keeps the file's,
+// and acceleration and jerk are capped at kMaxControllerLimitFactor times
+// the file's.
 JointLimits with_controller_limits(const JointLimits& limits, const JointVector& velocity_deg_s,
                                    const JointVector& acceleration_deg_s2,
                                    const JointVector& jerk_deg_s3);

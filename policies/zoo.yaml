@@ -26,3 +26,9 @@ policies:
     suite: {episodes: 5, seed: 424242}
     success_pct: 100
     measured: "freefloat evaluate --policy policies/s5.4.1-obstacle/policy.pb --config policies/s5.4.1-obstacle/config.yaml --episodes 100 --seed 424242 (2-core AMD EPYC VM, 2026-12-20): 100 %, capture + avoid 100 %"
+  - name: s6.3.1-random-joints-velocity-penalty
+    snapshot: s6.3.1-random-joints-velocity-penalty/policy.pb
+    config: s6.3.1-random-joints-velocity-penalty/config.yaml
+    suite: {episodes: 5, seed: 424242}
+    success_pct: 100
+    measured: "freefloat evaluate --policy policies/s6.3.1-random-joints-velocity-penalty/policy.pb --config policies/s6.3.1-random-joints-velocity-penalty/config.yaml --episodes 100 --seed 424242 (2-core AMD EPYC VM, 2026-12-20): 100 %, capture + avoid 61 %"

@@ -129,6 +129,15 @@ struct Collector::Impl {
     pool.reset();
   }
 
+  // out = clamp(in + scale .* noise of env i, -1, 1); in and out may alias.
+  void add_noise(int i, const float* in, float* out) {
+    noise[static_cast<std::size_t>(i)]->sample(noise_sample.data());
+    for (std::size_t k = 0; k < noise_sample.size(); ++k) {
+      out[k] =
+          std::clamp(in[k] + static_cast<float>(noise_scale[k]) * noise_sample[k], -1.0f, 1.0f);
+    }
+  }
+
   CollectorOptions options;
   envs::EnvPool pool;
   std::vector<std::unique_ptr<learner::ExplorationNoise>> noise;
@@ -202,15 +211,7 @@ void Collector::step(const ActFunction& act, TransitionSink& sink) {
     }
   } else {
     act(s.obs_before, s.actions);
-    for (int i = 0; i < n; ++i) {
-      s.noise[static_cast<std::size_t>(i)]->sample(s.noise_sample.data());
-      for (int k = 0; k < act_dim; ++k) {
-        const auto kk = static_cast<std::size_t>(k);
-        s.actions(i, k) =
-            std::clamp(s.actions(i, k) + static_cast<float>(s.noise_scale[kk]) * s.noise_sample[kk],
-                       -1.0f, 1.0f);
-      }
-    }
+    for (int i = 0; i < n; ++i) s.add_noise(i, s.actions.row(i).data(), s.actions.row(i).data());
   }
   s.pool.step(s.actions);
   s.env_steps += n;
@@ -263,13 +264,7 @@ void Collector::step_held(const ActFunction& act, TransitionSink& sink) {
       for (int k = 0; k < act_dim; ++k)
         s.decisions(i, k) = static_cast<float>(s.random_rng.uniform(-1.0, 1.0));
     } else {
-      s.noise[idx]->sample(s.noise_sample.data());
-      for (int k = 0; k < act_dim; ++k) {
-        const auto kk = static_cast<std::size_t>(k);
-        s.decisions(i, k) =
-            std::clamp(s.actions(i, k) + static_cast<float>(s.noise_scale[kk]) * s.noise_sample[kk],
-                       -1.0f, 1.0f);
-      }
+      s.add_noise(i, s.actions.row(i).data(), s.decisions.row(i).data());
     }
     s.hold_reward[idx] = 0.0;
   }

@@ -9,7 +9,7 @@ add_library(freefloat_bridge ${FREEFLOAT_BRIDGE_SOURCES})
 add_library(freefloat::bridge ALIAS freefloat_bridge)
 target_include_directories(freefloat_bridge PUBLIC include PRIVATE src)
 target_link_libraries(freefloat_bridge
-  PUBLIC freefloat::policy freefloat::envs freefloat::physics freefloat::common freefloat::transport
+  PUBLIC freefloat::policy freefloat::envs freefloat::physics freefloat::common freefloat::transport freefloat::metrics
          Eigen3::Eigen
-  PRIVATE freefloat_flags freefloat::services Ceres::ceres PkgConfig::ZMQ
+  PRIVATE freefloat_flags freefloat::client Ceres::ceres PkgConfig::ZMQ
           nlohmann_json::nlohmann_json yaml-cpp)

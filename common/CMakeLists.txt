@@ -4,6 +4,7 @@ add_library(freefloat_common
   src/atomic_file.cpp
   src/sha256.cpp
   src/progress.cpp
+  src/address.cpp
 )
 add_library(freefloat::common ALIAS freefloat_common)
 target_include_directories(freefloat_common PUBLIC include)

@@ -8,5 +8,5 @@ add_library(freefloat_services ${FREEFLOAT_SERVICES_SOURCES})
 add_library(freefloat::services ALIAS freefloat_services)
 target_include_directories(freefloat_services PUBLIC include PRIVATE src)
 target_link_libraries(freefloat_services
-  PUBLIC freefloat::training freefloat::transport freefloat::common
+  PUBLIC freefloat::training freefloat::transport freefloat::metrics freefloat::client freefloat::common
   PRIVATE freefloat::report freefloat_flags nlohmann_json::nlohmann_json)

@@ -46,6 +46,10 @@ function(freefloat_add_tests module)
     if(srcs)
       add_executable(${exe} ${srcs})
       target_link_libraries(${exe} PRIVATE ${libs} GTest::gtest GTest::gmock GTest::gtest_main freefloat_flags)
+      # Test code is assertions around library calls (built -O3 in Release):
+      # -O1 compiles these sources in ~70 % of the time (docs/performance.md,
+      # "Build time"); the libraries under test keep -O3.
+      target_compile_options(${exe} PRIVATE $<$<CONFIG:Release>:-O1>)
       target_compile_definitions(${exe} PRIVATE
         FREEFLOAT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
         FREEFLOAT_BINARY="$<TARGET_FILE:freefloat>")
@@ -70,6 +74,7 @@ freefloat_add_tests(services freefloat::services freefloat::transport freefloat:
 if(TARGET freefloat::transport)
   freefloat_add_tests(transport freefloat::transport freefloat::common)
 endif()
+freefloat_add_tests(metrics freefloat::metrics freefloat::common)
 freefloat_add_tests(bridge freefloat::bridge freefloat::policy freefloat::envs freefloat::common)
 freefloat_add_tests(report freefloat::report freefloat::evaluator freefloat::common)
 # The shipped snapshots of policies/ against their documented success rates.

@@ -5,7 +5,7 @@ add_library(freefloat_training ${FREEFLOAT_TRAINING_SOURCES})
 add_library(freefloat::training ALIAS freefloat_training)
 target_include_directories(freefloat_training PUBLIC include PRIVATE src)
 target_link_libraries(freefloat_training
-  PUBLIC freefloat::actors freefloat::learner freefloat::evaluator freefloat::policy
+  PUBLIC freefloat::actors freefloat::learner freefloat::evaluator freefloat::policy freefloat::metrics
          freefloat::envs freefloat::common
          # Public for tests/training, which builds checkpoint files of older
          # formats field by field (proto/checkpoint.proto).

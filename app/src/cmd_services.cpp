@@ -3,14 +3,14 @@
 // starts all three services as child processes of this binary.
 #include "commands.hpp"
 
+#include "freefloat/client/client.hpp"
+#include "freefloat/common/address.hpp"
 #include "freefloat/services/actor_service.hpp"
-#include "freefloat/services/client.hpp"
 #include "freefloat/services/evaluator_service.hpp"
 #include "freefloat/services/learner_service.hpp"
 #include "freefloat/services/local_cluster.hpp"
 #include "freefloat/training/checkpoint.hpp"
 #include "freefloat/training/train_config.hpp"
-#include "freefloat/transport/address.hpp"
 #include "freefloat/transport/codec.hpp"
 #include "freefloat/transport/curve.hpp"
 
@@ -65,7 +65,7 @@ services::ClusterAddresses resolve(const AddressArgs& a, bool bind) {
   if (!a.broadcast.empty()) r.broadcast = a.broadcast;
   if (!a.requests.empty()) r.requests = a.requests;
   for (auto* s : {&r.ingest, &r.broadcast, &r.requests}) {
-    *s = (bind ? transport::parse_address(*s) : transport::parse_connect_address(*s)).to_string();
+    *s = (bind ? common::parse_address(*s) : common::parse_connect_address(*s)).to_string();
   }
   return r;
 }
@@ -349,9 +349,9 @@ void register_services_commands(CLI::App& app) {
     cmd->add_option("--timeout-ms", *timeout_ms, "Wait per attempt (3 attempts) for the answer")
         ->check(CLI::Range(1, 600000));
     cmd->callback([addr, curve, timeout_ms] {
-      std::cout << services::status_table(
-          services::query_status(resolve(*addr, false).requests,
-                                 std::chrono::milliseconds(*timeout_ms), client_socket(*curve)));
+      std::cout << client::status_table(client::query_status(resolve(*addr, false).requests,
+                                                             std::chrono::milliseconds(*timeout_ms),
+                                                             client_socket(*curve)));
     });
   }
   {
@@ -374,7 +374,7 @@ void register_services_commands(CLI::App& app) {
     cmd->add_option("--timeout-ms", *timeout_ms, "Wait per attempt (3 attempts) for the snapshot")
         ->check(CLI::Range(1, 600000));
     cmd->callback([addr, out, version, best, curve, timeout_ms] {
-      const std::uint64_t v = services::pull_snapshot(
+      const std::uint64_t v = client::pull_snapshot(
           resolve(*addr, false).requests, *out, {.version = *version, .best = *best},
           client_socket(*curve), std::chrono::milliseconds(*timeout_ms));
       std::cout << "wrote " << *out << " (policy version " << v << (*best ? ", the run's best" : "")

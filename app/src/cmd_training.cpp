@@ -94,17 +94,25 @@ void print_cluster_summary(const std::string& run_dir, const services::LocalClus
             << "evaluations:     " << s.evaluations << " in " << run_dir << "/eval\n";
 }
 
-// `train --resume RUN_DIR`: the local cluster continues the run from its
+void print_single_process_summary(const training::RunSummary& summary) {
+  const auto& e = summary.final_evaluation;
+  std::cout << "run directory:   " << summary.run_dir << "\n"
+            << "env steps:       " << summary.env_steps << "\n"
+            << "updates:         " << summary.updates << "\n"
+            << "final policy:    " << summary.final_snapshot << " (version "
+            << summary.final_policy_version << ")\n"
+            << std::fixed << std::setprecision(1) << "final evaluation: success "
+            << 100.0 * e.success_rate << " %, capture+avoid " << 100.0 * e.capture_avoid_rate
+            << " % over " << e.episodes << " episodes of " << e.scenario << "\n";
+}
+
+// `train --resume RUN_DIR`: the local cluster (or, with
+// --single-process, the single-process trainer) continues the run from its
 // newest checkpoint with the run's own config; new budgets count the whole
 // run (resumed totals included) and do not change RUN_DIR/config.yaml.
 void run_resume(const TrainArgs& args) {
   namespace fs = std::filesystem;
   const std::string& run_dir = args.resume;
-  if (args.single_process) {
-    throw std::invalid_argument(
-        "--resume does not work with --single-process: the single-process trainer writes no "
-        "checkpoints. Resume runs of the local cluster (train without --single-process)");
-  }
   if (!args.run_dir.empty() && fs::path(args.run_dir) != fs::path(run_dir)) {
     throw std::invalid_argument("--run-dir " + args.run_dir + " and --resume " + run_dir +
                                 " name different runs; --resume RUN_DIR alone continues RUN_DIR");
@@ -163,6 +171,19 @@ void run_resume(const TrainArgs& args) {
   std::cerr << "[train] resuming " << run_dir << " from " << last.path << ": " << k.env_steps
             << " env steps, " << last.checkpoint.learner.updates << " updates, " << k.episodes
             << " episodes, weights version " << k.weights_version << "\n";
+  std::signal(SIGINT, handle_stop_signal);
+  std::signal(SIGTERM, handle_stop_signal);
+  if (args.single_process) {
+    training::TrainerOptions options;
+    options.progress = &std::cerr;
+    options.stop = &stop_flag();
+    options.resume = true;
+    options.max_env_steps = max_env_steps;
+    options.max_minutes = max_minutes;
+    print_single_process_summary(training::train_single_process(config, run_dir, options));
+    if (!args.no_report) write_final_report(run_dir);
+    return;
+  }
   services::LocalClusterOptions cluster;
   cluster.config = config;
   cluster.run_dir = run_dir;
@@ -173,8 +194,6 @@ void run_resume(const TrainArgs& args) {
   cluster.envs_per_actor = args.envs;
   cluster.stop = &stop_flag();
   cluster.redraw_progress = ::isatty(STDERR_FILENO) == 1;
-  std::signal(SIGINT, handle_stop_signal);
-  std::signal(SIGTERM, handle_stop_signal);
   print_cluster_summary(run_dir, services::run_local_cluster(cluster));
   if (!args.no_report) write_final_report(run_dir);
 }
@@ -212,20 +231,11 @@ void run_train(const TrainArgs& args) {
     if (!args.no_report) write_final_report(run_dir);
     return;
   }
-  training::TrainerHooks hooks;
-  hooks.progress = &std::cerr;
-  hooks.stop = &stop_flag();
-  const training::RunSummary summary = training::train_single_process(config, run_dir, hooks);
-  const auto& e = summary.final_evaluation;
-  std::cout << "run directory:   " << summary.run_dir << "\n"
-            << "env steps:       " << summary.env_steps << "\n"
-            << "updates:         " << summary.updates << "\n"
-            << "final policy:    " << summary.final_snapshot << " (version "
-            << summary.final_policy_version << ")\n"
-            << std::fixed << std::setprecision(1) << "final evaluation: success "
-            << 100.0 * e.success_rate << " %, capture+avoid " << 100.0 * e.capture_avoid_rate
-            << " % over " << e.episodes << " episodes of " << e.scenario << "\n";
-  if (!args.no_report) write_final_report(summary.run_dir);
+  training::TrainerOptions options;
+  options.progress = &std::cerr;
+  options.stop = &stop_flag();
+  print_single_process_summary(training::train_single_process(config, run_dir, options));
+  if (!args.no_report) write_final_report(run_dir);
 }
 
 }  // namespace

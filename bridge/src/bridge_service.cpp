@@ -1,9 +1,9 @@
 #include "freefloat/bridge/bridge_service.hpp"
 
+#include "freefloat/client/client.hpp"
+#include "freefloat/metrics/metrics.hpp"
 #include "freefloat/policy/snapshot.hpp"
-#include "freefloat/services/client.hpp"
 #include "freefloat/transport/endpoints.hpp"
-#include "freefloat/transport/metrics.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -81,8 +81,8 @@ struct BridgeService::Impl {
   transport::Context context;
   std::unique_ptr<transport::ZapHandler> zap;  // before rep: it must serve ZAP before the bind
   transport::ReplyServer rep;
-  transport::MetricsRegistry metrics;
-  std::unique_ptr<transport::MetricsHttpServer> http;
+  metrics::MetricsRegistry metrics;
+  std::unique_ptr<metrics::MetricsHttpServer> http;
 
   mutable std::mutex mu;  // everything below
   std::string state = "idle";
@@ -135,11 +135,11 @@ struct BridgeService::Impl {
     metrics.gauge("freefloat_bridge_policy_loaded", "1 once a policy snapshot is loaded.");
     set_state_locked("idle");
     if (o.metrics_port >= 0) {
-      transport::MetricsServerOptions m;
+      metrics::MetricsServerOptions m;
       m.host = o.metrics_host;
       m.port = static_cast<std::uint16_t>(o.metrics_port);
       m.allow_remote = o.allow_remote;  // one switch for both sockets, as the learner's
-      http = std::make_unique<transport::MetricsHttpServer>(metrics, m);
+      http = std::make_unique<metrics::MetricsHttpServer>(metrics, m);
     }
     if (!o.policy_path.empty() && std::filesystem::exists(o.policy_path)) {
       load_policy_locked(o.policy_path);
@@ -189,13 +189,13 @@ struct BridgeService::Impl {
     try {
       // The status probe tells "no snapshot yet" apart from silence; both
       // requests wait at most --learner-timeout-ms per attempt.
-      const proto::StatusReply st = services::query_status(o.learner, o.learner_timeout, socket);
+      const proto::StatusReply st = client::query_status(o.learner, o.learner_timeout, socket);
       if (st.latest_snapshot_version() == 0) {
         throw std::runtime_error(
             "it has written no snapshot yet (it writes one every evaluation.every_env_steps env "
             "steps; try pull_policy again later)");
       }
-      v = services::pull_snapshot(o.learner, dest, {}, socket, o.learner_timeout);
+      v = client::pull_snapshot(o.learner, dest, {}, socket, o.learner_timeout);
     } catch (const std::exception& e) {
       throw std::runtime_error(
           "no policy from the learner at " + o.learner + ": " + e.what() +

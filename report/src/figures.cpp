@@ -161,6 +161,16 @@ nlohmann::json training_section(const std::string& run_dir, int window,
       progress["train_return_mean"].push_back(
           is_finite_number(j.value("train_return_mean", nlohmann::json())) ? j["train_return_mean"]
                                                                            : nlohmann::json());
+    } else if (event.empty() &&
+               is_finite_number(j.value("freefloat_learner_env_steps_total", nlohmann::json()))) {
+      // The learner's metrics series (both the cluster and the single-process
+      // trainer write them): no mean return there, the success ratio is.
+      progress["env_steps"].push_back(j["freefloat_learner_env_steps_total"]);
+      const nlohmann::json success =
+          j.value("freefloat_learner_train_success_ratio", nlohmann::json());
+      progress["train_success_rate"].push_back(is_finite_number(success) ? success
+                                                                         : nlohmann::json());
+      progress["train_return_mean"].push_back(nlohmann::json());
     } else if (event == "evaluation") {
       const auto& e = j.value("eval", nlohmann::json::object());
       if (!j.contains("env_steps") || !j["env_steps"].is_number() || !e.is_object() ||

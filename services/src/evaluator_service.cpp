@@ -1,7 +1,5 @@
 #include "freefloat/services/evaluator_service.hpp"
 
-#include "run_dir_scan.hpp"
-
 #include "freefloat/common/atomic_file.hpp"
 #include "freefloat/report/report.hpp"
 #include "freefloat/training/run_files.hpp"
@@ -43,7 +41,7 @@ EvaluatorSummary run_evaluator(const EvaluatorServiceOptions& o) {
 
   EvaluatorSummary summary;
   // What an earlier evaluator of this run (before a resume) already scored.
-  summary.last_version = detail::highest_policy_version(root / "eval", ".json");
+  summary.last_version = training::highest_policy_version(root / "eval", ".json");
   if (summary.last_version > 0) {
     log << "[evaluator] snapshots up to version " << summary.last_version
         << " are already evaluated (eval/); following newer ones\n"

@@ -1,30 +1,23 @@
 #include "freefloat/services/learner_service.hpp"
 
-#include "run_dir_scan.hpp"
-
 #include "freefloat/common/atomic_file.hpp"
 #include "freefloat/common/random.hpp"
 #include "freefloat/envs/env.hpp"
-#include "freefloat/learner/ddpg.hpp"
-#include "freefloat/learner/rate_limiter.hpp"
-#include "freefloat/learner/replay.hpp"
+#include "freefloat/metrics/metrics.hpp"
 #include "freefloat/policy/snapshot.hpp"
-#include "freefloat/training/checkpoint.hpp"
+#include "freefloat/training/learner_loop.hpp"
 #include "freefloat/training/run_files.hpp"
 #include "freefloat/transport/codec.hpp"
 #include "freefloat/transport/endpoints.hpp"
-#include "freefloat/transport/metrics.hpp"
 
 #include <nlohmann/json.hpp>
 
 #include <unistd.h>
 
 #include <Eigen/Core>
+#include <array>
 #include <chrono>
-#include <cmath>
-#include <deque>
 #include <filesystem>
-#include <fstream>
 #include <iostream>
 #include <map>
 #include <optional>
@@ -48,9 +41,9 @@ struct ActorState {
   std::uint64_t transitions = 0;
   std::uint64_t next_sequence = 0;
   std::uint64_t batches_lost = 0;
-  transport::Gauge* last_seen_gauge = nullptr;
-  transport::Counter* transitions_counter = nullptr;
-  transport::Counter* diverged_counter = nullptr;
+  metrics::Gauge* last_seen_gauge = nullptr;
+  metrics::Counter* transitions_counter = nullptr;
+  metrics::Counter* diverged_counter = nullptr;
 };
 
 // "tcp://127.0.0.1:*" -> the same host with the port the previous learner of
@@ -126,670 +119,531 @@ std::optional<std::pair<std::uint64_t, nlohmann::json>> newest_evaluation(
   }
 }
 
-}  // namespace
+// Bind addresses of this invocation: a resumed run's "tcp://HOST:*" sockets
+// reuse the ports its previous learner bound (endpoints.json), so running
+// actors reconnect on their own.
+struct BindPlan {
+  ClusterAddresses bind;
+  std::uint16_t metrics_port = 0;
+};
 
-LearnerSummary run_learner(const LearnerServiceOptions& o) {
-  std::ostream& log = o.log ? *o.log : std::cerr;
-  const training::TrainConfig& config = o.config;
-  learner::validate(config.learner);
-  if (o.publish_every_updates < 1)
-    throw std::invalid_argument("publish_every_updates must be >= 1, got " +
-                                std::to_string(o.publish_every_updates));
-  if (config.learning_starts < config.learner.batch_size) {
-    throw std::invalid_argument("learning_starts (" + std::to_string(config.learning_starts) +
-                                ") must be at least the batch size (" +
-                                std::to_string(config.learner.batch_size) + ")");
-  }
-  training::prepare_run_dir(config, o.run_dir);
-  const std::string run_id = training::run_id_of(o.run_dir);
-  const std::uint64_t hash = wire_config_hash(config);
-
-  // One env only for what the snapshots record (model, observation names).
-  const envs::Env env(config.scenario);
-  const int obs_dim = env.observation_size();
-  const int act_dim = env.action_size();
-  learner::Ddpg ddpg(obs_dim, act_dim, config.learner,
-                     training::rate_feedback_indices(config.learner, env.observation_layout()));
-  learner::ReplayBuffer replay(obs_dim, act_dim, training::replay_options(config.learner));
-  const double r = config.updates_per_env_step;
-  learner::RateLimiter limiter({.updates_per_insert = r,
-                                .min_size_to_update = config.learning_starts,
-                                .error_buffer = std::max(100.0, 2.0 * r)});
-  // n-step returns are summed on the actor, which sends each transition's
-  // bootstrap discount (gamma^m, m < n for the tails an episode end flushes).
-
-  // ---- resume ---------------------------------------------------------------
-  std::optional<training::LoadedCheckpoint> resumed;
-  ClusterAddresses bind = o.bind;
-  std::string metrics_host = o.metrics_host;
-  std::uint16_t metrics_port = o.metrics_port;
-  if (o.resume) {
-    resumed = training::load_latest_checkpoint(o.run_dir);
-    for (const auto& r : resumed->refused)
-      log << "[learner] refused a checkpoint: " << r << "; using an older one\n";
-    const training::LearnerCheckpoint& c = resumed->checkpoint;
-    if (c.run_id != run_id || c.config_hash != training::config_hash(config) ||
-        c.obs_dim != obs_dim || c.act_dim != act_dim) {
-      throw std::runtime_error(resumed->path + " belongs to run '" + c.run_id + "' (config " +
-                               c.config_hash + ", " + std::to_string(c.obs_dim) + " obs, " +
-                               std::to_string(c.act_dim) + " actions), not to this run '" + run_id +
-                               "' (config " + training::config_hash(config) + ", " +
-                               std::to_string(obs_dim) + " obs, " + std::to_string(act_dim) +
-                               " actions): resume with the run's own RUN_DIR/config.yaml");
-    }
-    ddpg.restore_state(c.learner);
-    if (c.replay) {
-      replay.restore_state(*c.replay);
-      limiter.restore(
-          {.inserts = c.counters.limiter_inserts, .updates = c.counters.limiter_updates});
-    }
-    // Without replay in the checkpoint the limiter starts afresh: updates wait
-    // for learning_starts new transitions, then keep the ratio again.
-    std::error_code ec;
-    if (fs::exists(fs::path(o.run_dir) / "endpoints.json", ec)) {
-      const LearnerEndpoints old = read_endpoints(o.run_dir);
-      bind.ingest = reuse_port(bind.ingest, old.addresses.ingest);
-      bind.broadcast = reuse_port(bind.broadcast, old.addresses.broadcast);
-      bind.requests = reuse_port(bind.requests, old.addresses.requests);
-      if (metrics_port == 0) {
-        const auto colon = old.metrics_url.rfind(':');
-        try {
-          if (colon != std::string::npos)
-            metrics_port =
-                static_cast<std::uint16_t>(std::stoul(old.metrics_url.substr(colon + 1)));
-        } catch (const std::exception&) {
-        }
-      }
+BindPlan plan_binds(const LearnerServiceOptions& o) {
+  BindPlan plan{o.bind, o.metrics_port};
+  std::error_code ec;
+  if (!o.resume || !fs::exists(fs::path(o.run_dir) / "endpoints.json", ec)) return plan;
+  const LearnerEndpoints old = read_endpoints(o.run_dir);
+  plan.bind.ingest = reuse_port(plan.bind.ingest, old.addresses.ingest);
+  plan.bind.broadcast = reuse_port(plan.bind.broadcast, old.addresses.broadcast);
+  plan.bind.requests = reuse_port(plan.bind.requests, old.addresses.requests);
+  if (plan.metrics_port == 0) {
+    const auto colon = old.metrics_url.rfind(':');
+    try {
+      if (colon != std::string::npos)
+        plan.metrics_port =
+            static_cast<std::uint16_t>(std::stoul(old.metrics_url.substr(colon + 1)));
+    } catch (const std::exception&) {
+      // an unreadable old URL: a fresh ephemeral port
     }
   }
+  return plan;
+}
 
-  // ---- sockets and metrics --------------------------------------------------
+transport::SocketOptions socket_options(const LearnerServiceOptions& o) {
   transport::SocketOptions sock;
   // With CURVE every peer must hold an admitted key, so remote binds are
   // allowed; without it the sockets stay on loopback unless --allow-remote.
   sock.allow_remote = o.allow_remote || o.curve.has_value();
   if (o.curve) sock.curve_server = transport::CurveServerKeys{*o.curve};
-  transport::Context context;
+  return sock;
+}
+
+// Few frames queued per actor in libzmq: a rate-limited learner leaves the
+// rest in the actors' bounded rings, which then wait (actor_service.cpp),
+// instead of thousands of frames piling up here, old and unbounded in bytes.
+transport::SocketOptions ingest_socket_options(const LearnerServiceOptions& o) {
+  transport::SocketOptions sock = socket_options(o);
+  sock.recv_hwm = 8;
+  sock.kernel_recv_buffer = 256 * 1024;  // SO_RCVBUF, bytes: bounded in bytes too
+  return sock;
+}
+
+// The newest evaluation the evaluator wrote to RUN_DIR/eval/, as gauges.
+class EvaluationGauges {
+ public:
+  explicit EvaluationGauges(metrics::MetricsRegistry& m)
+      : version_(m.gauge("freefloat_eval_policy_version",
+                         "Weights version of the newest evaluated snapshot.")),
+        success_(m.gauge("freefloat_eval_success_ratio",
+                         "Success rate of the newest evaluated snapshot (spec §6).")),
+        capture_avoid_(m.gauge("freefloat_eval_capture_avoid_ratio",
+                               "Capture + avoid rate of the newest evaluation.")),
+        min_d_(m.gauge("freefloat_eval_min_distance_meters",
+                       "Mean over episodes of min d, newest evaluation.")),
+        min_theta_(m.gauge("freefloat_eval_min_orientation_degrees",
+                           "Mean over episodes of min theta, newest evaluation.")),
+        episodes_(m.gauge("freefloat_eval_episodes", "Episodes in the newest evaluation suite.")),
+        diverged_(m.gauge("freefloat_eval_diverged_episodes",
+                          "Episodes of the newest evaluation cut short by a physics divergence.")) {
+  }
+
+  // Once a second at most: the directory scan is not free.
+  void poll(const std::string& run_dir) {
+    if (seconds_since(last_poll_) < 1.0) return;
+    last_poll_ = Clock::now();
+    const auto e = newest_evaluation(run_dir, seen_);
+    if (!e) return;
+    seen_ = e->first;
+    const nlohmann::json& j = e->second;
+    version_.set(static_cast<double>(e->first));
+    success_.set(j.value("success_rate", 0.0));
+    capture_avoid_.set(j.value("capture_avoid_rate", 0.0));
+    min_d_.set(j.value("min_d_mean", 0.0));
+    min_theta_.set(j.value("min_theta_deg_mean", 0.0));
+    episodes_.set(j.value("episodes", 0.0));
+    diverged_.set(j.value("diverged_episodes", 0.0));
+  }
+  std::uint64_t version_seen() const { return seen_; }
+  double success() const { return success_.value(); }
+
+ private:
+  metrics::Gauge& version_;
+  metrics::Gauge& success_;
+  metrics::Gauge& capture_avoid_;
+  metrics::Gauge& min_d_;
+  metrics::Gauge& min_theta_;
+  metrics::Gauge& episodes_;
+  metrics::Gauge& diverged_;
+  std::uint64_t seen_ = 0;
+  Clock::time_point last_poll_ = Clock::now() - std::chrono::hours(1);
+};
+
+// At most kLinesPerWindow log lines per 10 s for one kind of event (a peer
+// re-joining in a loop must not flood the log); the rest are counted and
+// named in the next line that is written.
+class LogRateLimit {
+ public:
+  // Whether to write a line now; `skipped` is set to the lines held back
+  // since the last one written (then reset).
+  bool allow(std::int64_t& skipped) {
+    if (seconds_since(window_start_) >= 10.0) {
+      window_start_ = Clock::now();
+      lines_ = 0;
+    }
+    if (lines_ >= kLinesPerWindow) {
+      ++held_back_;
+      return false;
+    }
+    ++lines_;
+    skipped = held_back_;
+    held_back_ = 0;
+    return true;
+  }
+
+ private:
+  static constexpr int kLinesPerWindow = 10;
+  Clock::time_point window_start_ = Clock::now();
+  int lines_ = 0;
+  std::int64_t held_back_ = 0;
+};
+
+// The cluster's learner: sockets and their messages around a
+// training::LearnerLoop (which holds replay, updates, versions, snapshots,
+// checkpoints, budgets and the learner's metrics).
+class LearnerService {
+ public:
+  explicit LearnerService(const LearnerServiceOptions& o);
+  LearnerSummary run();
+
+ private:
+  void ingest_round();
+  void accept_batch();
+  ActorState& actor_state(const proto::TransitionBatch& batch);
+  void publish(const policy::PolicySnapshot& snapshot, std::uint64_t version);
+  void broadcast_weights();
+  void handle(std::string_view frame, std::string& out);
+  void answer_join(const proto::JoinRequest& join, bool discovery);
+  void answer_status();
+  void answer_snapshot(const proto::SnapshotRequest& request);
+  void refresh_gauges();
+  void say_started() const;
+
+  const LearnerServiceOptions& o_;
+  std::ostream& log_;
+  const training::TrainConfig& config_;
+  const envs::Env env_;  // only for what the snapshots record (model, observation names)
+  training::LearnerLoop loop_;
+  const std::uint64_t hash_;
+  const BindPlan plan_;
+  transport::Context context_;
   // Before any socket binds: libzmq consults ZAP only if a handler is there.
-  std::optional<transport::ZapHandler> zap;
-  if (o.curve) zap.emplace(context, o.curve_authorized);
-  // Few frames queued per actor in libzmq: a rate-limited learner leaves the
-  // rest in the actors' bounded rings, which then wait (actor_service.cpp),
-  // instead of thousands of frames piling up here, old and unbounded in bytes.
-  transport::SocketOptions ingest_sock = sock;
-  ingest_sock.recv_hwm = 8;
-  ingest_sock.kernel_recv_buffer = 256 * 1024;  // SO_RCVBUF, bytes: bounded in bytes too
-  transport::PullReceiver ingest(context, bind.ingest, ingest_sock);
-  transport::Publisher broadcast(context, bind.broadcast, sock);
-  transport::ReplyServer requests(context, bind.requests, sock);
-
-  transport::MetricsRegistry m;
-  auto& m_env_steps =
-      m.counter("freefloat_learner_env_steps_total", "Env steps reported by actors (whole run).");
-  auto& m_received =
-      m.counter("freefloat_learner_transitions_received_total", "Transitions accepted at ingest.");
-  auto& m_frames = m.counter("freefloat_learner_frames_received_total", "Frames read at ingest.");
-  auto& m_updates =
-      m.counter("freefloat_learner_updates_total", "Learner updates applied (whole run).");
-  auto& m_episodes =
-      m.counter("freefloat_learner_episodes_total", "Training episodes reported by actors.");
-  auto& m_diverged = m.counter("freefloat_learner_episodes_diverged_total",
-                               "Training episodes the env cut short because the physics ran away "
-                               "(whole run).");
-  auto& m_replay = m.gauge("freefloat_learner_replay_size", "Transitions in the replay buffer.");
-  auto& m_version = m.gauge("freefloat_learner_weights_version", "Newest published weights.");
-  auto& m_lag = m.gauge("freefloat_learner_ingest_lag_updates",
-                        "Learner updates since the weights that acted in the newest accepted batch "
-                        "were published (how stale the incoming data is).");
-  auto& m_critic = m.gauge("freefloat_learner_critic_loss", "Critic loss of the last update.");
-  auto& m_actor_loss = m.gauge("freefloat_learner_actor_loss", "Actor loss of the last update.");
-  auto& m_q = m.gauge("freefloat_learner_mean_q", "Mean Q of the last update batch.");
-  auto& m_success = m.gauge("freefloat_learner_train_success_ratio",
-                            "Success rate of the last 100 training episodes (with noise).");
-  auto& m_actors = m.gauge("freefloat_learner_actors", "Actors seen in the last 10 s.");
-  auto& m_joins = m.counter("freefloat_learner_joins_total",
-                            "Join requests answered (the log shows at most 10 per 10 s).");
-  auto& m_busy = m.gauge("freefloat_learner_update_busy_ratio",
-                         "Share of wall time spent in updates over the last ~2 s (near 1: the "
-                         "learner is the bottleneck; lower: it waits for the actors' data).");
-  auto& m_lost = m.counter("freefloat_learner_batches_lost_total",
-                           "Gaps in actors' batch sequence numbers (dropped on the way).");
-  auto& m_checkpoints =
-      m.counter("freefloat_learner_checkpoints_total", "Checkpoints written by this process.");
-  auto& m_zap_denied = m.counter("freefloat_learner_curve_denied_total",
-                                 "CURVE handshakes refused by the ZAP allow-list.");
-  auto& m_eval_version =
-      m.gauge("freefloat_eval_policy_version", "Weights version of the newest evaluated snapshot.");
-  auto& m_eval_success = m.gauge("freefloat_eval_success_ratio",
-                                 "Success rate of the newest evaluated snapshot (spec §6).");
-  auto& m_eval_capture_avoid = m.gauge("freefloat_eval_capture_avoid_ratio",
-                                       "Capture + avoid rate of the newest evaluation.");
-  auto& m_eval_min_d = m.gauge("freefloat_eval_min_distance_meters",
-                               "Mean over episodes of min d, newest evaluation.");
-  auto& m_eval_min_theta = m.gauge("freefloat_eval_min_orientation_degrees",
-                                   "Mean over episodes of min theta, newest evaluation.");
-  auto& m_eval_episodes =
-      m.gauge("freefloat_eval_episodes", "Episodes in the newest evaluation suite.");
-  auto& m_eval_diverged =
-      m.gauge("freefloat_eval_diverged_episodes",
-              "Episodes of the newest evaluation cut short by a physics divergence.");
-  std::array<transport::Counter*, transport::kRejectReasonCount> m_rejected{};
-  for (std::size_t i = 0; i < transport::kRejectReasonCount; ++i) {
-    m_rejected[i] = &m.counter(
-        "freefloat_learner_frames_rejected_total", "Ingest frames refused, by reason.",
-        {{"reason", std::string(transport::reason_label(static_cast<RejectReason>(i)))}});
-  }
-  transport::MetricsServerOptions http_opts;
-  http_opts.host = metrics_host;
-  http_opts.port = metrics_port;
-  http_opts.allow_remote = o.allow_remote;
-  transport::MetricsHttpServer http(m, http_opts);
-  transport::MetricsJsonlWriter jsonl(
-      (fs::path(o.run_dir) / "metrics.jsonl").string(), m,
-      std::chrono::milliseconds(static_cast<std::int64_t>(1000.0 * config.report_seconds)));
-
-  write_endpoints(o.run_dir,
-                  {.addresses = {ingest.endpoint(), broadcast.endpoint(), requests.endpoint()},
-                   .metrics_url = http.url(),
-                   .pid = static_cast<int>(::getpid())});
-  log << "[learner] run " << run_id << " (" << config.scenario.name << ", " << obs_dim << " obs, "
-      << act_dim << " actions): ingest " << ingest.endpoint() << ", broadcast "
-      << broadcast.endpoint() << ", requests " << requests.endpoint() << ", metrics " << http.url()
-      << (o.curve ? ", CURVE on (" + std::to_string(o.curve_authorized.size()) + " keys admitted)"
-                  : std::string(", no CURVE"))
-      << "\n"
-      << std::flush;
-
-  // ---- state ----------------------------------------------------------------
-  transport::Expectations want{.run_id = run_id,
-                               .config_hash = hash,
-                               .obs_dim = static_cast<std::uint32_t>(obs_dim),
-                               .act_dim = static_cast<std::uint32_t>(act_dim)};
-  transport::TransitionDecoder decoder(want);
-  transport::RejectCounter rejects;
-  std::map<std::uint32_t, ActorState> actors;
-  std::deque<bool> recent_success;
-  std::int64_t env_steps = 0, transitions = 0, episodes = 0, episodes_diverged = 0;
-  std::uint64_t version = 0, latest_snapshot = 0;
-  std::string weights_frame;  // the newest PolicyWeights frame (also for joins)
-  proto::PolicyWeights weights_msg;
-  learner::UpdateStats stats;
-  std::string last_snapshot_path;
-  const auto start = Clock::now();
-  const std::string config_yaml = training::to_yaml(config);
-  std::int64_t next_snapshot =
-      config.evaluation.every_env_steps > 0 ? config.evaluation.every_env_steps : -1;
-  std::int64_t last_publish_updates = 0;
-  double wall_offset = 0.0;  // wall time of earlier runs of this run (resumes)
-  std::uint32_t resumes = 0;
+  std::optional<transport::ZapHandler> zap_;
+  transport::PullReceiver ingest_;
+  transport::Publisher broadcast_;
+  transport::ReplyServer requests_;
+  metrics::MetricsRegistry& m_;
+  metrics::Counter& m_frames_;
+  metrics::Gauge& m_actors_;
+  metrics::Counter& m_joins_;
+  metrics::Counter& m_lost_;
+  metrics::Counter& m_zap_denied_;
+  std::array<metrics::Counter*, transport::kRejectReasonCount> m_rejected_{};
+  EvaluationGauges eval_;
+  std::optional<metrics::MetricsHttpServer> http_;
+  transport::Expectations want_;
+  transport::TransitionDecoder decoder_;
+  transport::RejectCounter rejects_;
+  std::map<std::uint32_t, ActorState> actors_;
+  proto::PolicyWeights weights_msg_;
+  std::string weights_frame_;  // the newest PolicyWeights frame (also for joins)
   // Random per process (docs/protocol.md, PolicyWeights.learner_instance).
-  const std::uint64_t instance = common::derive_seed(
-      static_cast<std::uint64_t>(std::chrono::system_clock::now().time_since_epoch().count()),
-      static_cast<std::uint64_t>(::getpid()));
-  if (resumed) {
-    const training::CheckpointCounters& k = resumed->checkpoint.counters;
-    env_steps = k.env_steps;
-    transitions = k.transitions;
-    episodes = k.episodes;
-    episodes_diverged = k.episodes_diverged;
-    // Versions only grow: above the checkpoint's and every snapshot on disk
-    // (the killed learner may have written some after its last checkpoint).
-    version = std::max(k.weights_version,
-                       detail::highest_policy_version(fs::path(o.run_dir) / "snapshots", ".pb"));
-    latest_snapshot = k.latest_snapshot_version;
-    if (k.next_snapshot_env_steps > 0) next_snapshot = k.next_snapshot_env_steps;
-    wall_offset = k.wall_seconds;
-    resumes = k.resumes + 1;
-    for (bool b : k.recent_success) recent_success.push_back(b);
-    last_publish_updates = ddpg.updates();
-    m_env_steps.inc(static_cast<double>(env_steps));
-    m_received.inc(static_cast<double>(transitions));
-    m_episodes.inc(static_cast<double>(episodes));
-    m_diverged.inc(static_cast<double>(episodes_diverged));
-    m_updates.inc(static_cast<double>(ddpg.updates()));
-    log << "[learner] resumed from " << resumed->path << " (resume " << resumes
-        << "): " << env_steps << " env steps, " << ddpg.updates() << " updates, weights version "
-        << version << ", replay "
-        << (resumed->checkpoint.replay ? "restored" : "empty (not in the checkpoint)") << "\n"
-        << std::flush;
-  }
-  training::EpisodeLog episode_log(o.run_dir);
-  const auto wall_now = [&] { return wall_offset + seconds_since(start); };
-  std::string last_checkpoint_path;
-  auto last_checkpoint = Clock::now();
-  const auto checkpoint = [&] {
-    training::LearnerCheckpoint c;
-    c.run_id = run_id;
-    c.config_hash = training::config_hash(config);
-    c.obs_dim = obs_dim;
-    c.act_dim = act_dim;
-    training::CheckpointCounters& k = c.counters;
-    k.env_steps = env_steps;
-    k.transitions = transitions;
-    k.episodes = episodes;
-    k.episodes_diverged = episodes_diverged;
-    k.weights_version = version;
-    k.latest_snapshot_version = latest_snapshot;
-    k.next_snapshot_env_steps = next_snapshot;
-    k.wall_seconds = wall_now();
-    const auto counts = limiter.counts();
-    k.limiter_inserts = counts.inserts;
-    k.limiter_updates = counts.updates;
-    k.recent_success.assign(recent_success.begin(), recent_success.end());
-    k.resumes = resumes;
-    c.learner = ddpg.save_state();
-    if (config.checkpoint.replay) c.replay = replay.save_state();
-    last_checkpoint_path = training::write_checkpoint(o.run_dir, c, config.checkpoint.keep);
-    last_checkpoint = Clock::now();
-    m_checkpoints.inc();
-  };
-  std::uint64_t last_eval_seen = 0;
-  auto last_eval_poll = Clock::now() - std::chrono::hours(1);
-  std::uint64_t zap_denied_seen = 0;
-  std::int64_t env_steps_reported = env_steps, updates_reported = ddpg.updates();
-
-  const auto current_snapshot = [&] {
-    return training::build_snapshot(
-        ddpg, env.model(), env.observation_layout(), config,
-        {.version = version, .env_steps = static_cast<std::uint64_t>(env_steps), .run_id = run_id});
-  };
+  const std::uint64_t instance_;
+  const std::string config_yaml_;
+  const Clock::time_point start_ = Clock::now();
   // Ingest window (proto PolicyWeights.ingested): every broadcast carries,
   // per actor, the sequence after the newest frame ingested; when those acks
   // change the current weights go out again (at most every kAckInterval), so
   // an actor waiting on its window hears within milliseconds.
-  constexpr double kAckInterval = 0.005;  // s
-  bool acks_changed = false;
-  auto last_broadcast = Clock::now();
-  const auto broadcast_weights = [&] {
-    weights_msg.clear_ingested();
-    for (const auto& [id, a] : actors) {
-      proto::IngestAck* ack = weights_msg.add_ingested();
-      ack->set_actor_id(id);
-      ack->set_next_sequence(a.next_sequence);
-    }
-    transport::encode(weights_msg, weights_frame);
-    broadcast.publish(weights_frame);
-    acks_changed = false;
-    last_broadcast = Clock::now();
-  };
-  // Updates at which each recent version was published: the ingest lag metric.
-  // A fixed ring indexed by version (no allocation per publish); a slot
-  // holds the version it was written for, so an overwritten one is not read.
-  constexpr std::size_t kPublishedKept = 4096;
-  struct Published {
-    std::uint64_t version = 0;
-    std::int64_t updates = 0;
-  };
-  std::vector<Published> published_at(kPublishedKept);
-  const auto publish = [&] {
-    ++version;
-    *weights_msg.mutable_header() = transport::make_header(run_id, hash);
-    weights_msg.set_version(version);
-    weights_msg.set_learner_instance(instance);
-    *weights_msg.mutable_policy() = to_wire(current_snapshot());
-    broadcast_weights();
-    published_at[version % kPublishedKept] = {version, ddpg.updates()};
-    m_version.set(static_cast<double>(version));
-    last_publish_updates = ddpg.updates();
-  };
-  const auto snapshot = [&] {
-    if (ddpg.updates() != last_publish_updates || version == 0) publish();
-    last_snapshot_path = training::write_snapshot(o.run_dir, current_snapshot());
-    latest_snapshot = version;
-    log << "[learner] snapshot " << last_snapshot_path << " at " << env_steps << " env steps, "
-        << ddpg.updates() << " updates, ingest lag " << m_lag.value() << " updates\n"
-        << std::flush;
-  };
-  const auto success_rate = [&] {
-    if (recent_success.empty()) return 0.0;
-    double s = 0;
-    for (bool b : recent_success) s += b ? 1.0 : 0.0;
-    return s / static_cast<double>(recent_success.size());
-  };
+  static constexpr double kAckInterval = 0.005;  // s
+  bool acks_changed_ = false;
+  Clock::time_point last_broadcast_ = Clock::now();
+  LogRateLimit join_lines_;
+  std::uint64_t zap_denied_seen_ = 0;
+  proto::Request request_;
+  proto::Reply reply_;
+};
 
-  // episodes.jsonl write errors, likewise.
-  bool episodes_failing = false;
-  const auto accept_batch = [&] {
-    const auto& b = decoder.batch();
-    if (const Published& p = published_at[b.policy_version() % kPublishedKept];
-        p.version == b.policy_version() && p.version != 0) {
-      m_lag.set(static_cast<double>(ddpg.updates() - p.updates));
-    }
-    const auto n = static_cast<std::int64_t>(decoder.size());
-    if (config.learner.normalize_observations && n > 0) {
-      ddpg.observe(Eigen::Map<const Eigen::MatrixXf>(b.obs().data(), obs_dim, n));
-    }
-    for (std::int64_t i = 0; i < n; ++i) {
-      const auto k = static_cast<std::size_t>(i);
-      replay.add(decoder.obs(k).data(), decoder.action(k).data(), decoder.reward(k),
-                 decoder.next_obs(k).data(), decoder.discount(k));
-    }
-    // The limiter ties updates to env steps (updates_per_env_step), not to
-    // transitions: hindsight copies (actors/collector.hpp) ride along free.
-    if (b.env_steps() > 0) limiter.try_insert(static_cast<std::int64_t>(b.env_steps()));
-    transitions += n;
-    env_steps += static_cast<std::int64_t>(b.env_steps());
-    m_received.inc(static_cast<double>(n));
-    std::int64_t diverged_in_batch = 0;
-    for (const auto& e : b.episodes()) {
-      ++episodes;
-      diverged_in_batch += e.diverged() ? 1 : 0;
-      recent_success.push_back(e.success());
-      if (recent_success.size() > 100) recent_success.pop_front();
-      episode_log.append({.env_steps = env_steps,
-                          .actor = b.actor_id(),
-                          .episode_return = e.episode_return(),
-                          .length = static_cast<int>(e.length()),
-                          .success = e.success(),
-                          .capture_avoid = e.capture_avoid(),
-                          .wall_seconds = wall_now(),
-                          .min_d = e.min_distance_m(),
-                          .min_theta_deg = e.min_orientation_deg(),
-                          .diverged = e.diverged()});
-    }
-    episodes_diverged += diverged_in_batch;
-    m_diverged.inc(static_cast<double>(diverged_in_batch));
-    if (b.episodes_size() > 0) {
-      const bool written = episode_log.flush();
-      if (written == episodes_failing) {  // the state changed: say so once
-        episodes_failing = !written;
-        log << "[learner] " << episode_log.path()
-            << (written ? " is written again (" + std::to_string(episode_log.records_lost()) +
-                              " episode records lost in all)"
-                        : ": cannot write (disk full?); training goes on, episode records are "
-                          "lost (counted) until it can write again")
-            << "\n"
-            << std::flush;
-      }
-    }
-    m_episodes.inc(b.episodes_size());
-    auto [it, fresh] = actors.try_emplace(b.actor_id());
-    ActorState& a = it->second;
-    if (fresh) {
-      const transport::Labels labels{{"actor", std::to_string(b.actor_id())}};
-      a.last_seen_gauge = &m.gauge("freefloat_learner_actor_last_seen_timestamp_seconds",
-                                   "Unix time of the last accepted batch from each actor.", labels);
-      a.transitions_counter = &m.counter("freefloat_learner_actor_transitions_total",
-                                         "Transitions accepted from each actor.", labels);
-      a.diverged_counter =
-          &m.counter("freefloat_learner_actor_episodes_diverged_total",
-                     "Episodes each actor's envs cut short because the physics ran away.", labels);
-      log << "[learner] actor " << b.actor_id() << " is sending (sequence " << b.sequence() << ")\n"
-          << std::flush;
-    } else if (b.sequence() > a.next_sequence) {
-      a.batches_lost += b.sequence() - a.next_sequence;
-      m_lost.inc(static_cast<double>(b.sequence() - a.next_sequence));
-    }
-    // A restarted actor starts again at 0: not a gap.
-    a.next_sequence = b.sequence() + 1;
-    acks_changed = true;
-    a.last_seen = Clock::now();
-    a.transitions += static_cast<std::uint64_t>(n);
-    a.last_seen_gauge->set(
-        std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count());
-    a.transitions_counter->inc(static_cast<double>(n));
-    a.diverged_counter->inc(static_cast<double>(diverged_in_batch));
-  };
-
-  proto::Request request;
-  proto::Reply reply;
-  constexpr int kJoinLinesPerWindow = 10;
-  auto join_window_start = Clock::now();
-  int join_lines = 0;
-  std::int64_t joins_not_logged = 0;
-  const auto handle = [&](std::string_view frame, std::string& out) {
-    reply.Clear();
-    *reply.mutable_header() = transport::make_header(run_id, hash);
-    const transport::Status s = transport::decode_request(frame, want, request);
-    // A discovery join (dims and hash 0) asks for the run's config; it has
-    // passed checksum, parsing and header checks. The actor then joins again
-    // with its dims and hash, checked strictly.
-    const bool discovery = !s && s.reason() == RejectReason::kShape && request.has_join() &&
-                           request.join().obs_dim() == 0 && request.join().act_dim() == 0 &&
-                           request.join().config_hash() == 0;
-    if (!s && !discovery) {
-      auto* e = reply.mutable_error();
-      e->set_code(s.reason() == RejectReason::kConfigHash || s.reason() == RejectReason::kShape
-                      ? proto::ERROR_CONFIG_MISMATCH
-                  : s.reason() == RejectReason::kRunId ? proto::ERROR_WRONG_RUN
-                                                       : proto::ERROR_BAD_REQUEST);
-      e->set_message("learner refused the request (" +
-                     std::string(transport::reason_label(s.reason())) + "): " + s.detail());
-    } else if (request.has_join()) {
-      auto* j = reply.mutable_join();
-      *j->mutable_weights() = weights_msg;
-      j->set_run_id(run_id);
-      j->set_config_yaml(config_yaml);
-      j->set_config_hash(hash);
-      j->set_run_seed(config.seed);
-      j->set_env_steps(static_cast<std::uint64_t>(env_steps));
-      if (!discovery) {
-        m_joins.inc();
-        // A peer re-joining in a loop must not flood the log: at most
-        // kJoinLinesPerWindow lines per 10 s, the rest counted.
-        if (seconds_since(join_window_start) >= 10.0) {
-          join_window_start = Clock::now();
-          join_lines = 0;
-        }
-        if (join_lines < kJoinLinesPerWindow) {
-          ++join_lines;
-          log << "[learner] actor " << request.join().actor_id() << " joined (pid "
-              << request.join().pid() << "), weights version " << version;
-          if (joins_not_logged > 0) {
-            log << " (" << joins_not_logged << " earlier joins not logged, "
-                << "freefloat_learner_joins_total counts them all)";
-            joins_not_logged = 0;
-          }
-          log << "\n" << std::flush;
-        } else {
-          ++joins_not_logged;
-        }
-      }
-    } else if (request.has_status()) {
-      auto* st = reply.mutable_status();
-      st->set_env_steps(static_cast<std::uint64_t>(env_steps));
-      st->set_transitions_received(static_cast<std::uint64_t>(transitions));
-      st->set_transitions_rejected(rejects.total());
-      st->set_updates(static_cast<std::uint64_t>(ddpg.updates()));
-      st->set_episodes(static_cast<std::uint64_t>(episodes));
-      st->set_episodes_diverged(static_cast<std::uint64_t>(episodes_diverged));
-      st->set_replay_size(static_cast<std::uint64_t>(replay.size()));
-      st->set_replay_capacity(static_cast<std::uint64_t>(replay.capacity()));
-      st->set_weights_version(version);
-      st->set_latest_snapshot_version(latest_snapshot);
-      st->set_uptime_seconds(seconds_since(start));
-      st->set_resumes(resumes);
-      st->set_eval_policy_version(last_eval_seen);
-      st->set_eval_success_rate(m_eval_success.value());
-      st->set_recent_success_rate(success_rate());
-      st->set_update_busy_ratio(m_busy.value());
-      for (const auto& [id, a] : actors) {
-        auto* as = st->add_actors();
-        as->set_actor_id(id);
-        as->set_last_seen_seconds_ago(seconds_since(a.last_seen));
-        as->set_transitions(a.transitions);
-        as->set_batches_lost(a.batches_lost);
-      }
-    } else if (request.has_snapshot() && request.snapshot().best()) {
-      answer_best_snapshot(request.snapshot(), o.run_dir, reply);
-    } else if (request.has_snapshot()) {
-      const std::uint64_t v = request.snapshot().version();
-      const fs::path dir = fs::path(o.run_dir) / "snapshots";
-      const fs::path file = v == 0 ? dir / "latest" : dir / ("policy-" + std::to_string(v) + ".pb");
-      std::error_code ec;
-      if (latest_snapshot == 0 || !fs::exists(file, ec)) {
-        auto* e = reply.mutable_error();
-        e->set_code(proto::ERROR_NOT_FOUND);
-        e->set_message(v == 0 ? "no snapshot written yet"
-                              : "snapshot version " + std::to_string(v) + " not found (latest is " +
-                                    std::to_string(latest_snapshot) + ")");
-      } else {
-        auto* sr = reply.mutable_snapshot();
-        sr->set_snapshot_file(common::read_file(file.string()));
-        sr->set_version(v == 0 ? latest_snapshot : v);
-      }
-    }
-    transport::encode(reply, out);
-  };
-
-  // ---- loop -----------------------------------------------------------------
-  publish();  // version 1: the initial actor, so joins never wait
-  LearnerSummary summary;
-  // Whole-run budgets: a resumed run counts from its checkpoint's totals.
-  const std::int64_t max_env_steps = o.max_env_steps.value_or(config.max_env_steps);
-  const double max_minutes = o.max_minutes.value_or(config.max_minutes);
-  if (resumed) {
-    log << "[learner] budget over the whole run: "
-        << (max_env_steps > 0 ? std::to_string(max_env_steps) + " env steps"
-                              : std::string("no env-step limit"))
-        << ", "
-        << (max_minutes > 0 ? std::to_string(max_minutes) + " learner minutes"
-                            : std::string("no time limit"))
-        << " (so far " << env_steps << " env steps, " << wall_now() / 60.0 << " minutes)\n"
-        << std::flush;
+LearnerService::LearnerService(const LearnerServiceOptions& o)
+    : o_(o),
+      log_(o.log ? *o.log : std::cerr),
+      config_(o.config),
+      env_(o.config.scenario),
+      loop_(o.config,
+            {.run_dir = o.run_dir,
+             .resume = o.resume,
+             .max_env_steps = o.max_env_steps,
+             .max_minutes = o.max_minutes,
+             .publish_every_updates = o.publish_every_updates,
+             .log = &log_,
+             .log_tag = "[learner]"},
+            env_.model(), env_.observation_layout()),
+      hash_(wire_config_hash(o.config)),
+      plan_(plan_binds(o)),
+      zap_(o.curve
+               ? std::optional<transport::ZapHandler>(std::in_place, context_, o.curve_authorized)
+               : std::nullopt),
+      ingest_(context_, plan_.bind.ingest, ingest_socket_options(o)),
+      broadcast_(context_, plan_.bind.broadcast, socket_options(o)),
+      requests_(context_, plan_.bind.requests, socket_options(o)),
+      m_(loop_.metrics()),
+      m_frames_(m_.counter("freefloat_learner_frames_received_total", "Frames read at ingest.")),
+      m_actors_(m_.gauge("freefloat_learner_actors", "Actors seen in the last 10 s.")),
+      m_joins_(m_.counter("freefloat_learner_joins_total",
+                          "Join requests answered (the log shows at most 10 per 10 s).")),
+      m_lost_(m_.counter("freefloat_learner_batches_lost_total",
+                         "Gaps in actors' batch sequence numbers (dropped on the way).")),
+      m_zap_denied_(m_.counter("freefloat_learner_curve_denied_total",
+                               "CURVE handshakes refused by the ZAP allow-list.")),
+      eval_(m_),
+      want_{.run_id = loop_.run_id(),
+            .config_hash = hash_,
+            .obs_dim = static_cast<std::uint32_t>(env_.observation_size()),
+            .act_dim = static_cast<std::uint32_t>(env_.action_size())},
+      decoder_(want_),
+      instance_(common::derive_seed(
+          static_cast<std::uint64_t>(std::chrono::system_clock::now().time_since_epoch().count()),
+          static_cast<std::uint64_t>(::getpid()))),
+      config_yaml_(training::to_yaml(o.config)) {
+  for (std::size_t i = 0; i < transport::kRejectReasonCount; ++i) {
+    m_rejected_[i] = &m_.counter(
+        "freefloat_learner_frames_rejected_total", "Ingest frames refused, by reason.",
+        {{"reason", std::string(transport::reason_label(static_cast<RejectReason>(i)))}});
   }
-  const auto budget_reached = [&] {
-    if (max_env_steps > 0 && env_steps >= max_env_steps) return true;
-    return max_minutes > 0 && wall_now() >= 60.0 * max_minutes;
-  };
-  // metrics.jsonl write errors (a full disk) are logged once per outage.
-  bool metrics_failing = false;
-  // Time in updates per window, for freefloat_learner_update_busy_ratio.
-  double update_seconds = 0.0;
-  auto busy_window_start = Clock::now();
+  metrics::MetricsServerOptions http_opts;
+  http_opts.host = o.metrics_host;
+  http_opts.port = plan_.metrics_port;
+  http_opts.allow_remote = o.allow_remote;
+  http_.emplace(m_, http_opts);
+  loop_.on_publish = [this](const policy::PolicySnapshot& s, std::uint64_t v) { publish(s, v); };
+}
+
+void LearnerService::say_started() const {
+  write_endpoints(o_.run_dir,
+                  {.addresses = {ingest_.endpoint(), broadcast_.endpoint(), requests_.endpoint()},
+                   .metrics_url = http_->url(),
+                   .pid = static_cast<int>(::getpid())});
+  log_ << "[learner] run " << loop_.run_id() << " (" << config_.scenario.name << ", "
+       << env_.observation_size() << " obs, " << env_.action_size() << " actions): ingest "
+       << ingest_.endpoint() << ", broadcast " << broadcast_.endpoint() << ", requests "
+       << requests_.endpoint() << ", metrics " << http_->url()
+       << (o_.curve
+               ? ", CURVE on (" + std::to_string(o_.curve_authorized.size()) + " keys admitted)"
+               : std::string(", no CURVE"))
+       << "\n"
+       << std::flush;
+}
+
+void LearnerService::publish(const policy::PolicySnapshot& snapshot, std::uint64_t version) {
+  *weights_msg_.mutable_header() = transport::make_header(loop_.run_id(), hash_);
+  weights_msg_.set_version(version);
+  weights_msg_.set_learner_instance(instance_);
+  *weights_msg_.mutable_policy() = to_wire(snapshot);
+  broadcast_weights();
+}
+
+void LearnerService::broadcast_weights() {
+  weights_msg_.clear_ingested();
+  for (const auto& [id, a] : actors_) {
+    proto::IngestAck* ack = weights_msg_.add_ingested();
+    ack->set_actor_id(id);
+    ack->set_next_sequence(a.next_sequence);
+  }
+  transport::encode(weights_msg_, weights_frame_);
+  broadcast_.publish(weights_frame_);
+  acks_changed_ = false;
+  last_broadcast_ = Clock::now();
+}
+
+// Only while the rate limiter takes data: a learner that is behind leaves
+// frames in the (bounded) socket queues and the actors' own queues absorb
+// (and count) the excess.
+void LearnerService::ingest_round() {
+  for (int i = 0; i < 64 && loop_.can_insert(); ++i) {
+    const auto frame = ingest_.receive(std::chrono::milliseconds(0));
+    if (!frame) break;
+    m_frames_.inc();
+    const transport::Status s = decoder_.decode(*frame);
+    if (!s) {
+      m_rejected_[static_cast<std::size_t>(s.reason())]->inc();
+      if (rejects_.record(s.reason())) {
+        log_ << "[learner] refused an ingest frame (" << transport::reason_label(s.reason())
+             << "): " << s.detail() << " (further ones of this kind are only counted)\n"
+             << std::flush;
+      }
+      continue;
+    }
+    accept_batch();
+  }
+}
+
+void LearnerService::accept_batch() {
+  const proto::TransitionBatch& b = decoder_.batch();
+  loop_.note_acting_version(b.policy_version());
+  const auto n = static_cast<Eigen::Index>(decoder_.size());
+  loop_.observe(Eigen::Map<const Eigen::MatrixXf>(b.obs().data(), env_.observation_size(), n));
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    loop_.insert(decoder_.obs(k).data(), decoder_.action(k).data(), decoder_.reward(k),
+                 decoder_.next_obs(k).data(), decoder_.discount(k));
+  }
+  loop_.add_env_steps(static_cast<std::int64_t>(b.env_steps()));
+  std::int64_t diverged = 0;
+  for (const auto& e : b.episodes()) {
+    diverged += e.diverged() ? 1 : 0;
+    loop_.episode_end({.actor = b.actor_id(),
+                       .episode_return = e.episode_return(),
+                       .length = static_cast<int>(e.length()),
+                       .success = e.success(),
+                       .capture_avoid = e.capture_avoid(),
+                       .min_d = e.min_distance_m(),
+                       .min_theta_deg = e.min_orientation_deg(),
+                       .diverged = e.diverged()});
+  }
+  if (b.episodes_size() > 0) loop_.flush_episodes();
+  ActorState& a = actor_state(b);
+  a.last_seen = Clock::now();
+  a.transitions += static_cast<std::uint64_t>(n);
+  a.last_seen_gauge->set(
+      std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count());
+  a.transitions_counter->inc(static_cast<double>(n));
+  a.diverged_counter->inc(static_cast<double>(diverged));
+  acks_changed_ = true;
+}
+
+// The sender's entry (created with its metric series on its first batch),
+// with its sequence gap counted.
+ActorState& LearnerService::actor_state(const proto::TransitionBatch& b) {
+  auto [it, fresh] = actors_.try_emplace(b.actor_id());
+  ActorState& a = it->second;
+  if (fresh) {
+    const metrics::Labels labels{{"actor", std::to_string(b.actor_id())}};
+    a.last_seen_gauge = &m_.gauge("freefloat_learner_actor_last_seen_timestamp_seconds",
+                                  "Unix time of the last accepted batch from each actor.", labels);
+    a.transitions_counter = &m_.counter("freefloat_learner_actor_transitions_total",
+                                        "Transitions accepted from each actor.", labels);
+    a.diverged_counter =
+        &m_.counter("freefloat_learner_actor_episodes_diverged_total",
+                    "Episodes each actor's envs cut short because the physics ran away.", labels);
+    log_ << "[learner] actor " << b.actor_id() << " is sending (sequence " << b.sequence() << ")\n"
+         << std::flush;
+  } else if (b.sequence() > a.next_sequence) {
+    a.batches_lost += b.sequence() - a.next_sequence;
+    m_lost_.inc(static_cast<double>(b.sequence() - a.next_sequence));
+  }
+  // A restarted actor starts again at 0: not a gap.
+  a.next_sequence = b.sequence() + 1;
+  return a;
+}
+
+void LearnerService::handle(std::string_view frame, std::string& out) {
+  reply_.Clear();
+  *reply_.mutable_header() = transport::make_header(loop_.run_id(), hash_);
+  const transport::Status s = transport::decode_request(frame, want_, request_);
+  // A discovery join (dims and hash 0) asks for the run's config; it has
+  // passed checksum, parsing and header checks. The actor then joins again
+  // with its dims and hash, checked strictly.
+  const bool discovery = !s && s.reason() == RejectReason::kShape && request_.has_join() &&
+                         request_.join().obs_dim() == 0 && request_.join().act_dim() == 0 &&
+                         request_.join().config_hash() == 0;
+  if (!s && !discovery) {
+    auto* e = reply_.mutable_error();
+    e->set_code(s.reason() == RejectReason::kConfigHash || s.reason() == RejectReason::kShape
+                    ? proto::ERROR_CONFIG_MISMATCH
+                : s.reason() == RejectReason::kRunId ? proto::ERROR_WRONG_RUN
+                                                     : proto::ERROR_BAD_REQUEST);
+    e->set_message("learner refused the request (" +
+                   std::string(transport::reason_label(s.reason())) + "): " + s.detail());
+  } else if (request_.has_join()) {
+    answer_join(request_.join(), discovery);
+  } else if (request_.has_status()) {
+    answer_status();
+  } else if (request_.has_snapshot() && request_.snapshot().best()) {
+    answer_best_snapshot(request_.snapshot(), o_.run_dir, reply_);
+  } else if (request_.has_snapshot()) {
+    answer_snapshot(request_.snapshot());
+  }
+  transport::encode(reply_, out);
+}
+
+void LearnerService::answer_join(const proto::JoinRequest& join, bool discovery) {
+  const training::LearnerLoopCounters k = loop_.counters();
+  auto* j = reply_.mutable_join();
+  *j->mutable_weights() = weights_msg_;
+  j->set_run_id(loop_.run_id());
+  j->set_config_yaml(config_yaml_);
+  j->set_config_hash(hash_);
+  j->set_run_seed(config_.seed);
+  j->set_env_steps(static_cast<std::uint64_t>(k.env_steps));
+  if (discovery) return;
+  m_joins_.inc();
+  std::int64_t not_logged = 0;
+  if (!join_lines_.allow(not_logged)) return;
+  log_ << "[learner] actor " << join.actor_id() << " joined (pid " << join.pid()
+       << "), weights version " << k.weights_version;
+  if (not_logged > 0) {
+    log_ << " (" << not_logged << " earlier joins not logged, "
+         << "freefloat_learner_joins_total counts them all)";
+  }
+  log_ << "\n" << std::flush;
+}
+
+void LearnerService::answer_status() {
+  const training::LearnerLoopCounters k = loop_.counters();
+  auto* st = reply_.mutable_status();
+  st->set_env_steps(static_cast<std::uint64_t>(k.env_steps));
+  st->set_transitions_received(static_cast<std::uint64_t>(k.transitions));
+  st->set_transitions_rejected(rejects_.total());
+  st->set_updates(static_cast<std::uint64_t>(k.updates));
+  st->set_episodes(static_cast<std::uint64_t>(k.episodes));
+  st->set_episodes_diverged(static_cast<std::uint64_t>(k.episodes_diverged));
+  st->set_replay_size(static_cast<std::uint64_t>(loop_.replay().size()));
+  st->set_replay_capacity(static_cast<std::uint64_t>(loop_.replay().capacity()));
+  st->set_weights_version(k.weights_version);
+  st->set_latest_snapshot_version(k.latest_snapshot_version);
+  st->set_uptime_seconds(seconds_since(start_));
+  st->set_resumes(k.resumes);
+  st->set_eval_policy_version(eval_.version_seen());
+  st->set_eval_success_rate(eval_.success());
+  st->set_recent_success_rate(loop_.recent_success_rate());
+  st->set_update_busy_ratio(loop_.busy_ratio());
+  for (const auto& [id, a] : actors_) {
+    auto* as = st->add_actors();
+    as->set_actor_id(id);
+    as->set_last_seen_seconds_ago(seconds_since(a.last_seen));
+    as->set_transitions(a.transitions);
+    as->set_batches_lost(a.batches_lost);
+  }
+}
+
+void LearnerService::answer_snapshot(const proto::SnapshotRequest& request) {
+  const std::uint64_t latest = loop_.counters().latest_snapshot_version;
+  const std::uint64_t v = request.version();
+  const fs::path dir = fs::path(o_.run_dir) / "snapshots";
+  const fs::path file = v == 0 ? dir / "latest" : dir / ("policy-" + std::to_string(v) + ".pb");
+  std::error_code ec;
+  if (latest == 0 || !fs::exists(file, ec)) {
+    auto* e = reply_.mutable_error();
+    e->set_code(proto::ERROR_NOT_FOUND);
+    e->set_message(v == 0 ? "no snapshot written yet"
+                          : "snapshot version " + std::to_string(v) + " not found (latest is " +
+                                std::to_string(latest) + ")");
+    return;
+  }
+  auto* sr = reply_.mutable_snapshot();
+  sr->set_snapshot_file(common::read_file(file.string()));
+  sr->set_version(v == 0 ? latest : v);
+}
+
+void LearnerService::refresh_gauges() {
+  eval_.poll(o_.run_dir);
+  if (zap_ && zap_->denied() > zap_denied_seen_) {
+    m_zap_denied_.inc(static_cast<double>(zap_->denied() - zap_denied_seen_));
+    zap_denied_seen_ = zap_->denied();
+  }
+  int live = 0;
+  for (const auto& [id, a] : actors_) live += seconds_since(a.last_seen) < 10.0 ? 1 : 0;
+  m_actors_.set(live);
+}
+
+LearnerSummary LearnerService::run() {
+  say_started();
+  loop_.start();  // the first version, so joins never wait
+  bool stopped_early = false;
   while (true) {
-    if (o.stop && o.stop->load()) {
-      summary.stopped_early = true;
+    if (o_.stop && o_.stop->load()) {
+      stopped_early = true;
       break;
     }
-    if (budget_reached()) break;
-    if (const double window = seconds_since(busy_window_start); window >= 2.0) {
-      m_busy.set(std::min(1.0, update_seconds / window));
-      update_seconds = 0.0;
-      busy_window_start = Clock::now();
-    }
-    bool busy = false;
-    // Ingest: only while the rate limiter lets inserts through, so a learner
-    // that is behind leaves frames in the (bounded) socket queues and the
-    // actors' own queues absorb (and count) the excess.
-    for (int i = 0; i < 64 && limiter.can_insert(); ++i) {
-      const auto frame = ingest.receive(std::chrono::milliseconds(0));
-      if (!frame) break;
-      busy = true;
-      m_frames.inc();
-      const transport::Status s = decoder.decode(*frame);
-      if (!s) {
-        m_rejected[static_cast<std::size_t>(s.reason())]->inc();
-        if (rejects.record(s.reason())) {
-          log << "[learner] refused an ingest frame (" << transport::reason_label(s.reason())
-              << "): " << s.detail() << " (further ones of this kind are only counted)\n"
-              << std::flush;
-        }
-        continue;
-      }
-      accept_batch();
-    }
-    if (acks_changed && seconds_since(last_broadcast) >= kAckInterval) broadcast_weights();
+    if (loop_.budget_reached()) break;
+    const std::uint64_t frames_before = static_cast<std::uint64_t>(m_frames_.value());
+    ingest_round();
+    if (acks_changed_ && seconds_since(last_broadcast_) >= kAckInterval) broadcast_weights();
     // Updates, bounded per round so requests and ingest stay responsive.
-    const auto round_start = Clock::now();
-    while (seconds_since(round_start) < 0.02 && limiter.try_update()) {
-      const auto update_start = Clock::now();
-      stats = ddpg.update_from(replay);
-      update_seconds += seconds_since(update_start);
-      busy = true;
-      if (ddpg.updates() - last_publish_updates >= o.publish_every_updates) publish();
-    }
-    if (next_snapshot > 0 && env_steps >= next_snapshot) {
-      snapshot();
-      while (next_snapshot <= env_steps) next_snapshot += config.evaluation.every_env_steps;
-    }
-    requests.serve_once(handle, std::chrono::milliseconds(busy ? 0 : 2));
-    if (config.checkpoint.every_seconds > 0 &&
-        seconds_since(last_checkpoint) >= config.checkpoint.every_seconds) {
-      checkpoint();
-    }
-    if (seconds_since(last_eval_poll) >= 1.0) {
-      last_eval_poll = Clock::now();
-      if (auto e = newest_evaluation(o.run_dir, last_eval_seen)) {
-        last_eval_seen = e->first;
-        const nlohmann::json& j = e->second;
-        m_eval_version.set(static_cast<double>(e->first));
-        m_eval_success.set(j.value("success_rate", 0.0));
-        m_eval_capture_avoid.set(j.value("capture_avoid_rate", 0.0));
-        m_eval_min_d.set(j.value("min_d_mean", 0.0));
-        m_eval_min_theta.set(j.value("min_theta_deg_mean", 0.0));
-        m_eval_episodes.set(j.value("episodes", 0.0));
-        m_eval_diverged.set(j.value("diverged_episodes", 0.0));
-      }
-    }
-    if (zap && zap->denied() > zap_denied_seen) {
-      m_zap_denied.inc(static_cast<double>(zap->denied() - zap_denied_seen));
-      zap_denied_seen = zap->denied();
-    }
-    m_env_steps.inc(static_cast<double>(env_steps - env_steps_reported));
-    env_steps_reported = env_steps;
-    m_updates.inc(static_cast<double>(ddpg.updates() - updates_reported));
-    updates_reported = ddpg.updates();
-    m_replay.set(static_cast<double>(replay.size()));
-    m_critic.set(stats.critic_loss);
-    m_actor_loss.set(stats.actor_loss);
-    m_q.set(stats.mean_q);
-    m_success.set(success_rate());
-    int live = 0;
-    for (const auto& [id, a] : actors) live += seconds_since(a.last_seen) < 10.0 ? 1 : 0;
-    m_actors.set(live);
-    const std::uint64_t lost_before = jsonl.lines_lost();
-    const bool wrote = jsonl.maybe_write();
-    if (jsonl.lines_lost() > lost_before && !metrics_failing) {
-      log << "[learner] " << jsonl.last_error()
-          << "; training goes on, metrics lines are lost (counted) until it can write again\n"
-          << std::flush;
-      metrics_failing = true;
-    } else if (wrote && metrics_failing) {
-      log << "[learner] metrics.jsonl is written again (" << jsonl.lines_lost()
-          << " lines lost in all)\n"
-          << std::flush;
-      metrics_failing = false;
-    }
+    const int updates = loop_.run_updates(std::chrono::milliseconds(20));
+    loop_.tick();
+    const bool busy = updates > 0 || static_cast<std::uint64_t>(m_frames_.value()) != frames_before;
+    requests_.serve_once([this](std::string_view f, std::string& out) { handle(f, out); },
+                         std::chrono::milliseconds(busy ? 0 : 2));
+    refresh_gauges();
   }
-  limiter.close();
-  snapshot();
-  checkpoint();
-  episode_log.flush();
-  m_env_steps.inc(static_cast<double>(env_steps - env_steps_reported));
-  m_updates.inc(static_cast<double>(ddpg.updates() - updates_reported));
-  jsonl.write();
-  summary.env_steps = env_steps;
-  summary.transitions = transitions;
-  summary.frames_rejected = static_cast<std::int64_t>(rejects.total());
-  summary.updates = ddpg.updates();
-  summary.weights_version = version;
-  summary.final_snapshot = last_snapshot_path;
-  summary.final_checkpoint = last_checkpoint_path;
-  summary.resumes = resumes;
-  const nlohmann::json final_json = {{"run_dir", o.run_dir},
-                                     {"env_steps", env_steps},
-                                     {"transitions", transitions},
-                                     {"frames_rejected", summary.frames_rejected},
-                                     {"rejected_by_reason", rejects.summary()},
-                                     {"updates", ddpg.updates()},
-                                     {"episodes", episodes},
-                                     {"episodes_diverged", episodes_diverged},
-                                     {"wall_s", seconds_since(start)},
-                                     {"wall_s_total", wall_now()},
-                                     {"resumes", resumes},
-                                     {"final_checkpoint", last_checkpoint_path},
-                                     {"eval_policy_version", last_eval_seen},
-                                     {"stopped_early", summary.stopped_early},
-                                     {"final_policy_version", version},
-                                     {"final_snapshot", last_snapshot_path}};
-  common::write_file_atomically((fs::path(o.run_dir) / "summary.json").string(),
-                                final_json.dump(2) + "\n");
-  log << "[learner] stopped: " << env_steps << " env steps, " << transitions
-      << " transitions, rejected " << rejects.summary() << ", " << ddpg.updates()
-      << " updates, weights version " << version << "\n"
-      << std::flush;
+  const training::LearnerLoopSummary s = loop_.finish(stopped_early, [this] {
+    return nlohmann::json{{"frames_rejected", rejects_.total()},
+                          {"rejected_by_reason", rejects_.summary()},
+                          {"eval_policy_version", eval_.version_seen()}}
+        .dump();
+  });
+  const training::LearnerLoopCounters& k = s.counters;
+  log_ << "[learner] stopped: " << k.env_steps << " env steps, " << k.transitions
+       << " transitions, rejected " << rejects_.summary() << ", " << k.updates
+       << " updates, weights version " << k.weights_version << "\n"
+       << std::flush;
+  LearnerSummary summary;
+  summary.env_steps = k.env_steps;
+  summary.transitions = k.transitions;
+  summary.frames_rejected = static_cast<std::int64_t>(rejects_.total());
+  summary.updates = k.updates;
+  summary.weights_version = k.weights_version;
+  summary.final_snapshot = s.final_snapshot;
+  summary.final_checkpoint = s.final_checkpoint;
+  summary.resumes = k.resumes;
+  summary.stopped_early = stopped_early;
   return summary;
+}
+
+}  // namespace
+
+LearnerSummary run_learner(const LearnerServiceOptions& options) {
+  LearnerService service(options);
+  return service.run();
 }
 
 }  // namespace freefloat::services

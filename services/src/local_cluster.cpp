@@ -1,8 +1,8 @@
 #include "freefloat/services/local_cluster.hpp"
 
+#include "freefloat/client/client.hpp"
 #include "freefloat/common/atomic_file.hpp"
 #include "freefloat/common/progress.hpp"
-#include "freefloat/services/client.hpp"
 #include "freefloat/training/run_files.hpp"
 
 #include <nlohmann/json.hpp>
@@ -29,6 +29,8 @@
 extern char** environ;
 
 namespace freefloat::services {
+
+using client::query_status;
 
 namespace {
 

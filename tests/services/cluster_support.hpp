@@ -3,9 +3,9 @@
 // status polling on loopback.
 #pragma once
 
+#include "freefloat/client/client.hpp"
 #include "freefloat/envs/env.hpp"
 #include "freefloat/learner/ddpg.hpp"
-#include "freefloat/services/client.hpp"
 #include "freefloat/services/cluster.hpp"
 #include "freefloat/training/checkpoint.hpp"
 #include "freefloat/training/run_files.hpp"
@@ -39,7 +39,7 @@
 
 namespace fs = std::filesystem;
 using namespace std::chrono_literals;
-using freefloat::services::query_status;
+using freefloat::client::query_status;
 
 namespace {
 

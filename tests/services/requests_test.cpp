@@ -203,7 +203,7 @@ TEST(LearnerService, StatusCountsDivergedEpisodesLive) {
       ep.addresses.requests, [](const auto& st) { return st.episodes_diverged() >= 5; }, 60s);
   EXPECT_GE(s.episodes_diverged(), 5u) << read_text(dir.path() / "actor.log");
   EXPECT_LE(s.episodes_diverged(), s.episodes());
-  EXPECT_NE(freefloat::services::status_table(s).find("episodes diverged"), std::string::npos);
+  EXPECT_NE(freefloat::client::status_table(s).find("episodes diverged"), std::string::npos);
   actor.kill(SIGTERM);
   learner.kill(SIGTERM);
   EXPECT_EQ(learner.wait(60s), 0);

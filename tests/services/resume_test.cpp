@@ -161,10 +161,6 @@ TEST(LocalCluster, TrainResumeContinuesCountersSnapshotsAndEpisodes) {
                 .find("scenario: reach3-fixed-base in the run, reach3 given"),
             std::string::npos)
       << read_text(dir.path() / "scenario.log");
-  EXPECT_EQ(run_command("train --resume " + run.string() + " --single-process --max-env-steps 4000",
-                        dir.path() / "single.log"),
-            1);
-  EXPECT_NE(read_text(dir.path() / "single.log").find("--single-process"), std::string::npos);
   EXPECT_EQ(run_command("train --resume " + run.string() + " --max-env-steps 1000",
                         dir.path() / "spent.log"),
             1);
@@ -221,6 +217,21 @@ TEST(LocalCluster, TrainResumeContinuesCountersSnapshotsAndEpisodes) {
   EXPECT_NE(out.find("env steps:       " + std::to_string(second.at("env_steps").get<int>())),
             std::string::npos)
       << out;
+
+  // Both trainers run the same learner loop: the cluster's run goes on in one
+  // process from the same checkpoint, counters and versions continuing.
+  ASSERT_EQ(run_command("train --resume " + run.string() +
+                            " --single-process --max-env-steps 5000 --no-report",
+                        dir.path() / "single.log"),
+            0)
+      << read_text(dir.path() / "single.log");
+  const auto third = nlohmann::json::parse(read_text(run / "summary.json"));
+  EXPECT_EQ(third.at("resumes").get<int>(), 2);
+  EXPECT_GE(third.at("env_steps").get<std::int64_t>(), 5000);
+  EXPECT_GT(third.at("updates").get<std::int64_t>(), second.at("updates").get<std::int64_t>());
+  EXPECT_GT(third.at("final_policy_version").get<std::uint64_t>(),
+            second.at("final_policy_version").get<std::uint64_t>());
+  EXPECT_EQ(read_text(run / "config.yaml"), config_before);
 }
 
 // The compose learner's command: the same flags start a run and, once it has

@@ -13,8 +13,10 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <filesystem>
 #include <sstream>
+#include <vector>
 
 namespace freefloat::training {
 namespace {
@@ -53,13 +55,27 @@ class BestSnapshotRun : public ::testing::Test {
     dir_ = ::testing::TempDir() + "/freefloat-best-snapshot-" +
            ::testing::UnitTest::GetInstance()->current_test_info()->name();
     fs::remove_all(dir_);
-    TrainerHooks hooks;
+    TrainerOptions hooks;
     hooks.progress = &progress_;
     train_single_process(c, dir_, hooks);
   }
-  policy::PolicySnapshot version(std::uint64_t v) const {
-    return policy::load_snapshot(dir_ + "/snapshots/policy-" + std::to_string(v) + ".pb");
+  // The run's snapshot versions, oldest first (versions count publishes,
+  // so they are not 1, 2, 3).
+  std::vector<std::uint64_t> versions() const {
+    std::vector<std::uint64_t> v;
+    for (const auto& e : fs::directory_iterator(dir_ + "/eval")) {
+      const std::string n = e.path().stem().string();  // policy-<N>
+      v.push_back(std::stoull(n.substr(7)));
+    }
+    std::sort(v.begin(), v.end());
+    return v;
   }
+  // The i-th snapshot (1-based) of the run.
+  policy::PolicySnapshot version(std::size_t i) const {
+    return policy::load_snapshot(dir_ + "/snapshots/policy-" +
+                                 std::to_string(versions().at(i - 1)) + ".pb");
+  }
+  std::uint64_t nth(std::size_t i) const { return versions().at(i - 1); }
   std::uint64_t best_file_version() const {
     return policy::load_snapshot(dir_ + "/snapshots/best").metadata.policy_version;
   }
@@ -72,7 +88,8 @@ TEST_F(BestSnapshotRun, TheTrainerKeepsTheBestOfItsOwnEvaluations) {
   // snapshots/best, and best.json names it with its figures.
   std::uint64_t expected = 0;
   evaluator::EvalSummary best_eval;
-  for (std::uint64_t v = 1; v <= 3; ++v) {
+  ASSERT_EQ(versions().size(), 3u);
+  for (const std::uint64_t v : versions()) {
     const auto j = nlohmann::json::parse(
         common::read_file(dir_ + "/eval/policy-" + std::to_string(v) + ".json"));
     const auto e = figures(j.at("success_rate"), j.at("capture_avoid_rate"), j.at("final_d_mean"));
@@ -98,14 +115,14 @@ TEST_F(BestSnapshotRun, ARisingFallingAndTiedSequenceKeepsTheFirstOfTheHighest) 
   EXPECT_TRUE(u.is_best);
   u = update_best_snapshot(dir_, version(2), figures(0.1, 0.0, 0.1));
   EXPECT_FALSE(u.is_best);
-  EXPECT_EQ(u.best_version, 1u);
-  EXPECT_EQ(best_file_version(), 1u);
+  EXPECT_EQ(u.best_version, nth(1));
+  EXPECT_EQ(best_file_version(), nth(1));
   u = update_best_snapshot(dir_, version(2), figures(0.2, 0.0, 0.5));  // a tie
   EXPECT_FALSE(u.is_best);
   u = update_best_snapshot(dir_, version(3), figures(0.2, 0.0, 0.4));
   EXPECT_TRUE(u.is_best);
-  EXPECT_EQ(u.best_version, 3u);
-  EXPECT_EQ(best_file_version(), 3u);
+  EXPECT_EQ(u.best_version, nth(3));
+  EXPECT_EQ(best_file_version(), nth(3));
   EXPECT_TRUE(u.replaced_invalid.empty());
 }
 
@@ -118,8 +135,8 @@ TEST_F(BestSnapshotRun, AnUnreadableRecordIsReplacedAndSaysWhy) {
   const auto u = update_best_snapshot(dir_, version(2), figures(0.0, 0.0, 3.0));
   EXPECT_TRUE(u.is_best);
   EXPECT_THAT(u.replaced_invalid, ::testing::HasSubstr("best.json is unreadable"));
-  EXPECT_EQ(best_file_version(), 2u);
-  EXPECT_EQ(read_best_record(dir_)->policy_version, 2u);
+  EXPECT_EQ(best_file_version(), nth(2));
+  EXPECT_EQ(read_best_record(dir_)->policy_version, nth(2));
 }
 
 }  // namespace

@@ -54,13 +54,14 @@ TEST(DecisionIntervalConfig, ASingleProcessRunLearnsOverDecisionsAndRecordsThemI
   const std::string dir = ::testing::TempDir() + "/freefloat-decision-interval-run";
   std::filesystem::remove_all(dir);
   std::ostringstream progress;
-  TrainerHooks hooks;
+  TrainerOptions hooks;
   hooks.progress = &progress;
   const RunSummary run = train_single_process(c, dir, hooks);
   EXPECT_EQ(run.env_steps, 1600);  // env steps stay control steps
-  // 0.25 per env step once learning_starts (100) transitions are in the
-  // replay: one per decision, so after 400 of the 1600 env steps.
-  EXPECT_EQ(run.updates, 300);
+  // 0.25 per env step once learning_starts (100) decisions are in the
+  // replay, i.e. after 400 of the 1600 env steps, plus the rate limiter's
+  // error buffer (100 updates ahead of that ratio).
+  EXPECT_EQ(run.updates, 0.25 * (1600 - 400) + 100);
   const policy::PolicySnapshot s = policy::load_snapshot(dir + "/snapshots/latest");
   EXPECT_EQ(s.decision_interval, 4);
   EXPECT_FALSE(s.rate_feedback.empty());

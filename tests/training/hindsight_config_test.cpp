@@ -39,7 +39,7 @@ TEST(HindsightConfig, SingleProcessRunStoresCopiesButCountsEnvSteps) {
   const std::string dir = ::testing::TempDir() + "/freefloat-hindsight-run";
   std::filesystem::remove_all(dir);
   std::ostringstream progress;
-  TrainerHooks hooks;
+  TrainerOptions hooks;
   hooks.progress = &progress;
   const RunSummary run = train_single_process(c, dir, hooks);
   EXPECT_EQ(run.env_steps, 1600);

@@ -55,7 +55,7 @@ TEST(RateFeedbackConfig, ASingleProcessRunWritesItIntoItsSnapshots) {
   const std::string dir = ::testing::TempDir() + "/freefloat-rate-feedback-run";
   std::filesystem::remove_all(dir);
   std::ostringstream progress;
-  TrainerHooks hooks;
+  TrainerOptions hooks;
   hooks.progress = &progress;
   const RunSummary run = train_single_process(c, dir, hooks);
   EXPECT_EQ(run.env_steps, 1200);

@@ -25,7 +25,7 @@ TEST(ReachLearning, FixedBaseRandomTargetReachesNinetyPercent) {
                                                "/configs/reach3-fixed-base-random-target.yaml");
   const std::string dir = ::testing::TempDir() + "/freefloat-reach-learning";
   std::filesystem::remove_all(dir);
-  TrainerHooks hooks;
+  TrainerOptions hooks;
   hooks.progress = &std::cerr;
   const RunSummary run = train_single_process(config, dir, hooks);
   ASSERT_EQ(run.env_steps, config.max_env_steps);

@@ -1,4 +1,5 @@
 #include "freefloat/training/train_config.hpp"
+#include "freefloat/training/checkpoint.hpp"
 #include "freefloat/training/trainer.hpp"
 
 #include "freefloat/common/config.hpp"
@@ -76,23 +77,28 @@ TEST(Trainer, ShortRunWritesAResumableRunDirectory) {
   const std::string dir = ::testing::TempDir() + "/freefloat-train-test";
   std::filesystem::remove_all(dir);
   std::ostringstream progress;
-  TrainerHooks hooks;
+  TrainerOptions hooks;
   hooks.progress = &progress;
   const RunSummary s = train_single_process(c, dir, hooks);
   EXPECT_EQ(s.env_steps, 400);
-  // One update per inserted transition from the step at which the replay
-  // reached learning_starts (64 = 32 steps of 2 envs) on: steps 32..200.
-  EXPECT_EQ(s.updates, 2 * (200 - 32 + 1));
+  // The cluster's rate limiter: one update per env step from learning_starts
+  // (64) on, up to its error buffer (100 updates) ahead of that ratio.
+  EXPECT_EQ(s.updates, (400 - 64) + 100);
   EXPECT_EQ(s.episodes, 400 / 50);
-  // At 200 and 400 env steps; the end of the run coincides with the second,
-  // so no third, identical snapshot is written.
-  EXPECT_EQ(s.final_policy_version, 2u);
   EXPECT_TRUE(std::filesystem::exists(dir + "/config.yaml"));
   EXPECT_TRUE(std::filesystem::exists(dir + "/summary.json"));
-  EXPECT_TRUE(std::filesystem::exists(dir + "/eval/policy-2.json"));
-  EXPECT_FALSE(std::filesystem::exists(dir + "/eval/policy-3.json"));
+  EXPECT_TRUE(std::filesystem::exists(dir + "/episodes.jsonl"));
+  EXPECT_FALSE(list_checkpoints(dir).empty());
+  // Snapshots at 200 and 400 env steps; the end of the run coincides with
+  // the second, so no third, identical snapshot is written or evaluated.
+  int evaluated = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir + "/eval"))
+    evaluated += e.is_regular_file();
+  EXPECT_EQ(evaluated, 2);
+  EXPECT_TRUE(std::filesystem::exists(dir + "/eval/policy-" +
+                                      std::to_string(s.final_policy_version) + ".json"));
   const policy::PolicySnapshot latest = policy::load_snapshot(dir + "/snapshots/latest");
-  EXPECT_EQ(latest.metadata.policy_version, 2u);
+  EXPECT_EQ(latest.metadata.policy_version, s.final_policy_version);
   EXPECT_EQ(latest.metadata.scenario_name, "reach3");
   EXPECT_EQ(latest.metadata.env_steps, 400u);
   EXPECT_EQ(latest.metadata.config_hash, config_hash(c));
@@ -105,7 +111,7 @@ TEST(Trainer, ShortRunWritesAResumableRunDirectory) {
   while (std::getline(metrics, line)) {
     const auto j = nlohmann::json::parse(line);
     ++lines;
-    if (j["event"] == "evaluation") ++evaluations;
+    if (j.value("event", "") == "evaluation") ++evaluations;
   }
   EXPECT_EQ(evaluations, 2);
   EXPECT_GT(lines, evaluations);

@@ -1,5 +1,5 @@
 #include "freefloat/transport/endpoints.hpp"
-#include "freefloat/transport/address.hpp"
+#include "freefloat/common/address.hpp"
 
 #include <gtest/gtest.h>
 #include <zmq_addon.hpp>
@@ -11,6 +11,12 @@
 
 namespace freefloat::transport {
 namespace {
+
+using common::Address;
+using common::parse_address;
+using common::parse_connect_address;
+using common::require_local_unless_allowed;
+using common::Scheme;
 
 using std::chrono::milliseconds;
 

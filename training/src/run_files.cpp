@@ -36,6 +36,23 @@ void prepare_run_dir(const TrainConfig& config, const std::string& run_dir) {
   common::write_file_atomically((root / "config.yaml").string(), to_yaml(config));
 }
 
+std::uint64_t highest_policy_version(const std::filesystem::path& dir,
+                                     const std::string& extension) {
+  std::uint64_t best = 0;
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator(dir, ec)) {
+    const std::string n = e.path().filename().string();
+    if (!n.starts_with("policy-") || !n.ends_with(extension)) continue;
+    try {
+      best =
+          std::max<std::uint64_t>(best, std::stoull(n.substr(7, n.size() - 7 - extension.size())));
+    } catch (const std::exception&) {
+      // policy-<not a number>: not one of ours
+    }
+  }
+  return best;
+}
+
 std::string run_id_of(const std::string& run_dir) {
   fs::path p(run_dir);
   if (!p.has_filename()) p = p.parent_path();  // "runs/r1/"

@@ -6,6 +6,11 @@
 namespace freefloat::transport {
 namespace {
 
+using common::Address;
+using common::parse_address;
+using common::parse_connect_address;
+using common::require_local_unless_allowed;
+
 int ms(std::chrono::milliseconds d) { return static_cast<int>(d.count()); }
 
 void configure(zmq::socket_t& s, const SocketOptions& o, bool binding) {

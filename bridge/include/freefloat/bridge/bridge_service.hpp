@@ -13,7 +13,7 @@
 // (aborted: robots at rest where they stopped) | fault (alarm, watchdog,
 // IK failure, refusal: stopped safely, kept until "reset"; never retried).
 // A mission request is refused unless the state is idle or holding.
-// Metrics (Prometheus, transport/metrics.hpp) on metrics_port: the state,
+// Metrics (Prometheus, metrics/metrics.hpp) on metrics_port: the state,
 // missions by result, observations, last mission's success and duration.
 // CURVE (transport/curve.hpp), as the learner's: with `curve` set the socket
 // is a CURVE server and a ZAP handler admits only the `curve_authorized`

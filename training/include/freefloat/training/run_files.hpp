@@ -21,6 +21,7 @@
 #include "freefloat/training/train_config.hpp"
 
 #include <cstdint>
+#include <filesystem>
 #include <fstream>
 #include <optional>
 #include <string>
@@ -39,6 +40,11 @@ learner::ReplayOptions replay_options(const learner::LearnerOptions& options);
 // The run id recorded in snapshots and message headers: the run directory's
 // last path component ("runs/r1/" -> "r1").
 std::string run_id_of(const std::string& run_dir);
+
+// Highest N of DIR/policy-N<extension> (".pb" in snapshots/, ".json" in
+// eval/); 0 if there is none or DIR does not exist.
+std::uint64_t highest_policy_version(const std::filesystem::path& dir,
+                                     const std::string& extension);
 
 // The observation elements learner.joint_rate_feedback reads: dq1..dqN of
 // `layout`, one per gain (empty when the feedback is off), for the Ddpg

@@ -1,22 +1,24 @@
-// The single-process trainer (`freefloat train --single-process`): an
-// experience Collector, a replay buffer and a DDPG/TD3 learner in one
-// process, with periodic seeded evaluation and snapshots. For debugging,
-// tests and small runs; the multi-process cluster reuses the same pieces.
+// The single-process trainer (`freefloat train --single-process`): a
+// Collector stepping the envs in this process feeds the same
+// training::LearnerLoop the cluster's learner service runs (replay, rate
+// limiter, DDPG/TD3, versions, snapshots, checkpoints, resume, budgets,
+// metrics.jsonl in the cluster's format), and every snapshot is scored on
+// the run's fixed suite right away (eval/, snapshots/best, an "evaluation"
+// line in metrics.jsonl). For debugging, tests and small runs.
 //
 // Loop: collect one control step of every env -> insert the transitions ->
-// run updates to keep updates/transition at the configured ratio (once the
-// replay holds learning_starts transitions) -> every report interval print a
-// progress line and append to metrics.jsonl -> every evaluation interval
-// write a snapshot and score it on the fixed suite. Stops at the env-step or
-// time budget, or when stop_requested() turns true (Ctrl-C), and then writes
-// a final snapshot and evaluation.
+// run the updates the rate limiter allows (updates_per_env_step, once
+// learning_starts transitions are in) -> snapshot, checkpoint and metrics
+// when due -> a progress line every report_seconds. Stops at the env-step or
+// time budget, or when `stop` turns true (Ctrl-C), and then writes a final
+// snapshot, evaluation and checkpoint.
 //
-// Run directory (created if missing):
-//   config.yaml          the resolved config, as used
-//   metrics.jsonl        one JSON object per report interval
-//   snapshots/policy-<version>.pb, snapshots/latest (copy of the newest)
-//   eval/policy-<version>.json  evaluation of each snapshot
-//   summary.json         the final figures
+// Run directory: the cluster's layout (docs/configuration.md, "Run
+// directory"): config.yaml, metrics.jsonl, episodes.jsonl,
+// snapshots/policy-<version>.pb (+ latest, best), eval/policy-<version>.json,
+// best.json, checkpoints/, summary.json. A resumed run (options.resume)
+// continues counters, networks, optimiser, normaliser and limiter from the
+// newest checkpoint; its envs start from a seed derived from the resume count.
 #pragma once
 
 #include "freefloat/evaluator/evaluate.hpp"
@@ -26,6 +28,7 @@
 #include <cstdint>
 #include <functional>
 #include <iosfwd>
+#include <optional>
 #include <string>
 
 namespace freefloat::training {
@@ -40,16 +43,22 @@ struct RunSummary {
   std::string final_snapshot;  // path
   evaluator::EvalSummary final_evaluation;
   bool stopped_early = false;  // by stop request, not by budget
+  std::uint32_t resumes = 0;   // how many times this run has been resumed
 };
 
-struct TrainerHooks {
+struct TrainerOptions {
   std::ostream* progress = nullptr;         // progress lines (stderr by default in the CLI)
   const std::atomic<bool>* stop = nullptr;  // set to true to stop cleanly
+  bool resume = false;                      // continue RUN_DIR from its newest checkpoint
+  // Budgets instead of the config's, counting the whole run (resumed totals
+  // included; 0 = unlimited).
+  std::optional<std::int64_t> max_env_steps{};
+  std::optional<double> max_minutes{};
 };
 
 // Throws std::invalid_argument / common::ConfigError on an invalid config,
 // std::runtime_error if the run directory cannot be written.
 RunSummary train_single_process(const TrainConfig& config, const std::string& run_dir,
-                                const TrainerHooks& hooks = {});
+                                const TrainerOptions& options = {});
 
 }  // namespace freefloat::training

@@ -16,7 +16,7 @@
 // survives a learner restart without code of its own.
 #pragma once
 
-#include "freefloat/transport/address.hpp"
+#include "freefloat/common/address.hpp"
 #include "freefloat/transport/curve.hpp"
 
 #include <zmq.hpp>

@@ -14,7 +14,7 @@
 #include <cstdint>
 #include <string>
 
-namespace freefloat::services {
+namespace freefloat::client {
 
 // `socket` carries CURVE client keys for a learner that uses CURVE
 // (docs/operations.md, "Security"). Throws std::runtime_error when the
@@ -40,4 +40,4 @@ std::uint64_t pull_snapshot(const std::string& requests_endpoint, const std::str
                             SnapshotChoice choice = {}, const transport::SocketOptions& socket = {},
                             std::chrono::milliseconds timeout = std::chrono::milliseconds(5000));
 
-}  // namespace freefloat::services
+}  // namespace freefloat::client

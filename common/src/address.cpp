@@ -1,11 +1,11 @@
-#include "freefloat/transport/address.hpp"
+#include "freefloat/common/address.hpp"
 
 #include <arpa/inet.h>
 
 #include <cctype>
 #include <stdexcept>
 
-namespace freefloat::transport {
+namespace freefloat::common {
 namespace {
 
 constexpr std::string_view kForms =
@@ -143,4 +143,4 @@ void require_local_unless_allowed(const Address& address, bool allow_remote,
                               " (and configure CURVE keys, docs/protocol.md)");
 }
 
-}  // namespace freefloat::transport
+}  // namespace freefloat::common

@@ -32,7 +32,7 @@
 #include <utility>
 #include <vector>
 
-namespace freefloat::transport {
+namespace freefloat::metrics {
 
 using Labels = std::vector<std::pair<std::string, std::string>>;
 
@@ -169,4 +169,4 @@ class MetricsJsonlWriter {
   std::ofstream out_;
 };
 
-}  // namespace freefloat::transport
+}  // namespace freefloat::metrics

@@ -1,4 +1,4 @@
-#include "freefloat/services/client.hpp"
+#include "freefloat/client/client.hpp"
 
 #include "freefloat/common/atomic_file.hpp"
 #include "freefloat/policy/snapshot.hpp"
@@ -9,7 +9,7 @@
 #include <sstream>
 #include <stdexcept>
 
-namespace freefloat::services {
+namespace freefloat::client {
 
 namespace {
 
@@ -102,4 +102,4 @@ std::uint64_t pull_snapshot(const std::string& endpoint, const std::string& out,
   return reply.snapshot().version();
 }
 
-}  // namespace freefloat::services
+}  // namespace freefloat::client

@@ -1,6 +1,6 @@
-#include "freefloat/transport/metrics.hpp"
+#include "freefloat/metrics/metrics.hpp"
 
-#include "freefloat/transport/address.hpp"
+#include "freefloat/common/address.hpp"
 
 #include <arpa/inet.h>
 #include <fcntl.h>
@@ -17,7 +17,7 @@
 #include <cstring>
 #include <stdexcept>
 
-namespace freefloat::transport {
+namespace freefloat::metrics {
 namespace {
 
 bool valid_metric_name(std::string_view n) {
@@ -194,10 +194,10 @@ std::vector<MetricSample> MetricsRegistry::collect() const {
 MetricsHttpServer::MetricsHttpServer(const MetricsRegistry& registry, MetricsServerOptions options)
     : registry_(registry), options_(std::move(options)) {
   if (options_.host == "localhost") options_.host = "127.0.0.1";
-  Address a;
+  common::Address a;
   a.host = options_.host;
   a.port = options_.port;
-  require_local_unless_allowed(a, options_.allow_remote, "allow_remote (--allow-remote)");
+  common::require_local_unless_allowed(a, options_.allow_remote, "allow_remote (--allow-remote)");
   sockaddr_storage addr{};
   socklen_t len = 0;
   int family = AF_INET;
@@ -393,4 +393,4 @@ bool MetricsJsonlWriter::maybe_write() {
   return write();
 }
 
-}  // namespace freefloat::transport
+}  // namespace freefloat::metrics

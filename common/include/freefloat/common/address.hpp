@@ -14,7 +14,7 @@
 #include <string>
 #include <string_view>
 
-namespace freefloat::transport {
+namespace freefloat::common {
 
 enum class Scheme { kTcp, kIpc, kInproc };
 
@@ -52,4 +52,4 @@ Address loopback_tcp(std::uint16_t port);
 void require_local_unless_allowed(const Address& address, bool allow_remote,
                                   std::string_view option_name);
 
-}  // namespace freefloat::transport
+}  // namespace freefloat::common

@@ -1,4 +1,4 @@
-#include "freefloat/transport/metrics.hpp"
+#include "freefloat/metrics/metrics.hpp"
 
 #include <arpa/inet.h>
 #include <netinet/in.h>
@@ -16,7 +16,7 @@
 #include <sstream>
 #include <thread>
 
-namespace freefloat::transport {
+namespace freefloat::metrics {
 namespace {
 
 struct HttpResponse {
@@ -268,4 +268,4 @@ TEST(MetricsJsonlWriter, AFullDiskLosesLinesWithoutThrowing) {
 }
 
 }  // namespace
-}  // namespace freefloat::transport
+}  // namespace freefloat::metrics

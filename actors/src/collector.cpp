@@ -1,8 +1,8 @@
 #include "freefloat/actors/collector.hpp"
 
+#include "freefloat/actors/noise.hpp"
 #include "freefloat/common/random.hpp"
 #include "freefloat/envs/hindsight.hpp"
-#include "freefloat/learner/noise.hpp"
 
 #include <algorithm>
 #include <stdexcept>
@@ -60,8 +60,8 @@ class HindsightEpisode {
         const float reward = relabel.relabel(scratch_obs_.data(), scratch_next_.data(),
                                              rewards_[static_cast<std::size_t>(t)], goal);
         const bool terminal = last_terminated && t == size_ - 1;
-        emit(learner::NStepTransition{scratch_obs_.data(), actions_.row(t).data(), reward,
-                                      scratch_next_.data(), terminal ? 0.0f : gamma, true, 0});
+        emit(actors::NStepTransition{scratch_obs_.data(), actions_.row(t).data(), reward,
+                                     scratch_next_.data(), terminal ? 0.0f : gamma, true, 0});
         ++emitted;
       }
     }
@@ -92,9 +92,9 @@ struct Collector::Impl {
       const std::uint64_t seed =
           common::derive_seed(o.seed ^ kNoiseStream, static_cast<std::uint64_t>(i));
       if (o.noise == learner::NoiseKind::kGaussian) {
-        noise.push_back(std::make_unique<learner::GaussianNoise>(act, o.noise_sigma, seed));
+        noise.push_back(std::make_unique<actors::GaussianNoise>(act, o.noise_sigma, seed));
       } else {
-        noise.push_back(std::make_unique<learner::OrnsteinUhlenbeckNoise>(
+        noise.push_back(std::make_unique<actors::OrnsteinUhlenbeckNoise>(
             act, o.ou_theta, o.noise_sigma, o.ou_dt, seed));
       }
       nstep.emplace_back(obs, act, o.n_step, o.gamma);
@@ -140,8 +140,8 @@ struct Collector::Impl {
 
   CollectorOptions options;
   envs::EnvPool pool;
-  std::vector<std::unique_ptr<learner::ExplorationNoise>> noise;
-  std::vector<learner::NStepAccumulator> nstep;
+  std::vector<std::unique_ptr<actors::ExplorationNoise>> noise;
+  std::vector<actors::NStepAccumulator> nstep;
   std::vector<HindsightEpisode> hindsight;  // one per env when hindsight_goals > 0
   std::unique_ptr<envs::GoalRelabeler> relabel;
   envs::RowMatrixXf actions;
@@ -225,7 +225,7 @@ void Collector::step(const ActFunction& act, TransitionSink& sink) {
     s.returns[idx] += rewards[i];
     s.nstep[idx].push(s.obs_before.row(i).data(), s.actions.row(i).data(), rewards[i],
                       final_obs.row(i).data(), terminated[idx] != 0, truncated[idx] != 0,
-                      [&sink](const learner::NStepTransition& t) { sink.add(t); });
+                      [&sink](const actors::NStepTransition& t) { sink.add(t); });
     if (s.relabel) {
       s.hindsight[idx].push(s.obs_before.row(i).data(), s.actions.row(i).data(), rewards[i],
                             final_obs.row(i).data());
@@ -238,7 +238,7 @@ void Collector::step(const ActFunction& act, TransitionSink& sink) {
         s.relabelled +=
             s.hindsight[idx].flush(*s.relabel, s.options.hindsight_goals, terminated[idx] != 0,
                                    static_cast<float>(s.options.gamma),
-                                   [&sink](const learner::NStepTransition& t) { sink.add(t); });
+                                   [&sink](const actors::NStepTransition& t) { sink.add(t); });
       }
       finish_episode(i, sink);
     }
@@ -296,7 +296,7 @@ void Collector::step_held(const ActFunction& act, TransitionSink& sink) {
           s.decision_obs.row(i).data(), s.decisions.row(i).data(),
           static_cast<float>(s.hold_reward[idx] / s.hold_steps[idx]), final_obs.row(i).data(),
           terminated[idx] != 0, truncated[idx] != 0,
-          [&sink](const learner::NStepTransition& t) { sink.add(t); }, s.hold_steps[idx]);
+          [&sink](const actors::NStepTransition& t) { sink.add(t); }, s.hold_steps[idx]);
       s.hold_steps[idx] = 0;
     }
     if (episode_ends) finish_episode(i, sink);

@@ -103,7 +103,7 @@ class BatchSink final : public actors::TransitionSink {
   BatchSink(transport::TransitionBatchBuilder& builder, int obs_dim, int act_dim,
             std::function<void()> seal)
       : builder_(builder), obs_dim_(obs_dim), act_dim_(act_dim), seal_(std::move(seal)) {}
-  void add(const learner::NStepTransition& t) override {
+  void add(const actors::NStepTransition& t) override {
     if (builder_.full()) seal_();
     builder_.add({t.obs, static_cast<std::size_t>(obs_dim_)},
                  {t.action, static_cast<std::size_t>(act_dim_)}, t.reward,

@@ -22,7 +22,7 @@ struct RecordingSink final : TransitionSink {
   std::vector<float> rewards, discounts, first_obs, first_action;
   std::vector<EpisodeSummary> episodes;
   int obs_dim = 0, act_dim = 0;
-  void add(const learner::NStepTransition& t) override {
+  void add(const actors::NStepTransition& t) override {
     rewards.push_back(t.reward);
     discounts.push_back(t.discount);
     if (first_obs.empty()) {
@@ -201,7 +201,7 @@ struct FullSink final : TransitionSink {
   };
   std::vector<Copy> transitions;
   int episodes = 0, obs_dim, act_dim;
-  void add(const learner::NStepTransition& t) override {
+  void add(const actors::NStepTransition& t) override {
     transitions.push_back({{t.obs, t.obs + obs_dim},
                            {t.action, t.action + act_dim},
                            {t.next_obs, t.next_obs + obs_dim},

@@ -23,7 +23,7 @@ struct HindsightSink final : TransitionSink {
   int real = 0;
   std::vector<Copy> copies;
   std::vector<std::vector<float>> real_next_obs;
-  void add(const learner::NStepTransition& t) override {
+  void add(const actors::NStepTransition& t) override {
     if (!t.relabelled) {
       ++real;
       real_next_obs.emplace_back(t.next_obs, t.next_obs + obs_dim);

@@ -36,7 +36,7 @@ class LoopSink final : public actors::TransitionSink {
  public:
   explicit LoopSink(LearnerLoop& loop) : loop_(loop) {}
 
-  void add(const learner::NStepTransition& t) override {
+  void add(const actors::NStepTransition& t) override {
     loop_.insert(t.obs, t.action, t.reward, t.next_obs, t.discount);
     // Hindsight copies carry goals the envs never showed: the normaliser
     // must see them too, or their target entries are scaled by the (zero)

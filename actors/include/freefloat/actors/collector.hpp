@@ -25,8 +25,8 @@
 // nothing in steady state.
 #pragma once
 
+#include "freefloat/actors/nstep.hpp"
 #include "freefloat/envs/env_pool.hpp"
-#include "freefloat/learner/nstep.hpp"
 #include "freefloat/learner/options.hpp"
 
 #include <cstdint>
@@ -86,7 +86,7 @@ class TransitionSink {
  public:
   virtual ~TransitionSink() = default;
   // Pointers are valid only during the call.
-  virtual void add(const learner::NStepTransition& transition) = 0;
+  virtual void add(const actors::NStepTransition& transition) = 0;
   virtual void episode_end(const EpisodeSummary& /*summary*/) {}
 };
 

@@ -9,7 +9,7 @@
 #include <cstdint>
 #include <vector>
 
-namespace freefloat::learner {
+namespace freefloat::actors {
 
 class ExplorationNoise {
  public:
@@ -52,4 +52,4 @@ class OrnsteinUhlenbeckNoise final : public ExplorationNoise {
   common::Rng rng_;
 };
 
-}  // namespace freefloat::learner
+}  // namespace freefloat::actors

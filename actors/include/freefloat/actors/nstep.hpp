@@ -15,7 +15,7 @@
 #include <cstdint>
 #include <vector>
 
-namespace freefloat::learner {
+namespace freefloat::actors {
 
 struct NStepTransition {
   const float* obs;
@@ -88,4 +88,4 @@ class NStepAccumulator {
   int count_ = 0;
 };
 
-}  // namespace freefloat::learner
+}  // namespace freefloat::actors

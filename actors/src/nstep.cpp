@@ -1,10 +1,10 @@
-#include "freefloat/learner/nstep.hpp"
+#include "freefloat/actors/nstep.hpp"
 
 #include <cstring>
 #include <stdexcept>
 #include <string>
 
-namespace freefloat::learner {
+namespace freefloat::actors {
 
 NStepAccumulator::NStepAccumulator(int obs_dim, int act_dim, int n, double gamma)
     : obs_dim_(obs_dim), act_dim_(act_dim), n_(n), gamma_(gamma) {
@@ -30,4 +30,4 @@ void NStepAccumulator::store(const float* obs, const float* action, float reward
   ++count_;
 }
 
-}  // namespace freefloat::learner
+}  // namespace freefloat::actors

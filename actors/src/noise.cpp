@@ -1,10 +1,10 @@
-#include "freefloat/learner/noise.hpp"
+#include "freefloat/actors/noise.hpp"
 
 #include <cmath>
 #include <stdexcept>
 #include <string>
 
-namespace freefloat::learner {
+namespace freefloat::actors {
 
 GaussianNoise::GaussianNoise(int dim, double sigma, std::uint64_t seed)
     : dim_(dim), sigma_(sigma), rng_(seed) {
@@ -48,4 +48,4 @@ void OrnsteinUhlenbeckNoise::sample(float* out) {
   }
 }
 
-}  // namespace freefloat::learner
+}  // namespace freefloat::actors

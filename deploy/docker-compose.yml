@@ -49,6 +49,9 @@ services:
       - --metrics
       - 0.0.0.0:9100
       - --allow-remote
+      # No CURVE keys in this file, so the open bind is asked for by name;
+      # docker-compose.curve.yml runs the same learner with CURVE instead.
+      - --insecure
       - --publish-every
       - "${PUBLISH_EVERY:-100}"
     volumes:
@@ -158,10 +161,12 @@ services:
       - bridge
       - serve
       # Reachable from the fleet network (camera pipeline, Prometheus):
-      # a non-loopback bind needs --allow-remote.
+      # a non-loopback bind needs --allow-remote, and without CURVE keys
+      # (--curve-server-key, --curve-authorized) an explicit --insecure.
       - --listen
       - tcp://0.0.0.0:5590
       - --allow-remote
+      - --insecure
       - --learner
       - tcp://learner:5557
       - --robot-a

@@ -95,6 +95,7 @@ struct LearnerArgs {
   std::string config_path, run_dir, metrics = "127.0.0.1:0";
   AddressArgs addr;
   bool allow_remote = false;
+  bool insecure = false;
   bool resume = false;
   bool resume_if_checkpoint = false;
   std::int64_t publish_every = 100;
@@ -152,6 +153,7 @@ void run_learner_cmd(const LearnerArgs& args) {
     throw std::invalid_argument("--metrics '" + a.metrics +
                                 "': expected PORT or HOST:PORT with PORT in 0..65535 (0: any)");
   }
+  common::require_curve_for_remote("learner", a.allow_remote, o.curve.has_value(), a.insecure);
   o.allow_remote = a.allow_remote;
   o.publish_every_updates = a.publish_every;
   if (a.max_env_steps >= 0) o.max_env_steps = a.max_env_steps;
@@ -272,7 +274,10 @@ void register_services_commands(CLI::App& app) {
     add_address_options(cmd, a->addr, true);
     cmd->add_option("--metrics", a->metrics, "Prometheus /metrics HOST:PORT or PORT (0: any)");
     cmd->add_flag("--allow-remote", a->allow_remote,
-                  "Permit binding non-loopback addresses (use CURVE then)");
+                  "Permit binding non-loopback addresses (needs the CURVE keys, or --insecure)");
+    cmd->add_flag("--insecure", a->insecure,
+                  "With --allow-remote and no CURVE keys: run open anyway (any peer that reaches "
+                  "the ports can join, read the config, pull policies and send data)");
     cmd->add_option("--publish-every", a->publish_every, "Broadcast weights every N updates")
         ->check(CLI::PositiveNumber);
     cmd->add_option("--max-env-steps", a->max_env_steps,

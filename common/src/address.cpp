@@ -143,4 +143,15 @@ void require_local_unless_allowed(const Address& address, bool allow_remote,
                               " (and configure CURVE keys, docs/protocol.md)");
 }
 
+void require_curve_for_remote(std::string_view service, bool allow_remote, bool curve,
+                              bool insecure) {
+  if (!allow_remote || curve || insecure) return;
+  throw std::invalid_argument(
+      std::string(service) +
+      ": --allow-remote without CURVE would let any host that reaches these ports use them "
+      "unauthenticated; give --curve-server-key and --curve-authorized (keys from `freefloat "
+      "keygen`, docs/operations.md \"Security\"), or add --insecure to run open on a network "
+      "you trust");
+}
+
 }  // namespace freefloat::common

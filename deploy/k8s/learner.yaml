@@ -60,6 +60,8 @@ spec:
             - --metrics
             - 0.0.0.0:9100
             - --allow-remote
+            # no CURVE keys mounted here: the open bind is asked for by name
+            - --insecure
             - --publish-every
             - "100"
           ports:

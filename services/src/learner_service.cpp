@@ -167,6 +167,15 @@ transport::SocketOptions ingest_socket_options(const LearnerServiceOptions& o) {
   return sock;
 }
 
+// Each weights frame is whole and supersedes the ones before it: a
+// subscriber that falls behind needs the newest, not a queue of 1 000 old
+// ones (libzmq's default) held in the learner's memory.
+transport::SocketOptions broadcast_socket_options(const LearnerServiceOptions& o) {
+  transport::SocketOptions sock = socket_options(o);
+  sock.send_hwm = 4;
+  return sock;
+}
+
 // The newest evaluation the evaluator wrote to RUN_DIR/eval/, as gauges.
 class EvaluationGauges {
  public:
@@ -332,7 +341,7 @@ LearnerService::LearnerService(const LearnerServiceOptions& o)
                ? std::optional<transport::ZapHandler>(std::in_place, context_, o.curve_authorized)
                : std::nullopt),
       ingest_(context_, plan_.bind.ingest, ingest_socket_options(o)),
-      broadcast_(context_, plan_.bind.broadcast, socket_options(o)),
+      broadcast_(context_, plan_.bind.broadcast, broadcast_socket_options(o)),
       requests_(context_, plan_.bind.requests, socket_options(o)),
       m_(loop_.metrics()),
       m_frames_(m_.counter("freefloat_learner_frames_received_total", "Frames read at ingest.")),

@@ -442,6 +442,38 @@ TEST(LearnerService, WithoutKeysOrAllowRemoteItBindsOnlyLoopback) {
   EXPECT_NE(read_text(dir.path() / "half.log").find("--curve-server-key"), std::string::npos);
 }
 
+// --allow-remote without CURVE keys is refused unless --insecure asks for
+// the open bind; with it the learner binds every interface and runs.
+TEST(Cli, AllowRemoteWithoutCurveNeedsInsecure) {
+  TempDir dir("insecure");
+  const fs::path config = write_config(dir.path());
+  const std::vector<std::string> args = {"learner",
+                                         "--config",
+                                         config.string(),
+                                         "--run-dir",
+                                         (dir.path() / "run").string(),
+                                         "--ingest",
+                                         "tcp://0.0.0.0:*",
+                                         "--broadcast",
+                                         "tcp://0.0.0.0:*",
+                                         "--requests",
+                                         "tcp://0.0.0.0:*",
+                                         "--allow-remote",
+                                         "--max-minutes",
+                                         "0.01"};
+  Process refused(args, dir.path() / "refused.log");
+  EXPECT_EQ(refused.wait(60s), 1);
+  const std::string log = read_text(dir.path() / "refused.log");
+  EXPECT_NE(log.find("learner: --allow-remote without CURVE"), std::string::npos) << log;
+  EXPECT_NE(log.find("--insecure"), std::string::npos) << log;
+  std::vector<std::string> open = args;
+  open.push_back("--insecure");
+  Process learner(open, dir.path() / "open.log");
+  EXPECT_EQ(learner.wait(60s), 0) << read_text(dir.path() / "open.log");
+  EXPECT_NE(read_text(dir.path() / "open.log").find("ingest tcp://0.0.0.0:"), std::string::npos)
+      << read_text(dir.path() / "open.log");
+}
+
 TEST(BenchCluster, PrintsOneJsonLinePerActorCount) {
   TempDir dir("bench");
   const fs::path config = write_config(dir.path());

@@ -231,5 +231,18 @@ TEST(RequestClient, RejectsBadOptions) {
   EXPECT_THROW(RequestClient(ctx, "tcp://127.0.0.1:*"), std::invalid_argument);
 }
 
+TEST(Address, RemoteAccessNeedsCurveOrInsecure) {
+  EXPECT_NO_THROW(common::require_curve_for_remote("learner", false, false, false));
+  EXPECT_NO_THROW(common::require_curve_for_remote("learner", true, true, false));
+  EXPECT_NO_THROW(common::require_curve_for_remote("learner", true, false, true));
+  try {
+    common::require_curve_for_remote("learner", true, false, false);
+    FAIL() << "an open remote bind was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("--curve-server-key"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("--insecure"), std::string::npos) << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace freefloat::transport

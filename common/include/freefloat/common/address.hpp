@@ -52,4 +52,11 @@ Address loopback_tcp(std::uint16_t port);
 void require_local_unless_allowed(const Address& address, bool allow_remote,
                                   std::string_view option_name);
 
+// Remote access is secure by default: binding beyond loopback
+// (`allow_remote`) needs CURVE keys (`curve`) or the explicit `insecure`
+// opt-in. Throws std::invalid_argument naming both ways out; `service` names
+// the command ("learner", "bridge serve").
+void require_curve_for_remote(std::string_view service, bool allow_remote, bool curve,
+                              bool insecure);
+
 }  // namespace freefloat::common

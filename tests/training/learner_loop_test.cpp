@@ -11,6 +11,8 @@
 
 #include <filesystem>
 #include <fstream>
+#include <limits>
+#include <optional>
 #include <random>
 #include <sstream>
 #include <string>
@@ -47,6 +49,9 @@ class Feeder {
   explicit Feeder(const envs::Env& env)
       : obs_(env.observation_size()), next_(env.observation_size()), action_(env.action_size()) {}
 
+  // Rewards of the fed transitions: drawn, or this value (a poisoned batch).
+  std::optional<float> reward;
+
   void feed(LearnerLoop& loop, int steps) {
     std::normal_distribution<float> n(0.0f, 1.0f);
     for (int i = 0; i < steps; ++i, ++step_) {
@@ -54,7 +59,8 @@ class Feeder {
       for (auto& x : next_) x = n(rng_);
       for (auto& x : action_) x = std::tanh(n(rng_));
       loop.observe(Eigen::Map<const Eigen::MatrixXf>(obs_.data(), obs_.size(), 1));
-      loop.insert(obs_.data(), action_.data(), n(rng_), next_.data(), 0.99f);
+      const float r = n(rng_);
+      loop.insert(obs_.data(), action_.data(), reward.value_or(r), next_.data(), 0.99f);
       loop.add_env_steps(1);
       if (step_ % 25 == 24)
         loop.episode_end({.episode_return = 1.0, .length = 25, .success = step_ % 50 == 49});
@@ -195,6 +201,35 @@ TEST(LearnerLoop, ResumeRefusesAnotherRunsConfig) {
   } catch (const std::runtime_error& e) {
     EXPECT_THAT(e.what(), HasSubstr("resume with the run's own RUN_DIR/config.yaml"));
   }
+}
+
+// A transition that got past the edge with an absurd reward (the codec
+// bounds them, the replay refuses non-finite ones; 3e38 passes both here)
+// must not put a NaN into the weights or stop the learner.
+TEST(LearnerLoop, AnUpdateWhoseLossIsNotFiniteIsUndoneAndCounted) {
+  const TrainConfig c = small_config();
+  const envs::Env env(c.scenario);
+  const std::string dir = fresh_dir("poison");
+  std::ostringstream log;
+  LearnerLoop loop(c, {.run_dir = dir, .log = &log}, env.model(), env.observation_layout());
+  loop.start();
+  Feeder feeder(env);
+  feeder.feed(loop, 150);
+  ASSERT_EQ(loop.counters().updates_undone, 0);
+  feeder.reward = 3e38f;
+  feeder.feed(loop, 40);
+  feeder.reward.reset();
+  feeder.feed(loop, 60);
+  EXPECT_EQ(loop.counters().updates, (250 - 64) + 100) << "undone updates still count";
+  // The publishes on the way (every 100 updates) and the final checkpoint
+  // check the state; the final snapshot and checkpoint are finite.
+  const LearnerLoopSummary s = loop.finish(false);
+  EXPECT_GT(s.counters.updates_undone, 0);
+  EXPECT_THAT(log.str(), HasSubstr("holds NaN or infinite values: undone"));
+  EXPECT_NO_THROW(policy::load_snapshot(s.final_snapshot));
+  EXPECT_NO_THROW(read_checkpoint(s.final_checkpoint));
+  const auto summary = nlohmann::json::parse(common::read_file(dir + "/summary.json"));
+  EXPECT_EQ(summary["updates_undone"], s.counters.updates_undone);
 }
 
 TEST(LearnerLoop, RefusesBadOptions) {

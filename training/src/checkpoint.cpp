@@ -91,9 +91,8 @@ std::string file_name(std::int64_t env_steps) {
   return buf;
 }
 
-// The first part of a learner state holding a NaN or an infinity ("" if
-// none): a diverged update, which a checkpoint must neither keep nor bring
-// back on resume.
+}  // namespace
+
 std::string first_non_finite(const learner::DdpgState& s) {
   const auto bad = [](const std::vector<float>& v) {
     return std::any_of(v.begin(), v.end(), [](float x) { return !std::isfinite(x); });
@@ -111,8 +110,6 @@ std::string first_non_finite(const learner::DdpgState& s) {
     if (bad(a.m) || bad(a.v)) return "a critic's optimiser moments";
   return "";
 }
-
-}  // namespace
 
 std::string serialize_checkpoint(const LearnerCheckpoint& c) {
   proto::LearnerCheckpoint p;

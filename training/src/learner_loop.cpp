@@ -7,9 +7,11 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <deque>
 #include <filesystem>
 #include <iostream>
+#include <sstream>
 #include <stdexcept>
 #include <vector>
 
@@ -64,7 +66,10 @@ struct LoopMetrics {
                      "Share of wall time spent in updates over the last ~2 s (near 1: the "
                      "learner is the bottleneck; lower: it waits for the actors' data).")),
         checkpoints(m.counter("freefloat_learner_checkpoints_total",
-                              "Checkpoints written by this process.")) {}
+                              "Checkpoints written by this process.")),
+        undone(m.counter("freefloat_learner_updates_undone_total",
+                         "Updates whose loss was not finite, undone by restoring the learner "
+                         "state of at most ~1 s before.")) {}
   metrics::Counter& env_steps;
   metrics::Counter& received;
   metrics::Counter& updates;
@@ -79,6 +84,7 @@ struct LoopMetrics {
   metrics::Gauge& success;
   metrics::Gauge& busy;
   metrics::Counter& checkpoints;
+  metrics::Counter& undone;
 };
 
 // Inserts are env steps; learning_starts counts decisions (the replay's
@@ -118,6 +124,9 @@ struct LearnerLoop::Impl {
   }
 
   void resume();
+  void update_once();
+  void check_state();  // keeps the state as last_good, or undoes back to it
+  void undo(const std::string& why);
   void publish();
   void snapshot();
   void checkpoint();
@@ -179,6 +188,10 @@ struct LearnerLoop::Impl {
     std::int64_t updates = 0;
   };
   std::vector<Published> published_at;
+  // The newest learner state found finite, checked about once a second
+  // (an undone update goes back to it).
+  learner::DdpgState last_good;
+  Clock::time_point last_good_saved;
   std::function<void(const policy::PolicySnapshot&, std::uint64_t)>* on_publish = nullptr;
   std::function<void(const policy::PolicySnapshot&, const std::string&)>* on_snapshot = nullptr;
 };
@@ -238,6 +251,10 @@ void LearnerLoop::Impl::resume() {
 }
 
 void LearnerLoop::Impl::publish() {
+  // Every published version and snapshot is a checked one: actors act on
+  // it and the evaluator scores it. (A copy of the state per publish, about
+  // one per 100 updates.)
+  check_state();
   ++c.weights_version;
   published_at[c.weights_version % kPublishedKept] = {c.weights_version, ddpg.updates()};
   series.version.set(static_cast<double>(c.weights_version));
@@ -264,6 +281,7 @@ void LearnerLoop::Impl::snapshot() {
 }
 
 void LearnerLoop::Impl::checkpoint() {
+  check_state();  // a checkpoint never keeps a diverged state
   LearnerCheckpoint k;
   k.run_id = run_id;
   k.config_hash = config_hash(config);
@@ -349,7 +367,10 @@ LearnerLoop::LearnerLoop(const TrainConfig& config, LearnerLoopOptions options,
 
 LearnerLoop::~LearnerLoop() = default;
 
-void LearnerLoop::start() { impl_->publish(); }
+void LearnerLoop::start() {
+  impl_->check_state();  // the state to fall back on before the first good update
+  impl_->publish();
+}
 
 bool LearnerLoop::can_insert() const { return impl_->limiter.can_insert(); }
 
@@ -404,14 +425,57 @@ void LearnerLoop::note_acting_version(std::uint64_t version) {
     impl_->series.lag.set(static_cast<double>(impl_->ddpg.updates() - p.updates));
 }
 
+void LearnerLoop::Impl::undo(const std::string& why) {
+  ++c.updates_undone;
+  series.undone.inc();
+  if (c.updates_undone == 1 || c.updates_undone % 1000 == 0) {
+    log << options.log_tag << " " << why
+        << ": undone, the learner state of <= 1 s before restored (" << c.updates_undone
+        << " so far; freefloat_learner_updates_undone_total)\n"
+        << std::flush;
+  }
+  // The update count, and so the rate limiter's and the metrics'
+  // accounting, keeps going forward.
+  last_good.updates = ddpg.updates();
+  ddpg.restore_state(last_good);
+  stats = {};
+}
+
+void LearnerLoop::Impl::check_state() {
+  learner::DdpgState candidate = ddpg.save_state();
+  if (const std::string part = first_non_finite(candidate); !part.empty()) {
+    undo(part + " holds NaN or infinite values");
+    return;
+  }
+  last_good = std::move(candidate);
+  last_good_saved = Clock::now();
+}
+
+void LearnerLoop::Impl::update_once() {
+  if (last_good.actor.empty()) check_state();  // the state to fall back on
+  const auto update_start = Clock::now();
+  stats = ddpg.update_from(replay);
+  update_seconds += seconds_since(update_start);
+  // A poisoned batch (or a diverging critic): non-finite losses at once, or
+  // overflowing optimiser moments that freeze the weights without a NaN
+  // loss, found by the state check at most a second later.
+  if (!std::isfinite(stats.critic_loss) || !std::isfinite(stats.actor_loss) ||
+      !std::isfinite(stats.mean_q)) {
+    std::ostringstream why;
+    why << "an update's loss was not finite (critic " << stats.critic_loss << ", actor "
+        << stats.actor_loss << ")";
+    undo(why.str());
+  } else if (seconds_since(last_good_saved) >= 1.0) {
+    check_state();
+  }
+}
+
 int LearnerLoop::run_updates(std::chrono::duration<double> budget) {
   Impl& s = *impl_;
   const auto round_start = Clock::now();
   int done = 0;
   while (Clock::now() - round_start < budget && s.limiter.try_update()) {
-    const auto update_start = Clock::now();
-    s.stats = s.ddpg.update_from(s.replay);
-    s.update_seconds += seconds_since(update_start);
+    s.update_once();
     ++done;
     if (s.ddpg.updates() - s.last_publish_updates >= s.options.publish_every_updates) s.publish();
   }
@@ -462,6 +526,7 @@ LearnerLoopSummary LearnerLoop::finish(bool stopped_early,
                       {"wall_s", out.wall_seconds},
                       {"wall_s_total", s.wall_now()},
                       {"resumes", s.c.resumes},
+                      {"updates_undone", s.c.updates_undone},
                       {"final_checkpoint", s.last_checkpoint_path},
                       {"stopped_early", stopped_early},
                       {"final_policy_version", s.c.weights_version},

@@ -69,6 +69,11 @@ struct LearnerCheckpoint {
 // bytes in errors). parse throws CheckpointError: not a checkpoint (magic),
 // newer format, truncated (payload size), checksum mismatch, unparseable
 // payload, a missing or invalid random stream state (common::Rng::set_state).
+// The first part of a learner state holding a NaN or infinite value ("the
+// actor", "critic 2", "a critic's optimiser moments", ...), or "" if none:
+// a diverged state, which no checkpoint keeps or brings back.
+std::string first_non_finite(const learner::DdpgState& state);
+
 std::string serialize_checkpoint(const LearnerCheckpoint& checkpoint);
 LearnerCheckpoint parse_checkpoint(std::string_view bytes, std::string_view source);
 

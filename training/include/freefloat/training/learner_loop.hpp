@@ -11,6 +11,11 @@
 //     from the newest one that verifies (counters, networks, optimiser,
 //     normaliser, limiter, replay with checkpoint.replay);
 //   - the whole-run budgets (env steps, learner minutes summed over resumes);
+//   - a guard against poison: an update whose loss is not finite, or a
+//     state found holding NaN/Inf (checked about once a second, before every
+//     publish and every checkpoint), is undone: the networks, optimiser and
+//     normaliser last found finite are restored, counted and logged, so no
+//     NaN reaches a snapshot or a checkpoint and the learner goes on;
 //   - the learner's metrics (freefloat_learner_* series in a registry the
 //     caller may add to, written to RUN_DIR/metrics.jsonl every
 //     report_seconds), RUN_DIR/episodes.jsonl and RUN_DIR/summary.json.
@@ -78,6 +83,9 @@ struct LearnerLoopCounters {
   std::uint64_t latest_snapshot_version = 0;
   std::uint32_t resumes = 0;
   double wall_seconds = 0.0;  // learner time summed over the run's invocations
+  // Updates undone for a non-finite loss or state (the state last found
+  // finite restored, the update count kept).
+  std::int64_t updates_undone = 0;
 };
 
 struct LearnerLoopSummary {

@@ -5,11 +5,14 @@
 #include "commands.hpp"
 
 #include "freefloat/bridge/bridge_service.hpp"
+#include "freefloat/bridge/disturbance.hpp"
 #include "freefloat/bridge/ft_readings.hpp"
 #include "freefloat/bridge/gravity.hpp"
 #include "freefloat/bridge/mission_runner.hpp"
 #include "freefloat/bridge/robot_model.hpp"
 #include "freefloat/bridge/robot_sim.hpp"
+#include "freefloat/common/address.hpp"
+#include "freefloat/common/atomic_file.hpp"
 #include "freefloat/policy/policy.hpp"
 #include "freefloat/policy/snapshot.hpp"
 #include "freefloat/transport/curve.hpp"
@@ -259,6 +262,7 @@ void run_bridge(const BridgeArgs& a) {
 struct ServeArgs {
   std::string listen = "tcp://127.0.0.1:5590";
   bool allow_remote = false;
+  bool insecure = false;  // --allow-remote without CURVE, on purpose
   std::string curve_server_key, curve_authorized;
   std::string policy;
   std::string learner;
@@ -313,6 +317,7 @@ void run_serve(const ServeArgs& a) {
     o.curve = transport::read_keypair(a.curve_server_key);
     o.curve_authorized = transport::read_authorized_keys(a.curve_authorized);
   }
+  common::require_curve_for_remote("bridge serve", a.allow_remote, o.curve.has_value(), a.insecure);
   o.policy_path = a.policy;
   o.learner = a.learner;
   o.learner_curve = learner_curve_keys(a);
@@ -391,6 +396,85 @@ void run_payload_id(const PayloadIdArgs& a) {
   std::cout << os.str() << std::flush;
 }
 
+struct DisturbanceArgs {
+  std::string readings, payload, out;
+  double mass = 0.0;
+  std::vector<double> inertia;   // Ixx,Iyy,Izz[,Ixy,Ixz,Iyz], kg·m²
+  std::vector<double> position;  // x,y,z, m
+  double delay = 0.0;
+  double deadband_force = 0.0, deadband_moment = 0.0;
+};
+
+// The payload `bridge payload-id --json` wrote.
+bridge::Payload read_payload_json(const std::string& path) {
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(common::read_file(path));
+  } catch (const std::exception& e) {
+    throw std::invalid_argument("--payload " + path +
+                                ": not a JSON file of `bridge payload-id "
+                                "--json` (" +
+                                e.what() + ")");
+  }
+  const auto vec = [&](const char* key) {
+    if (!j.contains(key) || !j[key].is_array() || j[key].size() != 3)
+      throw std::invalid_argument("--payload " + path + ": no \"" + std::string(key) +
+                                  "\" of three numbers (is it `bridge payload-id --json` output?)");
+    Eigen::Vector3d v;
+    for (int i = 0; i < 3; ++i) {
+      if (!j[key][i].is_number())
+        throw std::invalid_argument("--payload " + path + ": \"" + key + "\" holds a non-number");
+      v[i] = j[key][i].get<double>();
+    }
+    return v;
+  };
+  if (!j.contains("mass_kg") || !j["mass_kg"].is_number() || !(j["mass_kg"].get<double>() > 0))
+    throw std::invalid_argument("--payload " + path + ": no positive \"mass_kg\"");
+  bridge::Payload p;
+  p.mass = j["mass_kg"].get<double>();
+  p.cog = vec("cog_m");
+  p.bias_force = vec("bias_force_n");
+  p.bias_moment = vec("bias_moment_nm");
+  return p;
+}
+
+// The target's motion from a stream of F/T readings (disturbance.hpp).
+void run_disturbance(const DisturbanceArgs& a) {
+  const std::vector<bridge::TimedReading> readings = bridge::read_timed_ft_readings_csv(a.readings);
+  const bridge::Payload payload = read_payload_json(a.payload);
+  bridge::TargetBody body;
+  body.mass = a.mass;
+  const std::vector<double>& I = a.inertia;
+  if (I.size() != 3 && I.size() != 6)
+    throw std::invalid_argument("--inertia: give Ixx,Iyy,Izz or Ixx,Iyy,Izz,Ixy,Ixz,Iyz (kg·m²)");
+  body.inertia << I[0], 0, 0, 0, I[1], 0, 0, 0, I[2];
+  if (I.size() == 6) {
+    body.inertia(0, 1) = body.inertia(1, 0) = I[3];
+    body.inertia(0, 2) = body.inertia(2, 0) = I[4];
+    body.inertia(1, 2) = body.inertia(2, 1) = I[5];
+  }
+  if (!a.position.empty()) {
+    if (a.position.size() != 3) throw std::invalid_argument("--position: give x,y,z (m)");
+    body.position = Eigen::Vector3d(a.position[0], a.position[1], a.position[2]);
+  }
+  const std::vector<bridge::MotionSample> motion =
+      bridge::target_motion(readings, payload, body,
+                            {.compensation_delay_s = a.delay,
+                             .force_deadband_n = a.deadband_force,
+                             .moment_deadband_nm = a.deadband_moment});
+  common::write_file_atomically(a.out, bridge::motion_csv(motion));
+  const bridge::MotionSample& last = motion.back();
+  std::ostringstream os;
+  os.setf(std::ios::fixed);
+  os.precision(4);
+  os << "motion:    " << motion.size() << " samples over " << last.t - motion.front().t << " s ("
+     << readings.size() << " readings, compensation delay " << a.delay << " s) -> " << a.out << "\n"
+     << "final:     moved " << (last.position - body.position).norm() << " m, speed "
+     << last.velocity.norm() << " m/s, turning "
+     << last.angular_velocity.norm() * 180.0 / std::numbers::pi << " deg/s\n";
+  std::cout << os.str() << std::flush;
+}
+
 }  // namespace
 
 void register_bridge_commands(CLI::App& app) {
@@ -434,7 +518,10 @@ void register_bridge_commands(CLI::App& app) {
                     "REP bind address (default tcp://127.0.0.1:5590; port * = any)");
   serve->add_flag("--allow-remote", serve_args->allow_remote,
                   "Permit a non-loopback --listen and --metrics-host address (camera "
-                  "pipeline, Prometheus on another host; use CURVE then)");
+                  "pipeline, Prometheus on another host; needs the CURVE keys, or --insecure)");
+  serve->add_flag("--insecure", serve_args->insecure,
+                  "With --allow-remote and no CURVE keys: serve open anyway (any peer that "
+                  "reaches the port can send missions, reset faults and load policies)");
   serve
       ->add_option("--curve-server-key", serve_args->curve_server_key,
                    "CURVE: this service's secret key file (freefloat keygen; mode 0600)")
@@ -481,8 +568,44 @@ void register_bridge_commands(CLI::App& app) {
                     "The readings were taken after zeroing the sensor: fit no bias");
   payload->add_flag("--json", payload_args->json, "One JSON object instead of text");
   payload->callback([payload_args] { run_payload_id(*payload_args); });
-  br->callback([bridge_args, serve, payload] {
-    if (serve->parsed() || payload->parsed()) return;
+  auto dist_args = std::make_shared<DisturbanceArgs>();
+  CLI::App* dist = br->add_subcommand(
+      "disturbance",
+      "The tumbling target's motion from a stream of F/T readings: gravity-compensated with the "
+      "identified payload, applied to the target as a free rigid body after the compensation "
+      "delay (thesis §7.3; docs/bridge.md \"The disturbance model\")");
+  dist->add_option("--readings", dist_args->readings,
+                   "CSV as for payload-id, with t_s (s, increasing): one reading per line")
+      ->required()
+      ->check(CLI::ExistingFile);
+  dist->add_option("--payload", dist_args->payload, "JSON of `bridge payload-id --json`")
+      ->required()
+      ->check(CLI::ExistingFile);
+  dist->add_option("--mass", dist_args->mass, "The target's mass, kg")
+      ->required()
+      ->check(CLI::PositiveNumber);
+  dist->add_option("--inertia", dist_args->inertia,
+                   "The target's inertia about its CoG in the sensor axes, kg·m²: "
+                   "Ixx,Iyy,Izz[,Ixy,Ixz,Iyz]")
+      ->required()
+      ->delimiter(',');
+  dist->add_option("--position", dist_args->position,
+                   "The target's CoG at the first reading, x,y,z in m (lab; default 0,0,0)")
+      ->delimiter(',');
+  dist->add_option("--delay", dist_args->delay,
+                   "Gravity compensation delay t_gc, s: a reading acts that long after it was "
+                   "taken")
+      ->check(CLI::NonNegativeNumber);
+  dist->add_option("--force-deadband", dist_args->deadband_force,
+                   "Contact forces below this are noise, N (default 0)")
+      ->check(CLI::NonNegativeNumber);
+  dist->add_option("--moment-deadband", dist_args->deadband_moment,
+                   "Contact moments below this are noise, N·m (default 0)")
+      ->check(CLI::NonNegativeNumber);
+  dist->add_option("--out", dist_args->out, "MOTION.csv to write")->required();
+  dist->callback([dist_args] { run_disturbance(*dist_args); });
+  br->callback([bridge_args, serve, payload, dist] {
+    if (serve->parsed() || payload->parsed() || dist->parsed()) return;
     run_bridge(*bridge_args);
   });
 }

@@ -4,6 +4,7 @@
 #include <charconv>
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <numbers>
 #include <sstream>
 #include <stdexcept>
@@ -60,12 +61,16 @@ Eigen::Matrix3d sensor_from_lab(double w_deg, double p_deg, double r_deg) {
   return lab_from_sensor.transpose();
 }
 
-std::vector<GravityReading> parse_ft_readings_csv(std::string_view text, std::string_view source) {
+namespace {
+
+// Every reading of the file, with its time (NaN without a t_s column).
+std::vector<TimedReading> parse_rows(std::string_view text, std::string_view source,
+                                     bool time_required) {
   std::istringstream in{std::string(text)};
   std::string raw;
   int line_no = 0;
   std::vector<int> slot_of_field;  // per field: index into kColumns, -1 for t_s
-  std::vector<GravityReading> readings;
+  std::vector<TimedReading> readings;
   while (std::getline(in, raw)) {
     ++line_no;
     const std::string line = trim(raw);
@@ -100,6 +105,9 @@ std::vector<GravityReading> parse_ft_readings_csv(std::string_view text, std::st
       }
       for (std::size_t k = 0; k < kColumns.size(); ++k)
         if (!seen[k]) fail(source, line_no, "the header has no column " + std::string(kColumns[k]));
+      if (time_required && !seen_time)
+        fail(source, line_no,
+             "the header has no column t_s (a stream of readings needs their times)");
       continue;
     }
     if (fields.size() != slot_of_field.size()) {
@@ -108,6 +116,7 @@ std::vector<GravityReading> parse_ft_readings_csv(std::string_view text, std::st
                std::to_string(slot_of_field.size()));
     }
     std::array<double, kColumns.size()> v{};
+    double t = std::numeric_limits<double>::quiet_NaN();
     for (std::size_t f = 0; f < fields.size(); ++f) {
       const int slot = slot_of_field[f];
       const std::string& s = fields[f];
@@ -118,7 +127,10 @@ std::vector<GravityReading> parse_ft_readings_csv(std::string_view text, std::st
       if (ec != std::errc() || end != s.data() + s.size() || !std::isfinite(x)) {
         fail(source, line_no, column + " is '" + s + "', not a finite number");
       }
-      if (slot < 0) continue;
+      if (slot < 0) {
+        t = x;
+        continue;
+      }
       v[static_cast<std::size_t>(slot)] = x;
       const double limit = slot < 3 ? 360.0 : slot < 6 ? 1e4 : 1e3;
       if (std::abs(x) > limit) {
@@ -129,10 +141,16 @@ std::vector<GravityReading> parse_ft_readings_csv(std::string_view text, std::st
                              : std::string("1 000 N·m (N·mm?)")));
       }
     }
-    GravityReading r;
-    r.R_sensor_from_inertial = sensor_from_lab(v[0], v[1], v[2]);
-    r.wrench.force = Eigen::Vector3d(v[3], v[4], v[5]);
-    r.wrench.moment = Eigen::Vector3d(v[6], v[7], v[8]);
+    if (time_required && !readings.empty() && !(t > readings.back().t)) {
+      std::ostringstream m;
+      m << "t_s " << t << " does not follow " << readings.back().t
+        << " (the times of a stream must increase from line to line)";
+      fail(source, line_no, m.str());
+    }
+    TimedReading r{.t = t, .reading = {}};
+    r.reading.R_sensor_from_inertial = sensor_from_lab(v[0], v[1], v[2]);
+    r.reading.wrench.force = Eigen::Vector3d(v[3], v[4], v[5]);
+    r.reading.wrench.moment = Eigen::Vector3d(v[6], v[7], v[8]);
     readings.push_back(r);
   }
   if (slot_of_field.empty()) fail(source, line_no, "no header line (and no readings)");
@@ -140,12 +158,33 @@ std::vector<GravityReading> parse_ft_readings_csv(std::string_view text, std::st
   return readings;
 }
 
-std::vector<GravityReading> read_ft_readings_csv(const std::string& path) {
+std::string read_text(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw std::invalid_argument(path + ": cannot open the readings file");
   std::ostringstream text;
   text << in.rdbuf();
-  return parse_ft_readings_csv(text.str(), path);
+  return text.str();
+}
+
+}  // namespace
+
+std::vector<GravityReading> parse_ft_readings_csv(std::string_view text, std::string_view source) {
+  std::vector<GravityReading> out;
+  for (const TimedReading& r : parse_rows(text, source, false)) out.push_back(r.reading);
+  return out;
+}
+
+std::vector<GravityReading> read_ft_readings_csv(const std::string& path) {
+  return parse_ft_readings_csv(read_text(path), path);
+}
+
+std::vector<TimedReading> parse_timed_ft_readings_csv(std::string_view text,
+                                                      std::string_view source) {
+  return parse_rows(text, source, true);
+}
+
+std::vector<TimedReading> read_timed_ft_readings_csv(const std::string& path) {
+  return parse_timed_ft_readings_csv(read_text(path), path);
 }
 
 }  // namespace freefloat::bridge

@@ -151,6 +151,50 @@ TEST(BridgeCli, ServeCurveFlagsComeInPairs) {
   EXPECT_THAT(r.output, HasSubstr("holds no *.public key file"));
 }
 
+// payload-id's JSON and a stream of readings in, the target's motion out.
+TEST(BridgeCli, DisturbanceWritesTheTargetsMotion) {
+  const TempDir dir("bridge-disturbance");
+  const std::string push = dir.path + "/push.csv", payload = dir.path + "/payload.json",
+                    motion = dir.path + "/motion.csv";
+  {
+    std::ofstream out(push);
+    out << "t_s,w_deg,p_deg,r_deg,fx_n,fy_n,fz_n,tx_nm,ty_nm,tz_nm\n"
+           "0,0,0,0,2,0,-41.18793,0,0,0\n0.5,0,0,0,2,0,-41.18793,0,0,0\n"
+           "1.0,0,0,0,0,0,-41.18793,0,0,0\n";
+    std::ofstream(payload) << R"({"mass_kg": 4.2, "cog_m": [0, 0, 0], "bias_force_n": [0, 0, 0],)"
+                              R"( "bias_moment_nm": [0, 0, 0]})";
+  }
+  const std::string base = "bridge disturbance --readings " + push + " --mass 12 --inertia " +
+                           "0.4,0.5,0.6 --delay 0.1 --out " + motion;
+  CommandResult r = run_freefloat(base + " --payload " + payload);
+  ASSERT_EQ(r.status, 0) << r.output;
+  // 2 N on 12 kg for 1 s (from 0.1 s to 1.1 s): 0.1667 m/s, 0.0833 m.
+  EXPECT_THAT(r.output, HasSubstr("moved 0.0833 m, speed 0.1667 m/s"));
+  std::ifstream in(motion);
+  std::string header;
+  std::getline(in, header);
+  EXPECT_EQ(header.rfind("t_s,x_m,y_m,z_m,w_deg,p_deg,r_deg", 0), 0u) << header;
+  r = run_freefloat(base + " --payload " + push);
+  EXPECT_EQ(r.status, 1);
+  EXPECT_THAT(r.output, HasSubstr("not a JSON file of `bridge payload-id --json`"));
+  r = run_freefloat("bridge disturbance --readings " + push + " --payload " + payload +
+                    " --mass 12 --inertia 0.4,0.5 --out " + motion);
+  EXPECT_EQ(r.status, 1);
+  EXPECT_THAT(r.output, HasSubstr("--inertia: give Ixx,Iyy,Izz"));
+}
+
+// Remote access without CURVE keys is refused unless asked for by name.
+TEST(BridgeCli, ServeAllowRemoteWithoutCurveNeedsInsecure) {
+  const TempDir dir("bridge-serve-insecure");
+  const std::string policy = write_test_policy(dir.path + "/policy.pb");
+  const CommandResult r = run_freefloat(
+      "bridge serve --policy " + policy +
+      " --listen tcp://0.0.0.0:* --allow-remote --dry-run --testbed " + testbed_path());
+  EXPECT_EQ(r.status, 1);
+  EXPECT_THAT(r.output, HasSubstr("bridge serve: --allow-remote without CURVE"));
+  EXPECT_THAT(r.output, HasSubstr("--insecure"));
+}
+
 // The end-to-end check with an untrained (but gentle) snapshot:
 // the plumbing, the no-alarm guarantee and the path reproduction. The slow
 // test (bridge_e2e_slowtest.cpp) repeats it with a briefly trained policy.

@@ -13,7 +13,9 @@
 //                          R_lab_from_sensor = Rz(r) Ry(p) Rx(w)
 //   fx_n, fy_n, fz_n       force on the sensor, N, sensor frame
 //   tx_nm, ty_nm, tz_nm    moment on the sensor, N·m, sensor frame
-//   t_s                    optional: time of the reading, s (not used here)
+//   t_s                    time of the reading, s: optional for the static
+//                          poses of payload-id, required for a stream
+//                          (parse_timed_ft_readings_csv: strictly increasing)
 #pragma once
 
 #include "freefloat/bridge/gravity.hpp"
@@ -32,6 +34,19 @@ namespace freefloat::bridge {
 // reading at all.
 std::vector<GravityReading> parse_ft_readings_csv(std::string_view text, std::string_view source);
 std::vector<GravityReading> read_ft_readings_csv(const std::string& path);
+
+// A reading and when it was taken (s).
+struct TimedReading {
+  double t = 0.0;
+  GravityReading reading;
+};
+
+// As parse_ft_readings_csv, for a stream in time: the t_s column is
+// required and must increase strictly from line to line (else
+// std::invalid_argument naming the line).
+std::vector<TimedReading> parse_timed_ft_readings_csv(std::string_view text,
+                                                      std::string_view source);
+std::vector<TimedReading> read_timed_ft_readings_csv(const std::string& path);
 
 // R_sensor_from_inertial of FANUC W, P, R angles in degrees (the
 // transpose of Rz(r) Ry(p) Rx(w)).

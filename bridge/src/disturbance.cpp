@@ -1,0 +1,149 @@
+#include "freefloat/bridge/disturbance.hpp"
+
+#include <Eigen/Cholesky>
+#include <Eigen/LU>
+
+#include <algorithm>
+#include <cmath>
+#include <iomanip>
+#include <numbers>
+#include <sstream>
+#include <stdexcept>
+
+namespace freefloat::bridge {
+
+namespace {
+
+bool finite(const Eigen::Vector3d& v) { return v.allFinite(); }
+
+void validate(const std::vector<TimedReading>& readings, const TargetBody& body,
+              const DisturbanceOptions& o) {
+  if (readings.empty()) throw std::invalid_argument("target motion: no readings");
+  for (std::size_t i = 0; i < readings.size(); ++i) {
+    const double t = readings[i].t;
+    if (!std::isfinite(t))
+      throw std::invalid_argument("target motion: reading " + std::to_string(i) +
+                                  " has no finite time (t_s)");
+    if (i > 0 && !(t > readings[i - 1].t))
+      throw std::invalid_argument("target motion: reading " + std::to_string(i) + " at t " +
+                                  std::to_string(t) + " s does not follow the one before");
+  }
+  if (!(body.mass > 0.0) || !std::isfinite(body.mass))
+    throw std::invalid_argument("target motion: the target's mass must be > 0 kg, got " +
+                                std::to_string(body.mass));
+  const Eigen::Matrix3d& I = body.inertia;
+  const Eigen::LLT<Eigen::Matrix3d> llt(I);
+  if (!I.allFinite() || !I.isApprox(I.transpose(), 1e-9) || llt.info() != Eigen::Success)
+    throw std::invalid_argument(
+        "target motion: the target's inertia must be a symmetric positive definite matrix "
+        "(kg·m², about its centre of gravity)");
+  if (!finite(body.position) || !finite(body.velocity) || !finite(body.angular_velocity) ||
+      !body.orientation.coeffs().allFinite() || body.orientation.norm() < 0.5)
+    throw std::invalid_argument(
+        "target motion: the target's initial position, orientation (a unit quaternion), velocity "
+        "and angular velocity must be finite");
+  if (!(o.compensation_delay_s >= 0.0) || !std::isfinite(o.compensation_delay_s))
+    throw std::invalid_argument("target motion: the compensation delay must be >= 0 s");
+  if (!(o.step_s > 0.0 && o.step_s <= 0.1))
+    throw std::invalid_argument("target motion: the integration step must be in (0, 0.1] s");
+  if (!(o.output_every_s >= o.step_s && o.output_every_s <= 10.0))
+    throw std::invalid_argument(
+        "target motion: the output interval must be at least the integration step and at most "
+        "10 s");
+  if (!(o.force_deadband_n >= 0.0) || !(o.moment_deadband_nm >= 0.0))
+    throw std::invalid_argument("target motion: deadbands must be >= 0");
+}
+
+// exp of a rotation vector (rad) as a unit quaternion.
+Eigen::Quaterniond exp_rotation(const Eigen::Vector3d& phi) {
+  const double angle = phi.norm();
+  if (angle < 1e-12) return Eigen::Quaterniond(1.0, 0.5 * phi.x(), 0.5 * phi.y(), 0.5 * phi.z());
+  return Eigen::Quaterniond(Eigen::AngleAxisd(angle, phi / angle));
+}
+
+}  // namespace
+
+Push push_of(const GravityReading& reading, const Payload& payload,
+             const DisturbanceOptions& options) {
+  const ContactWrench c = contact_wrench(reading, payload);
+  Push p;
+  if (c.force.norm() > options.force_deadband_n)
+    p.force_lab = reading.R_sensor_from_inertial.transpose() * c.force;
+  const Eigen::Vector3d about_cog = c.moment - payload.cog.cross(c.force);
+  if (about_cog.norm() > options.moment_deadband_nm) p.moment_body = about_cog;
+  return p;
+}
+
+std::vector<MotionSample> target_motion(const std::vector<TimedReading>& readings,
+                                        const Payload& payload, const TargetBody& body,
+                                        const DisturbanceOptions& options) {
+  validate(readings, body, options);
+  std::vector<Push> pushes;
+  pushes.reserve(readings.size());
+  for (const TimedReading& r : readings) pushes.push_back(push_of(r.reading, payload, options));
+
+  const double t0 = readings.front().t;
+  const double t_end = readings.back().t + options.compensation_delay_s;
+  const double h = options.step_s;
+  const Eigen::Matrix3d inverse_inertia = body.inertia.inverse();
+  MotionSample state;
+  state.t = t0;
+  state.position = body.position;
+  state.orientation = body.orientation.normalized();
+  state.velocity = body.velocity;
+  state.angular_velocity = body.angular_velocity;
+
+  std::vector<MotionSample> out;
+  out.push_back(state);
+  std::size_t acting = 0;  // readings[acting - 1] is the push in force (0: none yet)
+  const long steps = std::lround(std::ceil((t_end - t0) / h - 1e-9));
+  const long per_output = std::max(1L, std::lround(options.output_every_s / h));
+  for (long n = 0; n < steps; ++n) {
+    const double t = t0 + static_cast<double>(n) * h;
+    // The push read at t_k acts from t_k + t_gc on.
+    while (acting < readings.size() &&
+           readings[acting].t + options.compensation_delay_s <= t + 1e-12)
+      ++acting;
+    const Push none{};
+    const Push& push = acting == 0 ? none : pushes[acting - 1];
+    const double dt = std::min(h, t_end - t);
+    const Eigen::Vector3d a = push.force_lab / body.mass;
+    state.position += state.velocity * dt + 0.5 * a * dt * dt;
+    state.velocity += a * dt;
+    const Eigen::Vector3d& w = state.angular_velocity;
+    const Eigen::Vector3d w_dot = inverse_inertia * (push.moment_body - w.cross(body.inertia * w));
+    const Eigen::Vector3d w_mid = w + 0.5 * dt * w_dot;
+    state.orientation = (state.orientation * exp_rotation(w_mid * dt)).normalized();
+    state.angular_velocity += w_dot * dt;
+    state.force = push.force_lab;
+    state.moment = push.moment_body;
+    state.t = t + dt;
+    if ((n + 1) % per_output == 0 || n + 1 == steps) out.push_back(state);
+  }
+  return out;
+}
+
+Eigen::Vector3d wpr_deg(const Eigen::Quaterniond& lab_from_body) {
+  // Rz(r) Ry(p) Rx(w): Eigen's eulerAngles(2, 1, 0) gives (r, p, w).
+  const Eigen::Vector3d zyx = lab_from_body.toRotationMatrix().eulerAngles(2, 1, 0);
+  constexpr double kDeg = 180.0 / std::numbers::pi;
+  return Eigen::Vector3d(zyx[2], zyx[1], zyx[0]) * kDeg;
+}
+
+std::string motion_csv(const std::vector<MotionSample>& motion) {
+  std::ostringstream os;
+  os << "t_s,x_m,y_m,z_m,w_deg,p_deg,r_deg,vx_m_s,vy_m_s,vz_m_s,wx_rad_s,wy_rad_s,wz_rad_s,fx_n,"
+        "fy_n,fz_n\n";
+  os << std::setprecision(9);
+  for (const MotionSample& s : motion) {
+    const Eigen::Vector3d wpr = wpr_deg(s.orientation);
+    os << s.t << ',' << s.position.x() << ',' << s.position.y() << ',' << s.position.z() << ','
+       << wpr.x() << ',' << wpr.y() << ',' << wpr.z() << ',' << s.velocity.x() << ','
+       << s.velocity.y() << ',' << s.velocity.z() << ',' << s.angular_velocity.x() << ','
+       << s.angular_velocity.y() << ',' << s.angular_velocity.z() << ',' << s.force.x() << ','
+       << s.force.y() << ',' << s.force.z() << '\n';
+  }
+  return os.str();
+}
+
+}  // namespace freefloat::bridge

@@ -38,3 +38,9 @@ policies:
     suite: {episodes: 5, seed: 424242}
     success_pct: 98
     measured: "freefloat evaluate --policy policies/s6.3.1-random-joints/policy.pb --config policies/s6.3.1-random-joints/config.yaml --episodes 100 --seed 424242 (2-core AMD EPYC VM, 2026-12-20): 98 %, capture + avoid 67 %"
+  - name: s6.3.2-random-joints-obstacle-velocity-penalty
+    snapshot: s6.3.2-random-joints-obstacle-velocity-penalty/policy.pb
+    config: s6.3.2-random-joints-obstacle-velocity-penalty/config.yaml
+    suite: {episodes: 5, seed: 424242}
+    success_pct: 99
+    measured: "freefloat evaluate --policy policies/s6.3.2-random-joints-obstacle-velocity-penalty/policy.pb --config policies/s6.3.2-random-joints-obstacle-velocity-penalty/config.yaml --episodes 100 --seed 424242 (2-core AMD EPYC VM, 2026-12-21): 99 %, capture + avoid 88 %"

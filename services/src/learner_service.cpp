@@ -264,7 +264,7 @@ class LearnerService {
   LearnerSummary run();
 
  private:
-  void ingest_round();
+  int ingest_round();  // frames read
   void accept_batch();
   ActorState& actor_state(const proto::TransitionBatch& batch);
   void publish(const policy::PolicySnapshot& snapshot, std::uint64_t version);
@@ -415,8 +415,9 @@ void LearnerService::broadcast_weights() {
 // Only while the rate limiter takes data: a learner that is behind leaves
 // frames in the (bounded) socket queues and the actors' own queues absorb
 // (and count) the excess.
-void LearnerService::ingest_round() {
-  for (int i = 0; i < 64 && loop_.can_insert(); ++i) {
+int LearnerService::ingest_round() {
+  int read = 0;
+  for (; read < 64 && loop_.can_insert(); ++read) {
     const auto frame = ingest_.receive(std::chrono::milliseconds(0));
     if (!frame) break;
     m_frames_.inc();
@@ -432,6 +433,7 @@ void LearnerService::ingest_round() {
     }
     accept_batch();
   }
+  return read;
 }
 
 void LearnerService::accept_batch() {
@@ -613,13 +615,12 @@ LearnerSummary LearnerService::run() {
       break;
     }
     if (loop_.budget_reached()) break;
-    const std::uint64_t frames_before = static_cast<std::uint64_t>(m_frames_.value());
-    ingest_round();
+    const int frames = ingest_round();
     if (acks_changed_ && seconds_since(last_broadcast_) >= kAckInterval) broadcast_weights();
     // Updates, bounded per round so requests and ingest stay responsive.
     const int updates = loop_.run_updates(std::chrono::milliseconds(20));
     loop_.tick();
-    const bool busy = updates > 0 || static_cast<std::uint64_t>(m_frames_.value()) != frames_before;
+    const bool busy = updates > 0 || frames > 0;
     requests_.serve_once([this](std::string_view f, std::string& out) { handle(f, out); },
                          std::chrono::milliseconds(busy ? 0 : 2));
     refresh_gauges();

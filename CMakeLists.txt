@@ -7,6 +7,7 @@ set(FREEFLOAT_PORTABLE_ARCH "x86-64-v2" CACHE STRING "Portable -march level used
 option(FREEFLOAT_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(FREEFLOAT_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(FREEFLOAT_WERROR "Treat warnings as errors" OFF)
+option(FREEFLOAT_BUILD_PYTHON "Build the freefloat Python module (needs pybind11-dev, python3-dev, python3-numpy)" ON)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -73,6 +74,11 @@ add_subdirectory(services)
 add_subdirectory(bridge)
 add_subdirectory(report)
 add_subdirectory(app)
+# A sanitizer build's module would need the ASan runtime preloaded into the
+# interpreter: the Python module and its tests are Release-build only.
+if(FREEFLOAT_BUILD_PYTHON AND NOT FREEFLOAT_SANITIZE)
+  add_subdirectory(python)
+endif()
 
 if(FREEFLOAT_BUILD_TESTS)
   enable_testing()

@@ -19,6 +19,8 @@ packages=(
   clang-format
   python3-onnx python3-opencv python3-numpy  # policy export tests (ONNX checker, OpenCV evaluator)
   libjs-chart.js libjs-three chromium  # reports: Chart.js + three.js embedded at build time (MIT); headless browser test
+  pybind11-dev python3-dev python3-pytest  # the Python module (python/) and its tests
+  python3-torch            # examples/python: TD3 in PyTorch on freefloat.EnvPool
   docker-compose           # deploy tests: `docker-compose config` validates deploy/docker-compose.yml (no engine needed)
 )
 

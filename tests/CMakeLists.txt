@@ -81,3 +81,33 @@ freefloat_add_tests(report freefloat::report freefloat::evaluator freefloat::com
 freefloat_add_tests(zoo freefloat::training freefloat::evaluator freefloat::policy freefloat::envs freefloat::common)
 # Deployment checks (compose file, k8s manifests): parse YAML with yaml-cpp.
 freefloat_add_tests(deploy freefloat::common yaml-cpp)
+
+# The Python package (python/): pytest, one ctest per test file, against the
+# module in build/python and the freefloat binary (for the C++ side of each
+# comparison). Registered only where the module is built and pytest exists.
+if(TARGET freefloat_python)
+  execute_process(COMMAND ${FREEFLOAT_PYTHON_INTERPRETER} -c "import pytest"
+                  RESULT_VARIABLE pytest_missing OUTPUT_QUIET ERROR_QUIET)
+  if(pytest_missing)
+    message(WARNING "Python tests not registered: ${FREEFLOAT_PYTHON_INTERPRETER} cannot import "
+                    "pytest (Debian python3-pytest; scripts/install-deps.sh installs it)")
+  else()
+    file(GLOB python_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/python/test_*.py)
+    foreach(file ${python_tests})
+      get_filename_component(name ${file} NAME_WE)
+      string(REGEX MATCH "_slow$" slow ${name})
+      add_test(NAME python.${name}
+               COMMAND ${FREEFLOAT_PYTHON_INTERPRETER} -m pytest -q -p no:cacheprovider ${file}
+               WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/python)
+      if(slow)
+        set(labels slow)
+        set(limit 1800)
+      else()
+        set(labels fast-integration)
+        set(limit 600)
+      endif()
+      set_tests_properties(python.${name} PROPERTIES LABELS ${labels} TIMEOUT ${limit}
+        ENVIRONMENT "PYTHONPATH=${FREEFLOAT_PYTHON_BUILD_DIR};FREEFLOAT_BINARY=$<TARGET_FILE:freefloat>;FREEFLOAT_SOURCE_DIR=${PROJECT_SOURCE_DIR};PYTHONDONTWRITEBYTECODE=1")
+    endforeach()
+  endif()
+endif()

@@ -164,6 +164,7 @@ struct MissionArgs {
   int max_steps = 0;
   int watchdog_ms = 100;
   std::uint64_t seed = 0;
+  std::string target_motion;  // "": the constant §7.4 tumble
 };
 
 void add_mission_options(CLI::App* cmd, MissionArgs& a) {
@@ -187,6 +188,9 @@ void add_mission_options(CLI::App* cmd, MissionArgs& a) {
                   "Stop streaming if a robot's status is missing this long (default 100)")
       ->check(CLI::Range(10, 5000));
   cmd->add_option("--seed", a.seed, "Environment reset seed");
+  cmd->add_option("--target-motion", a.target_motion,
+                  "MOTION.csv of `bridge disturbance` (the target's motion from F/T readings): "
+                  "robot B plays it instead of the constant drift and tumble");
 }
 
 bridge::MissionRunOptions run_options(const MissionArgs& a, const std::string& snapshot_scenario) {
@@ -205,6 +209,10 @@ bridge::MissionRunOptions run_options(const MissionArgs& a, const std::string& s
                                            : o.mission.scenario;
   o.mission.max_steps = a.max_steps;
   o.mission.seed = a.seed;
+  if (!a.target_motion.empty()) {
+    require_file(a.target_motion, "--target-motion");
+    o.mission.tumble.motion = bridge::read_motion_csv(a.target_motion);
+  }
   o.mission.shaping.cycle_s = a.cycle_ms / 1000.0;
   o.client.version = static_cast<std::uint32_t>(a.protocol);
   o.client.status_timeout = std::chrono::milliseconds(a.watchdog_ms);

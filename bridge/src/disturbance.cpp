@@ -4,7 +4,10 @@
 #include <Eigen/LU>
 
 #include <algorithm>
+#include <array>
+#include <charconv>
 #include <cmath>
+#include <fstream>
 #include <iomanip>
 #include <numbers>
 #include <sstream>
@@ -144,6 +147,137 @@ std::string motion_csv(const std::vector<MotionSample>& motion) {
        << s.force.y() << ',' << s.force.z() << '\n';
   }
   return os.str();
+}
+
+namespace {
+
+// The columns of MOTION.csv in motion_csv's order; the first seven are required.
+constexpr std::array<std::string_view, 16> kMotionColumns = {
+    "t_s",    "x_m",    "y_m",      "z_m",      "w_deg",    "p_deg", "r_deg", "vx_m_s",
+    "vy_m_s", "vz_m_s", "wx_rad_s", "wy_rad_s", "wz_rad_s", "fx_n",  "fy_n",  "fz_n"};
+constexpr std::size_t kRequiredMotionColumns = 7;
+
+std::string trimmed(std::string_view s) {
+  const auto b = s.find_first_not_of(" \t\r");
+  if (b == std::string_view::npos) return {};
+  const auto e = s.find_last_not_of(" \t\r");
+  return std::string(s.substr(b, e - b + 1));
+}
+
+std::vector<std::string> csv_fields(const std::string& line) {
+  std::vector<std::string> out;
+  std::size_t start = 0;
+  for (;;) {
+    const auto comma = line.find(',', start);
+    out.push_back(trimmed(std::string_view(line).substr(
+        start, comma == std::string::npos ? std::string::npos : comma - start)));
+    if (comma == std::string::npos) return out;
+    start = comma + 1;
+  }
+}
+
+[[noreturn]] void motion_fail(std::string_view source, int line, const std::string& what) {
+  throw std::invalid_argument(std::string(source) + ":" + std::to_string(line) + ": " + what);
+}
+
+}  // namespace
+
+std::vector<MotionSample> parse_motion_csv(std::string_view text, std::string_view source) {
+  std::istringstream in{std::string(text)};
+  std::string raw;
+  int line_no = 0;
+  std::vector<std::size_t> column_of_field;
+  std::vector<MotionSample> motion;
+  while (std::getline(in, raw)) {
+    ++line_no;
+    const std::string line = trimmed(raw);
+    if (line.empty() || line[0] == '#') continue;
+    const std::vector<std::string> fields = csv_fields(line);
+    if (column_of_field.empty()) {
+      std::array<bool, kMotionColumns.size()> seen{};
+      for (const std::string& name : fields) {
+        const auto at = std::find(kMotionColumns.begin(), kMotionColumns.end(), name);
+        if (at == kMotionColumns.end()) {
+          motion_fail(source, line_no,
+                      "unknown column '" + name +
+                          "' (a motion file has t_s, x_m, y_m, z_m, w_deg, p_deg, r_deg and "
+                          "optionally the velocity, rate and force columns of bridge "
+                          "disturbance --out)");
+        }
+        const auto column = static_cast<std::size_t>(at - kMotionColumns.begin());
+        if (seen[column]) motion_fail(source, line_no, "column '" + name + "' appears twice");
+        seen[column] = true;
+        column_of_field.push_back(column);
+      }
+      for (std::size_t c = 0; c < kRequiredMotionColumns; ++c) {
+        if (!seen[c]) {
+          motion_fail(source, line_no,
+                      "the header has no column " + std::string(kMotionColumns[c]));
+        }
+      }
+      continue;
+    }
+    if (fields.size() != column_of_field.size()) {
+      motion_fail(source, line_no,
+                  std::to_string(fields.size()) + " fields, the header names " +
+                      std::to_string(column_of_field.size()));
+    }
+    std::array<double, kMotionColumns.size()> v{};
+    for (std::size_t f = 0; f < fields.size(); ++f) {
+      const std::string& s = fields[f];
+      double x = 0.0;
+      const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), x);
+      if (ec != std::errc() || end != s.data() + s.size() || !std::isfinite(x)) {
+        motion_fail(source, line_no,
+                    std::string(kMotionColumns[column_of_field[f]]) + " is '" + s +
+                        "', not a finite number");
+      }
+      v[column_of_field[f]] = x;
+    }
+    if (!motion.empty() && !(v[0] > motion.back().t)) {
+      std::ostringstream m;
+      m << "t_s " << v[0] << " does not follow " << motion.back().t
+        << " (the times of a motion must increase from line to line)";
+      motion_fail(source, line_no, m.str());
+    }
+    MotionSample sample;
+    sample.t = v[0];
+    sample.position = Eigen::Vector3d(v[1], v[2], v[3]);
+    sample.orientation = Eigen::Quaterniond(sensor_from_lab(v[4], v[5], v[6]).transpose());
+    sample.velocity = Eigen::Vector3d(v[7], v[8], v[9]);
+    sample.angular_velocity = Eigen::Vector3d(v[10], v[11], v[12]);
+    sample.force = Eigen::Vector3d(v[13], v[14], v[15]);
+    motion.push_back(sample);
+  }
+  if (column_of_field.empty()) motion_fail(source, line_no, "no header line (and no samples)");
+  if (motion.empty()) motion_fail(source, line_no, "a header but no samples");
+  return motion;
+}
+
+std::vector<MotionSample> read_motion_csv(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::invalid_argument(path + ": cannot open the motion file");
+  std::ostringstream text;
+  text << in.rdbuf();
+  return parse_motion_csv(text.str(), path);
+}
+
+Eigen::Isometry3d motion_pose_at(const std::vector<MotionSample>& motion, double t) {
+  if (motion.empty()) throw std::invalid_argument("motion_pose_at: an empty motion");
+  const auto pose = [](const Eigen::Vector3d& p, const Eigen::Quaterniond& q) {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.linear() = q.normalized().toRotationMatrix();
+    T.translation() = p;
+    return T;
+  };
+  if (!(t > motion.front().t)) return pose(motion.front().position, motion.front().orientation);
+  if (!(t < motion.back().t)) return pose(motion.back().position, motion.back().orientation);
+  const auto next = std::upper_bound(motion.begin(), motion.end(), t,
+                                     [](double time, const MotionSample& s) { return time < s.t; });
+  const MotionSample& b = *next;
+  const MotionSample& a = *(next - 1);
+  const double s = (t - a.t) / (b.t - a.t);
+  return pose((1.0 - s) * a.position + s * b.position, a.orientation.slerp(s, b.orientation));
 }
 
 }  // namespace freefloat::bridge

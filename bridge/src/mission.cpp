@@ -22,9 +22,17 @@ Eigen::Isometry3d to_iso(const envs::Pose& p) {
 }
 
 // The tumbling target of §7.4 at time t: constant drift in the inertial
-// frame, constant body rates about the target's own roll/pitch/yaw axes.
+// frame, constant body rates about the target's own roll/pitch/yaw axes;
+// or the disturbance motion's displacement and rotation since its start.
 Eigen::Isometry3d tumble(const Eigen::Isometry3d& T0, const TumbleOptions& o, double t) {
   Eigen::Isometry3d T = T0;
+  if (!o.motion.empty()) {
+    const Eigen::Isometry3d start = motion_pose_at(o.motion, o.motion.front().t);
+    const Eigen::Isometry3d now = motion_pose_at(o.motion, o.motion.front().t + t);
+    T.translation() += now.translation() - start.translation();
+    T.linear() = T0.linear() * (start.linear().transpose() * now.linear());
+    return T;
+  }
   T.translation() += o.drift_m_s * t;
   const Eigen::Vector3d w = o.rates_deg_s * kDeg;
   if (w.norm() > 0.0) {

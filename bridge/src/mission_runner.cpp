@@ -88,6 +88,9 @@ std::string MissionResult::to_json() const {
                       {"sim_final_theta_deg", sim_final_theta_deg},
                       {"sim_min_distance_m", sim_min_distance_m},
                       {"sim_steps", sim_steps},
+                      {"target_motion", target_motion},
+                      {"target_motion_samples", target_motion_samples},
+                      {"target_motion_duration_s", target_motion_duration_s},
                       {"samples_a", samples_a},
                       {"samples_b", samples_b},
                       {"time_scale_a", time_scale_a},
@@ -143,6 +146,11 @@ MissionResult MissionRunner::run(const policy::Policy& policy, const TargetEstim
     return r;
   };
   const double cycle = options_.mission.shaping.cycle_s;
+  if (const auto& motion = options_.mission.tumble.motion; !motion.empty()) {
+    res.target_motion = "disturbance";
+    res.target_motion_samples = motion.size();
+    res.target_motion_duration_s = motion.back().t - motion.front().t;
+  }
 
   RobotModel model_a = model_, model_b = model_;
   JointVector live_a = testbed_.home_A, live_b = testbed_.home_B;

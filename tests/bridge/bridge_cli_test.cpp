@@ -174,6 +174,21 @@ TEST(BridgeCli, DisturbanceWritesTheTargetsMotion) {
   std::string header;
   std::getline(in, header);
   EXPECT_EQ(header.rfind("t_s,x_m,y_m,z_m,w_deg,p_deg,r_deg", 0), 0u) << header;
+  // The mission plays that motion on robot B in place of the constant tumble.
+  const std::string policy = write_test_policy(dir.path + "/policy.pb");
+  const std::string mission = "bridge --policy " + policy + " --target-pose " + kTargetPose +
+                              " --dry-run --max-steps 40 --testbed " + testbed_path() + " --out " +
+                              dir.path + " --target-motion ";
+  r = run_freefloat(mission + motion);
+  ASSERT_EQ(r.status, 0) << r.output;
+  std::ifstream json(dir.path + "/mission.json");
+  const std::string result((std::istreambuf_iterator<char>(json)),
+                           std::istreambuf_iterator<char>());
+  EXPECT_THAT(result, HasSubstr(R"("target_motion":"disturbance")"));
+  EXPECT_THAT(result, HasSubstr(R"("target_motion_duration_s":1.1)"));
+  r = run_freefloat(mission + push);
+  EXPECT_EQ(r.status, 1);
+  EXPECT_THAT(r.output, HasSubstr("unknown column 'tx_nm'"));
   r = run_freefloat(base + " --payload " + push);
   EXPECT_EQ(r.status, 1);
   EXPECT_THAT(r.output, HasSubstr("not a JSON file of `bridge payload-id --json`"));

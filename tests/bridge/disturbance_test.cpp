@@ -203,5 +203,60 @@ TEST(Disturbance, MotionCsvHasItsHeaderAndOneLinePerSample) {
   EXPECT_EQ(rows, m.size());
 }
 
+TEST(Disturbance, AMotionFileReadsBackAsTheMotionWritten) {
+  const Payload p = mockup();
+  // A push and a spin, so position, attitude and rates all change.
+  const std::vector<MotionSample> m = target_motion(
+      stream(p, 0.5, 0.01, Eigen::Vector3d(2, -1, 0.5), Eigen::Vector3d(0.05, 0.02, -0.03)), p,
+      body());
+  const std::vector<MotionSample> back = parse_motion_csv(motion_csv(m), "motion.csv");
+  ASSERT_EQ(back.size(), m.size());
+  for (std::size_t i = 0; i < m.size(); i += 10) {
+    EXPECT_NEAR(back[i].t, m[i].t, 1e-9);
+    EXPECT_LT((back[i].position - m[i].position).norm(), 1e-8);
+    EXPECT_LT(back[i].orientation.angularDistance(m[i].orientation), 1e-7);
+    EXPECT_LT((back[i].velocity - m[i].velocity).norm(), 1e-8);
+    EXPECT_LT((back[i].angular_velocity - m[i].angular_velocity).norm(), 1e-8);
+  }
+  EXPECT_GT(m.back().orientation.angularDistance(m.front().orientation), 1e-3);
+}
+
+TEST(Disturbance, AMotionFileNeedsItsColumnsFiniteValuesAndIncreasingTimes) {
+  const auto refused = [](const std::string& text) {
+    try {
+      parse_motion_csv(text, "m.csv");
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  const std::string header = "t_s,x_m,y_m,z_m,w_deg,p_deg,r_deg\n";
+  EXPECT_EQ(parse_motion_csv(header + "0,1,0,1,0,0,0\n0.1,1,0,1,0,0,90\n", "m.csv").size(), 2u);
+  EXPECT_THAT(refused("t_s,x_m,y_m,z_m,w_deg,p_deg\n0,1,0,1,0,0\n"), HasSubstr("no column r_deg"));
+  EXPECT_THAT(refused("t_s,x_m,y_m,z_m,w_deg,p_deg,r_deg,x_mm\n"),
+              HasSubstr("unknown column 'x_mm'"));
+  EXPECT_THAT(refused(header + "0,1,0,1,0,0,nan\n"), HasSubstr("m.csv:2: r_deg is 'nan'"));
+  EXPECT_THAT(refused(header + "0,1,0,1,0,0,0\n0,1,0,1,0,0,0\n"), HasSubstr("does not follow"));
+  EXPECT_THAT(refused(header + "0,1,0,1,0,0\n"), HasSubstr("6 fields, the header names 7"));
+  EXPECT_THAT(refused(header), HasSubstr("a header but no samples"));
+  EXPECT_THAT(refused(""), HasSubstr("no header line"));
+  EXPECT_THAT([] { read_motion_csv("/nonexistent/motion.csv"); },
+              ::testing::ThrowsMessage<std::invalid_argument>(HasSubstr("cannot open")));
+}
+
+TEST(Disturbance, APoseBetweenSamplesIsInterpolatedAndHeldAtTheEnds) {
+  std::vector<MotionSample> m(2);
+  m[0].t = 1.0;
+  m[1].t = 2.0;
+  m[1].position = Eigen::Vector3d(1.0, 0.0, 0.0);
+  m[1].orientation = Eigen::Quaterniond(Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitZ()));
+  const Eigen::Isometry3d mid = motion_pose_at(m, 1.25);
+  EXPECT_NEAR(mid.translation().x(), 0.25, 1e-12);
+  EXPECT_NEAR(Eigen::AngleAxisd(mid.linear()).angle(), 0.1, 1e-12);
+  EXPECT_NEAR(motion_pose_at(m, 0.0).translation().x(), 0.0, 1e-15);
+  EXPECT_NEAR(motion_pose_at(m, 9.0).translation().x(), 1.0, 1e-15);
+  EXPECT_THROW(motion_pose_at({}, 0.0), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace freefloat::bridge

@@ -159,6 +159,38 @@ TEST(Mission, Section76PlanIsWithinLimitsAndReproducesTheSimulatedPaths) {
   EXPECT_EQ(plan.robot_a.path_start_sample, plan.robot_b.path_start_sample);
 }
 
+// Robot B plays the disturbance model's motion in place of the constant
+// tumble: displacement and rotation since the motion's first sample.
+TEST(Mission, ADisturbanceMotionReplacesTheConstantTumble) {
+  fb::MissionOptions opt;
+  std::vector<fb::MotionSample> motion;
+  for (int i = 0; i <= 100; ++i) {  // 10 s from t = 3 s: 0.05 m along y, 20° about body z
+    fb::MotionSample s;
+    s.t = 3.0 + 0.1 * i;
+    s.position = Eigen::Vector3d(0.2, 0.005 * 0.1 * i, 0.7);
+    s.orientation = Eigen::Quaterniond(
+        Eigen::AngleAxisd(0.2 * std::numbers::pi / 180.0 * i, Eigen::Vector3d::UnitZ()));
+    motion.push_back(s);
+  }
+  opt.tumble.motion = motion;
+  opt.max_steps = 200;  // 5 s
+  const fb::MissionPlan plan = fb::plan_mission(policy(), kSection76, testbed(), kin(), kin(),
+                                                testbed().home_A, testbed().home_B, opt);
+  const fb::SimulatedMission& sim = plan.simulation;
+  ASSERT_EQ(sim.target.size(), 201u);
+  EXPECT_LT((sim.target.front().translation() - kSection76.position).norm(), 1e-9);
+  const Eigen::Vector3d moved = sim.target.back().translation() - sim.target.front().translation();
+  EXPECT_LT((moved - Eigen::Vector3d(0.0, 0.025, 0.0)).norm(), 1e-9);  // 5 s of the 10 s
+  // 5 s of 2°/s about the target's own z axis.
+  const Eigen::Matrix3d turn = sim.target.front().linear().transpose() * sim.target.back().linear();
+  const Eigen::AngleAxisd aa(turn);
+  EXPECT_NEAR(aa.angle(), 10.0 * std::numbers::pi / 180.0, 1e-9);
+  EXPECT_NEAR(std::abs(aa.axis().z()), 1.0, 1e-9);
+  const fb::SafetyLimits lim = fb::safety_limits(kin().model().limits, opt.safety_margin);
+  expect_within_limits(plan.robot_b.trajectory, plan.robot_b.start, lim.limits);
+  expect_reproduces_path(plan.robot_b);
+}
+
 TEST(Mission, Mode2AndFourMillisecondCycles) {
   fb::MissionOptions opt;
   opt.mode = fb::EquivalenceMode::kBaseRelative;

@@ -26,6 +26,7 @@
 #include <Eigen/Geometry>
 
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace freefloat::bridge {
@@ -84,5 +85,19 @@ std::string motion_csv(const std::vector<MotionSample>& motion);
 
 // FANUC W, P, R in degrees of a lab_from_body rotation (Rz(r) Ry(p) Rx(w)).
 Eigen::Vector3d wpr_deg(const Eigen::Quaterniond& lab_from_body);
+
+// MOTION.csv back into samples (t, position, orientation; the velocity,
+// rate and force columns when present). The columns t_s, x_m, y_m, z_m,
+// w_deg, p_deg, r_deg are required, in any order; the others of
+// motion_csv are optional; any other column, a non-finite value, times
+// that do not increase or no samples: std::invalid_argument naming the
+// file, line and column.
+std::vector<MotionSample> parse_motion_csv(std::string_view text, std::string_view source);
+std::vector<MotionSample> read_motion_csv(const std::string& path);
+
+// The pose of `motion` at time t (linear in position, slerp in
+// orientation between samples; the first sample before it starts, the
+// last after it ends). `motion` must not be empty.
+Eigen::Isometry3d motion_pose_at(const std::vector<MotionSample>& motion, double t);
 
 }  // namespace freefloat::bridge

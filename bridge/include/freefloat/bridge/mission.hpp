@@ -14,7 +14,8 @@
 // runs deterministically in the simulated environment (envs::Env, as
 // `freefloat evaluate` does), recording per control step the EE, base and
 // target poses; the target then tumbles (§7.4: drift -0.01 m/s along x,
-// 0.28, 2.8, 0.28 °/s about its roll, pitch, yaw axes). (2) Both paths go
+// 0.28, 2.8, 0.28 °/s about its roll, pitch, yaw axes; or the motion the
+// disturbance model made of robot B's F/T readings, TumbleOptions::motion). (2) Both paths go
 // through kinematic equivalence (equivalence.hpp) to flange poses of robots
 // A and B. (3) A reach check of the whole path, then IK along it
 // (kinematics.hpp continue_path: branch continuity, whole-turn unwrapping;
@@ -25,6 +26,7 @@
 // naming the step, the robot and the cause; a plan is only returned whole.
 #pragma once
 
+#include "freefloat/bridge/disturbance.hpp"
 #include "freefloat/bridge/equivalence.hpp"
 #include "freefloat/bridge/kinematics.hpp"
 #include "freefloat/bridge/robot_model.hpp"
@@ -69,6 +71,12 @@ enum class TargetFrame {
 struct TumbleOptions {
   Eigen::Vector3d drift_m_s{-0.01, 0.0, 0.0};    // inertial frame
   Eigen::Vector3d rates_deg_s{0.28, 2.8, 0.28};  // about the target's roll, pitch, yaw axes
+  // The disturbance model's motion (disturbance.hpp: `bridge disturbance
+  // --out`, read_motion_csv) in place of the constant drift and rates when
+  // not empty: mission time 0 is its first sample, and the target moves by
+  // that sample's displacement (lab axes) and turns by its rotation (the
+  // target's own axes); held at the last sample after it ends.
+  std::vector<MotionSample> motion;
 };
 
 struct MissionOptions {

@@ -51,6 +51,11 @@ struct MissionResult {
   double sim_final_theta_deg = 0.0;   // ϑ at the last step
   double sim_min_distance_m = 0.0;
   std::size_t sim_steps = 0;
+  // Robot B's target motion: "tumble" (the constant §7.4 drift and rates) or
+  // "disturbance" (TumbleOptions::motion, with its samples and duration).
+  std::string target_motion = "tumble";
+  std::size_t target_motion_samples = 0;
+  double target_motion_duration_s = 0.0;
   // Per robot.
   std::size_t samples_a = 0, samples_b = 0;
   double time_scale_a = 1.0, time_scale_b = 1.0;

@@ -66,6 +66,21 @@ services:
       - {source: actor_secret, uid: "10001", gid: "10001", mode: 0400}
       - {source: learner_public, uid: "10001", gid: "10001", mode: 0444}
 
+  evaluator:
+    # A client like the actors: the actors' key pair is on the allow-list.
+    command:
+      - freefloat
+      - evaluator
+      - --learner
+      - learner:5555
+      - --curve-client-key
+      - /run/secrets/actor_secret
+      - --curve-server-key
+      - /run/secrets/learner_public
+    secrets:
+      - {source: actor_secret, uid: "10001", gid: "10001", mode: 0400}
+      - {source: learner_public, uid: "10001", gid: "10001", mode: 0444}
+
 secrets:
   learner_secret:
     file: ${KEYS_DIR:-./keys}/learner.secret

@@ -110,17 +110,15 @@ services:
 
   evaluator:
     <<: *freefloat
-    # Follows the learner's run directory on the shared `runs` volume and
-    # scores every new snapshot on the run's fixed suite (eval/policy-N.json).
-    command: [freefloat, evaluator, --run-dir, "/runs/${RUN_NAME:-fleet}"]
-    volumes:
-      - runs:/runs
+    # A client of the learner's request port like the tools: it pulls every
+    # new snapshot, scores it on the run's fixed suite and reports the result
+    # back (the learner writes eval/policy-N.json). No volume: it can run on
+    # any host that reaches the learner.
+    command: [freefloat, evaluator, --learner, "learner:5555"]
     depends_on: [learner]
     restart: unless-stopped
     deploy:
       replicas: 1
-      placement:
-        constraints: ["node.labels.freefloat.learner == true"]
 
   # --- hardware-in-the-loop (spec §8): `docker-compose --profile hil up` ---
   robot-sim-a:

@@ -102,6 +102,7 @@ struct LearnerArgs {
   std::string curve_server_key, curve_authorized;
   std::int64_t max_env_steps = -1;  // -1: the config's
   double max_minutes = -1.0;
+  double final_evaluation_timeout = 600.0;
 };
 
 void run_learner_cmd(const LearnerArgs& args) {
@@ -158,6 +159,7 @@ void run_learner_cmd(const LearnerArgs& args) {
   o.publish_every_updates = a.publish_every;
   if (a.max_env_steps >= 0) o.max_env_steps = a.max_env_steps;
   if (a.max_minutes >= 0) o.max_minutes = a.max_minutes;
+  o.final_evaluation_timeout_s = a.final_evaluation_timeout;
   o.stop = &service_stop_flag();
   install_stop_handlers();
   services::run_learner(o);
@@ -288,6 +290,11 @@ void register_services_commands(CLI::App& app) {
                     "Learner wall-time budget of the whole run, summed over resumes (default: the "
                     "config's; 0 = unlimited)")
         ->check(CLI::NonNegativeNumber);
+    cmd->add_option("--final-evaluation-timeout", a->final_evaluation_timeout,
+                    "Seconds to wait at the end of the run for an attached evaluator's score of "
+                    "the final snapshot (0: do not wait)")
+        ->check(CLI::Range(0.0, 86400.0))
+        ->capture_default_str();
     cmd->callback([a] { run_learner_cmd(*a); });
   }
   {
@@ -331,13 +338,20 @@ void register_services_commands(CLI::App& app) {
     });
   }
   {
-    auto run_dir = std::make_shared<std::string>();
+    auto addr = std::make_shared<AddressArgs>();
+    auto curve = std::make_shared<ClientCurveArgs>();
     CLI::App* cmd = app.add_subcommand(
-        "evaluator", "Cluster evaluator: scores each new snapshot of a run on its fixed suite");
-    cmd->add_option("--run-dir", *run_dir, "Run directory to follow")->required();
-    cmd->callback([run_dir] {
+        "evaluator",
+        "Cluster evaluator: scores each new snapshot of a running learner on the run's fixed "
+        "suite and reports it back (no shared folder)");
+    add_client_curve_options(cmd, *curve);
+    cmd->add_option("--learner", addr->learner,
+                    "Learner HOST[:BASE] (requests at BASE+2; default 127.0.0.1:5555)");
+    cmd->add_option("--requests", addr->requests, "The learner's request address (overrides)");
+    cmd->callback([addr, curve] {
       services::EvaluatorServiceOptions o;
-      o.run_dir = *run_dir;
+      o.requests = resolve(*addr, false).requests;
+      o.socket = client_socket(*curve);
       o.stop = &service_stop_flag();
       install_stop_handlers();
       services::run_evaluator(o);

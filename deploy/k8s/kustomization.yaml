@@ -5,3 +5,4 @@ kind: Kustomization
 resources:
   - learner.yaml
   - actor.yaml
+  - evaluator.yaml

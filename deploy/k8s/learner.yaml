@@ -1,8 +1,7 @@
 # Learner of the freefloat fleet on Kubernetes (docs/deployment.md
 # "Kubernetes"): a one-replica StatefulSet whose volume claim holds the run
-# directory, the evaluator beside it in the same pod (it follows the run
-# directory on that volume, which a ReadWriteOnce claim lets only one node
-# mount), and the Service `learner` the actors connect to by name.
+# directory, and the Service `learner` the actors and the evaluator
+# (evaluator.yaml) connect to by name.
 # Same image, ports and command lines as deploy/docker-compose.yml (checked by
 # tests/deploy/compose_test.cpp). The training config comes from the
 # ConfigMap `freefloat-config`:
@@ -87,14 +86,6 @@ spec:
           volumeMounts:
             - {name: runs, mountPath: /runs}
             - {name: config, mountPath: /config, readOnly: true}
-        - name: evaluator
-          image: freefloat:latest
-          imagePullPolicy: IfNotPresent
-          args: [freefloat, evaluator, --run-dir, /runs/fleet]
-          resources:
-            requests: {cpu: "1", memory: 512Mi}
-          volumeMounts:
-            - {name: runs, mountPath: /runs}
       volumes:
         - name: config
           configMap: {name: freefloat-config}

@@ -1,114 +1,241 @@
 #include "freefloat/services/evaluator_service.hpp"
 
-#include "freefloat/common/atomic_file.hpp"
-#include "freefloat/report/report.hpp"
-#include "freefloat/training/run_files.hpp"
+#include "evaluation_wire.hpp"
 
-#include <chrono>
-#include <filesystem>
-#include <fstream>
+#include "freefloat/policy/snapshot.hpp"
+#include "freefloat/training/run_files.hpp"
+#include "freefloat/training/train_config.hpp"
+#include "freefloat/transport/codec.hpp"
+
+#include <unistd.h>
+
 #include <iomanip>
 #include <iostream>
+#include <optional>
 #include <stdexcept>
 #include <thread>
 
 namespace freefloat::services {
 
 namespace {
+
 using Clock = std::chrono::steady_clock;
-namespace fs = std::filesystem;
+
+// The evaluator's conversation with the learner: discovery, status,
+// snapshot pulls and evaluation reports, all on the request socket.
+class Evaluator {
+ public:
+  explicit Evaluator(const EvaluatorServiceOptions& o)
+      : o_(o),
+        log_(o.log ? *o.log : std::cerr),
+        requests_(context_, o.requests,
+                  {.timeout = std::chrono::milliseconds(2000), .attempts = 2, .socket = o.socket}) {
+    if (!(o.poll_seconds > 0)) throw std::invalid_argument("evaluator poll interval must be > 0 s");
+  }
+
+  EvaluatorSummary run() {
+    if (!discover()) return summary_;
+    while (!stopping() && !learner_gone()) {
+      follow_once();
+      std::this_thread::sleep_for(std::chrono::duration<double>(o_.poll_seconds));
+    }
+    if (!learner_gone()) follow_once();  // the final snapshot, if it came in just now
+    log_ << "[evaluator] stopped after " << summary_.evaluations << " evaluations\n" << std::flush;
+    return summary_;
+  }
+
+ private:
+  bool stopping() const { return o_.stop && o_.stop->load(); }
+  bool learner_gone() const {
+    return answered_once_ && Clock::now() - last_answer_ > o_.learner_gone_after;
+  }
+
+  // The reply to `request`, or nullopt when the learner did not answer.
+  // Throws on a reply that does not decode.
+  std::optional<proto::Reply> ask(proto::Request& request, bool discovery = false) {
+    *request.mutable_header() = transport::make_header(run_id_, config_hash_);
+    transport::encode(request, frame_);
+    const auto answer = requests_.request(frame_);
+    if (!answer) {
+      if (!silent_ && !stopping()) {
+        log_ << "[evaluator] the learner at " << o_.requests << " does not answer; retrying"
+             << (o_.socket.curve_client ? " (with CURVE: is this evaluator's public key on the "
+                                          "learner's --curve-authorized list?)"
+                                        : "")
+             << "\n"
+             << std::flush;
+      }
+      silent_ = true;
+      return std::nullopt;
+    }
+    if (silent_) log_ << "[evaluator] the learner answers again\n" << std::flush;
+    silent_ = false;
+    answered_once_ = true;
+    last_answer_ = Clock::now();
+    proto::Reply reply;
+    const transport::Expectations want{.run_id = run_id_, .config_hash = config_hash_};
+    const transport::Status s = transport::decode_reply(*answer, want, reply);
+    // A discovery reply names a config hash this evaluator did not know yet.
+    const bool discovery_reply =
+        discovery && reply.has_join() && s.reason() == transport::RejectReason::kConfigHash;
+    if (!s && !discovery_reply) {
+      throw std::runtime_error("the learner's reply is invalid (" +
+                               std::string(transport::reason_label(s.reason())) +
+                               "): " + s.detail());
+    }
+    return reply;
+  }
+
+  // The run's config from a discovery join; false when stopped first.
+  bool discover() {
+    proto::Request join;
+    join.mutable_join()->set_evaluator(true);
+    join.mutable_join()->set_pid(static_cast<std::uint32_t>(::getpid()));
+    std::optional<proto::Reply> reply;
+    while (!(reply = ask(join, true))) {
+      if (stopping()) return false;
+      std::this_thread::sleep_for(std::chrono::duration<double>(o_.poll_seconds));
+    }
+    if (reply->has_error()) {
+      throw std::runtime_error("the learner refused the evaluator: " + reply->error().message());
+    }
+    if (!reply->has_join()) {
+      throw std::runtime_error("the learner answered the evaluator's join with something else");
+    }
+    config_ = training::parse_train_config(reply->join().config_yaml(), "the learner's join reply");
+    if (wire_config_hash(config_) != reply->join().config_hash()) {
+      throw std::runtime_error(
+          "the learner's config hashes differently here (" + training::config_hash(config_) +
+          "): the evaluator and learner binaries differ; run the same freefloat build");
+    }
+    run_id_ = reply->join().run_id();
+    config_hash_ = reply->join().config_hash();
+    log_ << "[evaluator] run " << run_id_ << " at " << o_.requests << ": "
+         << config_.evaluation.episodes << " episodes of " << config_.scenario.name
+         << " (suite seed " << config_.evaluation.seed << ") per snapshot\n"
+         << std::flush;
+    return true;
+  }
+
+  // The learner's newest snapshot version, once it has one newer than the
+  // last evaluated; nullopt otherwise (or when it does not answer).
+  std::optional<std::uint64_t> newer_snapshot() {
+    proto::Request request;
+    request.mutable_status();
+    const auto reply = ask(request);
+    if (!reply || !reply->has_status()) return std::nullopt;
+    const proto::StatusReply& s = reply->status();
+    if (!started_) {
+      // What the run scored before this evaluator (a restart) is not redone.
+      started_ = true;
+      summary_.last_version = s.eval_policy_version();
+      if (summary_.last_version > 0) {
+        log_ << "[evaluator] snapshots up to version " << summary_.last_version
+             << " are already evaluated; following newer ones\n"
+             << std::flush;
+      }
+    }
+    if (s.latest_snapshot_version() <= summary_.last_version) return std::nullopt;
+    return s.latest_snapshot_version();
+  }
+
+  // The newest snapshot, verified as a file would be; nullopt when it cannot be had now.
+  std::optional<policy::PolicySnapshot> pull_latest() {
+    proto::Request request;
+    request.mutable_snapshot()->set_version(0);
+    const auto reply = ask(request);
+    if (!reply) return std::nullopt;
+    if (reply->has_error() || !reply->has_snapshot()) {
+      note_once(reply->has_error() ? reply->error().message() : "no snapshot in the reply");
+      return std::nullopt;
+    }
+    const std::string source =
+        "the learner's snapshot v" + std::to_string(reply->snapshot().version());
+    try {
+      return policy::parse_snapshot(reply->snapshot().snapshot_file(), source);
+    } catch (const std::exception& e) {
+      note_once(std::string("refusing ") + e.what());
+      return std::nullopt;
+    }
+  }
+
+  // Sends the evaluation; false when the learner did not answer (try again later).
+  bool report(std::uint64_t version, const evaluator::EvalSummary& eval, std::int64_t env_steps) {
+    proto::Request request;
+    request.mutable_evaluation()->set_policy_version(version);
+    evaluation_to_wire(eval, *request.mutable_evaluation()->mutable_summary());
+    const auto reply = ask(request);
+    if (!reply) return false;
+    if (reply->has_error()) {
+      log_ << "[evaluator] the learner did not record the evaluation of policy " << version << ": "
+           << reply->error().message() << "\n"
+           << std::flush;
+      return true;
+    }
+    const bool best = reply->has_evaluation() && reply->evaluation().is_best();
+    log_ << "[eval] policy " << version << " at " << env_steps << " env steps: success "
+         << std::fixed << std::setprecision(1) << 100.0 * eval.success_rate << " %, capture+avoid "
+         << 100.0 * eval.capture_avoid_rate << " %, min d " << std::setprecision(3)
+         << eval.min_d_mean << " m, min theta " << std::setprecision(1) << eval.min_theta_deg_mean
+         << " deg (" << eval.episodes << " episodes, " << eval.diverged_episodes << " diverged)"
+         << (best ? "; best so far (snapshots/best)" : "") << "\n"
+         << std::flush;
+    return true;
+  }
+
+  void follow_once() {
+    if (pending_) {  // a report the learner did not answer: the same again
+      if (!report(pending_->version, pending_->eval, pending_->env_steps)) return;
+      pending_.reset();
+    }
+    if (!newer_snapshot()) return;
+    const std::optional<policy::PolicySnapshot> snapshot = pull_latest();
+    if (!snapshot) return;
+    const std::uint64_t version = snapshot->metadata.policy_version;
+    if (version <= summary_.last_version) return;
+    const evaluator::EvalSummary eval = training::evaluate_snapshot(*snapshot, config_);
+    summary_.last_version = version;
+    summary_.last_success_rate = eval.success_rate;
+    ++summary_.evaluations;
+    const auto env_steps = static_cast<std::int64_t>(snapshot->metadata.env_steps);
+    if (!report(version, eval, env_steps)) pending_ = Pending{version, eval, env_steps};
+  }
+
+  // Logs each new cause of a skipped pull once.
+  void note_once(const std::string& why) {
+    if (why == last_note_) return;
+    last_note_ = why;
+    log_ << "[evaluator] " << why << "\n" << std::flush;
+  }
+
+  struct Pending {
+    std::uint64_t version = 0;
+    evaluator::EvalSummary eval;
+    std::int64_t env_steps = 0;
+  };
+
+  const EvaluatorServiceOptions& o_;
+  std::ostream& log_;
+  transport::Context context_;
+  transport::RequestClient requests_;
+  std::string frame_;
+  std::string run_id_;
+  std::uint64_t config_hash_ = 0;
+  training::TrainConfig config_;
+  EvaluatorSummary summary_;
+  std::optional<Pending> pending_;
+  std::string last_note_;
+  bool started_ = false;
+  bool silent_ = false;
+  bool answered_once_ = false;
+  Clock::time_point last_answer_ = Clock::now();
+};
+
 }  // namespace
 
-EvaluatorSummary run_evaluator(const EvaluatorServiceOptions& o) {
-  std::ostream& log = o.log ? *o.log : std::cerr;
-  if (!(o.poll_seconds > 0)) throw std::invalid_argument("evaluator poll interval must be > 0 s");
-  const fs::path root(o.run_dir);
-  const fs::path config_path = root / "config.yaml";
-  const fs::path latest = root / "snapshots" / "latest";
-  const auto poll = std::chrono::milliseconds(static_cast<std::int64_t>(1000 * o.poll_seconds));
-  const auto stopping = [&] { return o.stop && o.stop->load(); };
-
-  // The learner writes config.yaml first; wait for it (the evaluator may start first).
-  while (!fs::exists(config_path)) {
-    if (stopping()) return {};
-    std::this_thread::sleep_for(poll);
-  }
-  const training::TrainConfig config = training::load_train_config(config_path.string());
-  log << "[evaluator] following " << latest.string() << ": " << config.evaluation.episodes
-      << " episodes of " << config.scenario.name << " (suite seed " << config.evaluation.seed
-      << ") per snapshot\n"
-      << std::flush;
-
-  EvaluatorSummary summary;
-  // What an earlier evaluator of this run (before a resume) already scored.
-  summary.last_version = training::highest_policy_version(root / "eval", ".json");
-  if (summary.last_version > 0) {
-    log << "[evaluator] snapshots up to version " << summary.last_version
-        << " are already evaluated (eval/); following newer ones\n"
-        << std::flush;
-  }
-  fs::file_time_type seen_time{};
-  std::string last_error;
-  const auto start = Clock::now();
-  const auto check_once = [&] {
-    std::error_code ec;
-    const auto t = fs::last_write_time(latest, ec);
-    if (ec || t == seen_time) return;
-    policy::PolicySnapshot snapshot;
-    try {
-      snapshot = policy::parse_snapshot(common::read_file(latest.string()), latest.string());
-    } catch (const std::exception& e) {
-      // Torn or corrupted: keep the previous good one; log each new cause once.
-      if (last_error != e.what()) log << "[evaluator] refusing " << e.what() << "\n" << std::flush;
-      last_error = e.what();
-      return;
-    }
-    seen_time = t;
-    const std::uint64_t version = snapshot.metadata.policy_version;
-    if (version <= summary.last_version) return;
-    const evaluator::EvalSummary eval = training::evaluate_snapshot(snapshot, config);
-    training::write_evaluation(o.run_dir, version, eval);
-    const training::BestUpdate best = training::update_best_snapshot(o.run_dir, snapshot, eval);
-    if (!best.replaced_invalid.empty())
-      log << "[evaluator] " << best.replaced_invalid << "; replaced\n" << std::flush;
-    // The per-snapshot report (docs/reports.md) must never stop evaluation.
-    try {
-      const report::ReportFiles files = report::write_snapshot_report(o.run_dir, snapshot, eval);
-      log << "[evaluator] report: " << files.html << "\n" << std::flush;
-    } catch (const std::exception& e) {
-      log << "[evaluator] report for policy " << version << " not written: " << e.what() << "\n"
-          << std::flush;
-    }
-    {
-      std::ofstream metrics((root / "metrics.jsonl").string(), std::ios::app);
-      // One write per line: the learner appends to the same file.
-      const std::string line =
-          training::evaluation_jsonl(
-              version, static_cast<std::int64_t>(snapshot.metadata.env_steps),
-              static_cast<std::int64_t>(snapshot.metadata.training_step),
-              std::chrono::duration<double>(Clock::now() - start).count(), eval) +
-          "\n";
-      metrics.write(line.data(), static_cast<std::streamsize>(line.size()));
-    }
-    ++summary.evaluations;
-    summary.last_version = version;
-    summary.last_success_rate = eval.success_rate;
-    log << "[eval] policy " << version << " at " << snapshot.metadata.env_steps
-        << " env steps: success " << std::fixed << std::setprecision(1) << 100.0 * eval.success_rate
-        << " %, capture+avoid " << 100.0 * eval.capture_avoid_rate << " %, min d "
-        << std::setprecision(3) << eval.min_d_mean << " m, min theta " << std::setprecision(1)
-        << eval.min_theta_deg_mean << " deg (" << eval.episodes << " episodes, "
-        << eval.diverged_episodes << " diverged)"
-        << (best.is_best ? "; best so far (snapshots/best)" : "") << "\n"
-        << std::flush;
-  };
-  while (!stopping()) {
-    check_once();
-    std::this_thread::sleep_for(poll);
-  }
-  check_once();  // the final snapshot, if it came in just now
-  log << "[evaluator] stopped after " << summary.evaluations << " evaluations\n" << std::flush;
-  return summary;
+EvaluatorSummary run_evaluator(const EvaluatorServiceOptions& options) {
+  Evaluator evaluator(options);
+  return evaluator.run();
 }
 
 }  // namespace freefloat::services

@@ -1,5 +1,7 @@
 #include "freefloat/services/learner_service.hpp"
 
+#include "evaluation_wire.hpp"
+
 #include "freefloat/common/atomic_file.hpp"
 #include "freefloat/common/random.hpp"
 #include "freefloat/envs/env.hpp"
@@ -176,7 +178,7 @@ transport::SocketOptions broadcast_socket_options(const LearnerServiceOptions& o
   return sock;
 }
 
-// The newest evaluation the evaluator wrote to RUN_DIR/eval/, as gauges.
+// The newest evaluation recorded (the evaluator's reports), as gauges.
 class EvaluationGauges {
  public:
   explicit EvaluationGauges(metrics::MetricsRegistry& m)
@@ -195,21 +197,19 @@ class EvaluationGauges {
                           "Episodes of the newest evaluation cut short by a physics divergence.")) {
   }
 
-  // Once a second at most: the directory scan is not free.
-  void poll(const std::string& run_dir) {
-    if (seconds_since(last_poll_) < 1.0) return;
-    last_poll_ = Clock::now();
+  // What the run directory already holds (a resumed run's newest evaluation).
+  void load_newest(const std::string& run_dir) {
     const auto e = newest_evaluation(run_dir, seen_);
     if (!e) return;
-    seen_ = e->first;
     const nlohmann::json& j = e->second;
-    version_.set(static_cast<double>(e->first));
-    success_.set(j.value("success_rate", 0.0));
-    capture_avoid_.set(j.value("capture_avoid_rate", 0.0));
-    min_d_.set(j.value("min_d_mean", 0.0));
-    min_theta_.set(j.value("min_theta_deg_mean", 0.0));
-    episodes_.set(j.value("episodes", 0.0));
-    diverged_.set(j.value("diverged_episodes", 0.0));
+    set(e->first, j.value("success_rate", 0.0), j.value("capture_avoid_rate", 0.0),
+        j.value("min_d_mean", 0.0), j.value("min_theta_deg_mean", 0.0), j.value("episodes", 0.0),
+        j.value("diverged_episodes", 0.0));
+  }
+  void record(std::uint64_t version, const evaluator::EvalSummary& e) {
+    if (version < seen_) return;  // an older snapshot scored late: the newest stays shown
+    set(version, e.success_rate, e.capture_avoid_rate, e.min_d_mean, e.min_theta_deg_mean,
+        e.episodes, e.diverged_episodes);
   }
   std::uint64_t version_seen() const { return seen_; }
   double success() const { return success_.value(); }
@@ -223,7 +223,18 @@ class EvaluationGauges {
   metrics::Gauge& episodes_;
   metrics::Gauge& diverged_;
   std::uint64_t seen_ = 0;
-  Clock::time_point last_poll_ = Clock::now() - std::chrono::hours(1);
+
+  void set(std::uint64_t version, double success, double capture_avoid, double min_d,
+           double min_theta, double episodes, double diverged) {
+    seen_ = version;
+    version_.set(static_cast<double>(version));
+    success_.set(success);
+    capture_avoid_.set(capture_avoid);
+    min_d_.set(min_d);
+    min_theta_.set(min_theta);
+    episodes_.set(episodes);
+    diverged_.set(diverged);
+  }
 };
 
 // At most kLinesPerWindow log lines per 10 s for one kind of event (a peer
@@ -273,6 +284,8 @@ class LearnerService {
   void answer_join(const proto::JoinRequest& join, bool discovery);
   void answer_status();
   void answer_snapshot(const proto::SnapshotRequest& request);
+  void answer_evaluation(const proto::EvaluationReport& report);
+  void await_final_evaluation(std::uint64_t final_version);
   void refresh_gauges();
   void say_started() const;
 
@@ -296,7 +309,10 @@ class LearnerService {
   metrics::Counter& m_lost_;
   metrics::Counter& m_zap_denied_;
   std::array<metrics::Counter*, transport::kRejectReasonCount> m_rejected_{};
+  metrics::Counter& m_evaluations_;
   EvaluationGauges eval_;
+  bool evaluator_attached_ = false;
+  std::uint64_t best_version_ = 0;
   std::optional<metrics::MetricsHttpServer> http_;
   transport::Expectations want_;
   transport::TransitionDecoder decoder_;
@@ -352,6 +368,8 @@ LearnerService::LearnerService(const LearnerServiceOptions& o)
                          "Gaps in actors' batch sequence numbers (dropped on the way).")),
       m_zap_denied_(m_.counter("freefloat_learner_curve_denied_total",
                                "CURVE handshakes refused by the ZAP allow-list.")),
+      m_evaluations_(m_.counter("freefloat_learner_evaluations_total",
+                                "Evaluations the evaluator reported and the run recorded.")),
       eval_(m_),
       want_{.run_id = loop_.run_id(),
             .config_hash = hash_,
@@ -372,6 +390,7 @@ LearnerService::LearnerService(const LearnerServiceOptions& o)
   http_opts.port = plan_.metrics_port;
   http_opts.allow_remote = o.allow_remote;
   http_.emplace(m_, http_opts);
+  eval_.load_newest(o.run_dir);
   loop_.on_publish = [this](const policy::PolicySnapshot& s, std::uint64_t v) { publish(s, v); };
 }
 
@@ -521,6 +540,8 @@ void LearnerService::handle(std::string_view frame, std::string& out) {
     answer_best_snapshot(request_.snapshot(), o_.run_dir, reply_);
   } else if (request_.has_snapshot()) {
     answer_snapshot(request_.snapshot());
+  } else if (request_.has_evaluation()) {
+    answer_evaluation(request_.evaluation());
   }
   transport::encode(reply_, out);
 }
@@ -534,7 +555,13 @@ void LearnerService::answer_join(const proto::JoinRequest& join, bool discovery)
   j->set_config_hash(hash_);
   j->set_run_seed(config_.seed);
   j->set_env_steps(static_cast<std::uint64_t>(k.env_steps));
-  if (discovery) return;
+  if (discovery) {
+    if (join.evaluator() && !evaluator_attached_) {
+      evaluator_attached_ = true;
+      log_ << "[learner] an evaluator is attached (pid " << join.pid() << ")\n" << std::flush;
+    }
+    return;
+  }
   m_joins_.inc();
   std::int64_t not_logged = 0;
   if (!join_lines_.allow(not_logged)) return;
@@ -594,8 +621,72 @@ void LearnerService::answer_snapshot(const proto::SnapshotRequest& request) {
   sr->set_version(v == 0 ? latest : v);
 }
 
+// An evaluation from the evaluator: recorded in the run directory by the
+// loop (eval/, snapshots/best, metrics.jsonl), once per version.
+void LearnerService::answer_evaluation(const proto::EvaluationReport& report) {
+  const std::uint64_t v = report.policy_version();
+  const std::string name = "policy-" + std::to_string(v);
+  const fs::path recorded = fs::path(o_.run_dir) / "eval" / (name + ".json");
+  std::error_code ec;
+  if (fs::exists(recorded, ec)) {  // a retried report whose reply was lost
+    auto* ack = reply_.mutable_evaluation();
+    ack->set_already_recorded(true);
+    ack->set_best_version(best_version_);
+    ack->set_evaluated_version(eval_.version_seen());
+    return;
+  }
+  const fs::path file = fs::path(o_.run_dir) / "snapshots" / (name + ".pb");
+  policy::PolicySnapshot snapshot;
+  try {
+    snapshot = policy::load_snapshot(file.string());
+  } catch (const std::exception& e) {
+    reply_.mutable_error()->set_code(proto::ERROR_NOT_FOUND);
+    reply_.mutable_error()->set_message("an evaluation of snapshot version " + std::to_string(v) +
+                                        ", which this run cannot read: " + e.what());
+    return;
+  }
+  try {
+    const evaluator::EvalSummary eval = evaluation_from_wire(report.summary());
+    const training::BestUpdate best = loop_.record_evaluation(snapshot, eval);
+    if (!best.replaced_invalid.empty()) log_ << "[learner] " << best.replaced_invalid << "\n";
+    best_version_ = best.best_version;
+    eval_.record(v, eval);
+    m_evaluations_.inc();
+    auto* ack = reply_.mutable_evaluation();
+    ack->set_is_best(best.is_best);
+    ack->set_best_version(best.best_version);
+    ack->set_evaluated_version(eval_.version_seen());
+  } catch (const std::exception& e) {
+    reply_.mutable_error()->set_code(proto::ERROR_INTERNAL);
+    reply_.mutable_error()->set_message("the evaluation of policy " + std::to_string(v) +
+                                        " could not be recorded: " + e.what());
+    log_ << "[learner] " << reply_.error().message() << "\n" << std::flush;
+  }
+}
+
+// The run is over; an attached evaluator still scores the final snapshot,
+// which it pulls from this learner: answer requests until it has reported
+// that version, or the timeout.
+void LearnerService::await_final_evaluation(std::uint64_t final_version) {
+  if (!evaluator_attached_ || !(o_.final_evaluation_timeout_s > 0)) return;
+  if (eval_.version_seen() >= final_version) return;
+  log_ << "[learner] waiting for the evaluator's score of the final snapshot (version "
+       << final_version << ", at most " << o_.final_evaluation_timeout_s << " s)\n"
+       << std::flush;
+  const auto start = Clock::now();
+  while (eval_.version_seen() < final_version &&
+         seconds_since(start) < o_.final_evaluation_timeout_s) {
+    requests_.serve_once([this](std::string_view f, std::string& out) { handle(f, out); },
+                         std::chrono::milliseconds(50));
+  }
+  if (eval_.version_seen() < final_version) {
+    log_ << "[learner] the final snapshot was not evaluated within "
+         << o_.final_evaluation_timeout_s << " s; RUN_DIR/snapshots/latest has it\n"
+         << std::flush;
+  }
+}
+
 void LearnerService::refresh_gauges() {
-  eval_.poll(o_.run_dir);
   if (zap_ && zap_->denied() > zap_denied_seen_) {
     m_zap_denied_.inc(static_cast<double>(zap_->denied() - zap_denied_seen_));
     zap_denied_seen_ = zap_->denied();
@@ -632,6 +723,7 @@ LearnerSummary LearnerService::run() {
         .dump();
   });
   const training::LearnerLoopCounters& k = s.counters;
+  await_final_evaluation(k.latest_snapshot_version);
   log_ << "[learner] stopped: " << k.env_steps << " env steps, " << k.transitions
        << " transitions, rejected " << rejects_.summary() << ", " << k.updates
        << " updates, weights version " << k.weights_version << "\n"

@@ -151,8 +151,8 @@ LocalClusterSummary run_local_cluster(const LocalClusterOptions& o) {
                std::to_string(envs), "--fleet-size", std::to_string(o.actors)},
               logfile(name)));
   }
-  Child evaluator =
-      spawn(o.binary, "evaluator", {"evaluator", "--run-dir", o.run_dir}, logfile("evaluator"));
+  Child evaluator = spawn(o.binary, "evaluator", {"evaluator", "--requests", ep.addresses.requests},
+                          logfile("evaluator"));
   out << "[train] local cluster in " << o.run_dir << ": learner (pid " << learner.pid << "), "
       << o.actors << " actors x " << envs << " envs, evaluator; metrics " << ep.metrics_url
       << "; logs in " << (root / "logs").string() << "\n"
@@ -236,9 +236,10 @@ LocalClusterSummary run_local_cluster(const LocalClusterOptions& o) {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
   end_line();
-  // Learner first (final snapshot), then actors, then the evaluator, which
-  // scores the final snapshot before it exits.
-  stop_and_wait(learner, std::chrono::seconds(60));
+  // Learner first: it writes the final snapshot and answers the evaluator
+  // until that snapshot is scored (at most 600 s); then the actors and the
+  // evaluator.
+  stop_and_wait(learner, std::chrono::seconds(660));
   for (auto& a : actors) stop_and_wait(a, std::chrono::seconds(10));
   stop_and_wait(evaluator, std::chrono::seconds(600));
 

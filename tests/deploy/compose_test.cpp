@@ -135,14 +135,16 @@ TEST(Compose, ServicesHaveTheShapeTheIssueAsksFor) {
   for (const char* s : {"bridge", "robot-sim-a", "robot-sim-b"})
     EXPECT_EQ(c.services.at(s).profiles, Argv{"hil"}) << s;
   EXPECT_EQ(c.services.at("prometheus").profiles, Argv{"monitoring"});
-  // Learner and evaluator share the run directory.
+  // The learner alone holds the run directory; the evaluator is its client.
   const auto mounts = [&](const char* s) {
     std::set<std::string> m;
     for (const auto& v : c.services.at(s).node["volumes"]) m.insert(v.as<std::string>());
     return m;
   };
   EXPECT_EQ(mounts("learner").count("runs:/runs"), 1u);
-  EXPECT_EQ(mounts("evaluator").count("runs:/runs"), 1u);
+  EXPECT_TRUE(mounts("evaluator").empty());
+  EXPECT_EQ(c.services.at("evaluator").command,
+            (Argv{"freefloat", "evaluator", "--learner", "learner:5555"}));
   // The scrape config targets the learner's metrics port by service name.
   const YAML::Node prom = YAML::LoadFile((deploy_dir() / "prometheus" / "prometheus.yml").string());
   EXPECT_EQ(prom["scrape_configs"][0]["static_configs"][0]["targets"][0].as<std::string>(),
@@ -160,6 +162,7 @@ TEST(K8s, ManifestsRunTheComposeImageCommandsAndPorts) {
   ASSERT_EQ(by_name.count("evaluator"), 1u);
   EXPECT_EQ(by_name.at("learner").workload_kind, "StatefulSet");
   EXPECT_EQ(by_name.at("actor").workload_kind, "Deployment");
+  EXPECT_EQ(by_name.at("evaluator").workload_kind, "Deployment");
   EXPECT_EQ(by_name.at("actor").replicas,
             std::stoi(read_env_file(deploy_dir() / ".env.example").at("ACTORS")));
   for (const char* name : {"learner", "actor", "evaluator"}) {
@@ -199,7 +202,7 @@ TEST(K8s, ManifestsRunTheComposeImageCommandsAndPorts) {
 TEST(Compose, CurveOverrideAddsKeysToTheBaseCommandLines) {
   const Compose base = load_compose();
   const Compose curve = load_compose({}, deploy_dir() / "docker-compose.curve.yml");
-  for (const char* name : {"learner", "actor"}) {
+  for (const char* name : {"learner", "actor", "evaluator"}) {
     // The base file's open bind asks for it by name (--insecure); with the
     // keys that flag goes: the same command line without it, then only
     // --curve-* options.

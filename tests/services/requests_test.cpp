@@ -158,31 +158,115 @@ TEST(LearnerService, JoinLinesAreRateLimitedAndEveryJoinIsCounted) {
   EXPECT_EQ(lines, 10u) << log;
 }
 
-TEST(LearnerService, NewestEvaluationAppearsInTheLearnersMetrics) {
-  TempDir dir("evalmetrics");
+namespace {
+
+// An evaluation report as the evaluator sends it: `episodes` results.
+freefloat::proto::Request evaluation_report(std::uint64_t version, int episodes, double success) {
+  freefloat::proto::Request request;
+  *request.mutable_header() = freefloat::transport::make_header("", 0);
+  auto* r = request.mutable_evaluation();
+  r->set_policy_version(version);
+  auto* e = r->mutable_summary();
+  e->set_scenario("reach3-fixed-base");
+  e->set_episodes(static_cast<std::uint32_t>(episodes));
+  e->set_success_rate(success);
+  e->set_capture_avoid_rate(success);
+  e->set_min_d_mean(0.05);
+  e->set_min_theta_deg_mean(4.5);
+  e->set_time_to_capture_mean(-1);
+  for (int i = 0; i < episodes; ++i) {
+    auto* x = e->add_results();
+    x->set_seed(static_cast<std::uint64_t>(i));
+    x->set_time_to_capture(-1);
+    for (int k = 0; k < 3; ++k) x->add_target_position(1.0);
+  }
+  return request;
+}
+
+freefloat::proto::Reply ask(freefloat::transport::RequestClient& client,
+                            const freefloat::proto::Request& request) {
+  namespace tr = freefloat::transport;
+  const auto answer = client.request(tr::encode(request));
+  freefloat::proto::Reply reply;
+  EXPECT_TRUE(answer.has_value());
+  if (answer) {
+    EXPECT_TRUE(tr::decode_reply(*answer, tr::Expectations{}, reply).ok());
+  }
+  return reply;
+}
+
+}  // namespace
+
+// The evaluator's reports over the request socket: recorded once each in the
+// run directory (eval/, snapshots/best, metrics.jsonl) and in the status and
+// metrics; a report of a snapshot the run does not have, or a malformed one,
+// is refused with the reason.
+TEST(LearnerService, EvaluationReportsAreRecordedOnceAndBadOnesAreRefused) {
+  TempDir dir("evalreports");
   const fs::path config = write_config(dir.path());
   const fs::path run = dir.path() / "run";
   Process learner(learner_args(config, run), dir.path() / "learner.log");
   const auto ep = wait_for_endpoints(run);
-  // What the evaluator writes (training::write_evaluation), for two snapshots.
-  std::ofstream(run / "eval" / "policy-3.json")
-      << R"({"episodes":4,"success_rate":0.25,"capture_avoid_rate":0.25,"min_d_mean":0.3,)"
-      << R"("min_theta_deg_mean":20.0})";
-  std::ofstream(run / "eval" / "policy-12.json")
-      << R"({"episodes":4,"success_rate":0.75,"capture_avoid_rate":0.5,"min_d_mean":0.05,)"
-      << R"("min_theta_deg_mean":4.5})";
+  Process actor(actor_args(ep, 0), dir.path() / "a0.log");
+  const auto st = wait_status(
+      ep.addresses.requests, [](const auto& s) { return s.latest_snapshot_version() > 0; }, 90s);
+  const std::uint64_t v = st.latest_snapshot_version();
+  ASSERT_GT(v, 0u) << read_text(dir.path() / "learner.log");
+  namespace tr = freefloat::transport;
+  tr::Context ctx;
+  tr::RequestClient client(ctx, ep.addresses.requests,
+                           {.timeout = 5000ms, .attempts = 3, .socket = {}});
+
+  freefloat::proto::Reply reply = ask(client, evaluation_report(v, 4, 0.75));
+  ASSERT_TRUE(reply.has_evaluation()) << reply.DebugString();
+  EXPECT_TRUE(reply.evaluation().is_best());
+  EXPECT_EQ(reply.evaluation().best_version(), v);
+  EXPECT_FALSE(reply.evaluation().already_recorded());
+  const std::string name = "policy-" + std::to_string(v);
+  const auto recorded = nlohmann::json::parse(read_text(run / "eval" / (name + ".json")));
+  EXPECT_DOUBLE_EQ(recorded.at("success_rate").get<double>(), 0.75);
+  EXPECT_EQ(freefloat::policy::load_snapshot((run / "snapshots" / "best").string())
+                .metadata.policy_version,
+            v);
+  EXPECT_NE(read_text(run / "metrics.jsonl").find(R"("event":"evaluation")"), std::string::npos);
   const auto s = wait_status(
-      ep.addresses.requests, [](const auto& st) { return st.eval_policy_version() == 12; }, 30s);
-  EXPECT_EQ(s.eval_policy_version(), 12u);
+      ep.addresses.requests, [&](const auto& x) { return x.eval_policy_version() == v; }, 30s);
   EXPECT_DOUBLE_EQ(s.eval_success_rate(), 0.75);
+
+  // The same report again (a reply lost on the way): acknowledged, not recorded twice.
+  reply = ask(client, evaluation_report(v, 4, 0.75));
+  ASSERT_TRUE(reply.has_evaluation());
+  EXPECT_TRUE(reply.evaluation().already_recorded());
+  // A version the run never wrote.
+  reply = ask(client, evaluation_report(v + 1000000, 4, 0.5));
+  ASSERT_TRUE(reply.has_error());
+  EXPECT_EQ(reply.error().code(), freefloat::proto::ERROR_NOT_FOUND);
+  // Malformed reports, each refused naming what is wrong.
+  auto short_of_results = evaluation_report(v, 4, 0.5);
+  short_of_results.mutable_evaluation()->mutable_summary()->mutable_results()->RemoveLast();
+  auto not_a_number = evaluation_report(v, 4, std::nan(""));
+  auto above_one = evaluation_report(v, 4, 1.5);
+  auto no_target = evaluation_report(v, 1, 0.0);
+  no_target.mutable_evaluation()->mutable_summary()->mutable_results(0)->clear_target_position();
+  for (const auto& [bad, why] : std::vector<std::pair<freefloat::proto::Request, std::string>>{
+           {short_of_results, "3 episode results"},
+           {not_a_number, "NaN or Inf"},
+           {above_one, "outside [0, 1]"},
+           {no_target, "3-value target position"},
+           {evaluation_report(0, 4, 0.5), "policy version 0"}}) {
+    reply = ask(client, bad);
+    ASSERT_TRUE(reply.has_error()) << why;
+    EXPECT_EQ(reply.error().code(), freefloat::proto::ERROR_BAD_REQUEST) << why;
+    EXPECT_NE(reply.error().message().find(why), std::string::npos) << reply.error().message();
+  }
+  actor.kill(SIGTERM);
   learner.kill(SIGTERM);
   EXPECT_EQ(learner.wait(60s), 0);
   const auto j = nlohmann::json::parse(metrics_value_line(run));
-  EXPECT_DOUBLE_EQ(j.value("freefloat_eval_policy_version", 0.0), 12.0);
+  EXPECT_DOUBLE_EQ(j.value("freefloat_eval_policy_version", 0.0), static_cast<double>(v));
   EXPECT_DOUBLE_EQ(j.value("freefloat_eval_success_ratio", 0.0), 0.75);
-  EXPECT_DOUBLE_EQ(j.value("freefloat_eval_capture_avoid_ratio", 0.0), 0.5);
   EXPECT_DOUBLE_EQ(j.value("freefloat_eval_min_distance_meters", 0.0), 0.05);
-  EXPECT_DOUBLE_EQ(j.value("freefloat_eval_min_orientation_degrees", 0.0), 4.5);
+  EXPECT_DOUBLE_EQ(j.value("freefloat_learner_evaluations_total", 0.0), 1.0);
 }
 
 // The learner's status reply carries the same count while it runs.

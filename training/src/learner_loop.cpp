@@ -10,6 +10,7 @@
 #include <cmath>
 #include <deque>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <sstream>
 #include <stdexcept>
@@ -494,6 +495,30 @@ void LearnerLoop::tick() {
     s.checkpoint();
   }
   s.write_metrics();
+}
+
+BestUpdate LearnerLoop::record_evaluation(const policy::PolicySnapshot& snapshot,
+                                          const evaluator::EvalSummary& eval) {
+  Impl& s = *impl_;
+  const std::uint64_t version = snapshot.metadata.policy_version;
+  write_evaluation(s.options.run_dir, version, eval);
+  const BestUpdate best = update_best_snapshot(s.options.run_dir, snapshot, eval);
+  // One write of the whole line: the loop's own metrics lines go to the same file.
+  const std::string line =
+      evaluation_jsonl(version, static_cast<std::int64_t>(snapshot.metadata.env_steps),
+                       static_cast<std::int64_t>(snapshot.metadata.training_step), s.wall_now(),
+                       eval) +
+      "\n";
+  const std::string path = (fs::path(s.options.run_dir) / "metrics.jsonl").string();
+  std::ofstream out(path, std::ios::app | std::ios::binary);
+  out.write(line.data(), static_cast<std::streamsize>(line.size()));
+  out.flush();
+  if (!out) {
+    s.log << s.options.log_tag << " the evaluation line of policy " << version << " was not "
+          << "written to " << path << " (eval/policy-" << version << ".json has it)\n"
+          << std::flush;
+  }
+  return best;
 }
 
 bool LearnerLoop::budget_reached() const {

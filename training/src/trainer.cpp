@@ -81,24 +81,14 @@ class LoopSink final : public actors::TransitionSink {
 // and an [eval] line on the progress stream.
 class InlineEvaluator {
  public:
-  InlineEvaluator(const TrainConfig& config, std::string run_dir, std::ostream& progress)
-      : config_(config),
-        run_dir_(std::move(run_dir)),
-        progress_(progress),
-        metrics_((fs::path(run_dir_) / "metrics.jsonl").string(), std::ios::app) {
-    if (!metrics_)
-      throw std::runtime_error("cannot write '" + (fs::path(run_dir_) / "metrics.jsonl").string() +
-                               "'");
-  }
+  InlineEvaluator(const TrainConfig& config, std::ostream& progress)
+      : config_(config), progress_(progress) {}
 
-  void evaluate(const policy::PolicySnapshot& snapshot, const std::string& path,
+  void evaluate(LearnerLoop& loop, const policy::PolicySnapshot& snapshot, const std::string& path,
                 const LearnerLoopCounters& k) {
     const std::uint64_t version = snapshot.metadata.policy_version;
     evaluator::EvalSummary eval = evaluate_snapshot(snapshot, config_);
-    write_evaluation(run_dir_, version, eval);
-    const BestUpdate best = update_best_snapshot(run_dir_, snapshot, eval);
-    metrics_ << evaluation_jsonl(version, k.env_steps, k.updates, k.wall_seconds, eval) << "\n"
-             << std::flush;
+    const BestUpdate best = loop.record_evaluation(snapshot, eval);
     progress_ << "[eval] policy " << version << " at " << k.env_steps << " env steps: success "
               << std::fixed << std::setprecision(1) << 100.0 * eval.success_rate
               << " %, capture+avoid " << 100.0 * eval.capture_avoid_rate << " %, min d "
@@ -116,9 +106,7 @@ class InlineEvaluator {
 
  private:
   const TrainConfig& config_;
-  const std::string run_dir_;
   std::ostream& progress_;
-  std::ofstream metrics_;
 };
 
 // The progress line every report_seconds (a line on the progress stream).
@@ -186,9 +174,9 @@ RunSummary train_single_process(const TrainConfig& config, const std::string& ru
   actors::Collector collector(config.scenario, collector_options(config, loop.resumes()));
   LoopSink sink(loop);
   sink.obs_dim = collector.observation_size();
-  InlineEvaluator evaluator(config, run_dir, progress);
+  InlineEvaluator evaluator(config, progress);
   loop.on_snapshot = [&](const policy::PolicySnapshot& s, const std::string& path) {
-    evaluator.evaluate(s, path, loop.counters());
+    evaluator.evaluate(loop, s, path, loop.counters());
   };
   const std::int64_t max_env_steps = options.max_env_steps.value_or(config.max_env_steps);
   ProgressLine line(config, progress, max_env_steps,

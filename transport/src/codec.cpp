@@ -327,6 +327,64 @@ Status decode_weights(std::string_view frame, const Expectations& want, proto::P
   return validate_weights(out, want);
 }
 
+namespace {
+
+// The evaluator's report: sizes bounded, every number finite, rates in
+// [0, 1], one result per episode with its target (and obstacle) position.
+Status validate_evaluation(const proto::EvaluationReport& r) {
+  constexpr std::uint64_t kMaxEpisodes = 100000;
+  constexpr std::size_t kMaxScenarioBytes = 256;
+  const std::string where = "evaluation of policy " + num(r.policy_version());
+  if (r.policy_version() == 0) {
+    return reject(RejectReason::kOutOfRange, "evaluation report names policy version 0");
+  }
+  if (!r.has_summary()) return reject(RejectReason::kMalformed, where + " carries no summary");
+  const proto::EvaluationSummary& e = r.summary();
+  if (e.episodes() == 0 || e.episodes() > kMaxEpisodes) {
+    return reject(RejectReason::kOutOfRange, where + " has " + num(e.episodes()) +
+                                                 " episodes, expected 1.." + num(kMaxEpisodes));
+  }
+  if (e.scenario().size() > kMaxScenarioBytes) {
+    return reject(RejectReason::kTooLarge,
+                  where + " names a scenario of " + num(e.scenario().size()) + " bytes");
+  }
+  if (static_cast<std::uint64_t>(e.results_size()) != e.episodes() ||
+      e.diverged_episodes() > e.episodes()) {
+    return reject(RejectReason::kInconsistentLengths,
+                  where + " has " + num(static_cast<std::uint64_t>(e.results_size())) +
+                      " episode results and " + num(e.diverged_episodes()) + " diverged for " +
+                      num(e.episodes()) + " episodes");
+  }
+  for (const double v :
+       {e.success_rate(), e.capture_avoid_rate(), e.min_d_mean(), e.min_theta_deg_mean(),
+        e.final_d_mean(), e.return_mean(), e.joint_rate_sq_mean(), e.time_to_capture_mean()}) {
+    if (!finite(v)) return reject(RejectReason::kNonFinite, where + " contains NaN or Inf");
+  }
+  for (const double rate : {e.success_rate(), e.capture_avoid_rate()}) {
+    if (rate < 0.0 || rate > 1.0) {
+      return reject(RejectReason::kOutOfRange, where + " has a rate outside [0, 1]");
+    }
+  }
+  for (int i = 0; i < e.results_size(); ++i) {
+    const proto::EpisodeEvaluation& x = e.results(i);
+    const std::string episode = where + ", episode " + num(static_cast<std::uint64_t>(i));
+    if (x.target_position_size() != 3 ||
+        (x.obstacle_position_size() != 0 && x.obstacle_position_size() != 3)) {
+      return reject(RejectReason::kInconsistentLengths,
+                    episode + " needs a 3-value target position (and 0 or 3 obstacle values)");
+    }
+    bool ok = finite(x.episode_return()) && finite(x.final_d()) && finite(x.final_theta()) &&
+              finite(x.min_d()) && finite(x.min_theta()) && finite(x.joint_rate_sq()) &&
+              finite(x.time_to_capture());
+    for (const double v : x.target_position()) ok = ok && finite(v);
+    for (const double v : x.obstacle_position()) ok = ok && finite(v);
+    if (!ok) return reject(RejectReason::kNonFinite, episode + " contains NaN or Inf");
+  }
+  return Status::accepted();
+}
+
+}  // namespace
+
 Status decode_request(std::string_view frame, const Expectations& want, proto::Request& out) {
   if (Status s = parse(frame, want, out, "Request"); !s) return s;
   if (Status s = check_header(out.header(), want, HeaderMatch::kAllowWildcards); !s) return s;
@@ -350,11 +408,13 @@ Status decode_request(std::string_view frame, const Expectations& want, proto::R
     case proto::Request::kStatus:
     case proto::Request::kSnapshot:
       return Status::accepted();
+    case proto::Request::kEvaluation:
+      return validate_evaluation(out.evaluation());
     case proto::Request::BODY_NOT_SET:
       break;
   }
   return reject(RejectReason::kMalformed,
-                "Request carries no known body (join, status or snapshot)");
+                "Request carries no known body (join, status, snapshot or evaluation)");
 }
 
 Status decode_reply(std::string_view frame, const Expectations& want, proto::Reply& out) {
@@ -378,12 +438,13 @@ Status decode_reply(std::string_view frame, const Expectations& want, proto::Rep
     case proto::Reply::kStatus:
     case proto::Reply::kSnapshot:
     case proto::Reply::kError:
+    case proto::Reply::kEvaluation:
       return Status::accepted();
     case proto::Reply::BODY_NOT_SET:
       break;
   }
   return reject(RejectReason::kMalformed,
-                "Reply carries no known body (join, status, snapshot or error)");
+                "Reply carries no known body (join, status, snapshot, evaluation or error)");
 }
 
 proto::Header make_header(const std::string& run_id, std::uint64_t config_hash) {

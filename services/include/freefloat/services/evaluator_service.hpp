@@ -1,14 +1,21 @@
-// `freefloat evaluator`: follows RUN_DIR/snapshots/latest and scores every
-// new snapshot on the run's fixed suite (RUN_DIR/config.yaml: scenario,
-// evaluation.episodes, evaluation.seed; no exploration noise), writing
-// eval/policy-<N>.json and an {"event":"evaluation"} line to metrics.jsonl
-// (training::run_files.hpp). A torn or corrupted snapshot is refused (logged
-// once) and the previous good one stays the newest evaluated. On `stop` it
-// evaluates the newest snapshot once more if it has not yet, then returns.
+// `freefloat evaluator`: a client of the learner's request socket, like the
+// tools, with no folder shared with it. It learns the run's config with a
+// discovery join, follows the learner's status for new snapshot versions,
+// pulls each newest snapshot (verified like a file), scores it on the run's
+// fixed suite (config.yaml's scenario, evaluation.episodes, evaluation.seed;
+// no exploration noise) and reports the result back; the learner records it
+// (eval/policy-<N>.json, snapshots/best, metrics.jsonl). Versions the run
+// already scored (before a restart) are skipped. A learner that does not
+// answer is retried (logged once); one that refuses (another run, another
+// config) is an error. On `stop` it scores the newest snapshot once more if
+// it has not yet, then returns; at the end of a run the learner waits for
+// that report (LearnerServiceOptions::final_evaluation_timeout_s).
 #pragma once
 
 #include "freefloat/services/cluster.hpp"
+#include "freefloat/transport/endpoints.hpp"
 
+#include <chrono>
 #include <cstdint>
 #include <iosfwd>
 #include <string>
@@ -16,8 +23,12 @@
 namespace freefloat::services {
 
 struct EvaluatorServiceOptions {
-  std::string run_dir;
+  std::string requests;             // the learner's request socket, tcp://HOST:PORT
+  transport::SocketOptions socket;  // CURVE client keys for a learner that uses CURVE
   double poll_seconds = 0.5;
+  // How long the learner may stay silent, once it has answered, before the
+  // evaluator gives up (the run is over and its learner gone).
+  std::chrono::seconds learner_gone_after{120};
   const StopFlag* stop = nullptr;
   std::ostream* log = nullptr;  // std::cerr when null
 };
@@ -28,6 +39,8 @@ struct EvaluatorSummary {
   double last_success_rate = 0.0;
 };
 
+// Throws std::runtime_error when the learner refuses it or answers with
+// something invalid, std::invalid_argument for bad options.
 EvaluatorSummary run_evaluator(const EvaluatorServiceOptions& options);
 
 }  // namespace freefloat::services

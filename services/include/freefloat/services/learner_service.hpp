@@ -64,6 +64,10 @@ struct LearnerServiceOptions {
   std::optional<double> max_minutes;
   std::optional<transport::KeyPair> curve;    // learner's CURVE key pair
   std::vector<std::string> curve_authorized;  // admitted client public keys (Z85)
+  // At the end of the run, with an evaluator attached (it joined), the
+  // learner keeps answering requests until the evaluator has reported the
+  // final snapshot, at most this long (0: do not wait).
+  double final_evaluation_timeout_s = 600.0;
   const StopFlag* stop = nullptr;
   std::ostream* log = nullptr;  // std::cerr when null
 };

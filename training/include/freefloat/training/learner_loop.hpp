@@ -143,6 +143,14 @@ class LearnerLoop {
   // time has, the metrics series and a metrics.jsonl line when due.
   void tick();
   bool budget_reached() const;
+  // Records an evaluation of snapshot `snapshot` (scored by an inline or a
+  // remote evaluator): eval/policy-<N>.json, snapshots/best when it ranks
+  // first, and an "evaluation" line in metrics.jsonl. The run directory is
+  // the loop's alone, so no other process writes it. Failed writes of the
+  // metrics line are logged, not thrown (metrics never stop a run); a
+  // failed evaluation file or best snapshot throws std::runtime_error.
+  BestUpdate record_evaluation(const policy::PolicySnapshot& snapshot,
+                               const evaluator::EvalSummary& eval);
   // Final snapshot and checkpoint, episodes and metrics flushed, then
   // summary.json with the keys of `extra_summary` added (called after the
   // final snapshot; it returns a JSON object's text).

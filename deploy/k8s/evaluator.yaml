@@ -1,0 +1,27 @@
+# The evaluator of the freefloat fleet on Kubernetes (docs/deployment.md
+# "Kubernetes"): a one-replica Deployment, a client of the learner's request
+# port through the Service `learner` (learner.yaml). It pulls every new
+# snapshot, scores it on the run's fixed suite and reports the result back;
+# the learner writes it into its run directory, so no volume is shared.
+# Same image and command line as deploy/docker-compose.yml.
+apiVersion: apps/v1
+kind: Deployment
+metadata:
+  name: evaluator
+  labels: {app.kubernetes.io/name: freefloat, app.kubernetes.io/component: evaluator}
+spec:
+  replicas: 1
+  selector:
+    matchLabels: {app.kubernetes.io/name: freefloat, app.kubernetes.io/component: evaluator}
+  template:
+    metadata:
+      labels: {app.kubernetes.io/name: freefloat, app.kubernetes.io/component: evaluator}
+    spec:
+      securityContext: {runAsNonRoot: true, runAsUser: 10001, runAsGroup: 10001}
+      containers:
+        - name: evaluator
+          image: freefloat:latest
+          imagePullPolicy: IfNotPresent
+          args: [freefloat, evaluator, --learner, "learner:5555"]
+          resources:
+            requests: {cpu: "1", memory: 512Mi}

@@ -1,5 +1,7 @@
 #include "freefloat/bridge/disturbance.hpp"
 
+#include "csv_text.hpp"
+
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
 
@@ -157,29 +159,6 @@ constexpr std::array<std::string_view, 16> kMotionColumns = {
     "vy_m_s", "vz_m_s", "wx_rad_s", "wy_rad_s", "wz_rad_s", "fx_n",  "fy_n",  "fz_n"};
 constexpr std::size_t kRequiredMotionColumns = 7;
 
-std::string trimmed(std::string_view s) {
-  const auto b = s.find_first_not_of(" \t\r");
-  if (b == std::string_view::npos) return {};
-  const auto e = s.find_last_not_of(" \t\r");
-  return std::string(s.substr(b, e - b + 1));
-}
-
-std::vector<std::string> csv_fields(const std::string& line) {
-  std::vector<std::string> out;
-  std::size_t start = 0;
-  for (;;) {
-    const auto comma = line.find(',', start);
-    out.push_back(trimmed(std::string_view(line).substr(
-        start, comma == std::string::npos ? std::string::npos : comma - start)));
-    if (comma == std::string::npos) return out;
-    start = comma + 1;
-  }
-}
-
-[[noreturn]] void motion_fail(std::string_view source, int line, const std::string& what) {
-  throw std::invalid_argument(std::string(source) + ":" + std::to_string(line) + ": " + what);
-}
-
 }  // namespace
 
 std::vector<MotionSample> parse_motion_csv(std::string_view text, std::string_view source) {
@@ -190,37 +169,36 @@ std::vector<MotionSample> parse_motion_csv(std::string_view text, std::string_vi
   std::vector<MotionSample> motion;
   while (std::getline(in, raw)) {
     ++line_no;
-    const std::string line = trimmed(raw);
+    const std::string line = csv::trim(raw);
     if (line.empty() || line[0] == '#') continue;
-    const std::vector<std::string> fields = csv_fields(line);
+    const std::vector<std::string> fields = csv::split(line);
     if (column_of_field.empty()) {
       std::array<bool, kMotionColumns.size()> seen{};
       for (const std::string& name : fields) {
         const auto at = std::find(kMotionColumns.begin(), kMotionColumns.end(), name);
         if (at == kMotionColumns.end()) {
-          motion_fail(source, line_no,
-                      "unknown column '" + name +
-                          "' (a motion file has t_s, x_m, y_m, z_m, w_deg, p_deg, r_deg and "
-                          "optionally the velocity, rate and force columns of bridge "
-                          "disturbance --out)");
+          csv::fail(source, line_no,
+                    "unknown column '" + name +
+                        "' (a motion file has t_s, x_m, y_m, z_m, w_deg, p_deg, r_deg and "
+                        "optionally the velocity, rate and force columns of bridge "
+                        "disturbance --out)");
         }
         const auto column = static_cast<std::size_t>(at - kMotionColumns.begin());
-        if (seen[column]) motion_fail(source, line_no, "column '" + name + "' appears twice");
+        if (seen[column]) csv::fail(source, line_no, "column '" + name + "' appears twice");
         seen[column] = true;
         column_of_field.push_back(column);
       }
       for (std::size_t c = 0; c < kRequiredMotionColumns; ++c) {
         if (!seen[c]) {
-          motion_fail(source, line_no,
-                      "the header has no column " + std::string(kMotionColumns[c]));
+          csv::fail(source, line_no, "the header has no column " + std::string(kMotionColumns[c]));
         }
       }
       continue;
     }
     if (fields.size() != column_of_field.size()) {
-      motion_fail(source, line_no,
-                  std::to_string(fields.size()) + " fields, the header names " +
-                      std::to_string(column_of_field.size()));
+      csv::fail(source, line_no,
+                std::to_string(fields.size()) + " fields, the header names " +
+                    std::to_string(column_of_field.size()));
     }
     std::array<double, kMotionColumns.size()> v{};
     for (std::size_t f = 0; f < fields.size(); ++f) {
@@ -228,9 +206,9 @@ std::vector<MotionSample> parse_motion_csv(std::string_view text, std::string_vi
       double x = 0.0;
       const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), x);
       if (ec != std::errc() || end != s.data() + s.size() || !std::isfinite(x)) {
-        motion_fail(source, line_no,
-                    std::string(kMotionColumns[column_of_field[f]]) + " is '" + s +
-                        "', not a finite number");
+        csv::fail(source, line_no,
+                  std::string(kMotionColumns[column_of_field[f]]) + " is '" + s +
+                      "', not a finite number");
       }
       v[column_of_field[f]] = x;
     }
@@ -238,7 +216,7 @@ std::vector<MotionSample> parse_motion_csv(std::string_view text, std::string_vi
       std::ostringstream m;
       m << "t_s " << v[0] << " does not follow " << motion.back().t
         << " (the times of a motion must increase from line to line)";
-      motion_fail(source, line_no, m.str());
+      csv::fail(source, line_no, m.str());
     }
     MotionSample sample;
     sample.t = v[0];
@@ -249,8 +227,8 @@ std::vector<MotionSample> parse_motion_csv(std::string_view text, std::string_vi
     sample.force = Eigen::Vector3d(v[13], v[14], v[15]);
     motion.push_back(sample);
   }
-  if (column_of_field.empty()) motion_fail(source, line_no, "no header line (and no samples)");
-  if (motion.empty()) motion_fail(source, line_no, "a header but no samples");
+  if (column_of_field.empty()) csv::fail(source, line_no, "no header line (and no samples)");
+  if (motion.empty()) csv::fail(source, line_no, "a header but no samples");
   return motion;
 }
 

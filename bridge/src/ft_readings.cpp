@@ -1,5 +1,7 @@
 #include "freefloat/bridge/ft_readings.hpp"
 
+#include "csv_text.hpp"
+
 #include <array>
 #include <charconv>
 #include <cmath>
@@ -17,28 +19,9 @@ constexpr std::array<std::string_view, 9> kColumns = {"w_deg", "p_deg", "r_deg",
                                                       "fz_n",  "tx_nm", "ty_nm", "tz_nm"};
 constexpr std::string_view kTime = "t_s";
 
-std::string trim(std::string_view s) {
-  const auto b = s.find_first_not_of(" \t\r");
-  if (b == std::string_view::npos) return {};
-  const auto e = s.find_last_not_of(" \t\r");
-  return std::string(s.substr(b, e - b + 1));
-}
-
-std::vector<std::string> split(std::string_view line) {
-  std::vector<std::string> fields;
-  std::size_t start = 0;
-  for (;;) {
-    const auto comma = line.find(',', start);
-    fields.push_back(
-        trim(line.substr(start, comma == std::string_view::npos ? line.npos : comma - start)));
-    if (comma == std::string_view::npos) return fields;
-    start = comma + 1;
-  }
-}
-
-[[noreturn]] void fail(std::string_view source, int line, const std::string& what) {
-  throw std::invalid_argument(std::string(source) + ":" + std::to_string(line) + ": " + what);
-}
+using csv::fail;
+using csv::split;
+using csv::trim;
 
 // The unit this reader takes for a quantity named `stem` ("w", "fx", ...),
 // or "" when the stem is not one of its quantities.

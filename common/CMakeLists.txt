@@ -5,6 +5,7 @@ add_library(freefloat_common
   src/sha256.cpp
   src/progress.cpp
   src/address.cpp
+  src/log_stamp.cpp
 )
 add_library(freefloat::common ALIAS freefloat_common)
 target_include_directories(freefloat_common PUBLIC include)

@@ -4,6 +4,8 @@
 // long-running service).
 #include "commands.hpp"
 
+#include "freefloat/common/log_stamp.hpp"
+
 #include "freefloat/bridge/bridge_service.hpp"
 #include "freefloat/bridge/disturbance.hpp"
 #include "freefloat/bridge/ft_readings.hpp"
@@ -342,6 +344,7 @@ void run_serve(const ServeArgs& a) {
     std::cout << "bridge serve: " << line << std::endl;
   };
   install_bridge_stop_handlers();
+  const common::StampedLines stamped(std::cout);
   bridge::BridgeService svc(o);
   std::cout << "bridge serve: listening on " << svc.endpoint();
   if (o.curve) {

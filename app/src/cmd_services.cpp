@@ -3,6 +3,8 @@
 // starts all three services as child processes of this binary.
 #include "commands.hpp"
 
+#include "freefloat/common/log_stamp.hpp"
+
 #include "freefloat/client/client.hpp"
 #include "freefloat/common/address.hpp"
 #include "freefloat/services/actor_service.hpp"
@@ -162,6 +164,7 @@ void run_learner_cmd(const LearnerArgs& args) {
   o.final_evaluation_timeout_s = a.final_evaluation_timeout;
   o.stop = &service_stop_flag();
   install_stop_handlers();
+  const common::StampedLines stamped(std::cerr);
   services::run_learner(o);
 }
 
@@ -334,6 +337,7 @@ void register_services_commands(CLI::App& app) {
       o.max_env_steps = a->max_env_steps;
       o.stop = &service_stop_flag();
       install_stop_handlers();
+      const common::StampedLines stamped(std::cerr);
       services::run_actor(o);
     });
   }
@@ -354,6 +358,7 @@ void register_services_commands(CLI::App& app) {
       o.socket = client_socket(*curve);
       o.stop = &service_stop_flag();
       install_stop_handlers();
+      const common::StampedLines stamped(std::cerr);
       services::run_evaluator(o);
     });
   }

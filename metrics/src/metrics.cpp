@@ -344,8 +344,16 @@ void MetricsHttpServer::serve(int fd) {
   const bool head = method == "HEAD";
   if (method != "GET" && !head) {
     respond(fd, 405, "Method Not Allowed", "text/plain", "only GET and HEAD\n", false);
+  } else if (target == "/healthz") {
+    const std::string why = options_.unhealthy ? options_.unhealthy() : std::string();
+    if (why.empty()) {
+      respond(fd, 200, "OK", "text/plain", "ok\n", head);
+    } else {
+      respond(fd, 503, "Service Unavailable", "text/plain", why + "\n", head);
+    }
   } else if (target != "/metrics") {
-    respond(fd, 404, "Not Found", "text/plain", "not found; metrics are at /metrics\n", head);
+    respond(fd, 404, "Not Found", "text/plain",
+            "not found; metrics are at /metrics, health at /healthz\n", head);
   } else {
     respond(fd, 200, "OK", "text/plain; version=0.0.4; charset=utf-8",
             registry_.render_prometheus(), head);

@@ -18,6 +18,7 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <atomic>
 #include <chrono>
 #include <filesystem>
 #include <iostream>
@@ -288,6 +289,17 @@ class LearnerService {
   void await_final_evaluation(std::uint64_t final_version);
   void refresh_gauges();
   void say_started() const;
+  void heartbeat() {
+    heartbeat_ms_.store(
+        std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now().time_since_epoch())
+            .count());
+  }
+  double seconds_since_heartbeat() const {
+    const auto now =
+        std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now().time_since_epoch());
+    return 1e-3 * static_cast<double>(now.count() - heartbeat_ms_.load());
+  }
+  static constexpr double kHealthyWithin = 30.0;  // s
 
   const LearnerServiceOptions& o_;
   std::ostream& log_;
@@ -312,6 +324,10 @@ class LearnerService {
   metrics::Counter& m_evaluations_;
   EvaluationGauges eval_;
   bool evaluator_attached_ = false;
+  // The main loop's last round (steady clock, ms), read by /healthz's thread.
+  std::atomic<std::int64_t> heartbeat_ms_{
+      std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now().time_since_epoch())
+          .count()};
   std::uint64_t best_version_ = 0;
   std::optional<metrics::MetricsHttpServer> http_;
   transport::Expectations want_;
@@ -389,6 +405,14 @@ LearnerService::LearnerService(const LearnerServiceOptions& o)
   http_opts.host = o.metrics_host;
   http_opts.port = plan_.metrics_port;
   http_opts.allow_remote = o.allow_remote;
+  // /healthz: the main loop goes round every few milliseconds; a learner
+  // stuck for half a minute (a hung disk, a deadlock) is not healthy.
+  http_opts.unhealthy = [this] {
+    const double quiet = seconds_since_heartbeat();
+    return quiet > kHealthyWithin ? "the learner's loop has not run for " +
+                                        std::to_string(static_cast<int>(quiet)) + " s"
+                                  : std::string();
+  };
   http_.emplace(m_, http_opts);
   eval_.load_newest(o.run_dir);
   loop_.on_publish = [this](const policy::PolicySnapshot& s, std::uint64_t v) { publish(s, v); };
@@ -678,6 +702,7 @@ void LearnerService::await_final_evaluation(std::uint64_t final_version) {
          seconds_since(start) < o_.final_evaluation_timeout_s) {
     requests_.serve_once([this](std::string_view f, std::string& out) { handle(f, out); },
                          std::chrono::milliseconds(50));
+    heartbeat();
   }
   if (eval_.version_seen() < final_version) {
     log_ << "[learner] the final snapshot was not evaluated within "
@@ -715,6 +740,7 @@ LearnerSummary LearnerService::run() {
     requests_.serve_once([this](std::string_view f, std::string& out) { handle(f, out); },
                          std::chrono::milliseconds(busy ? 0 : 2));
     refresh_gauges();
+    heartbeat();
   }
   const training::LearnerLoopSummary s = loop_.finish(stopped_early, [this] {
     return nlohmann::json{{"frames_rejected", rejects_.total()},

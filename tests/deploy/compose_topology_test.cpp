@@ -248,8 +248,16 @@ void run_topology(const std::string& override_file) {
   EXPECT_TRUE(eventually([&] { return any_file(run_dir / "eval", "policy-", ".json"); },
                          std::chrono::seconds(240)))
       << log_of("evaluator.log");
-  // The healthcheck command passes against a running learner.
+  // The healthcheck command passes against a running learner, and its
+  // /healthz says ok; the log lines carry their UTC time.
   EXPECT_EQ(status().exit_code, 0);
+  const std::string health = http_get(metrics_port, "/healthz");
+  EXPECT_NE(health.find("200 OK"), std::string::npos) << health;
+  EXPECT_NE(health.find("\r\n\r\nok\n"), std::string::npos) << health;
+  const std::string learner_log = log_of("learner.log");
+  EXPECT_EQ(learner_log.find("[learner]"), 25u) << learner_log.substr(0, 200);  // after the stamp
+  EXPECT_EQ(learner_log[4], '-');
+  EXPECT_EQ(learner_log[23], 'Z');
   if (!override_file.empty()) {
     // With CURVE on, a client without keys gets no answer.
     Argv plain = localize(load_compose().services.at("learner").healthcheck, repl);

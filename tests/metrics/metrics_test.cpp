@@ -6,6 +6,8 @@
 #include <unistd.h>
 
 #include <gtest/gtest.h>
+
+#include <atomic>
 #include <nlohmann/json.hpp>
 
 #include <cmath>
@@ -170,6 +172,23 @@ TEST(MetricsHttpServer, ServesMetricsToARealHttpClient) {
             431);
   // Still serving after all that.
   EXPECT_EQ(http(server.port(), "GET /metrics HTTP/1.1\r\n\r\n").status, 200);
+}
+
+TEST(MetricsHttpServer, HealthzSaysOkOrTheReasonItIsNot) {
+  MetricsRegistry m;
+  std::atomic<bool> stalled{false};
+  MetricsServerOptions o;
+  o.unhealthy = [&] { return stalled.load() ? std::string("no update for 120 s") : std::string(); };
+  MetricsHttpServer server(m, o);
+  HttpResponse r = http(server.port(), "GET /healthz HTTP/1.1\r\n\r\n");
+  EXPECT_EQ(r.status, 200);
+  EXPECT_EQ(r.body, "ok\n");
+  stalled = true;
+  r = http(server.port(), "GET /healthz HTTP/1.1\r\n\r\n");
+  EXPECT_EQ(r.status, 503);
+  EXPECT_EQ(r.body, "no update for 120 s\n");
+  MetricsHttpServer plain(m);  // no check: serving is healthy
+  EXPECT_EQ(http(plain.port(), "GET /healthz HTTP/1.1\r\n\r\n").status, 200);
 }
 
 TEST(MetricsHttpServer, CurlCanScrapeItWhenInstalled) {

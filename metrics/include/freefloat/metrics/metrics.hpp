@@ -23,6 +23,7 @@
 #include <chrono>
 #include <cstdint>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -107,10 +108,15 @@ struct MetricsServerOptions {
   bool allow_remote = false;                     // permit a non-loopback host
   std::size_t max_request_bytes = 8192;          // request line + headers
   std::chrono::milliseconds read_timeout{2000};  // per connection
+  // GET /healthz: 200 "ok" when this returns an empty string (or is unset:
+  // the process serves), 503 with the returned reason otherwise. Called on
+  // the server's thread: it must only read what is safe to read there.
+  std::function<std::string()> unhealthy;
 };
 
 // A minimal HTTP/1.1 server on its own thread: GET (or HEAD) /metrics gives
-// 200 with the exposition (Content-Type: text/plain; version=0.0.4); any other
+// 200 with the exposition (Content-Type: text/plain; version=0.0.4); /healthz
+// 200 "ok" or 503 with the reason (MetricsServerOptions::unhealthy); any other
 // path 404; another method 405; a request over max_request_bytes 431; an
 // unparseable one 400. One connection at a time, then closed (Connection:
 // close): a client that stalls delays others by at most read_timeout.

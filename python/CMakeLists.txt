@@ -58,15 +58,17 @@ endforeach()
 add_custom_target(freefloat_python_files ALL DEPENDS ${copied_files})
 add_dependencies(freefloat_python freefloat_python_files)
 
-# Site-packages of the interpreter under CMAKE_INSTALL_PREFIX (Debian:
-# /usr/local/lib/python3.X/dist-packages), unless given.
+# Site-packages of the interpreter, relative to CMAKE_INSTALL_PREFIX (so
+# `cmake --install --prefix P` honours P): lib/python3.X/dist-packages where
+# the interpreter's path has dist-packages (Debian: /usr/local/lib/python3.X/
+# dist-packages is on its path), lib/python3.X/site-packages elsewhere.
 if(NOT FREEFLOAT_PYTHON_INSTALL_DIR)
   execute_process(
     COMMAND ${Python3_EXECUTABLE} -c
-      "import sysconfig,sys; print(sysconfig.get_path('platlib', vars={'base': sys.argv[1], 'platbase': sys.argv[1]}))"
-      ${CMAKE_INSTALL_PREFIX}
+      "import sys; v='%d.%d' % sys.version_info[:2]; d='dist-packages' if any(p.endswith('dist-packages') for p in sys.path) else 'site-packages'; print('lib/python' + v + '/' + d)"
     OUTPUT_VARIABLE site_dir OUTPUT_STRIP_TRAILING_WHITESPACE)
-  set(FREEFLOAT_PYTHON_INSTALL_DIR ${site_dir} CACHE PATH "Where cmake --install puts the freefloat package")
+  set(FREEFLOAT_PYTHON_INSTALL_DIR ${site_dir} CACHE PATH
+      "Where cmake --install puts the freefloat package (relative: under CMAKE_INSTALL_PREFIX)")
 endif()
 install(TARGETS freefloat_python LIBRARY DESTINATION ${FREEFLOAT_PYTHON_INSTALL_DIR}/freefloat)
 install(FILES ${FREEFLOAT_PYTHON_FILES} DESTINATION ${FREEFLOAT_PYTHON_INSTALL_DIR}/freefloat)

@@ -79,6 +79,13 @@ add_subdirectory(app)
 if(FREEFLOAT_BUILD_PYTHON AND NOT FREEFLOAT_SANITIZE)
   add_subdirectory(python)
 endif()
+# What the README's first command builds: the binary, and the Python
+# package where it is configured (so the Python examples run after it).
+add_custom_target(freefloat_main_job)
+add_dependencies(freefloat_main_job freefloat)
+if(TARGET freefloat_python)
+  add_dependencies(freefloat_main_job freefloat_python)
+endif()
 
 if(FREEFLOAT_BUILD_TESTS)
   enable_testing()

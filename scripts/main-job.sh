@@ -10,6 +10,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release
-# Only what the main job runs; scripts/test.sh builds the rest.
-cmake --build build -j2 --target freefloat
+# Only what the main job runs (and the Python package, for examples/python);
+# scripts/test.sh builds the rest.
+cmake --build build -j2 --target freefloat_main_job
 exec bash scripts/demo.sh "$@"

@@ -18,6 +18,13 @@ measured runs.
 
 from __future__ import annotations
 
+import os
+
+# One thread per library: the networks are small, and idle BLAS/OpenMP
+# threads spinning beside the learner cost more than they bring.
+for _name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_name, "1")
+
 import argparse
 import collections
 import json
@@ -52,7 +59,7 @@ def parse_args() -> argparse.Namespace:
     p.add_argument("--critic-lr", type=float, default=1e-3)
     p.add_argument("--noise", type=float, default=0.2, help="exploration sigma (action units)")
     p.add_argument("--random-steps", type=int, default=2000, help="uniform random actions first")
-    p.add_argument("--replay", type=int, default=200_000)
+    p.add_argument("--replay", type=int, default=50_000, help="replay capacity (spec §6: 50 000)")
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--eval-episodes", type=int, default=100)
     p.add_argument("--eval-seed", type=int, default=424242)
@@ -63,11 +70,12 @@ def parse_args() -> argparse.Namespace:
 class RunningNorm:
     """Observation standardisation from every observation seen (Welford, batched)."""
 
-    def __init__(self, size: int, clip: float = 5.0) -> None:
+    def __init__(self, size: int, clip: float = 5.0, min_std: float = 1e-4) -> None:
         self.mean = np.zeros(size)
         self.m2 = np.zeros(size)
         self.count = 1e-4
         self.clip = clip
+        self.min_std = min_std  # constant inputs (a fixed base, a fixed attitude) stay finite
 
     def update(self, batch: np.ndarray) -> None:
         n = batch.shape[0]
@@ -79,10 +87,13 @@ class RunningNorm:
         self.count = total
 
     def __call__(self, x: torch.Tensor) -> torch.Tensor:
-        std = np.sqrt(self.m2 / self.count) + 1e-6
+        std = np.maximum(np.sqrt(self.m2 / self.count), self.min_std)
         mean_t = torch.as_tensor(self.mean, dtype=torch.float32)
         std_t = torch.as_tensor(std, dtype=torch.float32)
         return ((x - mean_t) / std_t).clamp(-self.clip, self.clip)
+
+
+FINAL_LAYER_INIT = 3e-3  # last layers start near zero (Lillicrap et al.), as freefloat's learner
 
 
 class Actor(torch.nn.Module):
@@ -92,6 +103,9 @@ class Actor(torch.nn.Module):
             torch.nn.Linear(obs, hidden), torch.nn.ReLU(),
             torch.nn.Linear(hidden, hidden), torch.nn.ReLU(),
             torch.nn.Linear(hidden, act), torch.nn.Tanh())
+        last = self.net[4]
+        torch.nn.init.uniform_(last.weight, -FINAL_LAYER_INIT, FINAL_LAYER_INIT)
+        torch.nn.init.uniform_(last.bias, -FINAL_LAYER_INIT, FINAL_LAYER_INIT)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.net(x)
@@ -106,7 +120,7 @@ class TwinCritic(torch.nn.Module):
         self.weights = torch.nn.ParameterList()
         self.biases = torch.nn.ParameterList()
         for fan_in, fan_out in zip(sizes[:-1], sizes[1:]):
-            bound = 1.0 / np.sqrt(fan_in)
+            bound = FINAL_LAYER_INIT if fan_out == 1 else 1.0 / np.sqrt(fan_in)
             self.weights.append(torch.nn.Parameter(torch.empty(2, fan_in, fan_out).uniform_(-bound, bound)))
             self.biases.append(torch.nn.Parameter(torch.empty(2, 1, fan_out).uniform_(-bound, bound)))
 

@@ -698,15 +698,26 @@ void LearnerService::await_final_evaluation(std::uint64_t final_version) {
        << final_version << ", at most " << o_.final_evaluation_timeout_s << " s)\n"
        << std::flush;
   const auto start = Clock::now();
+  // An evaluator polls the status twice a second while it lives: a silent
+  // request socket means it has gone (stopped with the learner, say).
+  auto last_request = Clock::now();
+  constexpr double kEvaluatorGoneAfter = 10.0;  // s
   while (eval_.version_seen() < final_version &&
-         seconds_since(start) < o_.final_evaluation_timeout_s) {
-    requests_.serve_once([this](std::string_view f, std::string& out) { handle(f, out); },
-                         std::chrono::milliseconds(50));
+         seconds_since(start) < o_.final_evaluation_timeout_s &&
+         seconds_since(last_request) < kEvaluatorGoneAfter) {
+    if (requests_.serve_once([this](std::string_view f, std::string& out) { handle(f, out); },
+                             std::chrono::milliseconds(50))) {
+      last_request = Clock::now();
+    }
     heartbeat();
   }
   if (eval_.version_seen() < final_version) {
-    log_ << "[learner] the final snapshot was not evaluated within "
-         << o_.final_evaluation_timeout_s << " s; RUN_DIR/snapshots/latest has it\n"
+    log_ << "[learner] the final snapshot was not evaluated ("
+         << (seconds_since(last_request) >= kEvaluatorGoneAfter
+                 ? "the evaluator stopped asking"
+                 : "not within " + std::to_string(static_cast<int>(o_.final_evaluation_timeout_s)) +
+                       " s")
+         << "); RUN_DIR/snapshots/latest has it\n"
          << std::flush;
   }
 }

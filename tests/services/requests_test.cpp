@@ -331,3 +331,50 @@ TEST(PullCli, AnOlderLearnerThatIgnoresBestIsRefusedAndNothingIsWritten) {
       << read_text(dir.path() / "pull.log");
   EXPECT_FALSE(fs::exists(out));
 }
+
+// At the end of a run the learner waits for its evaluator's score of the
+// final snapshot, so snapshots/best covers the whole run; an evaluator that
+// has gone is not waited for.
+TEST(LearnerService, AtTheEndItWaitsForTheEvaluatorsFinalScoreButNotForOneThatIsGone) {
+  TempDir dir("final-eval");
+  const fs::path config = write_config(dir.path());
+  const auto run_with_evaluator = [&](const fs::path& run, bool kill_evaluator) {
+    auto args = learner_args(config, run);
+    args.insert(args.end(), {"--max-env-steps", "3000"});
+    Process learner(args, run.string() + "-learner.log");
+    const auto ep = wait_for_endpoints(run);
+    Process evaluator({"evaluator", "--requests", ep.addresses.requests},
+                      run.string() + "-evaluator.log");
+    for (int i = 0; i < 300 && learner.log().find("an evaluator is attached") == std::string::npos;
+         ++i)
+      std::this_thread::sleep_for(50ms);
+    EXPECT_NE(learner.log().find("an evaluator is attached"), std::string::npos) << learner.log();
+    if (kill_evaluator) evaluator.kill(SIGKILL);
+    Process actor(actor_args(ep, 0), run.string() + "-actor.log");
+    const auto started = std::chrono::steady_clock::now();
+    EXPECT_EQ(learner.wait(120s), 0) << learner.log();
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+    actor.kill(SIGTERM);
+    evaluator.kill(SIGTERM);
+    evaluator.wait(60s);
+    return std::make_pair(learner.log(), seconds);
+  };
+  {
+    const fs::path run = dir.path() / "kept";
+    const auto [log, seconds] = run_with_evaluator(run, false);
+    EXPECT_NE(log.find("waiting for the evaluator's score of the final snapshot"),
+              std::string::npos)
+        << log;
+    const auto summary = nlohmann::json::parse(read_text(run / "summary.json"));
+    const auto final_version = summary.at("final_policy_version").get<std::uint64_t>();
+    EXPECT_TRUE(fs::exists(run / "eval" / ("policy-" + std::to_string(final_version) + ".json")))
+        << log << read_text(run.string() + "-evaluator.log");
+  }
+  {
+    const fs::path run = dir.path() / "gone";
+    const auto [log, seconds] = run_with_evaluator(run, true);
+    EXPECT_NE(log.find("the evaluator stopped asking"), std::string::npos) << log;
+    EXPECT_LT(seconds, 90.0);  // not the 600 s timeout
+  }
+}

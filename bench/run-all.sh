@@ -24,3 +24,7 @@ for threads in 1 2; do
 done
 "$ff" bench policy --seconds "$secs"
 "$ff" bench ingest --seconds "$secs"
+# The Python package against the C++ pool and step (docs/python.md), where it is built.
+if [ -d "$build/python/freefloat" ]; then
+  PYTHONPATH="$build/python" /usr/bin/python3 bench/python_env_bench.py --binary "$ff" --seconds "$secs"
+fi

@@ -344,16 +344,18 @@ void MetricsHttpServer::serve(int fd) {
   const bool head = method == "HEAD";
   if (method != "GET" && !head) {
     respond(fd, 405, "Method Not Allowed", "text/plain", "only GET and HEAD\n", false);
-  } else if (target == "/healthz") {
-    const std::string why = options_.unhealthy ? options_.unhealthy() : std::string();
+  } else if (target == "/healthz" || target == "/readyz") {
+    const bool health = target == "/healthz";
+    const auto& check = health ? options_.unhealthy : options_.not_ready;
+    const std::string why = check ? check() : std::string();
     if (why.empty()) {
-      respond(fd, 200, "OK", "text/plain", "ok\n", head);
+      respond(fd, 200, "OK", "text/plain", health ? "ok\n" : "ready\n", head);
     } else {
       respond(fd, 503, "Service Unavailable", "text/plain", why + "\n", head);
     }
   } else if (target != "/metrics") {
     respond(fd, 404, "Not Found", "text/plain",
-            "not found; metrics are at /metrics, health at /healthz\n", head);
+            "not found; metrics are at /metrics, health at /healthz and /readyz\n", head);
   } else {
     respond(fd, 200, "OK", "text/plain; version=0.0.4; charset=utf-8",
             registry_.render_prometheus(), head);

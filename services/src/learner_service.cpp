@@ -324,6 +324,10 @@ class LearnerService {
   metrics::Counter& m_evaluations_;
   EvaluationGauges eval_;
   bool evaluator_attached_ = false;
+  // What /readyz reads from the server's thread (set by refresh_gauges).
+  std::atomic<int> live_actors_{0};
+  std::atomic<std::int64_t> replay_size_{0};
+  const std::int64_t replay_needed_ = config_.learning_starts;
   // The main loop's last round (steady clock, ms), read by /healthz's thread.
   std::atomic<std::int64_t> heartbeat_ms_{
       std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now().time_since_epoch())
@@ -412,6 +416,18 @@ LearnerService::LearnerService(const LearnerServiceOptions& o)
     return quiet > kHealthyWithin ? "the learner's loop has not run for " +
                                         std::to_string(static_cast<int>(quiet)) + " s"
                                   : std::string();
+  };
+  // /readyz: learning has begun (replay holds learning_starts decisions'
+  // worth) and at least one actor sent data in the last 10 s.
+  http_opts.not_ready = [this] {
+    std::string waits;
+    const std::int64_t have = replay_size_.load(), need = replay_needed_;
+    if (have < need) {
+      waits = "replay " + std::to_string(have) + " of the " + std::to_string(need) +
+              " transitions learning starts at";
+    }
+    if (live_actors_.load() == 0) waits += (waits.empty() ? "" : "; ") + std::string("no actor");
+    return waits;
   };
   http_.emplace(m_, http_opts);
   eval_.load_newest(o.run_dir);
@@ -730,6 +746,8 @@ void LearnerService::refresh_gauges() {
   int live = 0;
   for (const auto& [id, a] : actors_) live += seconds_since(a.last_seen) < 10.0 ? 1 : 0;
   m_actors_.set(live);
+  live_actors_.store(live);
+  replay_size_.store(static_cast<std::int64_t>(loop_.replay().size()));
 }
 
 LearnerSummary LearnerService::run() {

@@ -213,6 +213,12 @@ void run_topology(const std::string& override_file) {
   const auto log_of = [&](const char* f) { return read_text(tmp.path() / f); };
 
   auto learner = start("learner", {}, "learner.log");
+  // Before any actor: alive but not ready, saying what it waits for.
+  std::string not_ready;
+  EXPECT_TRUE(eventually([&] { return !(not_ready = http_get(metrics_port, "/readyz")).empty(); },
+                         std::chrono::seconds(30)));
+  EXPECT_NE(not_ready.find("503"), std::string::npos) << not_ready;
+  EXPECT_NE(not_ready.find("no actor"), std::string::npos) << not_ready;
   auto evaluator = start("evaluator", {}, "evaluator.log");
   std::vector<std::unique_ptr<Process>> actors;
   for (int i = 1; i <= 3; ++i) {
@@ -254,6 +260,9 @@ void run_topology(const std::string& override_file) {
   const std::string health = http_get(metrics_port, "/healthz");
   EXPECT_NE(health.find("200 OK"), std::string::npos) << health;
   EXPECT_NE(health.find("\r\n\r\nok\n"), std::string::npos) << health;
+  // Ready: three actors send and learning has begun (a snapshot exists).
+  const std::string ready = http_get(metrics_port, "/readyz");
+  EXPECT_NE(ready.find("\r\n\r\nready\n"), std::string::npos) << ready;
   const std::string learner_log = log_of("learner.log");
   EXPECT_EQ(learner_log.find("[learner]"), 25u) << learner_log.substr(0, 200);  // after the stamp
   EXPECT_EQ(learner_log[4], '-');

@@ -187,8 +187,25 @@ TEST(MetricsHttpServer, HealthzSaysOkOrTheReasonItIsNot) {
   r = http(server.port(), "GET /healthz HTTP/1.1\r\n\r\n");
   EXPECT_EQ(r.status, 503);
   EXPECT_EQ(r.body, "no update for 120 s\n");
-  MetricsHttpServer plain(m);  // no check: serving is healthy
+  MetricsHttpServer plain(m);  // no check: serving is healthy (and ready)
   EXPECT_EQ(http(plain.port(), "GET /healthz HTTP/1.1\r\n\r\n").status, 200);
+  EXPECT_EQ(http(plain.port(), "GET /readyz HTTP/1.1\r\n\r\n").body, "ready\n");
+}
+
+TEST(MetricsHttpServer, ReadyzSaysWhatItWaitsFor) {
+  MetricsRegistry m;
+  std::atomic<bool> waiting{true};
+  MetricsServerOptions o;
+  o.not_ready = [&] { return waiting.load() ? std::string("no actor") : std::string(); };
+  MetricsHttpServer server(m, o);
+  HttpResponse r = http(server.port(), "GET /readyz HTTP/1.1\r\n\r\n");
+  EXPECT_EQ(r.status, 503);
+  EXPECT_EQ(r.body, "no actor\n");
+  EXPECT_EQ(http(server.port(), "GET /healthz HTTP/1.1\r\n\r\n").status, 200);  // alive all along
+  waiting = false;
+  r = http(server.port(), "GET /readyz HTTP/1.1\r\n\r\n");
+  EXPECT_EQ(r.status, 200);
+  EXPECT_EQ(r.body, "ready\n");
 }
 
 TEST(MetricsHttpServer, CurlCanScrapeItWhenInstalled) {

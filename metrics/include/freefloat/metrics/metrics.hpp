@@ -112,11 +112,15 @@ struct MetricsServerOptions {
   // the process serves), 503 with the returned reason otherwise. Called on
   // the server's thread: it must only read what is safe to read there.
   std::function<std::string()> unhealthy;
+  // GET /readyz likewise: 200 "ready" when this returns an empty string (or
+  // is unset), 503 with what it waits for otherwise.
+  std::function<std::string()> not_ready;
 };
 
 // A minimal HTTP/1.1 server on its own thread: GET (or HEAD) /metrics gives
 // 200 with the exposition (Content-Type: text/plain; version=0.0.4); /healthz
-// 200 "ok" or 503 with the reason (MetricsServerOptions::unhealthy); any other
+// 200 "ok" or 503 with the reason (MetricsServerOptions::unhealthy); /readyz
+// 200 "ready" or 503 with what it waits for (not_ready); any other
 // path 404; another method 405; a request over max_request_bytes 431; an
 // unparseable one 400. One connection at a time, then closed (Connection:
 // close): a client that stalls delays others by at most read_timeout.

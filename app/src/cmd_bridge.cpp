@@ -449,13 +449,11 @@ bridge::Payload read_payload_json(const std::string& path) {
   return p;
 }
 
-// The target's motion from a stream of F/T readings (disturbance.hpp).
-void run_disturbance(const DisturbanceArgs& a) {
-  const std::vector<bridge::TimedReading> readings = bridge::read_timed_ft_readings_csv(a.readings);
-  const bridge::Payload payload = read_payload_json(a.payload);
+// The target of --mass, --inertia, --position.
+bridge::TargetBody target_body(double mass, const std::vector<double>& I,
+                               const std::vector<double>& position) {
   bridge::TargetBody body;
-  body.mass = a.mass;
-  const std::vector<double>& I = a.inertia;
+  body.mass = mass;
   if (I.size() != 3 && I.size() != 6)
     throw std::invalid_argument("--inertia: give Ixx,Iyy,Izz or Ixx,Iyy,Izz,Ixy,Ixz,Iyz (kg·m²)");
   body.inertia << I[0], 0, 0, 0, I[1], 0, 0, 0, I[2];
@@ -464,10 +462,18 @@ void run_disturbance(const DisturbanceArgs& a) {
     body.inertia(0, 2) = body.inertia(2, 0) = I[4];
     body.inertia(1, 2) = body.inertia(2, 1) = I[5];
   }
-  if (!a.position.empty()) {
-    if (a.position.size() != 3) throw std::invalid_argument("--position: give x,y,z (m)");
-    body.position = Eigen::Vector3d(a.position[0], a.position[1], a.position[2]);
+  if (!position.empty()) {
+    if (position.size() != 3) throw std::invalid_argument("--position: give x,y,z (m)");
+    body.position = Eigen::Vector3d(position[0], position[1], position[2]);
   }
+  return body;
+}
+
+// The target's motion from a stream of F/T readings (disturbance.hpp).
+void run_disturbance(const DisturbanceArgs& a) {
+  const std::vector<bridge::TimedReading> readings = bridge::read_timed_ft_readings_csv(a.readings);
+  const bridge::Payload payload = read_payload_json(a.payload);
+  const bridge::TargetBody body = target_body(a.mass, a.inertia, a.position);
   const std::vector<bridge::MotionSample> motion =
       bridge::target_motion(readings, payload, body,
                             {.compensation_delay_s = a.delay,
@@ -483,6 +489,70 @@ void run_disturbance(const DisturbanceArgs& a) {
      << "final:     moved " << (last.position - body.position).norm() << " m, speed "
      << last.velocity.norm() << " m/s, turning "
      << last.angular_velocity.norm() * 180.0 / std::numbers::pi << " deg/s\n";
+  std::cout << os.str() << std::flush;
+}
+
+struct SimulateReadingsArgs {
+  std::string payload, out, motion_out;
+  double mass = 0.0;
+  std::vector<double> inertia, position;
+  std::vector<std::string> pushes;  // START,END,FX,FY,FZ[,MX,MY,MZ]
+  double duration = 0.0, rate = 250.0;
+};
+
+bridge::ScriptedPush parse_push(const std::string& text) {
+  std::vector<double> v;
+  std::stringstream in(text);
+  for (std::string field; std::getline(in, field, ',');) {
+    std::size_t used = 0;
+    double x = 0.0;
+    try {
+      x = std::stod(field, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used == 0 || used != field.size() || !std::isfinite(x)) {
+      v.clear();
+      break;
+    }
+    v.push_back(x);
+  }
+  if (v.size() != 5 && v.size() != 8) {
+    throw std::invalid_argument("--push '" + text +
+                                "': give START,END,FX,FY,FZ[,MX,MY,MZ] (s, N in the lab frame, "
+                                "N·m in the target's axes), finite numbers");
+  }
+  bridge::ScriptedPush p{.start_s = v[0], .end_s = v[1], .force_lab = {v[2], v[3], v[4]}};
+  if (v.size() == 8) p.moment_body = Eigen::Vector3d(v[5], v[6], v[7]);
+  return p;
+}
+
+// Readings robot B's sensor would give while scripted pushes move the
+// target: the sensor loop run without hardware (disturbance.hpp).
+void run_simulate_readings(const SimulateReadingsArgs& a) {
+  const bridge::Payload payload = read_payload_json(a.payload);
+  const bridge::TargetBody body = target_body(a.mass, a.inertia, a.position);
+  std::vector<bridge::ScriptedPush> pushes;
+  for (const std::string& p : a.pushes) pushes.push_back(parse_push(p));
+  const std::vector<bridge::MotionSample> truth = bridge::scripted_motion(body, pushes, a.duration);
+  const std::vector<bridge::TimedReading> readings = bridge::readings_of(truth, payload, a.rate);
+  common::write_file_atomically(a.out, bridge::readings_csv(readings));
+  if (!a.motion_out.empty()) {
+    std::vector<bridge::MotionSample> every_4ms;  // the motion file's usual spacing
+    for (std::size_t i = 0; i < truth.size(); i += 4) every_4ms.push_back(truth[i]);
+    if ((truth.size() - 1) % 4 != 0) every_4ms.push_back(truth.back());
+    common::write_file_atomically(a.motion_out, bridge::motion_csv(every_4ms));
+  }
+  const bridge::MotionSample& last = truth.back();
+  std::ostringstream os;
+  os.setf(std::ios::fixed);
+  os.precision(4);
+  os << "readings:  " << readings.size() << " over " << a.duration << " s at " << a.rate << " Hz ("
+     << pushes.size() << " pushes) -> " << a.out << "\n"
+     << "scripted:  moved " << (last.position - body.position).norm() << " m, speed "
+     << last.velocity.norm() << " m/s, turning "
+     << last.angular_velocity.norm() * 180.0 / std::numbers::pi << " deg/s"
+     << (a.motion_out.empty() ? "" : " -> " + a.motion_out) << "\n";
   std::cout << os.str() << std::flush;
 }
 
@@ -615,8 +685,41 @@ void register_bridge_commands(CLI::App& app) {
       ->check(CLI::NonNegativeNumber);
   dist->add_option("--out", dist_args->out, "MOTION.csv to write")->required();
   dist->callback([dist_args] { run_disturbance(*dist_args); });
-  br->callback([bridge_args, serve, payload, dist] {
-    if (serve->parsed() || payload->parsed() || dist->parsed()) return;
+
+  auto sim_readings = std::make_shared<SimulateReadingsArgs>();
+  CLI::App* simr = br->add_subcommand(
+      "simulate-readings",
+      "Readings robot B's F/T sensor would give while scripted pushes move the target (payload "
+      "weight and bias included), to run the sensor loop without hardware (docs/bridge.md)");
+  simr->add_option("--payload", sim_readings->payload, "JSON of `bridge payload-id --json`")
+      ->required()
+      ->check(CLI::ExistingFile);
+  simr->add_option("--mass", sim_readings->mass, "The target's mass, kg")
+      ->required()
+      ->check(CLI::PositiveNumber);
+  simr->add_option("--inertia", sim_readings->inertia,
+                   "The target's inertia about its CoG in the sensor axes, kg·m²: "
+                   "Ixx,Iyy,Izz[,Ixy,Ixz,Iyz]")
+      ->required()
+      ->delimiter(',');
+  simr->add_option("--position", sim_readings->position,
+                   "The target's CoG at t = 0, x,y,z in m (lab; default 0,0,0)")
+      ->delimiter(',');
+  simr->add_option("--push", sim_readings->pushes,
+                   "START,END,FX,FY,FZ[,MX,MY,MZ]: a push from START to END s, force in N "
+                   "(lab) through the CoG, moment in N·m (target axes); repeatable")
+      ->required();
+  simr->add_option("--duration", sim_readings->duration, "Seconds of readings from t = 0")
+      ->required()
+      ->check(CLI::PositiveNumber);
+  simr->add_option("--rate", sim_readings->rate, "Readings per second (default 250)")
+      ->check(CLI::Range(0.001, 10000.0));
+  simr->add_option("--out", sim_readings->out, "READINGS.csv to write")->required();
+  simr->add_option("--motion-out", sim_readings->motion_out,
+                   "Also write the scripted (true) motion as MOTION.csv");
+  simr->callback([sim_readings] { run_simulate_readings(*sim_readings); });
+  br->callback([bridge_args, serve, payload, dist, simr] {
+    if (serve->parsed() || payload->parsed() || dist->parsed() || simr->parsed()) return;
     run_bridge(*bridge_args);
   });
 }

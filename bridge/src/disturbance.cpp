@@ -21,6 +21,9 @@ namespace {
 
 bool finite(const Eigen::Vector3d& v) { return v.allFinite(); }
 
+void validate_step(double step_s);
+void validate_body(const TargetBody& body);
+
 void validate(const std::vector<TimedReading>& readings, const TargetBody& body,
               const DisturbanceOptions& o) {
   if (readings.empty()) throw std::invalid_argument("target motion: no readings");
@@ -33,6 +36,24 @@ void validate(const std::vector<TimedReading>& readings, const TargetBody& body,
       throw std::invalid_argument("target motion: reading " + std::to_string(i) + " at t " +
                                   std::to_string(t) + " s does not follow the one before");
   }
+  validate_body(body);
+  validate_step(o.step_s);
+  if (!(o.compensation_delay_s >= 0.0) || !std::isfinite(o.compensation_delay_s))
+    throw std::invalid_argument("target motion: the compensation delay must be >= 0 s");
+  if (!(o.output_every_s >= o.step_s && o.output_every_s <= 10.0))
+    throw std::invalid_argument(
+        "target motion: the output interval must be at least the integration step and at most "
+        "10 s");
+  if (!(o.force_deadband_n >= 0.0) || !(o.moment_deadband_nm >= 0.0))
+    throw std::invalid_argument("target motion: deadbands must be >= 0");
+}
+
+void validate_step(double step_s) {
+  if (!(step_s > 0.0 && step_s <= 0.1))
+    throw std::invalid_argument("target motion: the integration step must be in (0, 0.1] s");
+}
+
+void validate_body(const TargetBody& body) {
   if (!(body.mass > 0.0) || !std::isfinite(body.mass))
     throw std::invalid_argument("target motion: the target's mass must be > 0 kg, got " +
                                 std::to_string(body.mass));
@@ -47,16 +68,6 @@ void validate(const std::vector<TimedReading>& readings, const TargetBody& body,
     throw std::invalid_argument(
         "target motion: the target's initial position, orientation (a unit quaternion), velocity "
         "and angular velocity must be finite");
-  if (!(o.compensation_delay_s >= 0.0) || !std::isfinite(o.compensation_delay_s))
-    throw std::invalid_argument("target motion: the compensation delay must be >= 0 s");
-  if (!(o.step_s > 0.0 && o.step_s <= 0.1))
-    throw std::invalid_argument("target motion: the integration step must be in (0, 0.1] s");
-  if (!(o.output_every_s >= o.step_s && o.output_every_s <= 10.0))
-    throw std::invalid_argument(
-        "target motion: the output interval must be at least the integration step and at most "
-        "10 s");
-  if (!(o.force_deadband_n >= 0.0) || !(o.moment_deadband_nm >= 0.0))
-    throw std::invalid_argument("target motion: deadbands must be >= 0");
 }
 
 // exp of a rotation vector (rad) as a unit quaternion.
@@ -64,6 +75,32 @@ Eigen::Quaterniond exp_rotation(const Eigen::Vector3d& phi) {
   const double angle = phi.norm();
   if (angle < 1e-12) return Eigen::Quaterniond(1.0, 0.5 * phi.x(), 0.5 * phi.y(), 0.5 * phi.z());
   return Eigen::Quaterniond(Eigen::AngleAxisd(angle, phi / angle));
+}
+
+// One integration step of `dt` under a push held over it: translation
+// exact, rotation by Euler's equations with a midpoint rate.
+void advance(MotionSample& state, const Push& push, const TargetBody& body,
+             const Eigen::Matrix3d& inverse_inertia, double dt) {
+  const Eigen::Vector3d a = push.force_lab / body.mass;
+  state.position += state.velocity * dt + 0.5 * a * dt * dt;
+  state.velocity += a * dt;
+  const Eigen::Vector3d& w = state.angular_velocity;
+  const Eigen::Vector3d w_dot = inverse_inertia * (push.moment_body - w.cross(body.inertia * w));
+  const Eigen::Vector3d w_mid = w + 0.5 * dt * w_dot;
+  state.orientation = (state.orientation * exp_rotation(w_mid * dt)).normalized();
+  state.angular_velocity += w_dot * dt;
+  state.force = push.force_lab;
+  state.moment = push.moment_body;
+}
+
+MotionSample initial_state(const TargetBody& body, double t0) {
+  MotionSample state;
+  state.t = t0;
+  state.position = body.position;
+  state.orientation = body.orientation.normalized();
+  state.velocity = body.velocity;
+  state.angular_velocity = body.angular_velocity;
+  return state;
 }
 
 }  // namespace
@@ -91,12 +128,7 @@ std::vector<MotionSample> target_motion(const std::vector<TimedReading>& reading
   const double t_end = readings.back().t + options.compensation_delay_s;
   const double h = options.step_s;
   const Eigen::Matrix3d inverse_inertia = body.inertia.inverse();
-  MotionSample state;
-  state.t = t0;
-  state.position = body.position;
-  state.orientation = body.orientation.normalized();
-  state.velocity = body.velocity;
-  state.angular_velocity = body.angular_velocity;
+  MotionSample state = initial_state(body, t0);
 
   std::vector<MotionSample> out;
   out.push_back(state);
@@ -112,16 +144,7 @@ std::vector<MotionSample> target_motion(const std::vector<TimedReading>& reading
     const Push none{};
     const Push& push = acting == 0 ? none : pushes[acting - 1];
     const double dt = std::min(h, t_end - t);
-    const Eigen::Vector3d a = push.force_lab / body.mass;
-    state.position += state.velocity * dt + 0.5 * a * dt * dt;
-    state.velocity += a * dt;
-    const Eigen::Vector3d& w = state.angular_velocity;
-    const Eigen::Vector3d w_dot = inverse_inertia * (push.moment_body - w.cross(body.inertia * w));
-    const Eigen::Vector3d w_mid = w + 0.5 * dt * w_dot;
-    state.orientation = (state.orientation * exp_rotation(w_mid * dt)).normalized();
-    state.angular_velocity += w_dot * dt;
-    state.force = push.force_lab;
-    state.moment = push.moment_body;
+    advance(state, push, body, inverse_inertia, dt);
     state.t = t + dt;
     if ((n + 1) % per_output == 0 || n + 1 == steps) out.push_back(state);
   }
@@ -256,6 +279,83 @@ Eigen::Isometry3d motion_pose_at(const std::vector<MotionSample>& motion, double
   const MotionSample& a = *(next - 1);
   const double s = (t - a.t) / (b.t - a.t);
   return pose((1.0 - s) * a.position + s * b.position, a.orientation.slerp(s, b.orientation));
+}
+
+std::vector<MotionSample> scripted_motion(const TargetBody& body,
+                                          const std::vector<ScriptedPush>& pushes,
+                                          double duration_s, double step_s) {
+  validate_body(body);
+  validate_step(step_s);
+  if (!(duration_s > 0.0 && duration_s <= 3600.0))
+    throw std::invalid_argument("scripted push: the duration must be in (0, 3600] s");
+  for (std::size_t i = 0; i < pushes.size(); ++i) {
+    const ScriptedPush& p = pushes[i];
+    if (!std::isfinite(p.start_s) || !std::isfinite(p.end_s) || !(p.end_s > p.start_s) ||
+        p.start_s < 0.0 || !finite(p.force_lab) || !finite(p.moment_body))
+      throw std::invalid_argument("scripted push " + std::to_string(i) +
+                                  ": needs 0 <= start < end and a finite force and moment");
+  }
+  const Eigen::Matrix3d inverse_inertia = body.inertia.inverse();
+  MotionSample state = initial_state(body, 0.0);
+  std::vector<MotionSample> out{state};
+  const long steps = std::lround(std::ceil(duration_s / step_s - 1e-9));
+  for (long n = 0; n < steps; ++n) {
+    const double t = static_cast<double>(n) * step_s;
+    const double dt = std::min(step_s, duration_s - t);
+    Push push;
+    for (const ScriptedPush& p : pushes) {
+      if (t + 1e-12 >= p.start_s && t + 1e-12 < p.end_s) {
+        push.force_lab += p.force_lab;
+        push.moment_body += p.moment_body;
+      }
+    }
+    advance(state, push, body, inverse_inertia, dt);
+    state.t = t + dt;
+    out.push_back(state);
+  }
+  return out;
+}
+
+std::vector<TimedReading> readings_of(const std::vector<MotionSample>& motion,
+                                      const Payload& payload, double rate_hz) {
+  if (motion.empty()) throw std::invalid_argument("readings_of: an empty motion");
+  if (!(rate_hz > 0.0 && rate_hz <= 10000.0))
+    throw std::invalid_argument("simulated readings: the rate must be in (0, 10000] Hz");
+  std::vector<TimedReading> out;
+  const double t0 = motion.front().t;
+  const double period = 1.0 / rate_hz;
+  std::size_t at = 0;
+  for (long k = 0;; ++k) {
+    const double t = t0 + static_cast<double>(k) * period;
+    if (t > motion.back().t + 1e-9) break;
+    while (at + 1 < motion.size() && motion[at + 1].t <= t + 1e-9) ++at;
+    const MotionSample& s = motion[at];
+    GravityReading r;
+    r.R_sensor_from_inertial = s.orientation.toRotationMatrix().transpose();
+    r.wrench = gravity_wrench(payload, r.R_sensor_from_inertial);
+    // The push acting over the step that starts here: its force through
+    // the centre of gravity, in the sensor's axes, and its moment about it.
+    const MotionSample& acting = at + 1 < motion.size() ? motion[at + 1] : s;
+    const Eigen::Vector3d f = r.R_sensor_from_inertial * acting.force;
+    r.wrench.force += f;
+    r.wrench.moment += payload.cog.cross(f) + acting.moment;
+    out.push_back({.t = t, .reading = r});
+  }
+  return out;
+}
+
+std::string readings_csv(const std::vector<TimedReading>& readings) {
+  std::ostringstream os;
+  os << "t_s,w_deg,p_deg,r_deg,fx_n,fy_n,fz_n,tx_nm,ty_nm,tz_nm\n" << std::setprecision(12);
+  for (const TimedReading& r : readings) {
+    const Eigen::Vector3d wpr =
+        wpr_deg(Eigen::Quaterniond(r.reading.R_sensor_from_inertial.transpose()));
+    const Wrench& w = r.reading.wrench;
+    os << r.t << ',' << wpr.x() << ',' << wpr.y() << ',' << wpr.z() << ',' << w.force.x() << ','
+       << w.force.y() << ',' << w.force.z() << ',' << w.moment.x() << ',' << w.moment.y() << ','
+       << w.moment.z() << '\n';
+  }
+  return os.str();
 }
 
 }  // namespace freefloat::bridge

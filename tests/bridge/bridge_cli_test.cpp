@@ -198,6 +198,66 @@ TEST(BridgeCli, DisturbanceWritesTheTargetsMotion) {
   EXPECT_THAT(r.output, HasSubstr("--inertia: give Ixx,Iyy,Izz"));
 }
 
+// The sensor loop from push to robot B without hardware: a scripted push
+// gives the readings robot B's sensor would give (payload weight and bias
+// included); `bridge disturbance` compensates and integrates them; the
+// reconstructed motion follows the scripted one within 1e-6 m / 1e-6 rad
+// (the motion files' 9 digits); and a mission streams it on robot B to a
+// simulated controller without an alarm.
+TEST(BridgeCli, AScriptedPushRunsTheSensorLoopFromReadingsToRobotB) {
+  const TempDir dir("bridge-sensor-loop");
+  const std::string payload = dir.path + "/payload.json", readings = dir.path + "/push.csv",
+                    truth = dir.path + "/truth.csv", motion = dir.path + "/motion.csv";
+  std::ofstream(payload)
+      << R"({"mass_kg": 4.2, "cog_m": [0.01, -0.02, 0.12],)"
+      << R"( "bias_force_n": [0.3, -0.1, 0.2], "bias_moment_nm": [0.01, 0.02, -0.01]})";
+  const std::string target = " --mass 12 --inertia 0.4,0.5,0.6 --position 1.055,0,1.055";
+  CommandResult r = run_freefloat(
+      "bridge simulate-readings --payload " + payload + target +
+      " --push 0.5,1.5,0.03,-0.02,0.01 --push 1.0,2.0,0,0,0,0.0002,0,-0.0003 --duration 3 --out " +
+      readings + " --motion-out " + truth);
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("readings:  751 over 3.0000 s at 250.0000 Hz (2 pushes)"));
+  r = run_freefloat("bridge disturbance --readings " + readings + " --payload " + payload + target +
+                    " --out " + motion);
+  ASSERT_EQ(r.status, 0) << r.output;
+  const std::vector<MotionSample> want = read_motion_csv(truth), got = read_motion_csv(motion);
+  ASSERT_EQ(want.size(), got.size());
+  double worst_position = 0.0, worst_angle = 0.0;
+  for (std::size_t i = 0; i < want.size(); ++i) {
+    worst_position = std::max(worst_position, (want[i].position - got[i].position).norm());
+    worst_angle = std::max(worst_angle, want[i].orientation.angularDistance(got[i].orientation));
+  }
+  EXPECT_GT((want.back().position - want.front().position).norm(), 1e-3);  // it did move
+  EXPECT_LT(worst_position, 1e-6);
+  EXPECT_LT(worst_angle, 1e-6);
+  // Refused with the reason: a push that ends before it starts.
+  r = run_freefloat("bridge simulate-readings --payload " + payload + target +
+                    " --push 2,1,1,0,0 --duration 3 --out " + readings);
+  EXPECT_EQ(r.status, 1);
+  EXPECT_THAT(r.output, HasSubstr("scripted push 0: needs 0 <= start < end"));
+  r = run_freefloat("bridge simulate-readings --payload " + payload + target +
+                    " --push 1,2,x --duration 3 --out " + readings);
+  EXPECT_EQ(r.status, 1);
+  EXPECT_THAT(r.output, HasSubstr("give START,END,FX,FY,FZ[,MX,MY,MZ]"));
+
+  // Robot B plays the reconstructed motion; both controllers stay free of alarms.
+  const std::string policy = write_test_policy(dir.path + "/policy.pb");
+  E2eOptions e;
+  e.policy = policy;
+  e.out = dir.path;
+  e.max_steps = 80;
+  e.target_motion = motion;
+  const E2eResult run = run_e2e(e);
+  ASSERT_EQ(run.status, 0) << run.output;
+  EXPECT_THAT(run.output, HasSubstr("mission complete"));
+  check_e2e(run, e);
+  std::ifstream json(dir.path + "/mission.json");
+  const std::string result((std::istreambuf_iterator<char>(json)),
+                           std::istreambuf_iterator<char>());
+  EXPECT_THAT(result, HasSubstr(R"("target_motion":"disturbance")"));
+}
+
 // Remote access without CURVE keys is refused unless asked for by name.
 TEST(BridgeCli, ServeAllowRemoteWithoutCurveNeedsInsecure) {
   const TempDir dir("bridge-serve-insecure");

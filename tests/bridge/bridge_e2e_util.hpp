@@ -145,6 +145,7 @@ struct E2eOptions {
   // Path reproduction tolerances (see check_e2e).
   double position_tolerance_m = 1e-3;
   double orientation_tolerance_rad = 0.01;
+  std::string target_motion;  // MOTION.csv for robot B (--target-motion); "": the constant tumble
 };
 
 struct E2eResult {
@@ -180,7 +181,8 @@ inline E2eResult run_e2e(const E2eOptions& e) {
       " --robot-b " + b.url() + " --mode " + std::to_string(e.mode) + " --cycle-ms " +
       std::to_string(e.cycle_ms) + " --scenario " + e.scenario + " --max-steps " +
       std::to_string(e.max_steps) + " --watchdog-ms " + std::to_string(e.watchdog_ms) +
-      " --testbed " + testbed_path() + " --out " + e.out);
+      " --testbed " + testbed_path() + " --out " + e.out +
+      (e.target_motion.empty() ? std::string() : " --target-motion " + e.target_motion));
   r.status = c.status;
   r.output = c.output;
   eventually([&] { return a.state() == SimState::kIdle && b.state() == SimState::kIdle; });
@@ -267,6 +269,7 @@ inline void check_e2e(const E2eResult& r, const E2eOptions& e) {
   const policy::Policy pol(snapshot);
   MissionOptions mo;
   mo.scenario = e.scenario;
+  if (!e.target_motion.empty()) mo.tumble.motion = read_motion_csv(e.target_motion);
   // The observation the policy was trained on, as `freefloat bridge` does.
   mo.observation = envs::observation_options_of(snapshot.metadata.observation_names);
   mo.max_steps = e.max_steps;

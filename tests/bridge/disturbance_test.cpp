@@ -258,5 +258,53 @@ TEST(Disturbance, APoseBetweenSamplesIsInterpolatedAndHeldAtTheEnds) {
   EXPECT_THROW(motion_pose_at({}, 0.0), std::invalid_argument);
 }
 
+// The sensor loop end to end without hardware: a scripted push moves the
+// target; the sensor's readings along that motion (payload weight, bias,
+// push), written and read back as a readings file, are compensated and
+// integrated again; the reconstruction follows the scripted motion.
+TEST(Disturbance, ReadingsOfAScriptedPushReconstructTheScriptedMotion) {
+  const Payload p = mockup();
+  TargetBody b = body();
+  b.angular_velocity = Eigen::Vector3d(0.0, 0.02, 0.0);
+  const std::vector<ScriptedPush> pushes = {
+      {.start_s = 0.5, .end_s = 1.5, .force_lab = Eigen::Vector3d(3.0, -2.0, 1.0)},
+      {.start_s = 1.0, .end_s = 2.0, .moment_body = Eigen::Vector3d(0.02, 0.0, -0.03)}};
+  const std::vector<MotionSample> truth = scripted_motion(b, pushes, 3.0);
+  const std::vector<TimedReading> readings = readings_of(truth, p, 250.0);
+  ASSERT_EQ(readings.size(), 751u);  // every 4 ms from 0 to 3 s
+  const std::vector<TimedReading> back =
+      parse_timed_ft_readings_csv(readings_csv(readings), "push.csv");
+  const std::vector<MotionSample> seen = target_motion(back, p, b);
+  double worst_position = 0.0, worst_angle = 0.0;
+  for (const MotionSample& s : seen) {
+    const Eigen::Isometry3d want = motion_pose_at(truth, s.t);
+    worst_position = std::max(worst_position, (want.translation() - s.position).norm());
+    worst_angle =
+        std::max(worst_angle, Eigen::Quaterniond(want.linear()).angularDistance(s.orientation));
+  }
+  // 1 s of 3.7 N on 12 kg moves it ~0.15 m, the moment turns it ~0.1 rad.
+  // With the pushes changing on the readings' 4 ms clock the chain is exact
+  // (to rounding); on a 3 ms clock (333 Hz) each push edge falls between
+  // two readings, and the held push is off by up to one period there.
+  EXPECT_GT((truth.back().position - truth.front().position).norm(), 0.1);
+  EXPECT_GT(truth.back().orientation.angularDistance(truth.front().orientation), 0.05);
+  EXPECT_LT(worst_position, 1e-9);
+  EXPECT_LT(worst_angle, 1e-9);
+  const std::vector<MotionSample> off_clock = target_motion(readings_of(truth, p, 333.0), p, b);
+  double off_position = 0.0, off_angle = 0.0;
+  for (const MotionSample& s : off_clock) {
+    const Eigen::Isometry3d want = motion_pose_at(truth, s.t);
+    off_position = std::max(off_position, (want.translation() - s.position).norm());
+    off_angle =
+        std::max(off_angle, Eigen::Quaterniond(want.linear()).angularDistance(s.orientation));
+  }
+  EXPECT_LT(off_position, 1e-3);
+  EXPECT_LT(off_angle, 1e-3);
+  std::cerr << "333 Hz: worst position " << off_position << " m, angle " << off_angle << " rad\n";
+  EXPECT_THROW(scripted_motion(b, {{.start_s = 2.0, .end_s = 1.0}}, 3.0), std::invalid_argument);
+  EXPECT_THROW(scripted_motion(b, pushes, 0.0), std::invalid_argument);
+  EXPECT_THROW(readings_of(truth, p, 0.0), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace freefloat::bridge

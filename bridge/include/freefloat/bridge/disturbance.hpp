@@ -95,6 +95,34 @@ Eigen::Vector3d wpr_deg(const Eigen::Quaterniond& lab_from_body);
 std::vector<MotionSample> parse_motion_csv(std::string_view text, std::string_view source);
 std::vector<MotionSample> read_motion_csv(const std::string& path);
 
+// A push the robot simulator scripts (the e2e check of the sensor loop):
+// `force_lab` through the centre of gravity and `moment_body` about it,
+// acting from start_s to end_s.
+struct ScriptedPush {
+  double start_s = 0.0;
+  double end_s = 0.0;
+  Eigen::Vector3d force_lab = Eigen::Vector3d::Zero();    // N, lab frame
+  Eigen::Vector3d moment_body = Eigen::Vector3d::Zero();  // N·m, body axes
+};
+
+// The true motion under scripted pushes from t = 0 to duration_s, one
+// sample per integration step (each sample's force/moment: the push over
+// the step that ended there). Throws std::invalid_argument for a bad body,
+// step, duration or push.
+std::vector<MotionSample> scripted_motion(const TargetBody& body,
+                                          const std::vector<ScriptedPush>& pushes,
+                                          double duration_s, double step_s = 0.001);
+
+// What robot B's sensor reads along `motion` with `payload` on it, at
+// rate_hz: the sensor turning with the target (its axes are the body's),
+// the payload's weight and bias (gravity_wrench) plus the push.
+std::vector<TimedReading> readings_of(const std::vector<MotionSample>& motion,
+                                      const Payload& payload, double rate_hz);
+
+// READINGS.csv in the format read_timed_ft_readings_csv reads (t_s, w_deg,
+// p_deg, r_deg, fx_n .. tz_nm).
+std::string readings_csv(const std::vector<TimedReading>& readings);
+
 // The pose of `motion` at time t (linear in position, slerp in
 // orientation between samples; the first sample before it starts, the
 // last after it ends). `motion` must not be empty.

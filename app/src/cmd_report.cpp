@@ -128,7 +128,7 @@ void register_report_commands(CLI::App& app, CLI::App& bench) {
       ->check(CLI::Range(1, 64));
   rp->add_option("--overlay", pargs->overlay,
                  "YAML laid over every case config: a built-in name (learning-aids, "
-                 "decision-interval, baseline; --list) or a "
+                 "decision-interval, decision-interval-wide, baseline; --list) or a "
                  "file (docs/results.md)");
   rp->add_option("--max-env-steps", pargs->max_env_steps,
                  "Also stop each case at this many env steps (whichever budget ends first)")
@@ -159,7 +159,7 @@ void register_report_commands(CLI::App& app, CLI::App& bench) {
   lb->add_option("--first-seed", largs->first_seed, "Seed of the first run")->capture_default_str();
   lb->add_option("--overlay", largs->overlay,
                  "YAML laid over the case config: a built-in name (learning-aids, "
-                 "decision-interval, baseline) or a "
+                 "decision-interval, decision-interval-wide, baseline) or a "
                  "file");
   lb->add_option("--actors", largs->actors, "Actor processes (default train's)")
       ->check(CLI::Range(1, 64));

@@ -141,8 +141,8 @@ TEST(Reproduce, TheLearningAidsOverlayKeepsEveryCasesVariantAndAddsItsSettings) 
   }
   EXPECT_THAT([] { resolve_overlay("no-such-overlay"); },
               ::testing::ThrowsMessage<std::invalid_argument>(
-                  HasSubstr("no such built-in overlay (built-in: baseline, decision-interval, "
-                            "learning-aids")));
+                  HasSubstr("no such built-in overlay (built-in: baseline, decision-interval-wide, "
+                            "decision-interval, learning-aids")));
   EXPECT_THAT([] { resolve_overlay("/nonexistent/overlay.yaml"); },
               ::testing::ThrowsMessage<std::runtime_error>(HasSubstr("no such file")));
 }
@@ -174,6 +174,28 @@ TEST(Reproduce, TheDecisionIntervalOverlayHoldsDecisionsOnEveryCase) {
     EXPECT_EQ(held.learner.n_step, aided.learner.n_step);
     EXPECT_DOUBLE_EQ(held.learner.policy_average_tau, aided.learner.policy_average_tau);
     EXPECT_DOUBLE_EQ(held.scenario.reward.k_d, aided.scenario.reward.k_d);
+  }
+}
+
+// The wide overlay is the decision-interval one with (256, 256) networks,
+// nothing else.
+TEST(Reproduce, TheWideOverlayIsTheDecisionIntervalOneWithWiderNetworks) {
+  const auto [source, wide] = resolve_overlay("decision-interval-wide");
+  EXPECT_EQ(source, "configs/reproduce/overlays/decision-interval-wide.yaml");
+  const auto [held_source, held] = resolve_overlay("decision-interval");
+  const fs::path dir = fs::path(FREEFLOAT_SOURCE_DIR) / "configs" / "reproduce";
+  for (const auto& c : reproduction_cases()) {
+    SCOPED_TRACE(c.name);
+    const std::string case_text = common::read_file((dir / (c.name + ".yaml")).string());
+    auto a = training::parse_train_config(common::merge_yaml(case_text, c.name, wide, source),
+                                          c.name + " + wide");
+    const auto b = training::parse_train_config(
+        common::merge_yaml(case_text, c.name, held, held_source), c.name + " + held");
+    EXPECT_EQ(a.learner.hidden, (std::vector<int>{256, 256}));
+    EXPECT_EQ(b.learner.hidden, (std::vector<int>{128, 128}));
+    a.learner.hidden = b.learner.hidden;
+    a.source = b.source;
+    EXPECT_EQ(training::to_yaml(a), training::to_yaml(b));
   }
 }
 

@@ -407,11 +407,35 @@ void run_payload_id(const PayloadIdArgs& a) {
   std::cout << os.str() << std::flush;
 }
 
-struct DisturbanceArgs {
-  std::string readings, payload, out;
+// The payload on robot B's sensor and the target it carries (`bridge
+// disturbance`, `bridge simulate-readings`).
+struct TargetArgs {
+  std::string payload;  // JSON of `bridge payload-id --json`
   double mass = 0.0;
   std::vector<double> inertia;   // Ixx,Iyy,Izz[,Ixy,Ixz,Iyz], kg·m²
   std::vector<double> position;  // x,y,z, m
+};
+
+void add_target_options(CLI::App* cmd, TargetArgs& a, const std::string& position_at) {
+  cmd->add_option("--payload", a.payload, "JSON of `bridge payload-id --json`")
+      ->required()
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--mass", a.mass, "The target's mass, kg")
+      ->required()
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--inertia", a.inertia,
+                  "The target's inertia about its CoG in the sensor axes, kg·m²: "
+                  "Ixx,Iyy,Izz[,Ixy,Ixz,Iyz]")
+      ->required()
+      ->delimiter(',');
+  cmd->add_option("--position", a.position,
+                  "The target's CoG " + position_at + ", x,y,z in m (lab; default 0,0,0)")
+      ->delimiter(',');
+}
+
+struct DisturbanceArgs {
+  std::string readings, out;
+  TargetArgs target;
   double delay = 0.0;
   double deadband_force = 0.0, deadband_moment = 0.0;
 };
@@ -450,10 +474,11 @@ bridge::Payload read_payload_json(const std::string& path) {
 }
 
 // The target of --mass, --inertia, --position.
-bridge::TargetBody target_body(double mass, const std::vector<double>& I,
-                               const std::vector<double>& position) {
+bridge::TargetBody target_body(const TargetArgs& a) {
+  const std::vector<double>& I = a.inertia;
+  const std::vector<double>& position = a.position;
   bridge::TargetBody body;
-  body.mass = mass;
+  body.mass = a.mass;
   if (I.size() != 3 && I.size() != 6)
     throw std::invalid_argument("--inertia: give Ixx,Iyy,Izz or Ixx,Iyy,Izz,Ixy,Ixz,Iyz (kg·m²)");
   body.inertia << I[0], 0, 0, 0, I[1], 0, 0, 0, I[2];
@@ -472,8 +497,8 @@ bridge::TargetBody target_body(double mass, const std::vector<double>& I,
 // The target's motion from a stream of F/T readings (disturbance.hpp).
 void run_disturbance(const DisturbanceArgs& a) {
   const std::vector<bridge::TimedReading> readings = bridge::read_timed_ft_readings_csv(a.readings);
-  const bridge::Payload payload = read_payload_json(a.payload);
-  const bridge::TargetBody body = target_body(a.mass, a.inertia, a.position);
+  const bridge::Payload payload = read_payload_json(a.target.payload);
+  const bridge::TargetBody body = target_body(a.target);
   const std::vector<bridge::MotionSample> motion =
       bridge::target_motion(readings, payload, body,
                             {.compensation_delay_s = a.delay,
@@ -493,9 +518,8 @@ void run_disturbance(const DisturbanceArgs& a) {
 }
 
 struct SimulateReadingsArgs {
-  std::string payload, out, motion_out;
-  double mass = 0.0;
-  std::vector<double> inertia, position;
+  std::string out, motion_out;
+  TargetArgs target;
   std::vector<std::string> pushes;  // START,END,FX,FY,FZ[,MX,MY,MZ]
   double duration = 0.0, rate = 250.0;
 };
@@ -530,8 +554,8 @@ bridge::ScriptedPush parse_push(const std::string& text) {
 // Readings robot B's sensor would give while scripted pushes move the
 // target: the sensor loop run without hardware (disturbance.hpp).
 void run_simulate_readings(const SimulateReadingsArgs& a) {
-  const bridge::Payload payload = read_payload_json(a.payload);
-  const bridge::TargetBody body = target_body(a.mass, a.inertia, a.position);
+  const bridge::Payload payload = read_payload_json(a.target.payload);
+  const bridge::TargetBody body = target_body(a.target);
   std::vector<bridge::ScriptedPush> pushes;
   for (const std::string& p : a.pushes) pushes.push_back(parse_push(p));
   const std::vector<bridge::MotionSample> truth = bridge::scripted_motion(body, pushes, a.duration);
@@ -659,20 +683,7 @@ void register_bridge_commands(CLI::App& app) {
                    "CSV as for payload-id, with t_s (s, increasing): one reading per line")
       ->required()
       ->check(CLI::ExistingFile);
-  dist->add_option("--payload", dist_args->payload, "JSON of `bridge payload-id --json`")
-      ->required()
-      ->check(CLI::ExistingFile);
-  dist->add_option("--mass", dist_args->mass, "The target's mass, kg")
-      ->required()
-      ->check(CLI::PositiveNumber);
-  dist->add_option("--inertia", dist_args->inertia,
-                   "The target's inertia about its CoG in the sensor axes, kg·m²: "
-                   "Ixx,Iyy,Izz[,Ixy,Ixz,Iyz]")
-      ->required()
-      ->delimiter(',');
-  dist->add_option("--position", dist_args->position,
-                   "The target's CoG at the first reading, x,y,z in m (lab; default 0,0,0)")
-      ->delimiter(',');
+  add_target_options(dist, dist_args->target, "at the first reading");
   dist->add_option("--delay", dist_args->delay,
                    "Gravity compensation delay t_gc, s: a reading acts that long after it was "
                    "taken")
@@ -691,20 +702,7 @@ void register_bridge_commands(CLI::App& app) {
       "simulate-readings",
       "Readings robot B's F/T sensor would give while scripted pushes move the target (payload "
       "weight and bias included), to run the sensor loop without hardware (docs/bridge.md)");
-  simr->add_option("--payload", sim_readings->payload, "JSON of `bridge payload-id --json`")
-      ->required()
-      ->check(CLI::ExistingFile);
-  simr->add_option("--mass", sim_readings->mass, "The target's mass, kg")
-      ->required()
-      ->check(CLI::PositiveNumber);
-  simr->add_option("--inertia", sim_readings->inertia,
-                   "The target's inertia about its CoG in the sensor axes, kg·m²: "
-                   "Ixx,Iyy,Izz[,Ixy,Ixz,Iyz]")
-      ->required()
-      ->delimiter(',');
-  simr->add_option("--position", sim_readings->position,
-                   "The target's CoG at t = 0, x,y,z in m (lab; default 0,0,0)")
-      ->delimiter(',');
+  add_target_options(simr, sim_readings->target, "at t = 0");
   simr->add_option("--push", sim_readings->pushes,
                    "START,END,FX,FY,FZ[,MX,MY,MZ]: a push from START to END s, force in N "
                    "(lab) through the CoG, moment in N·m (target axes); repeatable")

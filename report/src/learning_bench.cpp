@@ -31,7 +31,8 @@ Spread spread(const std::vector<double>& v) {
 
 LearningBenchSummary run_learning_bench(const LearningBenchOptions& options, std::ostream& out) {
   if (options.case_name.empty()) {
-    throw std::invalid_argument("bench learning needs --case NAME (a reproduction case or a .yaml)");
+    throw std::invalid_argument(
+        "bench learning needs --case NAME (a reproduction case or a .yaml)");
   }
   if (options.seeds < 1) {
     throw std::invalid_argument("--seeds must be >= 1, got " + std::to_string(options.seeds));
@@ -52,7 +53,8 @@ LearningBenchSummary run_learning_bench(const LearningBenchOptions& options, std
     ReproduceOptions r;
     r.cases = {options.case_name};
     r.budget_minutes = options.minutes;
-    r.run_root = (std::filesystem::path(options.run_root) / ("seed-" + std::to_string(seed))).string();
+    r.run_root =
+        (std::filesystem::path(options.run_root) / ("seed-" + std::to_string(seed))).string();
     r.binary = options.binary;
     r.eval_episodes = options.eval_episodes;
     r.best_eval_seed = options.suite_seed;
@@ -66,18 +68,19 @@ LearningBenchSummary run_learning_bench(const LearningBenchOptions& options, std
     }
     if (options.single_process) r.train_args.push_back("--single-process");
     const CaseOutcome o = run_reproduction(r).at(0);
-    nlohmann::json line = {{"bench", "learning"},
-                           {"case", cases[0].name},
-                           {"seed", seed},
-                           {"ok", o.ok},
-                           {"minutes", options.minutes},
-                           {"max_env_steps", options.max_env_steps},
-                           {"mode", options.single_process ? "single-process" : "cluster"},
-                           {"overlay", options.overlay.empty() ? nullptr : nlohmann::json(options.overlay)},
-                           {"suite_seed", options.suite_seed},
-                           {"suite_episodes", options.eval_episodes},
-                           {"run_dir", o.run_dir},
-                           {"wall_seconds", o.wall_seconds}};
+    nlohmann::json line = {
+        {"bench", "learning"},
+        {"case", cases[0].name},
+        {"seed", seed},
+        {"ok", o.ok},
+        {"minutes", options.minutes},
+        {"max_env_steps", options.max_env_steps},
+        {"mode", options.single_process ? "single-process" : "cluster"},
+        {"overlay", options.overlay.empty() ? nullptr : nlohmann::json(options.overlay)},
+        {"suite_seed", options.suite_seed},
+        {"suite_episodes", options.eval_episodes},
+        {"run_dir", o.run_dir},
+        {"wall_seconds", o.wall_seconds}};
     if (!o.ok) {
       line["error"] = o.error;
       ++summary.failed;

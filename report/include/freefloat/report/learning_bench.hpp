@@ -15,19 +15,19 @@
 namespace freefloat::report {
 
 struct LearningBenchOptions {
-  std::string case_name;         // a reproduction case name or a training config file (.yaml)
-  double minutes = 10.0;         // wall-clock training budget per seed (> 0)
-  long long max_env_steps = 0;   // also stop at this many env steps (0: no step budget)
-  int seeds = 1;                 // runs, with seeds first_seed .. first_seed + seeds - 1
+  std::string case_name;        // a reproduction case name or a training config file (.yaml)
+  double minutes = 10.0;        // wall-clock training budget per seed (> 0)
+  long long max_env_steps = 0;  // also stop at this many env steps (0: no step budget)
+  int seeds = 1;                // runs, with seeds first_seed .. first_seed + seeds - 1
   std::uint64_t first_seed = 1;
-  std::string overlay;           // as ReproduceOptions::overlay
-  int actors = 0;                // train --actors; 0: train's default
-  bool single_process = false;   // train --single-process
-  int eval_episodes = 100;       // fresh suite size
+  std::string overlay;                // as ReproduceOptions::overlay
+  int actors = 0;                     // train --actors; 0: train's default
+  bool single_process = false;        // train --single-process
+  int eval_episodes = 100;            // fresh suite size
   std::uint64_t suite_seed = 424242;  // the fresh suite's seed
   std::string run_root = "runs/bench-learning";
-  std::string binary;            // the freefloat binary; default /proc/self/exe
-  std::ostream* log = nullptr;   // progress lines (default std::cerr)
+  std::string binary;           // the freefloat binary; default /proc/self/exe
+  std::ostream* log = nullptr;  // progress lines (default std::cerr)
 };
 
 // Summary over the seeds; every field is also in the summary JSON line.

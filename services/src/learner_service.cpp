@@ -1,6 +1,7 @@
 #include "freefloat/services/learner_service.hpp"
 
 #include "evaluation_wire.hpp"
+#include "run_evaluations.hpp"
 
 #include "freefloat/common/atomic_file.hpp"
 #include "freefloat/common/random.hpp"
@@ -56,70 +57,6 @@ std::string reuse_port(const std::string& bind, const std::string& previous) {
   const auto colon = previous.rfind(':');
   if (colon == std::string::npos) return bind;
   return bind.substr(0, bind.size() - 1) + previous.substr(colon + 1);
-}
-
-// A snapshot request for the run's best (snapshots/best, kept by the
-// evaluator): the file and its version, or why not. The version comes from
-// the file itself, not best.json, which the evaluator writes just after it.
-void answer_best_snapshot(const proto::SnapshotRequest& request, const std::string& run_dir,
-                          proto::Reply& reply) {
-  if (request.version() != 0) {
-    reply.mutable_error()->set_code(proto::ERROR_BAD_REQUEST);
-    reply.mutable_error()->set_message(
-        "a snapshot request names a version or asks for the best, not both");
-    return;
-  }
-  const fs::path file = fs::path(run_dir) / "snapshots" / "best";
-  try {
-    std::error_code ec;
-    if (!fs::exists(file, ec)) {
-      reply.mutable_error()->set_code(proto::ERROR_NOT_FOUND);
-      reply.mutable_error()->set_message(
-          "no snapshot evaluated yet: snapshots/best appears after the evaluator's first "
-          "evaluation (is an evaluator running on this run?)");
-      return;
-    }
-    const std::string bytes = common::read_file(file.string());
-    const std::uint64_t version =
-        policy::parse_snapshot(bytes, file.string()).metadata.policy_version;
-    auto* sr = reply.mutable_snapshot();
-    sr->set_snapshot_file(bytes);
-    sr->set_version(version);
-    sr->set_best(true);
-  } catch (const std::exception& e) {
-    // (error and snapshot are one oneof: setting the error drops the snapshot)
-    reply.mutable_error()->set_code(proto::ERROR_NOT_FOUND);
-    reply.mutable_error()->set_message(std::string("the run's best snapshot cannot be read: ") +
-                                       e.what());
-  }
-}
-
-// The newest RUN_DIR/eval/policy-<N>.json with N > `after`, parsed; nullopt
-// if none (or it does not parse yet: it is written atomically, so that means
-// not ours).
-std::optional<std::pair<std::uint64_t, nlohmann::json>> newest_evaluation(
-    const std::string& run_dir, std::uint64_t after) {
-  std::uint64_t best = after;
-  fs::path file;
-  std::error_code ec;
-  for (const auto& e : fs::directory_iterator(fs::path(run_dir) / "eval", ec)) {
-    const std::string n = e.path().filename().string();
-    if (!n.starts_with("policy-") || !n.ends_with(".json")) continue;
-    try {
-      const std::uint64_t v = std::stoull(n.substr(7, n.size() - 12));
-      if (v > best) {
-        best = v;
-        file = e.path();
-      }
-    } catch (const std::exception&) {
-    }
-  }
-  if (best == after) return std::nullopt;
-  try {
-    return std::make_pair(best, nlohmann::json::parse(common::read_file(file.string())));
-  } catch (const std::exception&) {
-    return std::nullopt;
-  }
 }
 
 // Bind addresses of this invocation: a resumed run's "tcp://HOST:*" sockets
@@ -178,65 +115,6 @@ transport::SocketOptions broadcast_socket_options(const LearnerServiceOptions& o
   sock.send_hwm = 4;
   return sock;
 }
-
-// The newest evaluation recorded (the evaluator's reports), as gauges.
-class EvaluationGauges {
- public:
-  explicit EvaluationGauges(metrics::MetricsRegistry& m)
-      : version_(m.gauge("freefloat_eval_policy_version",
-                         "Weights version of the newest evaluated snapshot.")),
-        success_(m.gauge("freefloat_eval_success_ratio",
-                         "Success rate of the newest evaluated snapshot (spec §6).")),
-        capture_avoid_(m.gauge("freefloat_eval_capture_avoid_ratio",
-                               "Capture + avoid rate of the newest evaluation.")),
-        min_d_(m.gauge("freefloat_eval_min_distance_meters",
-                       "Mean over episodes of min d, newest evaluation.")),
-        min_theta_(m.gauge("freefloat_eval_min_orientation_degrees",
-                           "Mean over episodes of min theta, newest evaluation.")),
-        episodes_(m.gauge("freefloat_eval_episodes", "Episodes in the newest evaluation suite.")),
-        diverged_(m.gauge("freefloat_eval_diverged_episodes",
-                          "Episodes of the newest evaluation cut short by a physics divergence.")) {
-  }
-
-  // What the run directory already holds (a resumed run's newest evaluation).
-  void load_newest(const std::string& run_dir) {
-    const auto e = newest_evaluation(run_dir, seen_);
-    if (!e) return;
-    const nlohmann::json& j = e->second;
-    set(e->first, j.value("success_rate", 0.0), j.value("capture_avoid_rate", 0.0),
-        j.value("min_d_mean", 0.0), j.value("min_theta_deg_mean", 0.0), j.value("episodes", 0.0),
-        j.value("diverged_episodes", 0.0));
-  }
-  void record(std::uint64_t version, const evaluator::EvalSummary& e) {
-    if (version < seen_) return;  // an older snapshot scored late: the newest stays shown
-    set(version, e.success_rate, e.capture_avoid_rate, e.min_d_mean, e.min_theta_deg_mean,
-        e.episodes, e.diverged_episodes);
-  }
-  std::uint64_t version_seen() const { return seen_; }
-  double success() const { return success_.value(); }
-
- private:
-  metrics::Gauge& version_;
-  metrics::Gauge& success_;
-  metrics::Gauge& capture_avoid_;
-  metrics::Gauge& min_d_;
-  metrics::Gauge& min_theta_;
-  metrics::Gauge& episodes_;
-  metrics::Gauge& diverged_;
-  std::uint64_t seen_ = 0;
-
-  void set(std::uint64_t version, double success, double capture_avoid, double min_d,
-           double min_theta, double episodes, double diverged) {
-    seen_ = version;
-    version_.set(static_cast<double>(version));
-    success_.set(success);
-    capture_avoid_.set(capture_avoid);
-    min_d_.set(min_d);
-    min_theta_.set(min_theta);
-    episodes_.set(episodes);
-    diverged_.set(diverged);
-  }
-};
 
 // At most kLinesPerWindow log lines per 10 s for one kind of event (a peer
 // re-joining in a loop must not flood the log); the rest are counted and

@@ -73,6 +73,7 @@ add_subdirectory(client)
 add_subdirectory(services)
 add_subdirectory(bridge)
 add_subdirectory(report)
+add_subdirectory(reproduce)
 add_subdirectory(app)
 # A sanitizer build's module would need the ASan runtime preloaded into the
 # interpreter: the Python module and its tests are Release-build only.

@@ -1,13 +1,10 @@
 # report: self-contained HTML evaluation/training reports with their figures
-# as JSON, and the reproduction of the dissertation's tables
-# (docs/reports.md, docs/results.md).
+# as JSON (docs/reports.md).
 file(GLOB FREEFLOAT_REPORT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 
 # Chart.js (libjs-chart.js) and three.js (libjs-three), both MIT ("Expat"),
 # are compiled into the binary so a report needs neither the network nor the
-# packages when it is opened (docs/reports.md). The reproduction configs
-# (configs/reproduce/*.yaml) are embedded too, so `freefloat reproduce` runs
-# from any directory. Raw-string pieces stay under the 65 536 characters
+# packages when it is opened (docs/reports.md). Raw-string pieces stay under the 65 536 characters
 # ISO C++ compilers must support (-Woverlength-strings under -Wpedantic).
 set(FREEFLOAT_CHART_JS /usr/share/javascript/chart.js/chart.min.js CACHE FILEPATH
     "Chart.js 3.x UMD build (Debian libjs-chart.js)")
@@ -20,6 +17,8 @@ foreach(asset ${FREEFLOAT_CHART_JS} ${FREEFLOAT_THREE_JS})
   endif()
 endforeach()
 
+# freefloat_embed_pieces(VAR FILE): FILE's text as raw-string pieces for a
+# configure_file template (reproduce/ embeds its configs with it too).
 function(freefloat_embed_pieces var file)
   file(READ ${file} text)
   string(LENGTH "${text}" n)
@@ -38,22 +37,6 @@ freefloat_embed_pieces(FREEFLOAT_CHART_PIECES ${FREEFLOAT_CHART_JS})
 freefloat_embed_pieces(FREEFLOAT_THREE_PIECES ${FREEFLOAT_THREE_JS})
 freefloat_embed_pieces(FREEFLOAT_REPORT_JS_PIECES ${CMAKE_CURRENT_SOURCE_DIR}/assets/report.js)
 freefloat_embed_pieces(FREEFLOAT_REPORT_CSS_PIECES ${CMAKE_CURRENT_SOURCE_DIR}/assets/report.css)
-file(GLOB FREEFLOAT_REPRODUCE_CONFIGS CONFIGURE_DEPENDS
-     ${PROJECT_SOURCE_DIR}/configs/reproduce/*.yaml)
-set(FREEFLOAT_REPRODUCE_ENTRIES "")
-foreach(cfg ${FREEFLOAT_REPRODUCE_CONFIGS})
-  get_filename_component(stem ${cfg} NAME_WLE)  # NAME_WE would cut "s5.3.1-..." at the first dot
-  freefloat_embed_pieces(pieces ${cfg})
-  string(APPEND FREEFLOAT_REPRODUCE_ENTRIES "    {\"${stem}\", join({${pieces}})},\n")
-endforeach()
-file(GLOB FREEFLOAT_REPRODUCE_OVERLAYS CONFIGURE_DEPENDS
-     ${PROJECT_SOURCE_DIR}/configs/reproduce/overlays/*.yaml)
-set(FREEFLOAT_OVERLAY_ENTRIES "")
-foreach(cfg ${FREEFLOAT_REPRODUCE_OVERLAYS})
-  get_filename_component(stem ${cfg} NAME_WLE)
-  freefloat_embed_pieces(pieces ${cfg})
-  string(APPEND FREEFLOAT_OVERLAY_ENTRIES "    {\"${stem}\", join({${pieces}})},\n")
-endforeach()
 configure_file(${CMAKE_CURRENT_SOURCE_DIR}/src/embedded_assets.cpp.in
                ${CMAKE_CURRENT_BINARY_DIR}/embedded_assets.cpp @ONLY)
 

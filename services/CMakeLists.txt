@@ -9,4 +9,4 @@ add_library(freefloat::services ALIAS freefloat_services)
 target_include_directories(freefloat_services PUBLIC include PRIVATE src)
 target_link_libraries(freefloat_services
   PUBLIC freefloat::training freefloat::transport freefloat::metrics freefloat::client freefloat::common
-  PRIVATE freefloat::report freefloat_flags nlohmann_json::nlohmann_json)
+  PRIVATE freefloat_flags nlohmann_json::nlohmann_json)

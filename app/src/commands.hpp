@@ -27,8 +27,10 @@ void register_services_commands(CLI::App& app);
 
 // bridge, bridge serve, robot-sim (cmd_bridge.cpp)
 void register_bridge_commands(CLI::App& app);
-// report, reproduce, bench learning (cmd_report.cpp)
-void register_report_commands(CLI::App& app, CLI::App& bench);
+// report (cmd_report.cpp)
+void register_report_commands(CLI::App& app);
+// reproduce, bench learning (cmd_reproduce.cpp)
+void register_reproduce_commands(CLI::App& app, CLI::App& bench);
 // reachability (cmd_reachability.cpp)
 void register_reachability_commands(CLI::App& app);
 

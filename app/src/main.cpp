@@ -23,7 +23,8 @@ int main(int argc, char** argv) {
   freefloat::app::register_transport_commands(app, *bench);
   freefloat::app::register_services_commands(app);
   freefloat::app::register_bridge_commands(app);
-  freefloat::app::register_report_commands(app, *bench);
+  freefloat::app::register_report_commands(app);
+  freefloat::app::register_reproduce_commands(app, *bench);
   freefloat::app::register_reachability_commands(app);
 
   try {

@@ -2,31 +2,24 @@
 
 #include "freefloat/client/client.hpp"
 #include "freefloat/common/atomic_file.hpp"
+#include "freefloat/common/child_process.hpp"
 #include "freefloat/common/progress.hpp"
 #include "freefloat/training/run_files.hpp"
 
 #include <nlohmann/json.hpp>
 
-#include <fcntl.h>
-#include <signal.h>
-#include <spawn.h>
-#include <sys/wait.h>
-#include <unistd.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <cstring>
 #include <filesystem>
+#include <functional>
 #include <iomanip>
 #include <iostream>
 #include <sstream>
 #include <stdexcept>
 #include <thread>
 #include <vector>
-
-extern char** environ;
 
 namespace freefloat::services {
 
@@ -37,57 +30,56 @@ namespace {
 using Clock = std::chrono::steady_clock;
 namespace fs = std::filesystem;
 
-struct Child {
+// A service process of the cluster, by name for its log lines.
+struct Service {
   std::string name;
-  pid_t pid = -1;
-  bool running() const { return pid > 0; }
+  common::ChildProcess process;
 };
 
-Child spawn(const std::string& binary, const std::string& name, std::vector<std::string> args,
-            const std::string& log_path) {
+Service start_service(const std::string& binary, const std::string& name,
+                      std::vector<std::string> args, const std::string& log_path) {
   args.insert(args.begin(), binary);
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, log_path.c_str(),
-                                   O_WRONLY | O_CREAT | O_APPEND, 0644);
-  posix_spawn_file_actions_adddup2(&actions, STDOUT_FILENO, STDERR_FILENO);
-  pid_t pid = -1;
-  const int rc = posix_spawn(&pid, binary.c_str(), &actions, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&actions);
-  if (rc != 0) {
-    throw std::runtime_error("cannot start the " + name + " process (" + binary +
-                             "): " + std::strerror(rc));
+  try {
+    return {name, common::ChildProcess(std::move(args), common::log_to(log_path))};
+  } catch (const std::runtime_error& e) {
+    throw std::runtime_error("cannot start the " + name + " process: " + e.what());
   }
-  return {name, pid};
 }
 
-// Reaps `c` if it has exited; returns true if it has (or was never started).
-bool reap(Child& c, int* status_out = nullptr) {
-  if (!c.running()) return true;
-  int status = 0;
-  const pid_t r = ::waitpid(c.pid, &status, WNOHANG);
-  if (r == c.pid) {
-    c.pid = -1;
-    if (status_out) *status_out = status;
-    return true;
-  }
-  return false;
-}
-
-void stop_and_wait(Child& c, std::chrono::seconds grace) {
-  if (!c.running()) return;
-  ::kill(c.pid, SIGTERM);
-  const auto deadline = Clock::now() + grace;
-  while (!reap(c) && Clock::now() < deadline)
+// Waits for the learner to bind its sockets (it then writes endpoints.json).
+LearnerEndpoints await_learner(Service& learner, const fs::path& root,
+                               const std::function<bool()>& stopping) {
+  const auto wait_start = Clock::now();
+  while (!fs::exists(root / "endpoints.json")) {
+    if (const auto status = learner.process.exit_status()) {
+      throw std::runtime_error("the learner exited during start-up (" +
+                               common::describe_exit_status(*status) + "); see " +
+                               learner.process.log_path());
+    }
+    if (stopping() || Clock::now() - wait_start > std::chrono::seconds(60)) {
+      learner.process.stop(std::chrono::seconds(10));
+      throw std::runtime_error("the learner did not start within 60 s; see " +
+                               learner.process.log_path());
+    }
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  if (c.running()) {
-    ::kill(c.pid, SIGKILL);
-    ::waitpid(c.pid, nullptr, 0);
-    c.pid = -1;
   }
+  return read_endpoints(root.string());
+}
+
+std::vector<Service> start_actors(const std::string& binary, const LearnerEndpoints& ep, int count,
+                                  int envs,
+                                  const std::function<std::string(const std::string&)>& logfile) {
+  std::vector<Service> actors;
+  for (int i = 0; i < count; ++i) {
+    const std::string name = "actor-" + std::to_string(i);
+    actors.push_back(start_service(
+        binary, name,
+        {"actor", "--ingest", ep.addresses.ingest, "--broadcast", ep.addresses.broadcast,
+         "--requests", ep.addresses.requests, "--id", std::to_string(i), "--envs",
+         std::to_string(envs), "--fleet-size", std::to_string(count)},
+        logfile(name)));
+  }
+  return actors;
 }
 
 }  // namespace
@@ -125,36 +117,14 @@ LocalClusterSummary run_local_cluster(const LocalClusterOptions& o) {
     m << std::setprecision(17) << *o.max_minutes;
     learner_args.insert(learner_args.end(), {"--max-minutes", m.str()});
   }
-  Child learner = spawn(o.binary, "learner", learner_args, logfile("learner"));
-  // The learner writes endpoints.json once its sockets are bound.
-  const auto wait_start = Clock::now();
-  while (!fs::exists(root / "endpoints.json")) {
-    int status = 0;
-    if (reap(learner, &status)) {
-      throw std::runtime_error("the learner exited during start-up (status " +
-                               std::to_string(status) + "); see " + logfile("learner"));
-    }
-    if (stopping() || Clock::now() - wait_start > std::chrono::seconds(60)) {
-      stop_and_wait(learner, std::chrono::seconds(10));
-      throw std::runtime_error("the learner did not start within 60 s; see " + logfile("learner"));
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  const LearnerEndpoints ep = read_endpoints(o.run_dir);
-  std::vector<Child> actors;
-  for (int i = 0; i < o.actors; ++i) {
-    const std::string name = "actor-" + std::to_string(i);
-    actors.push_back(
-        spawn(o.binary, name,
-              {"actor", "--ingest", ep.addresses.ingest, "--broadcast", ep.addresses.broadcast,
-               "--requests", ep.addresses.requests, "--id", std::to_string(i), "--envs",
-               std::to_string(envs), "--fleet-size", std::to_string(o.actors)},
-              logfile(name)));
-  }
-  Child evaluator = spawn(o.binary, "evaluator", {"evaluator", "--requests", ep.addresses.requests},
-                          logfile("evaluator"));
-  out << "[train] local cluster in " << o.run_dir << ": learner (pid " << learner.pid << "), "
-      << o.actors << " actors x " << envs << " envs, evaluator; metrics " << ep.metrics_url
+  Service learner = start_service(o.binary, "learner", learner_args, logfile("learner"));
+  const LearnerEndpoints ep = await_learner(learner, root, stopping);
+  std::vector<Service> actors = start_actors(o.binary, ep, o.actors, envs, logfile);
+  Service evaluator =
+      start_service(o.binary, "evaluator", {"evaluator", "--requests", ep.addresses.requests},
+                    logfile("evaluator"));
+  out << "[train] local cluster in " << o.run_dir << ": learner (pid " << learner.process.pid()
+      << "), " << o.actors << " actors x " << envs << " envs, evaluator; metrics " << ep.metrics_url
       << "; logs in " << (root / "logs").string() << "\n"
       << std::flush;
 
@@ -171,17 +141,17 @@ LocalClusterSummary run_local_cluster(const LocalClusterOptions& o) {
   bool have_previous = false;  // rates need two samples (a resumed run starts at its totals)
   auto last_t = start;
   while (true) {
-    if (reap(learner)) break;  // budget reached: it wrote its final snapshot
+    if (!learner.process.running()) break;  // budget reached: it wrote its final snapshot
     if (stopping()) {
       summary.stopped_early = true;
       break;
     }
     for (auto& a : actors) {
-      int status = 0;
-      if (a.running() && reap(a, &status)) {
+      if (a.process.pid() > 0 && !a.process.running()) {
         end_line();
-        out << "[train] " << a.name << " exited (status " << status << "); see " << logfile(a.name)
-            << "\n";
+        out << "[train] " << a.name << " exited ("
+            << common::describe_exit_status(a.process.exit_status().value_or(-1)) << "); see "
+            << a.process.log_path() << "\n";
       }
     }
     if (Clock::now() - last_report >= std::chrono::duration<double>(config.report_seconds)) {
@@ -239,9 +209,9 @@ LocalClusterSummary run_local_cluster(const LocalClusterOptions& o) {
   // Learner first: it writes the final snapshot and answers the evaluator
   // until that snapshot is scored (at most 600 s); then the actors and the
   // evaluator.
-  stop_and_wait(learner, std::chrono::seconds(660));
-  for (auto& a : actors) stop_and_wait(a, std::chrono::seconds(10));
-  stop_and_wait(evaluator, std::chrono::seconds(600));
+  learner.process.stop(std::chrono::seconds(660));
+  for (auto& a : actors) a.process.stop(std::chrono::seconds(10));
+  evaluator.process.stop(std::chrono::seconds(600));
 
   // The final counts are the learner's own (summary.json), not the last poll.
   try {
@@ -295,34 +265,18 @@ ClusterRate measure_cluster(const LocalClusterOptions& o, double warmup_seconds,
   const auto logfile = [&](const std::string& n) {
     return (root / "logs" / (n + ".log")).string();
   };
-  Child learner = spawn(
+  Service learner = start_service(
       o.binary, "learner",
       {"learner", "--config", (root / "config.yaml").string(), "--run-dir", o.run_dir, "--ingest",
        "tcp://127.0.0.1:*", "--broadcast", "tcp://127.0.0.1:*", "--requests", "tcp://127.0.0.1:*"},
       logfile("learner"));
-  std::vector<Child> actors;
+  const LearnerEndpoints ep = await_learner(learner, root, [] { return false; });
+  std::vector<Service> actors = start_actors(o.binary, ep, o.actors, envs, logfile);
   const auto stop_all = [&] {
-    for (auto& a : actors) stop_and_wait(a, std::chrono::seconds(10));
-    stop_and_wait(learner, std::chrono::seconds(30));
+    for (auto& a : actors) a.process.stop(std::chrono::seconds(10));
+    learner.process.stop(std::chrono::seconds(30));
   };
-  try {
-    const auto t0 = Clock::now();
-    while (!fs::exists(root / "endpoints.json")) {
-      if (reap(learner) || Clock::now() - t0 > std::chrono::seconds(60))
-        throw std::runtime_error("bench cluster: the learner did not start; see " +
-                                 logfile("learner"));
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    }
-    const LearnerEndpoints ep = read_endpoints(o.run_dir);
-    for (int i = 0; i < o.actors; ++i) {
-      const std::string name = "actor-" + std::to_string(i);
-      actors.push_back(
-          spawn(o.binary, name,
-                {"actor", "--ingest", ep.addresses.ingest, "--broadcast", ep.addresses.broadcast,
-                 "--requests", ep.addresses.requests, "--id", std::to_string(i), "--envs",
-                 std::to_string(envs), "--fleet-size", std::to_string(o.actors)},
-                logfile(name)));
-    }
+  {
     // Warm-up: every actor has joined and sent, then the clocks settle.
     const auto joined_by = Clock::now() + std::chrono::seconds(60);
     while (query_status(ep.addresses.requests).actors_size() < o.actors) {
@@ -346,9 +300,6 @@ ClusterRate measure_cluster(const LocalClusterOptions& o, double warmup_seconds,
     r.env_steps_per_s = static_cast<double>(r.env_steps) / dt;
     r.updates_per_s = static_cast<double>(b.updates() - a.updates()) / dt;
     return r;
-  } catch (...) {
-    stop_all();
-    throw;
   }
 }
 

@@ -5,6 +5,8 @@
 // target paths mapped through kinematic equivalence, and no alarm may fire.
 #include "bridge_e2e_util.hpp"
 
+#include "../support/child_process.hpp"
+
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -99,34 +101,18 @@ TEST(BridgeCli, ServeShutsDownCleanlyOnSigterm) {
   const std::string policy = write_test_policy(dir.path + "/policy.pb");
   const std::string log = dir.path + "/serve.log";
   const std::string tb = testbed_path();
-  const pid_t pid = ::fork();
-  ASSERT_GE(pid, 0);
-  if (pid == 0) {
-    if (std::freopen(log.c_str(), "w", stdout) == nullptr) ::_exit(126);
-    ::dup2(::fileno(stdout), 2);
-    ::execl(FREEFLOAT_BINARY, "freefloat", "bridge", "serve", "--policy", policy.c_str(),
-            "--listen", "tcp://127.0.0.1:*", "--dry-run", "--testbed", tb.c_str(),
-            static_cast<char*>(nullptr));
-    ::_exit(127);
-  }
-  auto log_text = [&] {
-    std::ifstream in(log);
-    return std::string(std::istreambuf_iterator<char>(in), {});
-  };
+  testing_support::ChildProcess serve({"bridge", "serve", "--policy", policy, "--listen",
+                                       "tcp://127.0.0.1:*", "--dry-run", "--testbed", tb},
+                                      log, testing_support::ChildProcess::Log::kTruncate);
+  const auto log_text = [&] { return serve.log(); };
   EXPECT_TRUE(
       eventually([&] { return log_text().find("listening on tcp://") != std::string::npos; },
                  std::chrono::milliseconds(10000)))
       << log_text();
-  ::kill(pid, SIGTERM);
-  int status = -1;
-  const bool exited = eventually([&] { return ::waitpid(pid, &status, WNOHANG) == pid; },
-                                 std::chrono::milliseconds(5000));
-  if (!exited) {
-    ::kill(pid, SIGKILL);
-    ::waitpid(pid, &status, 0);
-  }
-  ASSERT_TRUE(exited) << log_text();
-  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << log_text();
+  serve.kill(SIGTERM);
+  const int status = serve.wait(std::chrono::milliseconds(5000));
+  ASSERT_NE(status, -1) << "still running 5 s after SIGTERM:\n" << log_text();
+  EXPECT_EQ(status, 0) << log_text();
   EXPECT_THAT(log_text(), HasSubstr("bridge serve: stopped (state idle)"));
   EXPECT_THAT(log_text(), HasSubstr("dry run: nothing is sent to robots"));
 }

@@ -116,7 +116,7 @@ TEST(Compose, EnvExampleHoldsEveryKnobWithTheComposeDefault) {
   }
 }
 
-TEST(Compose, ServicesHaveTheShapeTheIssueAsksFor) {
+TEST(Compose, ServicesHaveTheDocumentedShape) {
   const Compose c = load_compose();
   for (const char* s :
        {"learner", "actor", "evaluator", "bridge", "robot-sim-a", "robot-sim-b", "prometheus"})

@@ -9,6 +9,8 @@
 // Header-only so the fast and the slow test executables share it.
 #pragma once
 
+#include "freefloat/common/child_process.hpp"
+
 #include <yaml-cpp/yaml.h>
 
 #include <fcntl.h>
@@ -251,74 +253,41 @@ struct ProcessResult {
   std::string output;      // stdout + stderr
 };
 
-// A child process with its output in `log`; the caller waits or kills it.
+// A child process with its output in `log` (common::ChildProcess, argv[0]
+// looked up in PATH); the caller waits or kills it.
 class Process {
  public:
   Process(const Argv& argv, const std::map<std::string, std::string>& extra_env,
           const fs::path& log)
-      : log_(log) {
-    std::vector<std::string> env_strings;
-    for (char** e = environ; *e != nullptr; ++e) {
-      const std::string kv = *e;
-      if (extra_env.count(kv.substr(0, kv.find('='))) == 0) env_strings.push_back(kv);
-    }
-    for (const auto& [k, v] : extra_env) env_strings.push_back(k + "=" + v);
-    std::vector<char*> args, envp;
-    for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
-    args.push_back(nullptr);
-    for (auto& e : env_strings) envp.push_back(e.data());
-    envp.push_back(nullptr);
-    pid_ = fork();
-    if (pid_ < 0) throw std::runtime_error("fork failed");
-    if (pid_ == 0) {
-      const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-      if (fd >= 0) {
-        dup2(fd, 1);
-        dup2(fd, 2);
-      }
-      execvpe(args[0], args.data(), envp.data());
-      _exit(127);
-    }
-  }
-  Process(const Process&) = delete;
-  Process& operator=(const Process&) = delete;
-  ~Process() {
-    if (running()) {
-      kill(SIGKILL);
-      wait_for(std::chrono::seconds(10));
-    }
-  }
-  pid_t pid() const { return pid_; }
-  bool running() {
-    if (done_) return false;
-    int status = 0;
-    if (waitpid(pid_, &status, WNOHANG) == pid_) finish(status);
-    return !done_;
-  }
-  void kill(int sig) {
-    if (!done_) ::kill(pid_, sig);
-  }
+      : process_(argv, options(extra_env, log)) {}
+  pid_t pid() const { return process_.pid(); }
+  bool running() { return process_.running(); }
+  void kill(int sig) const { process_.signal(sig); }
   // Waits up to `timeout`; the result says whether it ended.
   ProcessResult wait_for(std::chrono::milliseconds timeout) {
-    const auto deadline = std::chrono::steady_clock::now() + timeout;
-    while (running() && std::chrono::steady_clock::now() < deadline)
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    ProcessResult r = result_;
-    r.timed_out = !done_;
-    r.output = read_text(log_);
+    ProcessResult r;
+    if (const auto status = process_.wait_for(timeout)) {
+      if (*status > 128) {
+        r.signal = *status - 128;
+      } else {
+        r.exit_code = *status;
+      }
+    } else {
+      r.timed_out = true;
+    }
+    r.output = process_.log();
     return r;
   }
 
  private:
-  void finish(int status) {
-    done_ = true;
-    if (WIFEXITED(status)) result_.exit_code = WEXITSTATUS(status);
-    if (WIFSIGNALED(status)) result_.signal = WTERMSIG(status);
+  static common::ChildProcessOptions options(const std::map<std::string, std::string>& extra_env,
+                                             const fs::path& log) {
+    common::ChildProcessOptions o = common::log_to(log.string(), false);
+    o.search_path = true;
+    o.environment.assign(extra_env.begin(), extra_env.end());
+    return o;
   }
-  fs::path log_;
-  pid_t pid_ = -1;
-  bool done_ = false;
-  ProcessResult result_;
+  common::ChildProcess process_;
 };
 
 // A directory with a `freefloat` that is the binary under test, to put first

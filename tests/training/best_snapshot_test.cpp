@@ -13,6 +13,8 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <filesystem>
 #include <sstream>
@@ -137,6 +139,25 @@ TEST_F(BestSnapshotRun, AnUnreadableRecordIsReplacedAndSaysWhy) {
   EXPECT_THAT(u.replaced_invalid, ::testing::HasSubstr("best.json is unreadable"));
   EXPECT_EQ(best_file_version(), nth(2));
   EXPECT_EQ(read_best_record(dir_)->policy_version, nth(2));
+}
+
+TEST(RunFiles, FirstSuccessfulEvaluationSkipsFailuresOtherEventsAndTornLines) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("ff-first-success-" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  EXPECT_FALSE(first_successful_evaluation(dir.string()).has_value());  // no metrics.jsonl
+  const std::string lines =
+      evaluation_jsonl(1, 1000, 10, 1.0, figures(0.0, 0.0, 0.5)) + "\n" +
+      R"({"event":"update","env_steps":1500})" + "\n" + "{not json\n" +
+      R"({"event":"evaluation","env_steps":"2000","eval":{"success_rate":0.5}})" + "\n" +
+      evaluation_jsonl(3, 3000, 30, 3.0, figures(0.2, 0.0, 0.1)) + "\n" +
+      evaluation_jsonl(4, 4000, 40, 4.0, figures(0.9, 0.0, 0.1)) + "\n";
+  common::write_file_atomically((dir / "metrics.jsonl").string(), lines);
+  EXPECT_EQ(first_successful_evaluation(dir.string()), 3000);
+  common::write_file_atomically((dir / "metrics.jsonl").string(),
+                                evaluation_jsonl(1, 1000, 10, 1.0, figures(0.0, 0.0, 0.5)) + "\n");
+  EXPECT_FALSE(first_successful_evaluation(dir.string()).has_value());
+  fs::remove_all(dir);
 }
 
 }  // namespace

@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <stdexcept>
 
 namespace freefloat::training {
@@ -252,6 +253,24 @@ std::string evaluation_jsonl(std::uint64_t version, std::int64_t env_steps, std:
       {"env_steps", env_steps}, {"updates", updates},
       {"wall_s", wall_seconds}, {"eval", nlohmann::json::parse(evaluator::to_json(eval))}};
   return line.dump();
+}
+
+std::optional<std::int64_t> first_successful_evaluation(const std::string& run_dir) {
+  std::ifstream in(fs::path(run_dir) / "metrics.jsonl");
+  std::string text;
+  while (std::getline(in, text)) {
+    const nlohmann::json line = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
+    if (!line.is_object() || line.value("event", std::string()) != "evaluation") continue;
+    const auto eval = line.find("eval");
+    const auto steps = line.find("env_steps");
+    if (eval == line.end() || !eval->is_object() || steps == line.end() ||
+        !steps->is_number_integer())
+      continue;
+    const auto rate = eval->find("success_rate");
+    if (rate != eval->end() && rate->is_number() && rate->get<double>() > 0.0)
+      return steps->get<std::int64_t>();
+  }
+  return std::nullopt;
 }
 
 }  // namespace freefloat::training

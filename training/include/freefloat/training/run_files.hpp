@@ -119,6 +119,10 @@ BestUpdate update_best_snapshot(const std::string& run_dir, const policy::Policy
 // "policy_version", "env_steps", "updates", "wall_s", "eval": {...}} (no newline).
 std::string evaluation_jsonl(std::uint64_t version, std::int64_t env_steps, std::int64_t updates,
                              double wall_seconds, const evaluator::EvalSummary& eval);
+// The env steps of the first evaluation in RUN_DIR/metrics.jsonl with a
+// success rate above 0; nullopt if none (or no metrics.jsonl). Lines that are
+// not JSON objects are skipped (a run killed mid-write leaves a torn last line).
+std::optional<std::int64_t> first_successful_evaluation(const std::string& run_dir);
 
 // One finished training episode, as a line of RUN_DIR/episodes.jsonl:
 //   {"env_steps":N,"actor":I,"return":R,"length":L,"success":true,

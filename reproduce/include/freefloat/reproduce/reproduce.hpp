@@ -17,7 +17,7 @@
 #include <utility>
 #include <vector>
 
-namespace freefloat::report {
+namespace freefloat::reproduce {
 
 // The dissertation's figures for a case; < 0 where it gives none.
 struct Reference {
@@ -35,6 +35,11 @@ struct CaseInfo {
   std::string section;  // dissertation section, e.g. "§6.3.2"
   std::string title;    // one line
   Reference reference;
+  // The built-in overlay (configs/reproduce/overlays/<method>.yaml) with which
+  // this case learns best as measured (docs/results.md); laid over the case
+  // config unless ReproduceOptions::overlay says otherwise. Empty for a case
+  // given as a file.
+  std::string method;
   // A case given as a training config file (its path; name = the file's
   // stem, no reference figures); empty for the built-in cases.
   std::string config_file;
@@ -48,6 +53,9 @@ std::vector<CaseInfo> reproduction_cases();
 // duplicates. A name ending in ".yaml" is a training config file of its own
 // (it must exist), appended after the built-in cases.
 std::vector<CaseInfo> select_cases(const std::vector<std::string>& names);
+
+// ReproduceOptions::overlay for the case configs as they are.
+inline constexpr const char* kNoOverlay = "none";
 
 struct ReproduceOptions {
   std::vector<std::string> cases;  // names or groups (select_cases)
@@ -64,9 +72,10 @@ struct ReproduceOptions {
   int actors = 0;                       // train --actors; 0: train's default
   std::vector<std::string> train_args;  // extra `freefloat train` arguments
   // Laid over every case config (common::merge_yaml) before training: a
-  // built-in name (configs/reproduce/overlays/<name>.yaml, e.g.
-  // "learning-aids") or a file path (contains '/' or ends in .yaml). Empty:
-  // the case configs as they are. The table names it.
+  // built-in name (configs/reproduce/overlays/<name>.yaml, e.g. "baseline")
+  // or a file path (contains '/' or ends in .yaml). Empty: each case's own
+  // method (CaseInfo::method); kNoOverlay: the case configs as they are (the
+  // spec's settings). The table names each row's overlay.
   std::string overlay;
   std::ostream* log = nullptr;  // progress lines (default std::cerr)
 };
@@ -75,6 +84,7 @@ struct CaseOutcome {
   CaseInfo info;
   std::string run_dir;
   std::string config_path;
+  std::string overlay;  // the overlay's source laid over the case config ("" for none)
   bool ok = false;
   std::string error;  // why not ok (train exit status, missing snapshot, ...)
   int eval_episodes = 0;
@@ -114,6 +124,10 @@ struct CaseOutcome {
 // error, not an exception; bad options throw std::invalid_argument.
 std::vector<CaseOutcome> run_reproduction(const ReproduceOptions& options);
 
+// The overlay the case trains with under ReproduceOptions::overlay `choice`
+// ("" -> its method, kNoOverlay -> none): a built-in name, a file, or "".
+std::string overlay_for(const CaseInfo& info, const std::string& choice);
+
 // The overlay's (source, YAML text) for ReproduceOptions::overlay; throws
 // std::invalid_argument naming the built-in overlays when the name is unknown
 // and std::runtime_error when a file cannot be read.
@@ -124,7 +138,9 @@ std::vector<std::string> overlay_names();
 // How a table was made, for its header.
 struct TableContext {
   double budget_minutes = 0.0;
-  std::string overlay;                    // the overlay's source ("" for none)
+  // "" each case's own method, kNoOverlay none, else the source of the one
+  // overlay of every row (each row names its own in CaseOutcome::overlay).
+  std::string overlay;
   std::uint64_t best_eval_seed = 424242;  // ReproduceOptions::best_eval_seed
 };
 
@@ -132,4 +148,4 @@ struct TableContext {
 std::string results_markdown(const std::vector<CaseOutcome>& outcomes, const TableContext& context);
 std::string results_json(const std::vector<CaseOutcome>& outcomes, const TableContext& context);
 
-}  // namespace freefloat::report
+}  // namespace freefloat::reproduce

@@ -1,6 +1,6 @@
-#include "freefloat/report/learning_bench.hpp"
+#include "freefloat/reproduce/learning_bench.hpp"
 
-#include "freefloat/report/reproduce.hpp"
+#include "freefloat/reproduce/reproduce.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -11,7 +11,7 @@
 #include <numeric>
 #include <stdexcept>
 
-namespace freefloat::report {
+namespace freefloat::reproduce {
 
 namespace {
 
@@ -68,19 +68,18 @@ LearningBenchSummary run_learning_bench(const LearningBenchOptions& options, std
     }
     if (options.single_process) r.train_args.push_back("--single-process");
     const CaseOutcome o = run_reproduction(r).at(0);
-    nlohmann::json line = {
-        {"bench", "learning"},
-        {"case", cases[0].name},
-        {"seed", seed},
-        {"ok", o.ok},
-        {"minutes", options.minutes},
-        {"max_env_steps", options.max_env_steps},
-        {"mode", options.single_process ? "single-process" : "cluster"},
-        {"overlay", options.overlay.empty() ? nullptr : nlohmann::json(options.overlay)},
-        {"suite_seed", options.suite_seed},
-        {"suite_episodes", options.eval_episodes},
-        {"run_dir", o.run_dir},
-        {"wall_seconds", o.wall_seconds}};
+    nlohmann::json line = {{"bench", "learning"},
+                           {"case", cases[0].name},
+                           {"seed", seed},
+                           {"ok", o.ok},
+                           {"minutes", options.minutes},
+                           {"max_env_steps", options.max_env_steps},
+                           {"mode", options.single_process ? "single-process" : "cluster"},
+                           {"overlay", o.overlay.empty() ? nullptr : nlohmann::json(o.overlay)},
+                           {"suite_seed", options.suite_seed},
+                           {"suite_episodes", options.eval_episodes},
+                           {"run_dir", o.run_dir},
+                           {"wall_seconds", o.wall_seconds}};
     if (!o.ok) {
       line["error"] = o.error;
       ++summary.failed;
@@ -130,4 +129,4 @@ LearningBenchSummary run_learning_bench(const LearningBenchOptions& options, std
   return summary;
 }
 
-}  // namespace freefloat::report
+}  // namespace freefloat::reproduce

@@ -1,4 +1,4 @@
-#include "freefloat/report/reproduce.hpp"
+#include "freefloat/reproduce/reproduce.hpp"
 
 #include "freefloat/common/atomic_file.hpp"
 #include "freefloat/common/config.hpp"
@@ -13,7 +13,7 @@
 #include <set>
 #include <sstream>
 
-namespace freefloat::report {
+namespace freefloat::reproduce {
 namespace {
 
 namespace fs = std::filesystem;
@@ -288,6 +288,55 @@ TEST(Reproduce, AnOverlaidRunWritesTheMergedConfigsAndNamesTheOverlayInTheTable)
   fs::remove_all(root);
 }
 
+// Without --overlay each case trains with its own measured method; "none"
+// trains the configs as they are; any other overlay replaces every method.
+TEST(Reproduce, EachCaseTrainsWithItsOwnMethodUnlessAnOverlayIsGiven) {
+  for (const auto& c : reproduction_cases()) {
+    EXPECT_THAT(overlay_names(), ::testing::Contains(c.method)) << c.name;
+    EXPECT_EQ(overlay_for(c, ""), c.method);
+    EXPECT_EQ(overlay_for(c, kNoOverlay), "");
+    EXPECT_EQ(overlay_for(c, "baseline"), "baseline");
+  }
+  const fs::path root =
+      fs::temp_directory_path() / ("freefloat-reproduce-method-" + std::to_string(::getpid()));
+  fs::remove_all(root);
+  ReproduceOptions o;
+  o.cases = {"s5.3.1-reach", "s6.3.1-random-joints", "s6.2.1-random-target"};
+  o.budget_minutes = 0.01;
+  o.run_root = root.string();
+  o.binary = "/bin/false";
+  std::ostringstream log;
+  o.log = &log;
+  const auto outcomes = run_reproduction(o);
+  ASSERT_EQ(outcomes.size(), 3u);
+  EXPECT_EQ(outcomes[0].overlay, "configs/reproduce/overlays/learning-aids.yaml");
+  EXPECT_EQ(outcomes[1].overlay, "configs/reproduce/overlays/decision-interval-wide.yaml");
+  EXPECT_EQ(outcomes[2].overlay, "configs/reproduce/overlays/decision-interval.yaml");
+  const auto wide = training::parse_train_config(
+      common::read_file((root / "s6.2.1-random-target.yaml").string()), "written");
+  EXPECT_EQ(wide.learner.decision_interval, 4);
+  EXPECT_EQ(wide.learner.hidden, (std::vector<int>{256, 256}));
+  const std::string md = common::read_file((root / "results.md").string());
+  EXPECT_THAT(md, HasSubstr("| s6.3.1-random-joints | §6.3.1 | decision-interval | failed:"));
+  EXPECT_THAT(md, HasSubstr("with the overlay of the method column laid over each"));
+  EXPECT_THAT(log.str(), HasSubstr("random target positions), decision-interval-wide: training"));
+  auto j = nlohmann::json::parse(common::read_file((root / "results.json").string()));
+  EXPECT_TRUE(j["overlay"].is_null());  // the rows differ
+  EXPECT_EQ(j["cases"][2]["overlay"], "configs/reproduce/overlays/decision-interval.yaml");
+
+  o.overlay = kNoOverlay;
+  const auto plain = run_reproduction(o);
+  for (const auto& c : plain) EXPECT_EQ(c.overlay, "") << c.info.name;
+  const auto as_is = training::parse_train_config(
+      common::read_file((root / "s6.2.1-random-target.yaml").string()), "written");
+  EXPECT_EQ(as_is.learner.decision_interval, 1);
+  EXPECT_THAT(common::read_file((root / "results.md").string()),
+              HasSubstr("as they are (the spec's settings)"));
+  EXPECT_THAT(common::read_file((root / "results.md").string()),
+              HasSubstr("| s5.3.1-reach | §5.3.1 | none | failed:"));
+  fs::remove_all(root);
+}
+
 TEST(Reproduce, AFailingTrainingIsARowWithItsErrorAndTheTableIsStillWritten) {
   const fs::path root =
       fs::temp_directory_path() / ("freefloat-reproduce-" + std::to_string(::getpid()));
@@ -303,12 +352,13 @@ TEST(Reproduce, AFailingTrainingIsARowWithItsErrorAndTheTableIsStillWritten) {
   ASSERT_EQ(outcomes.size(), 18u);
   for (const auto& c : outcomes) {
     EXPECT_FALSE(c.ok);
-    EXPECT_THAT(c.error, HasSubstr("exited with status 1"));
+    EXPECT_THAT(c.error, HasSubstr("ended with exit code 1"));
     // The embedded config was written for the run.
     EXPECT_TRUE(fs::exists(root / (c.info.name + ".yaml"))) << c.info.name;
   }
   const std::string md = common::read_file((root / "results.md").string());
-  EXPECT_THAT(md, HasSubstr("| s6.3.3-random-all-noisy | §6.3.3 | failed:"));
+  EXPECT_THAT(md,
+              HasSubstr("| s6.3.3-random-all-noisy | §6.3.3 | decision-interval-wide | failed:"));
   EXPECT_THAT(md, HasSubstr("| 75 | 60 |"));  // Table 6.7 row 9 beside it
   const auto j = nlohmann::json::parse(common::read_file((root / "results.json").string()));
   EXPECT_EQ(j["cases"].size(), 18u);
@@ -351,4 +401,4 @@ TEST(Reproduce, BadOptionsAreRefused) {
 }
 
 }  // namespace
-}  // namespace freefloat::report
+}  // namespace freefloat::reproduce

@@ -1,8 +1,8 @@
-#include "freefloat/report/reproduce.hpp"
+#include "freefloat/reproduce/reproduce.hpp"
 
-#include "embedded_assets.hpp"
-#include "figures.hpp"
+#include "embedded_configs.hpp"
 #include "freefloat/common/atomic_file.hpp"
+#include "freefloat/common/child_process.hpp"
 #include "freefloat/evaluator/evaluate.hpp"
 #include "freefloat/policy/policy.hpp"
 #include "freefloat/policy/snapshot.hpp"
@@ -11,11 +11,6 @@
 #include "freefloat/training/train_config.hpp"
 
 #include <nlohmann/json.hpp>
-
-#include <fcntl.h>
-#include <spawn.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <cerrno>
@@ -28,9 +23,7 @@
 #include <sstream>
 #include <stdexcept>
 
-extern char** environ;
-
-namespace freefloat::report {
+namespace freefloat::reproduce {
 
 namespace fs = std::filesystem;
 
@@ -83,33 +76,6 @@ std::string config_text(const CaseInfo& c, const std::string& dir) {
                          ".yaml: re-run CMake after adding it");
 }
 
-// Runs argv with stdout and stderr to log_path; returns the exit status
-// (128 + signal when killed).
-int run_process(const std::vector<std::string>& argv, const std::string& log_path) {
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, log_path.c_str(),
-                                   O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_adddup2(&actions, STDOUT_FILENO, STDERR_FILENO);
-  std::vector<char*> args;
-  for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
-  args.push_back(nullptr);
-  pid_t pid = 0;
-  const int rc = posix_spawn(&pid, argv[0].c_str(), &actions, nullptr, args.data(), environ);
-  posix_spawn_file_actions_destroy(&actions);
-  if (rc != 0) {
-    throw std::runtime_error("cannot start '" + argv[0] + "': " + std::strerror(rc));
-  }
-  int status = 0;
-  while (waitpid(pid, &status, 0) < 0) {
-    if (errno != EINTR)
-      throw std::runtime_error("waitpid failed: " + std::string(std::strerror(errno)));
-  }
-  if (WIFEXITED(status)) return WEXITSTATUS(status);
-  if (WIFSIGNALED(status)) return 128 + WTERMSIG(status);
-  return -1;
-}
-
 std::string tail_of(const std::string& path, std::size_t chars) {
   std::string text;
   try {
@@ -122,9 +88,9 @@ std::string tail_of(const std::string& path, std::size_t chars) {
 }
 
 void fill_from_run(CaseOutcome& o, const ReproduceOptions& options, std::ostream& log) {
-  ReportOptions ro;
+  report::ReportOptions ro;
   ro.eval_episodes = options.eval_episodes;
-  const ReportFiles files = write_run_report(o.run_dir, "", ro);
+  const report::ReportFiles files = report::write_run_report(o.run_dir, "", ro);
   o.report = files.html;
   const auto& e = files.evaluation;
   o.eval_episodes = e.episodes;
@@ -146,16 +112,8 @@ void fill_from_run(CaseOutcome& o, const ReproduceOptions& options, std::ostream
   o.env_steps = static_cast<long long>(snapshot.metadata.env_steps);
   o.updates = static_cast<long long>(snapshot.metadata.training_step);
   o.episodes = static_cast<double>(o.env_steps) / episode_steps;
-  std::vector<std::string> ignored;
-  for (const auto& j :
-       detail::read_jsonl((fs::path(o.run_dir) / "metrics.jsonl").string(), false, ignored)) {
-    if (j.value("event", std::string()) != "evaluation" || !j.contains("eval")) continue;
-    const double sr = j["eval"].value("success_rate", 0.0);
-    if (sr > 0.0 && j.contains("env_steps") && j["env_steps"].is_number()) {
-      o.first_success_episodes = j["env_steps"].get<double>() / episode_steps;
-      break;
-    }
-  }
+  if (const auto steps = training::first_successful_evaluation(o.run_dir))
+    o.first_success_episodes = static_cast<double>(*steps) / episode_steps;
   evaluator::SuiteOptions fresh_suite;
   fresh_suite.episodes = options.eval_episodes;
   fresh_suite.seed = options.best_eval_seed;
@@ -195,92 +153,110 @@ std::vector<CaseInfo> reproduction_cases() {
        "§5.3.1",
        "6-DOF reach, no velocity penalty",
        ref(-1, -1, 0.0513, 7.0795, 2869, 58136, "Table 5.5 case 1"),
+       "learning-aids",
        {}},
       {"s5.3.2-reach-velocity-penalty",
        "§5.3.2",
        "6-DOF reach, velocity penalty p_j 0.005",
        ref(-1, -1, 0.0509, 5.0899, 3072, 52302, "Table 5.5 case 2"),
+       "learning-aids",
        {}},
       {"s5.3.3-reach-heavy-coupling",
        "§5.3.3",
        "6-DOF reach, 30 % mass ratio (ffsm6-heavy-coupling), velocity penalty",
        ref(-1, -1, 0.0192, 5.8835, 3751, 51549, "Table 5.5 case 3"),
+       "learning-aids",
        {}},
       {"s5.3.4-reach-noisy",
        "§5.3.4",
        "6-DOF reach, Gaussian observation noise (eq. 5.5), "
        "velocity penalty",
        ref(-1, -1, 0.0567, 13.3055, 4567, 103510, "Table 5.5 case 4"),
+       "learning-aids",
        {}},
       {"s5.4.1-obstacle",
        "§5.4.1",
        "6-DOF reach past an obstacle, no velocity penalty",
        ref(-1, -1, 0.058, 4.85, 10000, -1, "§5.4.1 text, Fig. 5.35"),
+       "learning-aids",
        {}},
       {"s5.4.2-obstacle-velocity-penalty",
        "§5.4.2",
        "obstacle, velocity penalty",
        ref(-1, -1, 0.088, 6.61, 10000, -1, "§5.4.2 text, Fig. 5.39"),
+       "learning-aids",
        {}},
       {"s5.4.3-obstacle-noisy",
        "§5.4.3",
        "obstacle, uniform observation noise (eq. 5.6), velocity penalty",
        ref(-1, -1, 0.048, 7.79, 10000, -1, "§5.4.3 text, Fig. 5.43"),
+       "learning-aids",
        {}},
       {"s6.2.1-random-target",
        "§6.2.1",
        "random target positions",
        ref(72, -1, 0.0214, 0.898, 10000, 45 * 3600.0, "§6.2.1 text (45 h), Fig. 6.1"),
+       "decision-interval-wide",
        {}},
       {"s6.2.2-random-target-orientation",
        "§6.2.2",
        "random target positions and orientations",
        ref(71, -1, 0.0161, 3.2838, 15000, -1, "§6.2.2 text, Fig. 6.5"),
+       "decision-interval-wide",
        {}},
       {"s6.3.1-random-joints",
        "§6.3.1",
        "random start joints (Table 6.7 normal)",
        ref(94, 40, 0.0031, 4.4, 10000, -1, "Table 6.7 row 1"),
+       "decision-interval",
        {}},
       {"s6.3.1-random-joints-velocity-penalty",
        "§6.3.1",
        "random joints, velocity penalty",
        ref(98, 63, 0.011, 4.3, 10000, -1, "Table 6.7 row 2"),
+       "decision-interval",
        {}},
       {"s6.3.1-random-joints-noisy",
        "§6.3.1",
        "random joints, noise + velocity penalty",
        ref(87, 50, 0.0038, 2.23, 10000, -1, "Table 6.7 row 3"),
+       "decision-interval",
        {}},
       {"s6.3.2-random-joints-obstacle",
        "§6.3.2",
        "random joints and obstacle",
        ref(97, 86, 0.0061, 3.035, 10000, -1, "Table 6.7 row 4"),
+       "decision-interval",
        {}},
       {"s6.3.2-random-joints-obstacle-velocity-penalty",
        "§6.3.2",
        "random joints and obstacle, velocity penalty",
        ref(97, 88, 0.0067, 2.093, 10000, -1, "Table 6.7 row 5"),
+       "decision-interval",
        {}},
       {"s6.3.2-random-joints-obstacle-noisy",
        "§6.3.2",
        "random joints and obstacle, noise + velocity penalty",
        ref(100, 89, 0.0072, 2.6, 10000, -1, "Table 6.7 row 6"),
+       "decision-interval",
        {}},
       {"s6.3.3-random-all",
        "§6.3.3",
        "random joints, obstacle and target",
        ref(86, 82, 0.008, 3.13, 10000, -1, "Table 6.7 row 7"),
+       "decision-interval-wide",
        {}},
       {"s6.3.3-random-all-velocity-penalty",
        "§6.3.3",
        "random all, velocity penalty",
        ref(97, 86, 0.0094, 6.98, 10000, -1, "Table 6.7 row 8"),
+       "decision-interval-wide",
        {}},
       {"s6.3.3-random-all-noisy",
        "§6.3.3",
        "random all, noise + velocity penalty",
        ref(75, 60, 0.0085, 2.317, 15000, -1, "Table 6.7 row 9, Fig. 6.32"),
+       "decision-interval-wide",
        {}},
   };
 }
@@ -301,7 +277,7 @@ std::vector<CaseInfo> select_cases(const std::vector<std::string>& names) {
         const std::string stem = fs::path(name).stem().string();
         bool seen = false;
         for (const auto& f : files) seen = seen || f.config_file == name;
-        if (!seen) files.push_back({stem, "", "config " + name, Reference{}, name});
+        if (!seen) files.push_back({stem, "", "config " + name, Reference{}, "", name});
         continue;
       }
       bool matched = false;
@@ -343,6 +319,11 @@ std::vector<std::string> overlay_names() {
   return names;
 }
 
+std::string overlay_for(const CaseInfo& info, const std::string& choice) {
+  if (choice == kNoOverlay) return "";
+  return choice.empty() ? info.method : choice;
+}
+
 std::pair<std::string, std::string> resolve_overlay(const std::string& name_or_path) {
   if (name_or_path.find('/') != std::string::npos || name_or_path.ends_with(".yaml")) {
     if (!fs::exists(name_or_path))
@@ -359,13 +340,29 @@ std::pair<std::string, std::string> resolve_overlay(const std::string& name_or_p
                               "; or give a file path)");
 }
 
+namespace {
+
+// A built-in overlay by its name, a file by its path, none as "none".
+std::string method_label(const std::string& overlay_source) {
+  const std::string builtin = "configs/reproduce/overlays/";
+  if (overlay_source.empty()) return kNoOverlay;
+  if (overlay_source.rfind(builtin, 0) == 0 && overlay_source.ends_with(".yaml"))
+    return overlay_source.substr(builtin.size(), overlay_source.size() - builtin.size() - 5);
+  return overlay_source;
+}
+
+}  // namespace
+
 std::string results_markdown(const std::vector<CaseOutcome>& outcomes,
                              const TableContext& context) {
   std::ostringstream md;
   md << "Budget " << fmt(context.budget_minutes, 2)
      << " min of wall-clock training per case. Configs: configs/reproduce/<case>.yaml"
-     << (context.overlay.empty()
-             ? std::string(" as they are")
+     << (context.overlay == kNoOverlay ? std::string(" as they are (the spec's settings)")
+         : context.overlay.empty()
+             ? std::string(" with the overlay of the method column laid over each (built-in: "
+                           "configs/reproduce/overlays/<method>.yaml; its header says what it "
+                           "changes from the case)")
              : " with the overlay " + context.overlay +
                    " laid over each (its header says what it changes from the case)")
      << ". Ours: the final snapshot on the final seeded suite; min d / min ϑ: the smallest over "
@@ -376,15 +373,17 @@ std::string results_markdown(const std::vector<CaseOutcome>& outcomes,
      << ", success % / capture+avoid %, and the final snapshot on that same suite. "
         "Dissertation: spec §6 and the source named per "
         "row.\n\n";
-  md << "| case | section | ours: success % | ours: capture+avoid % | ours: min d (m) | ours: "
+  md << "| case | section | method | ours: success % | ours: capture+avoid % | ours: min d (m) | "
+        "ours: "
         "min ϑ (°) | ours: best snapshot % | ours: final snapshot, fresh suite % | env steps | "
         "episodes | wall s | diss.: success % "
         "| diss.: capture+avoid % | diss.: min d (m) | diss.: min ϑ (°) | diss.: episodes | "
         "diss.: CPU s | source |\n";
-  md << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  md << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& o : outcomes) {
     const auto& r = o.info.reference;
-    md << "| " << o.info.name << " | " << o.info.section << " | ";
+    md << "| " << o.info.name << " | " << o.info.section << " | " << method_label(o.overlay)
+       << " | ";
     if (o.ok) {
       md << fmt(o.success, 0) << " | " << fmt(o.capture_avoid, 0) << " | " << fmt(o.min_d, 4)
          << " (" << fmt(o.min_d_mean, 3) << ") | " << fmt(o.min_theta_deg, 2) << " ("
@@ -420,6 +419,7 @@ std::string results_json(const std::vector<CaseOutcome>& outcomes, const TableCo
          {"error", o.error},
          {"run_dir", o.run_dir},
          {"config", o.config_path},
+         {"overlay", o.overlay.empty() ? nlohmann::json() : nlohmann::json(o.overlay)},
          {"report", o.report},
          {"ours",
           {{"success_pct", num(o.success)},
@@ -458,9 +458,15 @@ std::string results_json(const std::vector<CaseOutcome>& outcomes, const TableCo
            {"cpu_seconds", refnum(r.cpu_seconds)},
            {"source", r.source}}}});
   }
+  // One overlay for every row is named at the top too.
+  nlohmann::json common_overlay;
+  if (!outcomes.empty() &&
+      std::all_of(outcomes.begin(), outcomes.end(),
+                  [&](const CaseOutcome& o) { return o.overlay == outcomes.front().overlay; }) &&
+      !outcomes.front().overlay.empty())
+    common_overlay = outcomes.front().overlay;
   return nlohmann::json({{"budget_minutes", context.budget_minutes},
-                         {"overlay", context.overlay.empty() ? nlohmann::json()
-                                                             : nlohmann::json(context.overlay)},
+                         {"overlay", common_overlay},
                          {"cases", rows}})
       .dump(1);
 }
@@ -475,9 +481,18 @@ std::vector<CaseOutcome> run_reproduction(const ReproduceOptions& options) {
                                 std::to_string(options.eval_episodes));
   }
   const auto cases = select_cases(options.cases);
-  std::pair<std::string, std::string> overlay;  // (source, text)
-  if (!options.overlay.empty()) overlay = resolve_overlay(options.overlay);
-  const TableContext context{options.budget_minutes, overlay.first, options.best_eval_seed};
+  // Each case's overlay (source, text), resolved before anything trains.
+  std::vector<std::pair<std::string, std::string>> overlays;
+  for (const auto& c : cases) {
+    const std::string name = overlay_for(c, options.overlay);
+    overlays.push_back(name.empty() ? std::pair<std::string, std::string>{}
+                                    : resolve_overlay(name));
+  }
+  const bool one_overlay = !options.overlay.empty() && options.overlay != kNoOverlay;
+  const TableContext context{
+      options.budget_minutes,
+      one_overlay && !overlays.empty() ? overlays.front().first : options.overlay,
+      options.best_eval_seed};
   std::ostream& log = options.log ? *options.log : std::cerr;
   const std::string binary =
       options.binary.empty() ? fs::read_symlink("/proc/self/exe").string() : options.binary;
@@ -493,11 +508,14 @@ std::vector<CaseOutcome> run_reproduction(const ReproduceOptions& options) {
     o.info = cases[i];
     o.run_dir = (fs::path(options.run_root) / o.info.name).string();
     o.config_path = (fs::path(options.run_root) / (o.info.name + ".yaml")).string();
+    const auto& overlay = overlays[i];
+    o.overlay = overlay.first;
     const std::string log_path =
         (fs::path(options.run_root) / (o.info.name + ".train.log")).string();
     log << "[reproduce] " << (i + 1) << "/" << cases.size() << " " << o.info.name << " ("
-        << (o.info.section.empty() ? "" : o.info.section + ", ") << o.info.title << "): training "
-        << options.budget_minutes << " min, log " << log_path << "\n"
+        << (o.info.section.empty() ? "" : o.info.section + ", ") << o.info.title << "), "
+        << method_label(o.overlay) << ": training " << options.budget_minutes << " min, log "
+        << log_path << "\n"
         << std::flush;
     const auto start = std::chrono::steady_clock::now();
     try {
@@ -528,12 +546,12 @@ std::vector<CaseOutcome> run_reproduction(const ReproduceOptions& options) {
         argv.push_back(std::to_string(options.actors));
       }
       argv.insert(argv.end(), options.train_args.begin(), options.train_args.end());
-      const int rc = run_process(argv, log_path);
+      const int rc = common::ChildProcess(argv, common::log_to(log_path, false)).wait();
       o.wall_seconds =
           std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
       if (rc != 0) {
-        o.error = "freefloat train exited with status " + std::to_string(rc) + " (" + log_path +
-                  "): " + tail_of(log_path, 300);
+        o.error = "freefloat train ended with " + common::describe_exit_status(rc) + " (" +
+                  log_path + "): " + tail_of(log_path, 300);
       } else {
         fill_from_run(o, options, log);
       }
@@ -563,4 +581,4 @@ std::vector<CaseOutcome> run_reproduction(const ReproduceOptions& options) {
   return outcomes;
 }
 
-}  // namespace freefloat::report
+}  // namespace freefloat::reproduce

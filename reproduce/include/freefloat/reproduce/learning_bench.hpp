@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-namespace freefloat::report {
+namespace freefloat::reproduce {
 
 struct LearningBenchOptions {
   std::string case_name;        // a reproduction case name or a training config file (.yaml)
@@ -20,7 +20,7 @@ struct LearningBenchOptions {
   long long max_env_steps = 0;  // also stop at this many env steps (0: no step budget)
   int seeds = 1;                // runs, with seeds first_seed .. first_seed + seeds - 1
   std::uint64_t first_seed = 1;
-  std::string overlay;                // as ReproduceOptions::overlay
+  std::string overlay;                // as ReproduceOptions::overlay ("": the case's method)
   int actors = 0;                     // train --actors; 0: train's default
   bool single_process = false;        // train --single-process
   int eval_episodes = 100;            // fresh suite size
@@ -46,4 +46,4 @@ struct LearningBenchSummary {
 // max over the seeds. Bad options throw std::invalid_argument.
 LearningBenchSummary run_learning_bench(const LearningBenchOptions& options, std::ostream& out);
 
-}  // namespace freefloat::report
+}  // namespace freefloat::reproduce

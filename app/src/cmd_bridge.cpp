@@ -275,6 +275,8 @@ struct ServeArgs {
   bool insecure = false;  // --allow-remote without CURVE, on purpose
   std::string curve_server_key, curve_authorized;
   std::string policy;
+  std::string policy_dir;    // where load_policy may read ("" = --policy's directory)
+  std::string operator_key;  // CURVE keys that may clear a fault remotely (file or dir)
   std::string learner;
   // A CURVE learner: this bridge's .secret and the learner's .public, the
   // pair `freefloat status/pull` take as --curve-client-key/--curve-server-key
@@ -329,6 +331,15 @@ void run_serve(const ServeArgs& a) {
   }
   common::require_curve_for_remote("bridge serve", a.allow_remote, o.curve.has_value(), a.insecure);
   o.policy_path = a.policy;
+  o.policy_dir = a.policy_dir;
+  if (!a.operator_key.empty()) {
+    if (!o.curve) {
+      throw std::invalid_argument(
+          "--operator-key needs CURVE on the bridge's socket (--curve-server-key and "
+          "--curve-authorized): the key is how an operator's client is recognised");
+    }
+    o.operator_keys = transport::read_authorized_keys(a.operator_key);
+  }
   o.learner = a.learner;
   o.learner_curve = learner_curve_keys(a);
   o.learner_timeout = std::chrono::milliseconds(a.learner_timeout_ms);
@@ -636,6 +647,17 @@ void register_bridge_commands(CLI::App& app) {
                    "CURVE: admitted client keys, an allow-list file or a directory of *.public")
       ->check(CLI::ExistingPath);
   serve->add_option("--policy", serve_args->policy, "Policy snapshot file");
+  serve
+      ->add_option("--policy-dir", serve_args->policy_dir,
+                   "The only directory load_policy requests may read snapshots from (default: "
+                   "--policy's directory; neither: load_policy is refused)")
+      ->check(CLI::ExistingDirectory);
+  serve
+      ->add_option("--operator-key", serve_args->operator_key,
+                   "CURVE: operators' client public keys (file or directory, as "
+                   "--curve-authorized) that may clear a fault from another machine; without "
+                   "one a fault is reset only from this machine")
+      ->check(CLI::ExistingPath);
   serve->add_option("--learner", serve_args->learner,
                     "Learner request endpoint to pull the newest snapshot from (tcp://HOST:PORT)");
   serve

@@ -7,6 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -75,6 +76,34 @@ std::unique_ptr<transport::ZapHandler> make_zap(transport::Context& context,
 
 }  // namespace
 
+bool may_clear_fault(const transport::RequestOrigin& origin,
+                     const std::vector<std::string>& operator_keys) {
+  if (origin.local()) return true;
+  return !origin.user_id.empty() && std::find(operator_keys.begin(), operator_keys.end(),
+                                              origin.user_id) != operator_keys.end();
+}
+
+std::string policy_file_in(const std::string& policy_dir, const std::string& requested) {
+  namespace fs = std::filesystem;
+  if (policy_dir.empty()) {
+    throw std::invalid_argument(
+        "load_policy is off: this bridge has no snapshot directory (start bridge serve with "
+        "--policy-dir DIR, or --policy FILE to allow its directory)");
+  }
+  if (requested.empty()) throw std::invalid_argument("load_policy needs a non-empty \"path\"");
+  std::error_code ec;
+  const fs::path dir = fs::weakly_canonical(fs::absolute(policy_dir), ec);
+  const fs::path raw(requested);
+  const fs::path file = fs::weakly_canonical(raw.is_absolute() ? raw : dir / raw, ec);
+  const auto [end, at] = std::mismatch(dir.begin(), dir.end(), file.begin(), file.end());
+  if (ec || end != dir.end() || at == file.end()) {
+    throw std::invalid_argument("load_policy refused: " + requested +
+                                " is outside the bridge's snapshot directory " + dir.string() +
+                                " (--policy-dir)");
+  }
+  return file.string();
+}
+
 struct BridgeService::Impl {
   BridgeServiceOptions o;
   TestbedConfig testbed;
@@ -83,6 +112,7 @@ struct BridgeService::Impl {
   transport::ReplyServer rep;
   metrics::MetricsRegistry metrics;
   std::unique_ptr<metrics::MetricsHttpServer> http;
+  std::string policy_dir;  // where load_policy may read ("" = nowhere)
 
   mutable std::mutex mu;  // everything below
   std::string state = "idle";
@@ -103,7 +133,15 @@ struct BridgeService::Impl {
       : o(std::move(opt)),
         testbed(load_testbed_config(o.testbed_path)),
         zap(make_zap(context, o)),
-        rep(context, o.listen, socket_options(o)) {
+        rep(context, o.listen, socket_options(o)),
+        policy_dir(!o.policy_dir.empty() ? o.policy_dir
+                   : o.policy_path.empty()
+                       ? std::string()
+                       : std::filesystem::absolute(o.policy_path).parent_path().string()) {
+    if (!o.policy_dir.empty() && !std::filesystem::is_directory(o.policy_dir)) {
+      throw std::invalid_argument("bridge serve: --policy-dir " + o.policy_dir +
+                                  " is not a directory");
+    }
     if (o.learner_timeout.count() <= 0) {
       throw std::invalid_argument("bridge serve: the learner timeout must be > 0 ms, got " +
                                   std::to_string(o.learner_timeout.count()));
@@ -129,6 +167,10 @@ struct BridgeService::Impl {
     metrics.counter("freefloat_bridge_missions_refused_total",
                     "Mission requests refused (busy, fault, no target, no policy).");
     metrics.counter("freefloat_bridge_observations_total", "Target-pose observations received.");
+    for (const char* op : {"reset", "load_policy"}) {
+      metrics.counter("freefloat_bridge_requests_refused_total",
+                      "Requests refused for where they came from.", {{"op", op}});
+    }
     metrics.gauge("freefloat_bridge_last_mission_success", "1 if the last mission completed.");
     metrics.gauge("freefloat_bridge_last_mission_duration_seconds",
                   "Wall time of the last mission (probe + plan + stream).");
@@ -317,7 +359,7 @@ struct BridgeService::Impl {
   }
   bool r_aborted_by_request = false;  // guarded by mu
 
-  json handle(const json& req) {
+  json handle(const json& req, const transport::RequestOrigin& origin) {
     std::lock_guard lock(mu);
     if (!req.is_object() || !req.contains("op") || !req["op"].is_string()) {
       return error(
@@ -352,6 +394,17 @@ struct BridgeService::Impl {
     }
     if (op == "reset") {
       if (busy_locked()) return error("reset refused while a mission runs (send abort)");
+      if (state == "fault" && !may_clear_fault(origin, o.operator_keys)) {
+        metrics
+            .counter("freefloat_bridge_requests_refused_total",
+                     "Requests refused for where they came from.", {{"op", "reset"}})
+            .inc();
+        return error(
+            "reset refused: a fault (" + fault +
+            ") is cleared from the bridge's own machine or by an operator's CURVE key "
+            "(bridge serve --operator-key); this request came from " +
+            (origin.peer_address.empty() ? std::string("an unknown peer") : origin.peer_address));
+      }
       if (state == "fault" || state == "holding") {
         fault.clear();
         set_state_locked("idle");
@@ -364,7 +417,17 @@ struct BridgeService::Impl {
         if (!req.contains("path") || !req["path"].is_string()) {
           return error("load_policy needs \"path\": a snapshot file");
         }
-        load_policy_locked(req["path"].get<std::string>());
+        std::string file;
+        try {
+          file = policy_file_in(policy_dir, req["path"].get<std::string>());
+        } catch (const std::invalid_argument& e) {
+          metrics
+              .counter("freefloat_bridge_requests_refused_total",
+                       "Requests refused for where they came from.", {{"op", "load_policy"}})
+              .inc();
+          throw;
+        }
+        load_policy_locked(file);
       } else {
         pull_policy_locked();
       }
@@ -374,7 +437,7 @@ struct BridgeService::Impl {
                  "' (allowed: observe, mission, status, abort, reset, load_policy, pull_policy)");
   }
 
-  std::string handle_text(const std::string& text) {
+  std::string handle_text(const std::string& text, const transport::RequestOrigin& origin) {
     json req;
     try {
       req = json::parse(text);
@@ -383,7 +446,7 @@ struct BridgeService::Impl {
       return error(std::string("the request is not valid JSON: ") + e.what()).dump();
     }
     try {
-      return handle(req).dump();
+      return handle(req, origin).dump();
     } catch (const std::exception& e) {
       std::lock_guard lock(mu);
       return error(e.what()).dump();
@@ -406,13 +469,19 @@ std::string BridgeService::state() const {
 }
 
 std::string BridgeService::handle(const std::string& request_json) {
-  return impl_->handle_text(request_json);
+  return impl_->handle_text(request_json, transport::RequestOrigin{});
+}
+
+std::string BridgeService::handle(const std::string& request_json,
+                                  const transport::RequestOrigin& origin) {
+  return impl_->handle_text(request_json, origin);
 }
 
 void BridgeService::serve(const std::atomic<bool>& stop) {
-  const transport::ReplyServer::Handler handler = [this](std::string_view req, std::string& out) {
-    out = impl_->handle_text(std::string(req));
-  };
+  const transport::ReplyServer::OriginHandler handler =
+      [this](std::string_view req, const transport::RequestOrigin& origin, std::string& out) {
+        out = impl_->handle_text(std::string(req), origin);
+      };
   while (!stop.load()) impl_->rep.serve_once(handler, std::chrono::milliseconds(50));
   std::unique_lock lock(impl_->mu);
   if (impl_->runner && impl_->busy_locked()) {

@@ -58,8 +58,9 @@ TEST(BridgeService, RequestsAreValidatedAndObservationsKept) {
   // No policy loaded: a mission is refused, with what to do.
   EXPECT_THAT(svc.handle(R"({"op":"mission"})"), HasSubstr("no policy loaded"));
   EXPECT_THAT(svc.handle(R"({"op":"abort"})"), HasSubstr("nothing to abort"));
+  // No --policy and no --policy-dir: nothing may be loaded over the socket.
   EXPECT_THAT(svc.handle(R"({"op":"load_policy","path":"/nonexistent.pb"})"),
-              HasSubstr("/nonexistent.pb"));
+              HasSubstr("load_policy is off"));
   EXPECT_THAT(svc.handle(R"({"op":"pull_policy"})"), HasSubstr("no learner configured"));
   EXPECT_EQ(svc.state(), "idle");
 }
@@ -170,7 +171,66 @@ TEST(BridgeService, AFaultIsReportedKeptAndNeverRetried) {
   EXPECT_THAT(st, HasSubstr("did not answer the limit request"));
   EXPECT_THAT(svc.handle(R"({"op":"mission"})"), HasSubstr("in fault"));
   EXPECT_EQ(b.commands_accepted(), 0U);  // nothing moved
+  // A fault is cleared from this machine or by an operator's key, not by
+  // any remote client.
+  const transport::RequestOrigin remote{"192.0.2.7", ""};
+  const std::string refused = svc.handle(R"({"op":"reset"})", remote);
+  EXPECT_THAT(refused, HasSubstr("reset refused"));
+  EXPECT_THAT(refused, HasSubstr("192.0.2.7"));
+  EXPECT_THAT(refused, HasSubstr("--operator-key"));
+  EXPECT_EQ(svc.state(), "fault");
+  EXPECT_THAT(svc.handle(R"({"op":"reset"})", {"192.0.2.7", "not-an-operator"}),
+              HasSubstr("reset refused"));
   EXPECT_THAT(svc.handle(R"({"op":"reset"})"), HasSubstr(R"("state":"idle")"));
+}
+
+TEST(BridgeService, OnlyLoopbackPeersOrOperatorKeysMayClearAFault) {
+  const std::vector<std::string> operators = {"OPERATOR-KEY"};
+  EXPECT_TRUE(may_clear_fault({"127.0.0.1", ""}, operators));
+  EXPECT_TRUE(may_clear_fault({"", ""}, {}));
+  EXPECT_TRUE(may_clear_fault({"192.0.2.7", "OPERATOR-KEY"}, operators));
+  EXPECT_FALSE(may_clear_fault({"192.0.2.7", "OTHER-KEY"}, operators));
+  EXPECT_FALSE(may_clear_fault({"192.0.2.7", ""}, operators));
+  EXPECT_FALSE(may_clear_fault({"192.0.2.7", ""}, {}));
+}
+
+TEST(BridgeService, LoadPolicyReadsOnlyInsideItsSnapshotDirectory) {
+  const TempDir dir("svc-policy-dir");
+  namespace fs = std::filesystem;
+  fs::create_directories(dir.path + "/snapshots/sub");
+  fs::create_directories(dir.path + "/elsewhere");
+  const std::string first = write_test_policy(dir.path + "/snapshots/p.pb");
+  write_test_policy(dir.path + "/snapshots/sub/q.pb");
+  const std::string outside = write_test_policy(dir.path + "/elsewhere/x.pb");
+  fs::create_symlink(outside, dir.path + "/snapshots/link.pb");
+  const std::string snapshots = fs::weakly_canonical(dir.path + "/snapshots").string();
+
+  EXPECT_EQ(policy_file_in(snapshots, "sub/q.pb"), snapshots + "/sub/q.pb");
+  EXPECT_EQ(policy_file_in(snapshots, snapshots + "/p.pb"), snapshots + "/p.pb");
+  for (const std::string& bad :
+       {std::string("../elsewhere/x.pb"), outside, std::string("link.pb"),
+        std::string("/etc/passwd"), std::string("sub/../../elsewhere/x.pb"), std::string(".")}) {
+    EXPECT_THROW(policy_file_in(snapshots, bad), std::invalid_argument) << bad;
+  }
+  EXPECT_THROW(policy_file_in("", "p.pb"), std::invalid_argument);
+
+  // --policy alone allows its directory.
+  BridgeServiceOptions o = service_options(first, dir.path);
+  BridgeService svc(o);
+  EXPECT_THAT(svc.handle(R"({"op":"load_policy","path":"sub/q.pb"})"), HasSubstr(R"("ok":true)"));
+  EXPECT_THAT(svc.handle(R"({"op":"status"})"), HasSubstr("sub/q.pb"));
+  const std::string refused = svc.handle(R"({"op":"load_policy","path":"../elsewhere/x.pb"})");
+  EXPECT_THAT(refused, HasSubstr("outside the bridge's snapshot directory"));
+  EXPECT_THAT(refused, HasSubstr(R"("ok":false)"));
+  EXPECT_THAT(svc.handle(R"({"op":"status"})"), HasSubstr("sub/q.pb"));  // unchanged
+
+  // --policy-dir replaces it; a missing directory is an error at start.
+  BridgeServiceOptions d = service_options("", dir.path);
+  d.policy_dir = dir.path + "/elsewhere";
+  BridgeService other(d);
+  EXPECT_THAT(other.handle(R"({"op":"load_policy","path":"x.pb"})"), HasSubstr(R"("ok":true)"));
+  d.policy_dir = dir.path + "/missing";
+  EXPECT_THROW(BridgeService bad(d), std::invalid_argument);
 }
 
 TEST(BridgeService, ControllerAlarmStopsBothRobotsAsAFault) {

@@ -5,9 +5,11 @@
 
 #include <sys/stat.h>
 
+#include <atomic>
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <thread>
 
 namespace freefloat::transport {
 namespace {
@@ -124,6 +126,44 @@ struct CurveCluster {
     return o;
   }
 };
+
+// The request channel tells its handler who asked: the peer's address and,
+// under CURVE, the client's public key (the bridge's operator check).
+TEST(Curve, ARequestsOriginCarriesThePeerAddressAndTheClientsKey) {
+  if (!curve_available()) GTEST_SKIP() << "libzmq without CURVE";
+  CurveCluster c;
+  ReplyServer server(c.ctx, "tcp://127.0.0.1:*", c.server_options());
+  RequestOrigin seen;
+  std::atomic<bool> stop{false};
+  std::thread t([&] {
+    while (!stop) {
+      server.serve_once(ReplyServer::OriginHandler(
+                            [&](std::string_view, const RequestOrigin& origin, std::string& reply) {
+                              seen = origin;
+                              reply = "ok";
+                            }),
+                        std::chrono::milliseconds(20));
+    }
+  });
+  RequestClient client(c.ctx, server.endpoint(),
+                       {std::chrono::milliseconds(3000), 1, c.client_options(c.listed)});
+  ASSERT_TRUE(client.request("who"));
+  stop = true;
+  t.join();
+  EXPECT_EQ(seen.peer_address, "127.0.0.1");
+  EXPECT_EQ(seen.user_id, c.listed.public_key);
+  EXPECT_TRUE(seen.local());
+}
+
+TEST(RequestOriginTest, LocalMeansLoopbackOrNoAddress) {
+  EXPECT_TRUE((RequestOrigin{"127.0.0.1", ""}).local());
+  EXPECT_TRUE((RequestOrigin{"127.8.9.1", ""}).local());
+  EXPECT_TRUE((RequestOrigin{"::1", ""}).local());
+  EXPECT_TRUE((RequestOrigin{"", ""}).local());  // ipc, inproc
+  EXPECT_FALSE((RequestOrigin{"192.0.2.7", ""}).local());
+  EXPECT_FALSE((RequestOrigin{"1270.0.0.1", ""}).local());
+  EXPECT_FALSE((RequestOrigin{"::ffff:192.0.2.7", ""}).local());
+}
 
 TEST(Curve, ZapAdmitsListedActorsOnlyOnIngest) {
   CurveCluster c;

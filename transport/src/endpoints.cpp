@@ -184,12 +184,28 @@ ReplyServer::ReplyServer(Context& context, std::string_view endpoint, const Sock
   endpoint_ = bind(socket_, endpoint, options);
 }
 
+bool RequestOrigin::local() const {
+  return peer_address.empty() || peer_address.rfind("127.", 0) == 0 || peer_address == "::1" ||
+         peer_address == "::ffff:127.0.0.1";
+}
+
 bool ReplyServer::serve_once(const Handler& handler, std::chrono::milliseconds timeout) {
+  return serve_once(OriginHandler([&](std::string_view request, const RequestOrigin&,
+                                      std::string& reply) { handler(request, reply); }),
+                    timeout);
+}
+
+bool ReplyServer::serve_once(const OriginHandler& handler, std::chrono::milliseconds timeout) {
   const std::optional<std::string_view> request = receive_into(socket_, message_, timeout);
   if (!request) return false;
+  RequestOrigin origin;
+  // Message properties; zmq_msg_gets returns null where the transport has none.
+  if (const char* peer = zmq_msg_gets(message_.handle(), "Peer-Address"))
+    origin.peer_address = peer;
+  if (const char* user = zmq_msg_gets(message_.handle(), "User-Id")) origin.user_id = user;
   reply_.clear();
   try {
-    handler(*request, reply_);
+    handler(*request, origin, reply_);
   } catch (...) {
     (void)socket_.send(zmq::message_t(), zmq::send_flags::dontwait);
     throw;

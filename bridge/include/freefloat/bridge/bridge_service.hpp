@@ -8,6 +8,11 @@
 //   {"op":"abort"}                                           slow to rest, then holding
 //   {"op":"reset"}                                           fault -> idle (operator's act)
 //   {"op":"load_policy","path":"policy.pb"} / {"op":"pull_policy"}   (idle/holding only)
+// Two requests are guarded beyond the socket's own CURVE: load_policy reads
+// only snapshots inside `policy_dir` (so a client cannot make the bridge
+// read any file it can name), and a reset that clears a fault is taken only
+// from this machine (a loopback peer) or from a CURVE client whose key is one
+// of `operator_keys` (a fault means someone should look at the robots).
 // Every reply has "ok" (and "error" when false) and "state".
 // States: idle -> planning -> streaming -> idle (mission done) | holding
 // (aborted: robots at rest where they stopped) | fault (alarm, watchdog,
@@ -30,6 +35,7 @@
 
 #include "freefloat/bridge/mission_runner.hpp"
 #include "freefloat/transport/curve.hpp"
+#include "freefloat/transport/endpoints.hpp"
 
 #include <atomic>
 #include <chrono>
@@ -51,7 +57,14 @@ struct BridgeServiceOptions {
   std::optional<transport::KeyPair> curve;
   std::vector<std::string> curve_authorized;
   std::string policy_path;  // snapshot file (pull_policy writes the pulled one here too)
-  std::string learner;      // learner request endpoint for pull_policy ("" = none)
+  // The directory load_policy may read from (a relative "path" is taken
+  // inside it); "" = policy_path's directory, and with neither load_policy
+  // is refused.
+  std::string policy_dir;
+  // Z85 public keys of the CURVE clients that may clear a fault remotely
+  // (`--operator-key FILE|DIR`, read as --curve-authorized is).
+  std::vector<std::string> operator_keys;
+  std::string learner;  // learner request endpoint for pull_policy ("" = none)
   // A CURVE learner (`--learner-curve-client-key` / `--learner-curve-server-key`):
   // this bridge's client key pair and the learner's public key, as an actor
   // or `freefloat pull` uses them (transport/curve.hpp). Unset: plain TCP.
@@ -66,6 +79,17 @@ struct BridgeServiceOptions {
   int metrics_port = -1;  // -1: no metrics server; 0: any free port
   // Each mission writes its files to out_dir/mission-N when run.out_dir is set.
 };
+
+// Whether `origin` may clear a fault: a request from this machine, or from a
+// CURVE client whose public key is one of `operator_keys`.
+bool may_clear_fault(const transport::RequestOrigin& origin,
+                     const std::vector<std::string>& operator_keys);
+
+// The snapshot file a load_policy "path" names, inside `policy_dir` (a
+// relative path is taken inside it; "..", symbolic links and absolute paths
+// may not lead out of it). Throws std::invalid_argument naming the path and
+// the directory otherwise, or when policy_dir is "".
+std::string policy_file_in(const std::string& policy_dir, const std::string& requested);
 
 class BridgeService {
  public:
@@ -85,8 +109,10 @@ class BridgeService {
   // Answers requests until `stop` is set (polled every 50 ms); on stop, a
   // running mission is aborted (slowed to rest) and awaited.
   void serve(const std::atomic<bool>& stop);
-  // One request -> one reply, as the socket does (for tests and tools).
+  // One request -> one reply, as the socket does (for tests and tools); a
+  // request without an origin counts as from this machine.
   std::string handle(const std::string& request_json);
+  std::string handle(const std::string& request_json, const transport::RequestOrigin& origin);
 
  private:
   struct Impl;

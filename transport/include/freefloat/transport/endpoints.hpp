@@ -154,6 +154,16 @@ class RequestClient {
   std::uint64_t retries_ = 0;
 };
 
+// Where a request came from, as libzmq reports it: the peer's IP address
+// over TCP ("" over ipc/inproc or when unknown) and the ZAP user id (the
+// client's Z85 public key under CURVE, "" without).
+struct RequestOrigin {
+  std::string peer_address;
+  std::string user_id;
+  // Same machine: a loopback peer (127.0.0.0/8, ::1) or a local transport.
+  bool local() const;
+};
+
 // Server of the request channel. Binds.
 class ReplyServer {
  public:
@@ -166,6 +176,10 @@ class ReplyServer {
   const std::string& endpoint() const { return endpoint_; }
   // Waits up to `timeout` for one request and answers it; false if none came.
   bool serve_once(const Handler& handler, std::chrono::milliseconds timeout);
+  // The same, telling the handler where the request came from.
+  using OriginHandler = std::function<void(std::string_view request, const RequestOrigin& origin,
+                                           std::string& reply)>;
+  bool serve_once(const OriginHandler& handler, std::chrono::milliseconds timeout);
 
  private:
   zmq::socket_t socket_;

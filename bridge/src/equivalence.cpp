@@ -58,6 +58,21 @@ TestbedConfig parse_testbed_config(const common::ConfigMap& map) {
   c.home_A = read_joints(map, "robot_a_home_deg");
   c.home_B = read_joints(map, "robot_b_home_deg");
   c.safety_margin = map.number("safety_margin", c.safety_margin, common::Range{0.05, 0.5});
+  if (map.has("keep_out")) {
+    for (const common::ConfigMap& box : map.list("keep_out")) {
+      KeepOutBox b;
+      b.name = box.required_string("name");
+      b.min = box.required_vector("min", 3, {-100.0, 100.0});
+      b.max = box.required_vector("max", 3, {-100.0, 100.0});
+      box.finish();
+      if (!(b.min.array() < b.max.array()).all()) {
+        throw common::ConfigError(box.where("max") + ": keep-out box '" + b.name +
+                                  "' needs min < max on every axis");
+      }
+      c.keep_out.push_back(std::move(b));
+    }
+  }
+  c.min_separation_m = map.number("min_separation_m", 0.0, common::Range{0.0, 5.0});
   map.finish();
   return c;
 }

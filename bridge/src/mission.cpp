@@ -1,5 +1,7 @@
 #include "freefloat/bridge/mission.hpp"
 
+#include "freefloat/bridge/workspace.hpp"
+
 #include "freefloat/envs/env.hpp"
 #include "freefloat/envs/scenario.hpp"
 
@@ -459,6 +461,12 @@ MissionPlan plan_mission(SimulatedMission simulation, const TestbedConfig& testb
   }
   plan.robot_a = std::move(a.plan);
   plan.robot_b = std::move(b.plan);
+  try {
+    plan.workspace = check_workspace(testbed, robot_a, robot_b, plan.robot_a.trajectory,
+                                     plan.robot_b.trajectory);
+  } catch (const SafetyError& e) {
+    throw MissionError("mission: " + std::string(e.what()));
+  }
   return plan;
 }
 

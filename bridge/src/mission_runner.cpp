@@ -4,6 +4,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include <cmath>
+
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -78,25 +80,28 @@ nlohmann::json report_json(const StreamReport& r) {
 }  // namespace
 
 std::string MissionResult::to_json() const {
-  nlohmann::json j = {{"ok", ok},
-                      {"stage", stage},
-                      {"fault", fault},
-                      {"aborted", aborted},
-                      {"dry_run", dry_run},
-                      {"sim_success", sim_success},
-                      {"sim_final_distance_m", sim_final_distance_m},
-                      {"sim_final_theta_deg", sim_final_theta_deg},
-                      {"sim_min_distance_m", sim_min_distance_m},
-                      {"sim_steps", sim_steps},
-                      {"target_motion", target_motion},
-                      {"target_motion_samples", target_motion_samples},
-                      {"target_motion_duration_s", target_motion_duration_s},
-                      {"samples_a", samples_a},
-                      {"samples_b", samples_b},
-                      {"time_scale_a", time_scale_a},
-                      {"time_scale_b", time_scale_b},
-                      {"plan_seconds", plan_seconds},
-                      {"stream_seconds", stream_seconds}};
+  nlohmann::json j = {
+      {"ok", ok},
+      {"stage", stage},
+      {"fault", fault},
+      {"aborted", aborted},
+      {"dry_run", dry_run},
+      {"sim_success", sim_success},
+      {"sim_final_distance_m", sim_final_distance_m},
+      {"sim_final_theta_deg", sim_final_theta_deg},
+      {"sim_min_distance_m", sim_min_distance_m},
+      {"sim_steps", sim_steps},
+      {"target_motion", target_motion},
+      {"target_motion_samples", target_motion_samples},
+      {"target_motion_duration_s", target_motion_duration_s},
+      {"samples_a", samples_a},
+      {"samples_b", samples_b},
+      {"time_scale_a", time_scale_a},
+      {"time_scale_b", time_scale_b},
+      {"min_separation_m",
+       std::isfinite(min_separation_m) ? nlohmann::json(min_separation_m) : nlohmann::json()},
+      {"plan_seconds", plan_seconds},
+      {"stream_seconds", stream_seconds}};
   if (!dry_run && stage != "probe" && stage != "plan") {
     j["robot_a"] = report_json(stream_a);
     j["robot_b"] = report_json(stream_b);
@@ -222,6 +227,7 @@ MissionResult MissionRunner::run(const policy::Policy& policy, const TargetEstim
   res.samples_b = plan.robot_b.trajectory.size();
   res.time_scale_a = plan.robot_a.time_scale;
   res.time_scale_b = plan.robot_b.time_scale;
+  res.min_separation_m = plan.workspace.min_separation_m;
   if (!options_.out_dir.empty()) {
     common::write_file_atomically((out / "robot_a_joints.csv").string(),
                                   joints_csv(plan.robot_a.trajectory));

@@ -42,3 +42,16 @@ safety_margin: 0.05
 # uses them as the "live" position; a real run reads the controller's.
 robot_a_home_deg: [0, 0, 0, 0, -45, 0]
 robot_b_home_deg: [0, 0, 0, 0, -45, 0]
+
+# Cartesian limits, checked on every planned sample of both robots before
+# anything streams (docs/bridge.md "Workspace"; MEASURE THESE ON THE REAL
+# TESTBED too). keep_out: axis-aligned boxes in the inertial frame that no
+# elbow, wrist, flange or tool point of either robot may enter, each
+# {name, min: [x, y, z], max: [x, y, z]} in m. min_separation_m: the
+# smallest distance allowed between robot A's and robot B's elbow, wrist
+# and flange points (the tool points are meant to meet: that is the
+# capture). The robot bases stand on 0.6 m pedestals; the floor box keeps
+# every point 5 cm above the floor.
+keep_out:
+  - {name: floor, min: [-10, -10, -10], max: [10, 10, 0.05]}
+min_separation_m: 0.05

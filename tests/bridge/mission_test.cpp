@@ -2,6 +2,7 @@
 #include "freefloat/policy/policy.hpp"
 #include "freefloat/policy/random_policy.hpp"
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -109,6 +110,27 @@ void expect_reproduces_path(const fb::RobotPlan& p) {
   }
   EXPECT_LT(worst_p, kSamplePositionTol);
   EXPECT_LT(worst_o, kSampleOrientationTol);
+}
+
+TEST(Mission, APlannedMissionThatWouldEnterAKeepOutBoxIsRefusedBeforeStreaming) {
+  fb::MissionOptions opt;
+  opt.max_steps = 40;
+  fb::TestbedConfig t = testbed();
+  const fb::MissionPlan plan =
+      fb::plan_mission(policy(), kSection76, t, kin(), kin(), t.home_A, t.home_B, opt);
+  EXPECT_GT(plan.workspace.samples, 0u);
+  EXPECT_GE(plan.workspace.min_separation_m, t.min_separation_m);
+  // Robot B's flange at its first sample, boxed in.
+  const fb::RobotPoints pb =
+      fb::robot_points(kin(), t.T_B, t.tool_B, plan.robot_b.trajectory.position.front());
+  t.keep_out.push_back({"mock-up stand", pb.at[2].array() - 0.02, pb.at[2].array() + 0.02});
+  try {
+    fb::plan_mission(policy(), kSection76, t, kin(), kin(), t.home_A, t.home_B, opt);
+    ADD_FAILURE() << "a plan through a keep-out box was accepted";
+  } catch (const fb::MissionError& e) {
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("workspace: robot B's flange"));
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("'mock-up stand'"));
+  }
 }
 
 }  // namespace
@@ -295,7 +317,10 @@ TEST(Mission, ClearErrors) {
 // plans the stop for the slowing the path needs anyway, and then every
 // sample stays inside the range and the stream ends at rest.
 TEST(Mission, AStopNearARangeEndIsPlannedForTheSlowedPath) {
-  const fb::TestbedConfig& tb = testbed();
+  // A joint-space construction near J2's range end, whose wrist dips below
+  // the testbed's floor box: the workspace check is not what is tested here.
+  fb::TestbedConfig tb = testbed();
+  tb.keep_out.clear();
   constexpr double kDeg = std::numbers::pi / 180.0;
   const auto simulated = [&](bool bump) {
     fb::SimulatedMission sim;

@@ -21,6 +21,7 @@
 #include <Eigen/Geometry>
 
 #include <string>
+#include <vector>
 
 namespace freefloat::common {
 class ConfigMap;
@@ -36,6 +37,17 @@ enum class EquivalenceMode {
 // "1"/"2" (or "inertial"/"base-relative") -> mode; anything else throws
 // std::invalid_argument listing the allowed values.
 EquivalenceMode parse_equivalence_mode(const std::string& text);
+
+// An axis-aligned box in the inertial frame that no checked point of either
+// robot may enter (key keep_out; workspace.hpp).
+struct KeepOutBox {
+  std::string name;
+  Eigen::Vector3d min = Eigen::Vector3d::Zero();
+  Eigen::Vector3d max = Eigen::Vector3d::Zero();
+  bool contains(const Eigen::Vector3d& p) const {
+    return (p.array() > min.array()).all() && (p.array() < max.array()).all();
+  }
+};
 
 struct TestbedConfig {
   std::string source;                                        // file it was read from
@@ -59,6 +71,11 @@ struct TestbedConfig {
   // in a dry run): the mission runner plans and checks every command with
   // at least this margin.
   double safety_margin = 0.05;
+  // Cartesian limits (workspace.hpp): volumes no robot point may enter, and
+  // the smallest distance allowed between the two robots' elbow, wrist and
+  // flange points (m; 0: not checked).
+  std::vector<KeepOutBox> keep_out;
+  double min_separation_m = 0.0;
 };
 
 // Reads configs/testbed/testbed.yaml (format in docs/bridge.md): each

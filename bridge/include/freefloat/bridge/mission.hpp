@@ -32,6 +32,7 @@
 #include "freefloat/bridge/robot_model.hpp"
 #include "freefloat/bridge/safety.hpp"
 #include "freefloat/bridge/trajectory.hpp"
+#include "freefloat/bridge/workspace.hpp"
 #include "freefloat/envs/observation.hpp"
 #include "freefloat/policy/policy.hpp"
 
@@ -135,12 +136,14 @@ struct MissionPlan {
   RobotPlan robot_a;  // gripper + camera, follows the EE
   RobotPlan robot_b;  // target mock-up, follows the tumbling target
   double cycle_s = 0.008;
+  WorkspaceCheck workspace;  // both trajectories against the testbed's keep-out and separation
 };
 
 // Steps 1-5. live_a/live_b: the robots' live positions (rad, our
 // convention), read from the controllers' first status (or the config's
 // home for a dry run). Throws MissionError (IK failure with its residual,
-// a refused trajectory with the safety layer's reason).
+// a refused trajectory with the safety layer's reason, a keep-out box
+// entered or the robots too close: workspace.hpp).
 MissionPlan plan_mission(const policy::Policy& policy, const TargetEstimate& target,
                          const TestbedConfig& testbed, const Kinematics& robot_a,
                          const Kinematics& robot_b, const JointVector& live_a,

@@ -59,6 +59,7 @@ struct MissionResult {
   // Per robot.
   std::size_t samples_a = 0, samples_b = 0;
   double time_scale_a = 1.0, time_scale_b = 1.0;
+  double min_separation_m = 0.0;  // closest the robots' elbow/wrist/flange points came (plan)
   StreamReport stream_a, stream_b;
   double plan_seconds = 0.0, stream_seconds = 0.0;
   std::string to_json() const;  // the fields above as one JSON object

@@ -1,13 +1,12 @@
 #include "freefloat/services/actor_service.hpp"
 
+#include "actor_join.hpp"
+
 #include "freefloat/actors/collector.hpp"
-#include "freefloat/common/random.hpp"
 #include "freefloat/policy/policy.hpp"
 #include "freefloat/training/train_config.hpp"
 #include "freefloat/transport/codec.hpp"
 #include "freefloat/transport/endpoints.hpp"
-
-#include <unistd.h>
 
 #include <Eigen/Core>
 #include <algorithm>
@@ -133,6 +132,230 @@ class BatchSink final : public actors::TransitionSink {
   std::function<void()> seal_;
 };
 
+// The actor's steady state once joined: step the environments with the
+// newest weights, seal transitions into frames, send them within the ingest
+// window and the ring's backpressure, and report.
+class ActorLoop {
+ public:
+  ActorLoop(const ActorServiceOptions& o, transport::Context& context,
+            transport::Subscriber& weights_sub, const training::TrainConfig& config,
+            actors::Collector& collector, const transport::Expectations& want,
+            const proto::JoinReply& joined, std::ostream& log)
+      : o_(o),
+        log_(log),
+        weights_sub_(weights_sub),
+        collector_(collector),
+        want_(want),
+        obs_dim_(collector.observation_size()),
+        act_dim_(collector.action_size()),
+        policy_(
+            std::make_unique<policy::Policy>(from_wire(joined.weights().policy(), "join weights"))),
+        ws_(policy_->make_workspace(collector.envs())),
+        instance_(joined.weights().learner_instance()),
+        builder_(transport::make_header(joined.run_id(), joined.config_hash()), o.actor_id,
+                 static_cast<std::uint32_t>(obs_dim_), static_cast<std::uint32_t>(act_dim_),
+                 o.batch_transitions),
+        push_(context, o.learner.ingest, ingest_socket(o.socket)),
+        frames_per_step_(frames_per_step(config, collector, o.batch_transitions)),
+        ring_(std::max(o.queue_frames, 2 * frames_per_step_)),
+        window_(o.window_frames),
+        sink_(builder_, obs_dim_, act_dim_, [this] { seal(); }),
+        held_(config.collector.decision_interval > 1) {
+    summary_.weights_version = joined.weights().version();
+    builder_.set_policy_version(summary_.weights_version);
+    // Held decisions (decision interval > 1): the collector asks for the
+    // network's decision and applies the rate feedback itself on every step.
+    if (policy_->decision_interval() != config.collector.decision_interval) {
+      throw std::runtime_error("the learner's weights decide every " +
+                               std::to_string(policy_->decision_interval()) +
+                               " control steps but the run's config says " +
+                               std::to_string(config.collector.decision_interval) +
+                               " (learner.decision_interval); a learner of another build?");
+    }
+  }
+
+  ActorSummary run() {
+    const auto act = [this](const envs::RowMatrixXf& obs, envs::RowMatrixXf& actions) {
+      // Row-major (envs x obs) has the layout of column-major (obs x envs).
+      const Eigen::Map<const Eigen::MatrixXf> in(obs.data(), obs_dim_, obs.rows());
+      Eigen::Map<Eigen::MatrixXf> out(actions.data(), act_dim_, actions.rows());
+      if (held_) {
+        policy_->decide_batch(in, out, ws_);
+      } else {
+        policy_->act_batch(in, out, ws_);
+      }
+    };
+    while (!stopping(o_.stop) &&
+           (o_.max_env_steps <= 0 || collector_.env_steps() < o_.max_env_steps)) {
+      follow_weights();
+      if (wait_for_learner()) continue;
+      collector_.step(act, sink_);
+      if (builder_.full()) seal();
+      flush();
+      report();
+    }
+    summary_.env_steps = collector_.env_steps();
+    summary_.episodes = collector_.episodes();
+    summary_.episodes_diverged = collector_.diverged_episodes();
+    drain();
+    log_ << "[actor " << o_.actor_id << "] stopped: " << summary_.env_steps << " env steps, "
+         << summary_.batches_sent << " batches sent, " << summary_.batches_dropped << " dropped, "
+         << summary_.backpressure_waits << " backpressure waits, " << summary_.window_waits
+         << " window waits, " << summary_.episodes_diverged << " of " << summary_.episodes
+         << " episodes diverged\n"
+         << std::flush;
+    return summary_;
+  }
+
+ private:
+  // A short libzmq queue on the ingest stream: frames wait in this actor's
+  // bounded ring (and the actor waits, below) rather than by the thousand in
+  // socket buffers, which are unbounded in bytes and minutes out of date by
+  // the time a rate-limited learner reads them.
+  static transport::SocketOptions ingest_socket(transport::SocketOptions s) {
+    s.send_hwm = std::min(s.send_hwm, kIngestHighWaterMark);
+    s.kernel_send_buffer = kIngestKernelBuffer;
+    return s;
+  }
+  // The most frames one control step can seal: every env ending an episode
+  // at once, with its n-step tail and its hindsight copies.
+  static std::size_t frames_per_step(const training::TrainConfig& config,
+                                     const actors::Collector& collector, std::size_t batch) {
+    const std::size_t per_step =
+        static_cast<std::size_t>(collector.envs()) *
+        static_cast<std::size_t>(config.collector.n_step +
+                                 config.collector.hindsight_goals * config.scenario.episode_steps);
+    return per_step / batch + 2;
+  }
+
+  void seal() {
+    if (ring_.full()) {
+      // Learner away for long: drop the oldest (its sequence number is
+      // already spent, so the learner sees the gap).
+      ring_.pop();
+      ++summary_.batches_dropped;
+    }
+    builder_.finish(ring_.back_slot());
+    ring_.push();
+  }
+
+  void flush() {
+    while (!ring_.empty() && Clock::now() >= next_send_try_) {
+      if (push_.try_send(ring_.front()) == transport::SendResult::kSent) {
+        ring_.pop();
+        ++summary_.batches_sent;
+        send_backoff_ = std::chrono::milliseconds(10);
+      } else {
+        next_send_try_ = Clock::now() + send_backoff_;
+        send_backoff_ = std::min(send_backoff_ * 2, std::chrono::milliseconds(1000));
+      }
+    }
+  }
+
+  // Newest weights first (the SUB socket keeps only the latest frame).
+  void follow_weights() {
+    const auto w = weights_sub_.receive(std::chrono::milliseconds(0));
+    if (!w) return;
+    const transport::Status s = transport::decode_weights(*w, want_, incoming_);
+    if (!s) {
+      log_ << "[actor " << o_.actor_id << "] ignoring a weights frame: " << s.detail() << "\n";
+      return;
+    }
+    const bool restarted = incoming_.learner_instance() != instance_;
+    if (restarted) window_.new_learner();
+    if (restarted || incoming_.version() > summary_.weights_version) {
+      try {
+        policy_ = std::make_unique<policy::Policy>(
+            from_wire(incoming_.policy(), "weights v" + std::to_string(incoming_.version())));
+        if (restarted) {
+          log_ << "[actor " << o_.actor_id << "] the learner restarted (resumed); following its "
+               << "weights from version " << incoming_.version() << "\n"
+               << std::flush;
+        }
+        instance_ = incoming_.learner_instance();
+        summary_.weights_version = incoming_.version();
+        ++summary_.weight_updates;
+        builder_.set_policy_version(summary_.weights_version);
+      } catch (const std::exception& e) {
+        log_ << "[actor " << o_.actor_id << "] ignoring weights: " << e.what() << "\n";
+      }
+    }
+    if (incoming_.learner_instance() == instance_) window_.read_acks(incoming_, o_.actor_id);
+  }
+
+  // True when this step waits instead of stepping: the ingest window is full
+  // (at most `window_frames` frames the learner has not taken, so it trains
+  // on data acted by recent weights), or the learner takes frames slower
+  // than this actor makes them (its rate limiter holds ingest, or it is
+  // away): then wait instead of stepping on and dropping, so nothing is
+  // lost, memory stays bounded by the ring, and on a shared host the CPU
+  // goes to the learner.
+  bool wait_for_learner() {
+    if (window_.must_wait(builder_.next_sequence())) {
+      flush();
+      ++summary_.window_waits;
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      return true;
+    }
+    if (ring_.size() + frames_per_step_ > ring_.capacity()) {
+      flush();
+      if (ring_.size() + frames_per_step_ > ring_.capacity()) {
+        ++summary_.backpressure_waits;
+        std::this_thread::sleep_for(std::chrono::milliseconds(2));
+        return true;
+      }
+    }
+    return false;
+  }
+
+  void report() {
+    if (o_.report_seconds <= 0 ||
+        std::chrono::duration<double>(Clock::now() - last_report_).count() < o_.report_seconds)
+      return;
+    last_report_ = Clock::now();
+    log_ << "[actor " << o_.actor_id << "] " << collector_.env_steps() << " env steps, "
+         << summary_.batches_sent << " batches sent, " << summary_.batches_dropped << " dropped, "
+         << summary_.backpressure_waits << " backpressure waits, " << summary_.window_waits
+         << " window waits, " << collector_.diverged_episodes() << " of " << collector_.episodes()
+         << " episodes diverged, weights version " << summary_.weights_version << "\n"
+         << std::flush;
+  }
+
+  // Last chance for what is queued; the learner may already be gone.
+  void drain() {
+    const auto deadline = Clock::now() + std::chrono::milliseconds(500);
+    while (!ring_.empty() && Clock::now() < deadline) {
+      if (push_.send(ring_.front(), std::chrono::milliseconds(50)) ==
+          transport::SendResult::kSent) {
+        ring_.pop();
+        ++summary_.batches_sent;
+      }
+    }
+  }
+
+  const ActorServiceOptions& o_;
+  std::ostream& log_;
+  transport::Subscriber& weights_sub_;
+  actors::Collector& collector_;
+  const transport::Expectations want_;
+  const int obs_dim_, act_dim_;
+  ActorSummary summary_;
+  std::unique_ptr<policy::Policy> policy_;
+  policy::PolicyWorkspace ws_;
+  std::uint64_t instance_;
+  transport::TransitionBatchBuilder builder_;
+  transport::PushSender push_;
+  const std::size_t frames_per_step_;
+  FrameRing ring_;
+  IngestWindow window_;
+  BatchSink sink_;
+  const bool held_;
+  proto::PolicyWeights incoming_;
+  Clock::time_point next_send_try_ = Clock::now();
+  std::chrono::milliseconds send_backoff_{10};
+  Clock::time_point last_report_ = Clock::now();
+};
+
 }  // namespace
 
 ActorSummary run_actor(const ActorServiceOptions& o) {
@@ -145,256 +368,23 @@ ActorSummary run_actor(const ActorServiceOptions& o) {
   transport::Context context;
   // Subscribe before joining: no version published after the join is missed.
   transport::Subscriber weights_sub(context, o.learner.broadcast, true, o.socket);
-  transport::RequestClient req(
-      context, o.learner.requests,
-      {.timeout = std::chrono::milliseconds(1000), .attempts = 1, .socket = o.socket});
-
-  // ---- join -----------------------------------------------------------------
-  // Two steps: a discovery join (dims and hash 0: "tell me the run") returns
-  // the run's config; the actor resolves it, checks that its own hash of it
-  // matches the learner's, and then joins for real with its dims and hash,
-  // which the learner checks strictly (transport::decode_request).
-  proto::Request join;
-  *join.mutable_header() = transport::make_header("", 0);
-  join.mutable_join()->set_actor_id(o.actor_id);
-  join.mutable_join()->set_pid(static_cast<std::uint32_t>(::getpid()));
-  proto::Reply reply;
-  std::chrono::milliseconds backoff(100);
-  bool warned = false;
-  std::string frame;
-  // Sends `join` until answered; returns the reply frame validated against
-  // `want` (on a kConfigHash/kShape refusal with discovery, the parsed reply).
-  const auto ask = [&](const transport::Expectations& want, bool discovery) -> bool {
-    while (true) {
-      if (stopping(o.stop)) return false;
-      transport::encode(join, frame);
-      const auto answer = req.request(frame);
-      if (!answer) {
-        if (!warned)
-          log << "[actor " << o.actor_id << "] learner at " << o.learner.requests
-              << " does not answer; retrying with back-off"
-              << (o.socket.curve_client ? " (with CURVE: is this actor's public key on the "
-                                          "learner's --curve-authorized list?)"
-                                        : "")
-              << "\n"
-              << std::flush;
-        warned = true;
-        std::this_thread::sleep_for(backoff);
-        backoff = std::min(backoff * 2, std::chrono::milliseconds(2000));
-        continue;
-      }
-      const transport::Status s = transport::decode_reply(*answer, want, reply);
-      const bool parsed_enough = discovery && !s &&
-                                 (s.reason() == transport::RejectReason::kConfigHash) &&
-                                 reply.has_join();
-      if (!s && !parsed_enough && !reply.has_error())
-        throw std::runtime_error("learner's join reply is invalid: " + s.detail());
-      if (reply.has_error()) {
-        throw std::runtime_error("learner refused the join of actor " + std::to_string(o.actor_id) +
-                                 ": " + reply.error().message());
-      }
-      if (!reply.has_join())
-        throw std::runtime_error("learner answered the join with something other than a JoinReply");
-      return true;
-    }
-  };
-  if (!ask(transport::Expectations{}, true)) return {};
-  training::TrainConfig config =
-      training::parse_train_config(reply.join().config_yaml(), "the learner's join reply");
-  if (wire_config_hash(config) != reply.join().config_hash()) {
-    throw std::runtime_error(
-        "the learner's config hashes differently here (" + training::config_hash(config) +
-        "): the actor and learner binaries differ; run the same freefloat build");
-  }
-  config.collector.seed = common::derive_seed(reply.join().run_seed(), o.actor_id);
-  if (o.envs > 0) config.collector.envs = o.envs;
-  // random_steps is the run's total warm-up: each of K actors does its share
-  // of what is left (a resumed run, or a late joiner, has done some of it).
-  const std::int64_t run_steps = static_cast<std::int64_t>(
-      std::min<std::uint64_t>(reply.join().env_steps(), std::uint64_t{1} << 62));
-  const std::int64_t warmup_left =
-      std::max<std::int64_t>(0, config.collector.random_steps - run_steps);
-  config.collector.random_steps = (warmup_left + o.fleet_size - 1) / o.fleet_size;
-  config.collector.threads = 1;
-
-  actors::Collector collector(config.scenario, config.collector);
-  const int obs_dim = collector.observation_size();
-  const int act_dim = collector.action_size();
-  const transport::Expectations want{.run_id = reply.join().run_id(),
-                                     .config_hash = reply.join().config_hash(),
-                                     .obs_dim = static_cast<std::uint32_t>(obs_dim),
-                                     .act_dim = static_cast<std::uint32_t>(act_dim)};
-  join.mutable_join()->set_obs_dim(want.obs_dim);
-  join.mutable_join()->set_act_dim(want.act_dim);
-  join.mutable_join()->set_config_hash(want.config_hash);
-  *join.mutable_header() = transport::make_header(want.run_id, want.config_hash);
-  if (!ask(want, false)) return {};
-  const proto::JoinReply joined = reply.join();
-
-  ActorSummary summary;
-  std::unique_ptr<policy::Policy> policy =
-      std::make_unique<policy::Policy>(from_wire(joined.weights().policy(), "join weights"));
-  policy::PolicyWorkspace ws = policy->make_workspace(collector.envs());
-  summary.weights_version = joined.weights().version();
-  std::uint64_t instance = joined.weights().learner_instance();
-  log << "[actor " << o.actor_id << "] joined run " << joined.run_id() << " with weights version "
-      << summary.weights_version << ": " << collector.envs() << " envs of " << config.scenario.name
-      << ", random warm-up " << config.collector.random_steps << " env steps (1/" << o.fleet_size
-      << " of the " << warmup_left << " the run has left)\n"
+  detail::LearnerJoin join(o, context, log);
+  const std::optional<detail::DiscoveredRun> run = join.discover();
+  if (!run) return {};
+  actors::Collector collector(run->config.scenario, run->config.collector);
+  const std::optional<proto::JoinReply> joined =
+      join.join(static_cast<std::uint32_t>(collector.observation_size()),
+                static_cast<std::uint32_t>(collector.action_size()));
+  if (!joined) return {};
+  log << "[actor " << o.actor_id << "] joined run " << joined->run_id() << " with weights version "
+      << joined->weights().version() << ": " << collector.envs() << " envs of "
+      << run->config.scenario.name << ", random warm-up " << run->config.collector.random_steps
+      << " env steps (1/" << o.fleet_size << " of the " << run->warmup_left
+      << " the run has left)\n"
       << std::flush;
-
-  transport::TransitionBatchBuilder builder(
-      transport::make_header(joined.run_id(), joined.config_hash()), o.actor_id,
-      static_cast<std::uint32_t>(obs_dim), static_cast<std::uint32_t>(act_dim),
-      o.batch_transitions);
-  builder.set_policy_version(summary.weights_version);
-  // A short libzmq queue on the ingest stream: frames wait in this actor's
-  // bounded ring (and the actor waits, below) rather than by the thousand in
-  // socket buffers, which are unbounded in bytes and minutes out of date by
-  // the time a rate-limited learner reads them.
-  transport::SocketOptions ingest_socket = o.socket;
-  ingest_socket.send_hwm = std::min(ingest_socket.send_hwm, kIngestHighWaterMark);
-  ingest_socket.kernel_send_buffer = kIngestKernelBuffer;
-  transport::PushSender push(context, o.learner.ingest, ingest_socket);
-  // The most frames one control step can seal: every env ending an episode
-  // at once, with its n-step tail and its hindsight copies.
-  const std::size_t per_step =
-      static_cast<std::size_t>(collector.envs()) *
-      static_cast<std::size_t>(config.collector.n_step +
-                               config.collector.hindsight_goals * config.scenario.episode_steps);
-  const std::size_t frames_per_step = per_step / o.batch_transitions + 2;
-  FrameRing ring(std::max(o.queue_frames, 2 * frames_per_step));
-  IngestWindow window(o.window_frames);
-  const auto seal = [&] {
-    if (ring.full()) {
-      // Learner away for long: drop the oldest (its sequence number is
-      // already spent, so the learner sees the gap).
-      ring.pop();
-      ++summary.batches_dropped;
-    }
-    builder.finish(ring.back_slot());
-    ring.push();
-  };
-  BatchSink sink(builder, obs_dim, act_dim, seal);
-  proto::PolicyWeights incoming;
-
-  // Held decisions (decision interval > 1): the collector asks for the
-  // network's decision and applies the rate feedback itself on every step.
-  const bool held = config.collector.decision_interval > 1;
-  if (policy->decision_interval() != config.collector.decision_interval) {
-    throw std::runtime_error("the learner's weights decide every " +
-                             std::to_string(policy->decision_interval()) +
-                             " control steps but the run's config says " +
-                             std::to_string(config.collector.decision_interval) +
-                             " (learner.decision_interval); a learner of another build?");
-  }
-  const auto act = [&](const envs::RowMatrixXf& obs, envs::RowMatrixXf& actions) {
-    // Row-major (envs x obs) has the layout of column-major (obs x envs).
-    const Eigen::Map<const Eigen::MatrixXf> in(obs.data(), obs_dim, obs.rows());
-    Eigen::Map<Eigen::MatrixXf> out(actions.data(), act_dim, actions.rows());
-    if (held) {
-      policy->decide_batch(in, out, ws);
-    } else {
-      policy->act_batch(in, out, ws);
-    }
-  };
-
-  auto next_send_try = Clock::now();
-  std::chrono::milliseconds send_backoff(10);
-  auto last_report = Clock::now();
-  const auto flush = [&] {
-    while (!ring.empty() && Clock::now() >= next_send_try) {
-      if (push.try_send(ring.front()) == transport::SendResult::kSent) {
-        ring.pop();
-        ++summary.batches_sent;
-        send_backoff = std::chrono::milliseconds(10);
-      } else {
-        next_send_try = Clock::now() + send_backoff;
-        send_backoff = std::min(send_backoff * 2, std::chrono::milliseconds(1000));
-      }
-    }
-  };
-
-  while (!stopping(o.stop) && (o.max_env_steps <= 0 || collector.env_steps() < o.max_env_steps)) {
-    // Newest weights first (the SUB socket keeps only the latest frame).
-    if (const auto w = weights_sub.receive(std::chrono::milliseconds(0))) {
-      const transport::Status s = transport::decode_weights(*w, want, incoming);
-      const bool newer =
-          incoming.learner_instance() != instance || incoming.version() > summary.weights_version;
-      if (s && incoming.learner_instance() != instance) window.new_learner();
-      if (s && newer) {
-        try {
-          policy = std::make_unique<policy::Policy>(
-              from_wire(incoming.policy(), "weights v" + std::to_string(incoming.version())));
-          if (incoming.learner_instance() != instance) {
-            log << "[actor " << o.actor_id << "] the learner restarted (resumed); following its "
-                << "weights from version " << incoming.version() << "\n"
-                << std::flush;
-          }
-          instance = incoming.learner_instance();
-          summary.weights_version = incoming.version();
-          ++summary.weight_updates;
-          builder.set_policy_version(summary.weights_version);
-        } catch (const std::exception& e) {
-          log << "[actor " << o.actor_id << "] ignoring weights: " << e.what() << "\n";
-        }
-      } else if (!s) {
-        log << "[actor " << o.actor_id << "] ignoring a weights frame: " << s.detail() << "\n";
-      }
-      if (s && incoming.learner_instance() == instance) window.read_acks(incoming, o.actor_id);
-    }
-    // Ingest window: at most `window_frames` frames the learner has not
-    // taken yet, so it trains on data acted by recent weights (below).
-    if (window.must_wait(builder.next_sequence())) {
-      flush();
-      ++summary.window_waits;
-      std::this_thread::sleep_for(std::chrono::milliseconds(1));
-      continue;
-    }
-    // Backpressure: while the learner takes frames slower than this actor
-    // makes them (its rate limiter holds ingest, or it is away), wait instead
-    // of stepping on and dropping: nothing is lost, memory stays bounded by
-    // the ring, and on a shared host the CPU goes to the learner.
-    if (ring.size() + frames_per_step > ring.capacity()) {
-      flush();
-      if (ring.size() + frames_per_step > ring.capacity()) {
-        ++summary.backpressure_waits;
-        std::this_thread::sleep_for(std::chrono::milliseconds(2));
-        continue;
-      }
-    }
-    collector.step(act, sink);
-    if (builder.full()) seal();
-    flush();
-    if (o.report_seconds > 0 &&
-        std::chrono::duration<double>(Clock::now() - last_report).count() >= o.report_seconds) {
-      last_report = Clock::now();
-      log << "[actor " << o.actor_id << "] " << collector.env_steps() << " env steps, "
-          << summary.batches_sent << " batches sent, " << summary.batches_dropped << " dropped, "
-          << summary.backpressure_waits << " backpressure waits, " << summary.window_waits
-          << " window waits, " << collector.diverged_episodes() << " of " << collector.episodes()
-          << " episodes diverged, weights version " << summary.weights_version << "\n"
-          << std::flush;
-    }
-  }
-  summary.env_steps = collector.env_steps();
-  summary.episodes = collector.episodes();
-  summary.episodes_diverged = collector.diverged_episodes();
-  // Last chance for what is queued; the learner may already be gone.
-  const auto deadline = Clock::now() + std::chrono::milliseconds(500);
-  while (!ring.empty() && Clock::now() < deadline) {
-    if (push.send(ring.front(), std::chrono::milliseconds(50)) == transport::SendResult::kSent) {
-      ring.pop();
-      ++summary.batches_sent;
-    }
-  }
-  log << "[actor " << o.actor_id << "] stopped: " << summary.env_steps << " env steps, "
-      << summary.batches_sent << " batches sent, " << summary.batches_dropped << " dropped, "
-      << summary.backpressure_waits << " backpressure waits, " << summary.window_waits
-      << " window waits, " << summary.episodes_diverged << " of " << summary.episodes
-      << " episodes diverged\n"
-      << std::flush;
-  return summary;
+  ActorLoop loop(o, context, weights_sub, run->config, collector, join.expectations(), *joined,
+                 log);
+  return loop.run();
 }
 
 }  // namespace freefloat::services

@@ -82,6 +82,110 @@ std::vector<Service> start_actors(const std::string& binary, const LearnerEndpoi
   return actors;
 }
 
+// The one-line progress of `train` on the local cluster: redrawn in place on
+// a terminal, a line per poll otherwise; rates need two polls (a resumed run
+// starts at its totals).
+class ProgressLine {
+ public:
+  ProgressLine(std::ostream& out, bool redraw, std::int64_t max_env_steps, double max_minutes)
+      : out_(out), redraw_(redraw), max_env_steps_(max_env_steps), max_minutes_(max_minutes) {}
+
+  void show(const proto::StatusReply& s, LocalClusterSummary& summary) {
+    const auto now = Clock::now();
+    const double dt = have_previous_ ? std::chrono::duration<double>(now - last_t_).count() : 0.0;
+    const auto steps = static_cast<std::int64_t>(s.env_steps());
+    const auto updates = static_cast<std::int64_t>(s.updates());
+    const double elapsed = std::chrono::duration<double>(now - start_).count();
+    const double step_rate = dt > 0 ? (steps - last_steps_) / dt : 0.0;
+    std::ostringstream line;
+    line << std::fixed << std::setprecision(0) << "[train] " << elapsed << " s  env steps "
+         << steps;
+    if (max_env_steps_ > 0) line << "/" << max_env_steps_;
+    line << "  updates " << updates << "  episodes " << s.episodes() << "  success(last 100) "
+         << std::setprecision(1) << 100.0 * s.recent_success_rate() << " %";
+    if (s.eval_policy_version() > 0) {
+      line << "  eval " << std::setprecision(0) << 100.0 * s.eval_success_rate() << " % (v"
+           << s.eval_policy_version() << ")";
+    }
+    line << "  " << std::setprecision(0) << step_rate << " steps/s  "
+         << (dt > 0 ? (updates - last_updates_) / dt : 0.0) << " updates/s  weights v"
+         << s.weights_version() << "  actors " << s.actors_size() << "  learner busy "
+         << std::setprecision(0) << 100.0 * s.update_busy_ratio() << " %";
+    if (const double eta =
+            common::remaining_seconds(steps, max_env_steps_, step_rate, elapsed, max_minutes_);
+        eta >= 0) {
+      line << "  ETA " << common::format_duration(eta);
+    }
+    if (redraw_) {
+      out_ << "\r\33[2K" << line.str() << std::flush;  // clear the line, redraw
+      open_ = true;
+    } else {
+      out_ << line.str() << "\n" << std::flush;
+    }
+    last_steps_ = steps;
+    last_updates_ = updates;
+    last_t_ = now;
+    have_previous_ = true;
+    summary.env_steps = steps;
+    summary.updates = updates;
+    summary.weights_version = s.weights_version();
+  }
+  // Ends an in-place line before any other output.
+  void end_line() {
+    if (open_) out_ << "\n";
+    open_ = false;
+  }
+
+ private:
+  std::ostream& out_;
+  const bool redraw_;
+  const std::int64_t max_env_steps_;
+  const double max_minutes_;
+  const Clock::time_point start_ = Clock::now();
+  Clock::time_point last_t_ = start_;
+  std::int64_t last_steps_ = 0, last_updates_ = 0;
+  bool have_previous_ = false;
+  bool open_ = false;
+};
+
+// The learner's own final counts (RUN_DIR/summary.json) into `summary`.
+void read_learner_summary(const fs::path& root, LocalClusterSummary& summary, std::ostream& out) {
+  try {
+    const auto j = nlohmann::json::parse(common::read_file((root / "summary.json").string()));
+    summary.env_steps = j.at("env_steps").get<std::int64_t>();
+    summary.updates = j.at("updates").get<std::int64_t>();
+    summary.episodes = j.at("episodes").get<std::int64_t>();
+    summary.episodes_diverged = j.value("episodes_diverged", std::int64_t{0});
+    summary.weights_version = j.at("final_policy_version").get<std::uint64_t>();
+    summary.from_learner_summary = true;
+  } catch (const std::exception& e) {
+    out << "[train] could not read the learner's summary.json (" << e.what()
+        << "); the counts below are from its last status reply\n";
+  }
+}
+
+// The learner's command line: any free loopback ports, a fresh config or
+// --resume, and the budgets the user gave.
+std::vector<std::string> learner_arguments(const LocalClusterOptions& o,
+                                           const std::string& config_file) {
+  std::vector<std::string> learner_args = {
+      "learner",     "--run-dir",         o.run_dir,    "--ingest",         "tcp://127.0.0.1:*",
+      "--broadcast", "tcp://127.0.0.1:*", "--requests", "tcp://127.0.0.1:*"};
+  if (o.resume) {
+    learner_args.push_back("--resume");  // the run's own config.yaml
+  } else {
+    learner_args.insert(learner_args.end(), {"--config", config_file});
+  }
+  if (o.max_env_steps)
+    learner_args.insert(learner_args.end(), {"--max-env-steps", std::to_string(*o.max_env_steps)});
+  if (o.max_minutes) {
+    std::ostringstream m;
+    m << std::setprecision(17) << *o.max_minutes;
+    learner_args.insert(learner_args.end(), {"--max-minutes", m.str()});
+  }
+  return learner_args;
+}
+
 }  // namespace
 
 LocalClusterSummary run_local_cluster(const LocalClusterOptions& o) {
@@ -102,21 +206,7 @@ LocalClusterSummary run_local_cluster(const LocalClusterOptions& o) {
   };
   const std::int64_t max_env_steps = o.max_env_steps.value_or(config.max_env_steps);
 
-  std::vector<std::string> learner_args = {
-      "learner",     "--run-dir",         o.run_dir,    "--ingest",         "tcp://127.0.0.1:*",
-      "--broadcast", "tcp://127.0.0.1:*", "--requests", "tcp://127.0.0.1:*"};
-  if (o.resume) {
-    learner_args.push_back("--resume");  // the run's own config.yaml
-  } else {
-    learner_args.insert(learner_args.end(), {"--config", config_file});
-  }
-  if (o.max_env_steps)
-    learner_args.insert(learner_args.end(), {"--max-env-steps", std::to_string(*o.max_env_steps)});
-  if (o.max_minutes) {
-    std::ostringstream m;
-    m << std::setprecision(17) << *o.max_minutes;
-    learner_args.insert(learner_args.end(), {"--max-minutes", m.str()});
-  }
+  const std::vector<std::string> learner_args = learner_arguments(o, config_file);
   Service learner = start_service(o.binary, "learner", learner_args, logfile("learner"));
   const LearnerEndpoints ep = await_learner(learner, root, stopping);
   std::vector<Service> actors = start_actors(o.binary, ep, o.actors, envs, logfile);
@@ -129,17 +219,10 @@ LocalClusterSummary run_local_cluster(const LocalClusterOptions& o) {
       << std::flush;
 
   LocalClusterSummary summary;
-  const auto start = Clock::now();
-  // Ends an in-place progress line before any other output.
-  bool line_open = false;
-  const auto end_line = [&] {
-    if (line_open) out << "\n";
-    line_open = false;
-  };
+  ProgressLine progress(out, o.redraw_progress, max_env_steps,
+                        // a resumed run's minutes count its past too
+                        o.resume ? 0.0 : o.max_minutes.value_or(config.max_minutes));
   auto last_report = Clock::now() - std::chrono::hours(1);
-  std::int64_t last_steps = 0, last_updates = 0;
-  bool have_previous = false;  // rates need two samples (a resumed run starts at its totals)
-  auto last_t = start;
   while (true) {
     if (!learner.process.running()) break;  // budget reached: it wrote its final snapshot
     if (stopping()) {
@@ -148,7 +231,7 @@ LocalClusterSummary run_local_cluster(const LocalClusterOptions& o) {
     }
     for (auto& a : actors) {
       if (a.process.pid() > 0 && !a.process.running()) {
-        end_line();
+        progress.end_line();
         out << "[train] " << a.name << " exited ("
             << common::describe_exit_status(a.process.exit_status().value_or(-1)) << "); see "
             << a.process.log_path() << "\n";
@@ -157,55 +240,14 @@ LocalClusterSummary run_local_cluster(const LocalClusterOptions& o) {
     if (Clock::now() - last_report >= std::chrono::duration<double>(config.report_seconds)) {
       last_report = Clock::now();
       try {
-        const proto::StatusReply s =
-            query_status(ep.addresses.requests, std::chrono::milliseconds(500));
-        const double dt =
-            have_previous ? std::chrono::duration<double>(Clock::now() - last_t).count() : 0.0;
-        const auto steps = static_cast<std::int64_t>(s.env_steps());
-        const auto updates = static_cast<std::int64_t>(s.updates());
-        const double elapsed = std::chrono::duration<double>(Clock::now() - start).count();
-        const double step_rate = dt > 0 ? (steps - last_steps) / dt : 0.0;
-        std::ostringstream line;
-        line << std::fixed << std::setprecision(0) << "[train] " << elapsed << " s  env steps "
-             << steps;
-        if (max_env_steps > 0) line << "/" << max_env_steps;
-        line << "  updates " << updates << "  episodes " << s.episodes() << "  success(last 100) "
-             << std::setprecision(1) << 100.0 * s.recent_success_rate() << " %";
-        if (s.eval_policy_version() > 0) {
-          line << "  eval " << std::setprecision(0) << 100.0 * s.eval_success_rate() << " % (v"
-               << s.eval_policy_version() << ")";
-        }
-        line << "  " << std::setprecision(0) << step_rate << " steps/s  "
-             << (dt > 0 ? (updates - last_updates) / dt : 0.0) << " updates/s  weights v"
-             << s.weights_version() << "  actors " << s.actors_size() << "  learner busy "
-             << std::setprecision(0) << 100.0 * s.update_busy_ratio() << " %";
-        if (const double eta = common::remaining_seconds(
-                steps, max_env_steps, step_rate, elapsed,
-                // a resumed run's minutes count its past too
-                o.resume ? 0.0 : o.max_minutes.value_or(config.max_minutes));
-            eta >= 0) {
-          line << "  ETA " << common::format_duration(eta);
-        }
-        if (o.redraw_progress) {
-          out << "\r\33[2K" << line.str() << std::flush;  // clear the line, redraw
-          line_open = true;
-        } else {
-          out << line.str() << "\n" << std::flush;
-        }
-        last_steps = steps;
-        last_updates = updates;
-        last_t = Clock::now();
-        have_previous = true;
-        summary.env_steps = steps;
-        summary.updates = updates;
-        summary.weights_version = s.weights_version();
+        progress.show(query_status(ep.addresses.requests, std::chrono::milliseconds(500)), summary);
       } catch (const std::exception&) {
         // The learner may be busy writing its final snapshot; the next poll tells.
       }
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
-  end_line();
+  progress.end_line();
   // Learner first: it writes the final snapshot and answers the evaluator
   // until that snapshot is scored (at most 600 s); then the actors and the
   // evaluator.
@@ -214,18 +256,7 @@ LocalClusterSummary run_local_cluster(const LocalClusterOptions& o) {
   evaluator.process.stop(std::chrono::seconds(600));
 
   // The final counts are the learner's own (summary.json), not the last poll.
-  try {
-    const auto j = nlohmann::json::parse(common::read_file((root / "summary.json").string()));
-    summary.env_steps = j.at("env_steps").get<std::int64_t>();
-    summary.updates = j.at("updates").get<std::int64_t>();
-    summary.episodes = j.at("episodes").get<std::int64_t>();
-    summary.episodes_diverged = j.value("episodes_diverged", std::int64_t{0});
-    summary.weights_version = j.at("final_policy_version").get<std::uint64_t>();
-    summary.from_learner_summary = true;
-  } catch (const std::exception& e) {
-    out << "[train] could not read the learner's summary.json (" << e.what()
-        << "); the counts below are from its last status reply\n";
-  }
+  read_learner_summary(root, summary, out);
   for (const auto& entry : fs::directory_iterator(root / "eval", ec)) {
     (void)entry;
     ++summary.evaluations;

@@ -269,13 +269,24 @@ void run_bridge(const BridgeArgs& a) {
   std::cout << "bridge: " << (r.dry_run ? "dry run complete" : "mission complete") << std::endl;
 }
 
+struct TargetArgs;
+bridge::Payload read_payload_json(const std::string& path);
+bridge::TargetBody target_body(const TargetArgs& a);
+bridge::TargetBody target_body_of(double mass, const std::vector<double>& inertia,
+                                  const std::vector<double>& position);
+
 struct ServeArgs {
   std::string listen = "tcp://127.0.0.1:5590";
   bool allow_remote = false;
   bool insecure = false;  // --allow-remote without CURVE, on purpose
   std::string curve_server_key, curve_authorized;
   std::string policy;
-  std::string policy_dir;    // where load_policy may read ("" = --policy's directory)
+  std::string policy_dir;  // where load_policy may read ("" = --policy's directory)
+  // Live F/T readings: the payload and the target (as `bridge disturbance`).
+  std::string payload;
+  double mass = 0.0;
+  std::vector<double> inertia, position;
+  double delay = 0.0, readings_max_age = 1.0;
   std::string operator_key;  // CURVE keys that may clear a fault remotely (file or dir)
   std::string learner;
   // A CURVE learner: this bridge's .secret and the learner's .public, the
@@ -332,6 +343,16 @@ void run_serve(const ServeArgs& a) {
   common::require_curve_for_remote("bridge serve", a.allow_remote, o.curve.has_value(), a.insecure);
   o.policy_path = a.policy;
   o.policy_dir = a.policy_dir;
+  if (!a.payload.empty()) {
+    if (!(a.mass > 0) || a.inertia.empty()) {
+      throw std::invalid_argument(
+          "--payload (live F/T readings) needs the target's --mass and --inertia too");
+    }
+    o.payload = read_payload_json(a.payload);
+    o.target_body = target_body_of(a.mass, a.inertia, a.position);
+    o.disturbance.compensation_delay_s = a.delay;
+    o.readings_max_age_s = a.readings_max_age;
+  }
   if (!a.operator_key.empty()) {
     if (!o.curve) {
       throw std::invalid_argument(
@@ -486,10 +507,13 @@ bridge::Payload read_payload_json(const std::string& path) {
 
 // The target of --mass, --inertia, --position.
 bridge::TargetBody target_body(const TargetArgs& a) {
-  const std::vector<double>& I = a.inertia;
-  const std::vector<double>& position = a.position;
+  return target_body_of(a.mass, a.inertia, a.position);
+}
+
+bridge::TargetBody target_body_of(double mass, const std::vector<double>& I,
+                                  const std::vector<double>& position) {
   bridge::TargetBody body;
-  body.mass = a.mass;
+  body.mass = mass;
   if (I.size() != 3 && I.size() != 6)
     throw std::invalid_argument("--inertia: give Ixx,Iyy,Izz or Ixx,Iyy,Izz,Ixy,Ixz,Iyz (kg·m²)");
   body.inertia << I[0], 0, 0, 0, I[1], 0, 0, 0, I[2];
@@ -658,6 +682,28 @@ void register_bridge_commands(CLI::App& app) {
                    "--curve-authorized) that may clear a fault from another machine; without "
                    "one a fault is reset only from this machine")
       ->check(CLI::ExistingPath);
+  serve
+      ->add_option("--payload", serve_args->payload,
+                   "Live F/T readings (op readings): JSON of `bridge payload-id --json` for robot "
+                   "B's sensor; with --mass and --inertia")
+      ->check(CLI::ExistingFile);
+  serve->add_option("--mass", serve_args->mass, "The target's mass, kg (with --payload)")
+      ->check(CLI::PositiveNumber);
+  serve
+      ->add_option("--inertia", serve_args->inertia,
+                   "The target's inertia about its CoG in the sensor axes, kg·m²: "
+                   "Ixx,Iyy,Izz[,Ixy,Ixz,Iyz] (with --payload)")
+      ->delimiter(',');
+  serve
+      ->add_option("--delay", serve_args->delay,
+                   "Gravity compensation delay t_gc, s (thesis §7.3; default 0)")
+      ->check(CLI::NonNegativeNumber);
+  serve
+      ->add_option("--readings-max-age", serve_args->readings_max_age,
+                   "A mission with target_motion readings is refused when the newest readings "
+                   "came longer ago than this, s")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   serve->add_option("--learner", serve_args->learner,
                     "Learner request endpoint to pull the newest snapshot from (tcp://HOST:PORT)");
   serve

@@ -10,14 +10,23 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <deque>
 #include <filesystem>
+#include <iomanip>
 #include <mutex>
 #include <optional>
+#include <sstream>
 #include <stdexcept>
 #include <thread>
 
 namespace freefloat::bridge {
 namespace {
+
+std::string fmt_number(double v) {
+  std::ostringstream s;
+  s << std::setprecision(9) << v;
+  return s.str();
+}
 
 using nlohmann::json;
 using Clock = std::chrono::steady_clock;
@@ -125,6 +134,8 @@ struct BridgeService::Impl {
   std::uint64_t mission_id = 0;
   std::string last_result = "null";  // JSON text
   std::string fault;
+  std::deque<TimedReading> readings;  // robot B's F/T sensor, oldest first
+  Clock::time_point readings_received{};
   std::unique_ptr<MissionRunner> runner;
   std::thread worker;
   Clock::time_point mission_start;
@@ -167,6 +178,11 @@ struct BridgeService::Impl {
     metrics.counter("freefloat_bridge_missions_refused_total",
                     "Mission requests refused (busy, fault, no target, no policy).");
     metrics.counter("freefloat_bridge_observations_total", "Target-pose observations received.");
+    for (const char* r : {"accepted", "malformed", "out_of_order", "implausible", "no_payload"}) {
+      metrics.counter("freefloat_bridge_readings_total",
+                      "F/T reading batches received, by result (accepted or why refused).",
+                      {{"result", r}});
+    }
     for (const char* op : {"reset", "load_policy"}) {
       metrics.counter("freefloat_bridge_requests_refused_total",
                       "Requests refused for where they came from.", {{"op", op}});
@@ -262,6 +278,99 @@ struct BridgeService::Impl {
   }
   json error(const std::string& message) const { return reply(false, {{"error", message}}); }
 
+  json refuse_readings(const char* result, const std::string& why) {
+    metrics
+        .counter("freefloat_bridge_readings_total",
+                 "F/T reading batches received, by result (accepted or why refused).",
+                 {{"result", result}})
+        .inc();
+    return error("readings refused (nothing kept): " + why);
+  }
+
+  // One batch of robot B's F/T readings, checked whole before any is kept.
+  json take_readings(const json& req) {
+    if (!o.payload) {
+      return refuse_readings("no_payload",
+                             "this bridge has no payload (start bridge serve with --payload "
+                             "P.json of `bridge payload-id --json`, --mass and --inertia)");
+    }
+    if (!req.contains("rows") || !req["rows"].is_array() || req["rows"].empty()) {
+      return refuse_readings("malformed",
+                             "\"rows\" must be a non-empty array of [t_s, w_deg, p_deg, r_deg, "
+                             "fx_n, fy_n, fz_n, tx_nm, ty_nm, tz_nm]");
+    }
+    // As CSV through the file parser: one set of checks for files and the socket.
+    std::string csv = "t_s,w_deg,p_deg,r_deg,fx_n,fy_n,fz_n,tx_nm,ty_nm,tz_nm\n";
+    for (std::size_t i = 0; i < req["rows"].size(); ++i) {
+      const json& row = req["rows"][i];
+      if (!row.is_array() || row.size() != 10) {
+        return refuse_readings("malformed",
+                               "row " + std::to_string(i) + " is not an array of ten numbers");
+      }
+      for (std::size_t c = 0; c < 10; ++c) {
+        if (!row[c].is_number() || !std::isfinite(row[c].get<double>())) {
+          return refuse_readings("malformed", "row " + std::to_string(i) + ", column " +
+                                                  std::to_string(c) + " is not a finite number");
+        }
+        std::ostringstream cell;
+        cell << std::setprecision(17) << row[c].get<double>();
+        csv += (c ? "," : "") + cell.str();
+      }
+      csv += "\n";
+    }
+    std::vector<TimedReading> batch;
+    try {
+      batch = parse_timed_ft_readings_csv(csv, "readings");
+    } catch (const std::exception& e) {
+      return refuse_readings("malformed", e.what());
+    }
+    if (!readings.empty() && !(batch.front().t > readings.back().t)) {
+      return refuse_readings("out_of_order", "the first row's time " + fmt_number(batch.front().t) +
+                                                 " s does not follow the last reading's " +
+                                                 fmt_number(readings.back().t) + " s");
+    }
+    for (std::size_t i = 0; i < batch.size(); ++i) {
+      const double f = batch[i].reading.wrench.force.norm();
+      const double m = batch[i].reading.wrench.moment.norm();
+      if (f > o.readings_max_force_n || m > o.readings_max_moment_nm) {
+        return refuse_readings(
+            "implausible",
+            "row " + std::to_string(i) + ": |F| " + fmt_number(f) + " N, |T| " + fmt_number(m) +
+                " N·m (the most a reading may show: " + fmt_number(o.readings_max_force_n) +
+                " N, " + fmt_number(o.readings_max_moment_nm) + " N·m)");
+      }
+    }
+    readings.insert(readings.end(), batch.begin(), batch.end());
+    while (readings.back().t - readings.front().t > o.readings_window_s) readings.pop_front();
+    readings_received = Clock::now();
+    metrics
+        .counter("freefloat_bridge_readings_total",
+                 "F/T reading batches received, by result (accepted or why refused).",
+                 {{"result", "accepted"}})
+        .inc();
+    return reply(true, {{"accepted", batch.size()},
+                        {"readings", readings.size()},
+                        {"span_s", readings.back().t - readings.front().t}});
+  }
+
+  // The target's motion from the readings received so far; "" or why not.
+  std::string motion_from_readings(std::vector<MotionSample>& motion) const {
+    if (!o.payload) return "no payload configured (--payload, --mass, --inertia)";
+    if (readings.empty()) return "no F/T readings received (op readings)";
+    const double age = std::chrono::duration<double>(Clock::now() - readings_received).count();
+    if (age > o.readings_max_age_s) {
+      return "the F/T readings are stale: the newest came " + fmt_number(age) +
+             " s ago (the limit is " + fmt_number(o.readings_max_age_s) + " s)";
+    }
+    try {
+      motion = target_motion({readings.begin(), readings.end()}, *o.payload, o.target_body,
+                             o.disturbance);
+    } catch (const std::exception& e) {
+      return std::string("the disturbance model refused the readings: ") + e.what();
+    }
+    return "";
+  }
+
   json start_mission(const json& req) {
     auto refuse = [&](const std::string& why) {
       metrics
@@ -294,6 +403,18 @@ struct BridgeService::Impl {
     if (!run.out_dir.empty()) {
       run.out_dir =
           (std::filesystem::path(run.out_dir) / ("mission-" + std::to_string(id))).string();
+    }
+    if (req.contains("target_motion")) {
+      const json& m = req["target_motion"];
+      if (!m.is_string() ||
+          (m.get<std::string>() != "readings" && m.get<std::string>() != "tumble"))
+        return refuse("target_motion must be \"readings\" or \"tumble\", got " + m.dump());
+      if (m.get<std::string>() == "readings") {
+        if (const std::string why = motion_from_readings(run.mission.tumble.motion); !why.empty())
+          return refuse("refused: target_motion readings: " + why);
+      } else {
+        run.mission.tumble.motion.clear();
+      }
     }
     if (req.contains("mode")) {
       const json& m = req["mode"];
@@ -364,7 +485,7 @@ struct BridgeService::Impl {
     if (!req.is_object() || !req.contains("op") || !req["op"].is_string()) {
       return error(
           "a request is a JSON object with \"op\": observe, mission, status, abort, "
-          "reset, load_policy or pull_policy");
+          "reset, load_policy, pull_policy or readings");
     }
     const std::string op = req["op"].get<std::string>();
     if (op == "observe") {
@@ -376,6 +497,7 @@ struct BridgeService::Impl {
       return reply(true, {{"observations", observations}});
     }
     if (op == "mission") return start_mission(req);
+    if (op == "readings") return take_readings(req);
     if (op == "status") {
       json s = {{"mission", mission_id},
                 {"observations", observations},
@@ -434,7 +556,8 @@ struct BridgeService::Impl {
       return reply(true, {{"policy", policy_source}});
     }
     return error("unknown op '" + op +
-                 "' (allowed: observe, mission, status, abort, reset, load_policy, pull_policy)");
+                 "' (allowed: observe, mission, status, abort, reset, load_policy, pull_policy, "
+                 "readings)");
   }
 
   std::string handle_text(const std::string& text, const transport::RequestOrigin& origin) {

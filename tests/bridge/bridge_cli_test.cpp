@@ -135,6 +135,26 @@ TEST(BridgeCli, ServeCurveFlagsComeInPairs) {
                     empty);
   EXPECT_EQ(r.status, 1);
   EXPECT_THAT(r.output, HasSubstr("holds no *.public key file"));
+  // An operator key without CURVE on the socket means nothing: refused.
+  r = run_freefloat(common + " --operator-key " + keys + "/bridge.public");
+  EXPECT_EQ(r.status, 1);
+  EXPECT_THAT(r.output, HasSubstr("--operator-key needs CURVE"));
+}
+
+TEST(BridgeCli, ServeLiveReadingsNeedTheWholeTarget) {
+  const TempDir dir("bridge-serve-readings");
+  const std::string policy = write_test_policy(dir.path + "/policy.pb");
+  const std::string payload = dir.path + "/payload.json";
+  std::ofstream(payload) << R"({"mass_kg": 3, "cog_m": [0, 0, 0.1], "bias_force_n": [0, 0, 0],
+                                "bias_moment_nm": [0, 0, 0]})";
+  const std::string common = "bridge serve --policy " + policy +
+                             " --listen tcp://127.0.0.1:* --dry-run --testbed " + testbed_path();
+  CommandResult r = run_freefloat(common + " --payload " + payload);
+  EXPECT_EQ(r.status, 1);
+  EXPECT_THAT(r.output, HasSubstr("--payload (live F/T readings) needs the target's --mass"));
+  r = run_freefloat(common + " --payload " + payload + " --mass 12 --inertia 1,2");
+  EXPECT_EQ(r.status, 1);
+  EXPECT_THAT(r.output, HasSubstr("--inertia"));
 }
 
 // payload-id's JSON and a stream of readings in, the target's motion out.

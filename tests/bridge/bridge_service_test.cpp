@@ -13,7 +13,9 @@
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
+#include <sstream>
 #include <thread>
 
 namespace freefloat::bridge {
@@ -368,6 +370,99 @@ TEST(BridgeService, CurveAdmitsOnlyListedClients) {
         }
       },
       std::invalid_argument);
+}
+
+// Robot B's F/T readings over the socket drive the target's motion in the
+// next mission; every bad batch is refused whole, by reason, and kept out.
+TEST(BridgeService, LiveReadingsDriveTheTargetsMotionAndBadBatchesAreRefused) {
+  const TempDir dir("svc-readings");
+  const std::string policy = write_test_policy(dir.path + "/p.pb");
+  Payload payload;
+  payload.mass = 3.0;
+  payload.cog = Eigen::Vector3d(0.0, 0.0, 0.1);
+  payload.bias_force = Eigen::Vector3d(0.5, -0.2, 1.0);
+  TargetBody body;
+  body.mass = 12.0;
+  body.inertia = Eigen::Vector3d(0.4, 0.5, 0.6).asDiagonal();
+  // A 2 N push along x for 0.2 s, read at 250 Hz.
+  const std::vector<MotionSample> truth = scripted_motion(
+      body, {{.start_s = 0.05, .end_s = 0.25, .force_lab = Eigen::Vector3d(2.0, 0.0, 0.0)}}, 0.5);
+  const std::vector<TimedReading> readings = readings_of(truth, payload, 250.0);
+  // The rows as the file format has them (readings_csv), one array each.
+  std::vector<std::vector<double>> table;
+  {
+    std::istringstream csv(readings_csv(readings));
+    std::string line;
+    std::getline(csv, line);  // header
+    while (std::getline(csv, line)) {
+      std::vector<double> row;
+      std::istringstream cells(line);
+      for (std::string cell; std::getline(cells, cell, ',');) row.push_back(std::stod(cell));
+      table.push_back(row);
+    }
+  }
+  ASSERT_EQ(table.size(), readings.size());
+  const auto rows = [&](std::size_t from, std::size_t to) {
+    nlohmann::json r = nlohmann::json::array();
+    for (std::size_t i = from; i < to; ++i) r.push_back(table[i]);
+    return nlohmann::json{{"op", "readings"}, {"rows", r}}.dump();
+  };
+
+  BridgeServiceOptions none = service_options(policy, dir.path);
+  BridgeService plain(none);
+  EXPECT_THAT(plain.handle(rows(0, 5)), HasSubstr("no payload"));
+  EXPECT_THAT(
+      plain.handle(
+          R"({"op":"mission","target_pose":[1.095,0.151,0.6384,0,0,0],"target_motion":"readings"})"),
+      HasSubstr("no payload configured"));
+
+  BridgeServiceOptions o = service_options(policy, dir.path);
+  o.run.dry_run = true;
+  o.payload = payload;
+  o.target_body = body;
+  o.readings_max_age_s = 30.0;
+  BridgeService svc(o);
+  EXPECT_THAT(
+      svc.handle(
+          R"({"op":"mission","target_pose":[1.095,0.151,0.6384,0,0,0],"target_motion":"readings"})"),
+      HasSubstr("no F/T readings received"));
+  const std::size_t half = readings.size() / 2;
+  EXPECT_THAT(svc.handle(rows(0, half)), HasSubstr(R"("ok":true)"));
+  // Refused whole: the same times again, a short row, a non-number, a huge force.
+  EXPECT_THAT(svc.handle(rows(0, 3)), HasSubstr("does not follow the last reading"));
+  EXPECT_THAT(svc.handle(R"({"op":"readings","rows":[[9,0,0,0,1,2,3,4,5]]})"),
+              HasSubstr("row 0 is not an array of ten numbers"));
+  EXPECT_THAT(svc.handle(R"({"op":"readings","rows":[[9,0,0,0,1,2,"x",4,5,6]]})"),
+              HasSubstr("row 0, column 6 is not a finite number"));
+  EXPECT_THAT(svc.handle(R"({"op":"readings","rows":[[9,0,0,0,2000,0,0,0,0,0]]})"),
+              HasSubstr("the most a reading may show"));
+  EXPECT_THAT(svc.handle(R"({"op":"readings","rows":[]})"), HasSubstr("non-empty array"));
+  const std::string second = svc.handle(rows(half, readings.size()));
+  EXPECT_THAT(second, HasSubstr(R"("readings":)" + std::to_string(readings.size())));
+
+  const std::string started = svc.handle(
+      R"({"op":"mission","target_pose":[1.095,0.151,0.6384,0,0,0],"target_motion":"readings"})");
+  ASSERT_THAT(started, HasSubstr(R"("ok":true)"));
+  ASSERT_TRUE(state_becomes(svc, "idle"));
+  const auto st = nlohmann::json::parse(svc.handle(R"({"op":"status"})"));
+  EXPECT_EQ(st["last_result"]["target_motion"], "disturbance") << st.dump();
+  EXPECT_GT(st["last_result"]["target_motion_samples"].get<int>(), 100);
+  EXPECT_TRUE(st["last_result"]["ok"].get<bool>()) << st.dump();
+
+  // Stale readings refuse the mission.
+  BridgeServiceOptions stale = o;
+  stale.readings_max_age_s = 0.05;
+  BridgeService late(stale);
+  EXPECT_THAT(late.handle(rows(0, 10)), HasSubstr(R"("ok":true)"));
+  std::this_thread::sleep_for(std::chrono::milliseconds(120));
+  EXPECT_THAT(
+      late.handle(
+          R"({"op":"mission","target_pose":[1.095,0.151,0.6384,0,0,0],"target_motion":"readings"})"),
+      HasSubstr("the F/T readings are stale"));
+  EXPECT_THAT(
+      late.handle(
+          R"({"op":"mission","target_pose":[1.095,0.151,0.6384,0,0,0],"target_motion":"wind"})"),
+      HasSubstr("target_motion must be"));
 }
 
 }  // namespace

@@ -8,6 +8,10 @@
 //   {"op":"abort"}                                           slow to rest, then holding
 //   {"op":"reset"}                                           fault -> idle (operator's act)
 //   {"op":"load_policy","path":"policy.pb"} / {"op":"pull_policy"}   (idle/holding only)
+//   {"op":"readings","rows":[[t_s,w_deg,p_deg,r_deg,fx_n,fy_n,fz_n,tx_nm,ty_nm,tz_nm],...]}
+//                                  robot B's F/T sensor, live (needs `payload`)
+//   {"op":"mission","target_motion":"readings"}   the target moves as the
+//                                  readings received so far push it (disturbance.hpp)
 // Two requests are guarded beyond the socket's own CURVE: load_policy reads
 // only snapshots inside `policy_dir` (so a client cannot make the bridge
 // read any file it can name), and a reset that clears a fault is taken only
@@ -33,6 +37,7 @@
 //   svc.serve(stop);                       // until stop (SIGINT/SIGTERM in the CLI)
 #pragma once
 
+#include "freefloat/bridge/disturbance.hpp"
 #include "freefloat/bridge/mission_runner.hpp"
 #include "freefloat/transport/curve.hpp"
 #include "freefloat/transport/endpoints.hpp"
@@ -64,6 +69,21 @@ struct BridgeServiceOptions {
   // Z85 public keys of the CURVE clients that may clear a fault remotely
   // (`--operator-key FILE|DIR`, read as --curve-authorized is).
   std::vector<std::string> operator_keys;
+  // Live F/T readings (op "readings"): the payload on robot B's sensor
+  // (`bridge payload-id`) and the target it carries; without a payload the
+  // op is refused. A batch is refused whole, counted by reason, when a row
+  // is not ten finite numbers, its time does not follow the last reading's,
+  // or its raw force or moment is above the plausible maximum; a mission
+  // with "target_motion":"readings" is refused when the newest batch came
+  // more than readings_max_age_s ago. Readings older than readings_window_s
+  // (by their own clock) before the newest are let go.
+  std::optional<Payload> payload;
+  TargetBody target_body;
+  DisturbanceOptions disturbance;
+  double readings_max_age_s = 1.0;
+  double readings_max_force_n = 1000.0;
+  double readings_max_moment_nm = 200.0;
+  double readings_window_s = 60.0;
   std::string learner;  // learner request endpoint for pull_policy ("" = none)
   // A CURVE learner (`--learner-curve-client-key` / `--learner-curve-server-key`):
   // this bridge's client key pair and the learner's public key, as an actor

@@ -44,3 +44,15 @@ policies:
     suite: {episodes: 5, seed: 424242}
     success_pct: 99
     measured: "freefloat evaluate --policy policies/s6.3.2-random-joints-obstacle-velocity-penalty/policy.pb --config policies/s6.3.2-random-joints-obstacle-velocity-penalty/config.yaml --episodes 100 --seed 424242 (2-core AMD EPYC VM, 2026-12-21): 99 %, capture + avoid 88 %"
+  - name: s6.3.2-random-joints-obstacle
+    snapshot: s6.3.2-random-joints-obstacle/policy.pb
+    config: s6.3.2-random-joints-obstacle/config.yaml
+    suite: {episodes: 100, seed: 424242}
+    success_pct: 100
+    measured: "freefloat evaluate --policy policies/s6.3.2-random-joints-obstacle/policy.pb --config policies/s6.3.2-random-joints-obstacle/config.yaml --episodes 100 --seed 424242 (2-core AMD EPYC VM, 2026-12-21): 100 %, capture + avoid 89 %"
+  - name: s6.3.3-random-all
+    snapshot: s6.3.3-random-all/policy.pb
+    config: s6.3.3-random-all/config.yaml
+    suite: {episodes: 100, seed: 424242}
+    success_pct: 85
+    measured: "freefloat evaluate --policy policies/s6.3.3-random-all/policy.pb --config policies/s6.3.3-random-all/config.yaml --episodes 100 --seed 424242 (2-core AMD EPYC VM, 2026-12-21): 85 %, capture + avoid 67 %"

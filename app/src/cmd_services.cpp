@@ -35,6 +35,23 @@ namespace freefloat::app {
 
 namespace {
 
+// --metrics PORT or HOST:PORT (PORT 0: any free) -> (host, port).
+std::pair<std::string, std::uint16_t> metrics_address(const std::string& text,
+                                                      const std::string& default_host) {
+  const auto colon = text.rfind(':');
+  const std::string port_text = colon == std::string::npos ? text : text.substr(colon + 1);
+  const std::string host = colon == std::string::npos ? default_host : text.substr(0, colon);
+  try {
+    std::size_t used = 0;
+    const long port = std::stol(port_text, &used);
+    if (used != port_text.size() || port < 0 || port > 65535) throw std::out_of_range("port");
+    return {host, static_cast<std::uint16_t>(port)};
+  } catch (const std::exception&) {
+    throw std::invalid_argument("--metrics '" + text +
+                                "': expected PORT or HOST:PORT with PORT in 0..65535 (0: any)");
+  }
+}
+
 // POSIX signal handlers cannot reach anything else: this flag only asks the
 // running service loop to stop at its next iteration.
 services::StopFlag& service_stop_flag() {
@@ -144,18 +161,9 @@ void run_learner_cmd(const LearnerArgs& args) {
   }
   o.run_dir = a.run_dir;
   o.bind = resolve(a.addr, true);
-  const auto colon = a.metrics.rfind(':');
-  const std::string port_text =
-      colon == std::string::npos ? a.metrics : a.metrics.substr(colon + 1);
-  if (colon != std::string::npos) o.metrics_host = a.metrics.substr(0, colon);
-  try {
-    const long port = std::stol(port_text);
-    if (port < 0 || port > 65535) throw std::out_of_range("port");
-    o.metrics_port = static_cast<std::uint16_t>(port);
-  } catch (const std::exception&) {
-    throw std::invalid_argument("--metrics '" + a.metrics +
-                                "': expected PORT or HOST:PORT with PORT in 0..65535 (0: any)");
-  }
+  const auto [metrics_host, metrics_port] = metrics_address(a.metrics, o.metrics_host);
+  o.metrics_host = metrics_host;
+  o.metrics_port = metrics_port;
   common::require_curve_for_remote("learner", a.allow_remote, o.curve.has_value(), a.insecure);
   o.allow_remote = a.allow_remote;
   o.publish_every_updates = a.publish_every;
@@ -178,6 +186,8 @@ struct ActorArgs {
   std::size_t queue = 64;
   std::uint64_t window = 4;
   std::int64_t max_env_steps = 0;
+  std::string metrics;  // "": no metrics server
+  bool allow_remote_metrics = false;
 };
 
 struct BenchClusterArgs {
@@ -324,6 +334,11 @@ void register_services_commands(CLI::App& app) {
         ->check(CLI::Range(0, 100000));
     cmd->add_option("--max-env-steps", a->max_env_steps, "Stop after N env steps (0: never)")
         ->check(CLI::NonNegativeNumber);
+    cmd->add_option("--metrics", a->metrics,
+                    "Prometheus /metrics, /healthz, /readyz on HOST:PORT or PORT (0: any; "
+                    "default: none)");
+    cmd->add_flag("--allow-remote-metrics", a->allow_remote_metrics,
+                  "Permit a non-loopback --metrics host (metrics carry no commands)");
     cmd->callback([a] {
       services::ActorServiceOptions o;
       o.learner = resolve(a->addr, false);
@@ -335,6 +350,12 @@ void register_services_commands(CLI::App& app) {
       o.queue_frames = a->queue;
       o.window_frames = a->window;
       o.max_env_steps = a->max_env_steps;
+      if (!a->metrics.empty()) {
+        const auto [host, port] = metrics_address(a->metrics, o.metrics_host);
+        o.metrics_host = host;
+        o.metrics_port = port;
+        o.metrics_allow_remote = a->allow_remote_metrics;
+      }
       o.stop = &service_stop_flag();
       install_stop_handlers();
       const common::StampedLines stamped(std::cerr);

@@ -3,6 +3,7 @@
 #include "actor_join.hpp"
 
 #include "freefloat/actors/collector.hpp"
+#include "freefloat/metrics/metrics.hpp"
 #include "freefloat/policy/policy.hpp"
 #include "freefloat/training/train_config.hpp"
 #include "freefloat/transport/codec.hpp"
@@ -10,6 +11,7 @@
 
 #include <Eigen/Core>
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <functional>
@@ -132,6 +134,58 @@ class BatchSink final : public actors::TransitionSink {
   std::function<void()> seal_;
 };
 
+// The actor's Prometheus series and what /healthz and /readyz read (from
+// the server's thread: atomics only).
+struct ActorMetrics {
+  explicit ActorMetrics(metrics::MetricsRegistry& m)
+      : env_steps(m.counter("freefloat_actor_env_steps_total", "Env steps stepped.")),
+        episodes(m.counter("freefloat_actor_episodes_total", "Episodes finished.")),
+        diverged(m.counter("freefloat_actor_episodes_diverged_total",
+                           "Episodes cut short by a physics divergence.")),
+        sent(m.counter("freefloat_actor_batches_sent_total", "Transition batches sent.")),
+        dropped(m.counter("freefloat_actor_batches_dropped_total",
+                          "Batches dropped from a full ring (the learner away).")),
+        backpressure(m.counter("freefloat_actor_backpressure_waits_total",
+                               "Loop turns waiting for the learner to take frames (~2 ms).")),
+        window(m.counter("freefloat_actor_window_waits_total",
+                         "Loop turns waiting for the learner's acks (~1 ms).")),
+        weights_version(m.gauge("freefloat_actor_weights_version", "Weights version acted on.")),
+        weight_updates(
+            m.counter("freefloat_actor_weight_updates_total", "Policy rebuilds after the join.")) {}
+  // Counters follow the summary's totals (each publish adds the difference).
+  void publish(const ActorSummary& s) {
+    const auto add = [](metrics::Counter& c, double total) {
+      if (total > c.value()) c.inc(total - c.value());
+    };
+    add(env_steps, static_cast<double>(s.env_steps));
+    add(episodes, static_cast<double>(s.episodes));
+    add(diverged, static_cast<double>(s.episodes_diverged));
+    add(sent, static_cast<double>(s.batches_sent));
+    add(dropped, static_cast<double>(s.batches_dropped));
+    add(backpressure, static_cast<double>(s.backpressure_waits));
+    add(window, static_cast<double>(s.window_waits));
+    add(weight_updates, static_cast<double>(s.weight_updates));
+    weights_version.set(static_cast<double>(s.weights_version));
+  }
+  void beat() {
+    heartbeat_ms.store(
+        std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now().time_since_epoch())
+            .count());
+  }
+  double quiet_seconds() const {
+    const auto now =
+        std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now().time_since_epoch());
+    return 1e-3 * static_cast<double>(now.count() - heartbeat_ms.load());
+  }
+  metrics::Counter &env_steps, &episodes, &diverged, &sent, &dropped, &backpressure, &window;
+  metrics::Gauge& weights_version;
+  metrics::Counter& weight_updates;
+  std::atomic<bool> joined{false};
+  std::atomic<std::int64_t> heartbeat_ms{
+      std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now().time_since_epoch())
+          .count()};
+};
+
 // The actor's steady state once joined: step the environments with the
 // newest weights, seal transitions into frames, send them within the ingest
 // window and the ring's backpressure, and report.
@@ -140,8 +194,9 @@ class ActorLoop {
   ActorLoop(const ActorServiceOptions& o, transport::Context& context,
             transport::Subscriber& weights_sub, const training::TrainConfig& config,
             actors::Collector& collector, const transport::Expectations& want,
-            const proto::JoinReply& joined, std::ostream& log)
+            const proto::JoinReply& joined, ActorMetrics& metrics, std::ostream& log)
       : o_(o),
+        metrics_(metrics),
         log_(log),
         weights_sub_(weights_sub),
         collector_(collector),
@@ -187,6 +242,7 @@ class ActorLoop {
     };
     while (!stopping(o_.stop) &&
            (o_.max_env_steps <= 0 || collector_.env_steps() < o_.max_env_steps)) {
+      metrics_.beat();
       follow_weights();
       if (wait_for_learner()) continue;
       collector_.step(act, sink_);
@@ -198,6 +254,7 @@ class ActorLoop {
     summary_.episodes = collector_.episodes();
     summary_.episodes_diverged = collector_.diverged_episodes();
     drain();
+    metrics_.publish(summary_);
     log_ << "[actor " << o_.actor_id << "] stopped: " << summary_.env_steps << " env steps, "
          << summary_.batches_sent << " batches sent, " << summary_.batches_dropped << " dropped, "
          << summary_.backpressure_waits << " backpressure waits, " << summary_.window_waits
@@ -309,6 +366,10 @@ class ActorLoop {
   }
 
   void report() {
+    summary_.env_steps = collector_.env_steps();
+    summary_.episodes = collector_.episodes();
+    summary_.episodes_diverged = collector_.diverged_episodes();
+    metrics_.publish(summary_);
     if (o_.report_seconds <= 0 ||
         std::chrono::duration<double>(Clock::now() - last_report_).count() < o_.report_seconds)
       return;
@@ -334,6 +395,7 @@ class ActorLoop {
   }
 
   const ActorServiceOptions& o_;
+  ActorMetrics& metrics_;
   std::ostream& log_;
   transport::Subscriber& weights_sub_;
   actors::Collector& collector_;
@@ -365,6 +427,30 @@ ActorSummary run_actor(const ActorServiceOptions& o) {
   if (o.fleet_size < 1)
     throw std::invalid_argument("actor fleet size must be >= 1, got " +
                                 std::to_string(o.fleet_size));
+  metrics::MetricsRegistry registry;
+  ActorMetrics actor_metrics(registry);
+  std::optional<metrics::MetricsHttpServer> http;
+  if (o.metrics_port >= 0) {
+    metrics::MetricsServerOptions m;
+    m.host = o.metrics_host;
+    m.port = static_cast<std::uint16_t>(o.metrics_port);
+    m.allow_remote = o.metrics_allow_remote;
+    // A loop turn takes milliseconds (waits included); 30 s without one is a hang.
+    m.unhealthy = [&actor_metrics] {
+      const double quiet = actor_metrics.quiet_seconds();
+      return actor_metrics.joined.load() && quiet > 30.0
+                 ? "the actor's loop has not run for " + std::to_string(static_cast<int>(quiet)) +
+                       " s"
+                 : std::string();
+    };
+    m.not_ready = [&actor_metrics] {
+      return actor_metrics.joined.load() ? std::string()
+                                         : std::string("not joined to the learner yet");
+    };
+    http.emplace(registry, m);
+    log << "[actor " << o.actor_id << "] metrics " << http->url() << "\n" << std::flush;
+    if (o.on_metrics_url) o.on_metrics_url(http->url());
+  }
   transport::Context context;
   // Subscribe before joining: no version published after the join is missed.
   transport::Subscriber weights_sub(context, o.learner.broadcast, true, o.socket);
@@ -383,7 +469,8 @@ ActorSummary run_actor(const ActorServiceOptions& o) {
       << " the run has left)\n"
       << std::flush;
   ActorLoop loop(o, context, weights_sub, run->config, collector, join.expectations(), *joined,
-                 log);
+                 actor_metrics, log);
+  actor_metrics.joined.store(true);
   return loop.run();
 }
 

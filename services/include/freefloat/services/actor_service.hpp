@@ -11,14 +11,18 @@
 // on its weights broadcast), so the learner trains on fresh data; while the
 // learner is away sends back
 // off (10 ms doubling to 1 s) and, when the ring is full, the oldest frame is
-// dropped and counted. Nothing grows without bound.
+// dropped and counted. Nothing grows without bound. With metrics_port set
+// it serves its counters (env steps, episodes, batches sent and dropped,
+// waits, weights version) and health and readiness.
 #pragma once
 
 #include "freefloat/services/cluster.hpp"
 #include "freefloat/transport/endpoints.hpp"
 
 #include <cstdint>
+#include <functional>
 #include <iosfwd>
+#include <string>
 
 namespace freefloat::services {
 
@@ -39,6 +43,13 @@ struct ActorServiceOptions {
   // to all three sockets.
   transport::SocketOptions socket;
   double report_seconds = 5.0;  // log line interval
+  // Prometheus /metrics, /healthz (the loop turns) and /readyz (joined, with
+  // weights) on this port; -1: none, 0: any free port (docs/operations.md).
+  int metrics_port = -1;
+  std::string metrics_host = "127.0.0.1";
+  bool metrics_allow_remote = false;
+  // Called once the metrics server listens, with its URL (tests, tools).
+  std::function<void(const std::string&)> on_metrics_url;
   const StopFlag* stop = nullptr;
   std::ostream* log = nullptr;  // std::cerr when null
 };

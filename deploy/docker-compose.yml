@@ -100,6 +100,10 @@ services:
       - "${ACTOR_BATCH:-64}"
       - --fleet-size
       - "${ACTORS:-3}"
+      # /metrics, /healthz, /readyz of each replica (docs/operations.md)
+      - --metrics
+      - 0.0.0.0:9102
+      - --allow-remote-metrics
     environment:
       FREEFLOAT_ACTOR_ID: "{{.Task.Slot}}"
     depends_on: [learner]

@@ -35,5 +35,18 @@ spec:
             - "64"
             - --fleet-size
             - "3"   # = replicas: each actor does random_steps / K of the warm-up
+            - --metrics
+            - 0.0.0.0:9102
+            - --allow-remote-metrics
+          ports:
+            - {name: metrics, containerPort: 9102}
+          # The loop turning (healthz) and the join answered (readyz).
+          livenessProbe:
+            httpGet: {path: /healthz, port: metrics}
+            periodSeconds: 15
+            failureThreshold: 3
+          readinessProbe:
+            httpGet: {path: /readyz, port: metrics}
+            periodSeconds: 5
           resources:
             requests: {cpu: "1", memory: 256Mi}

@@ -200,7 +200,8 @@ void run_topology(const std::string& override_file) {
       {"0.0.0.0:5555", b},
       {"learner:5555", b},
       {"127.0.0.1:5555", b},
-      {"0.0.0.0:9100", "127.0.0.1:" + std::to_string(metrics_port)}};
+      {"0.0.0.0:9100", "127.0.0.1:" + std::to_string(metrics_port)},
+      {"0.0.0.0:9102", "127.0.0.1:0"}};  // each actor's own metrics: any free port here
   const fs::path entry = source_dir() / "docker" / "entrypoint.sh";
   const auto start = [&](const std::string& service, std::map<std::string, std::string> env,
                          const std::string& log) {
@@ -254,6 +255,17 @@ void run_topology(const std::string& override_file) {
   EXPECT_TRUE(eventually([&] { return any_file(run_dir / "eval", "policy-", ".json"); },
                          std::chrono::seconds(240)))
       << log_of("evaluator.log");
+  // Every actor serves its own metrics, ready once joined.
+  for (int i = 1; i <= 3; ++i) {
+    const std::string log = log_of(("actor-" + std::to_string(i) + ".log").c_str());
+    const auto at = log.find("metrics http://127.0.0.1:");
+    ASSERT_NE(at, std::string::npos) << log;
+    const int port = std::stoi(log.substr(at + std::string("metrics http://127.0.0.1:").size()));
+    const std::string ready = http_get(port, "/readyz");
+    EXPECT_NE(ready.find("200 OK"), std::string::npos) << "actor-" << i << ": " << ready;
+    EXPECT_NE(http_get(port, "/metrics").find("freefloat_actor_batches_sent_total"),
+              std::string::npos);
+  }
   // The healthcheck command passes against a running learner, and its
   // /healthz says ok; the log lines carry their UTC time.
   EXPECT_EQ(status().exit_code, 0);

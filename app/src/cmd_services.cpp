@@ -373,10 +373,23 @@ void register_services_commands(CLI::App& app) {
     cmd->add_option("--learner", addr->learner,
                     "Learner HOST[:BASE] (requests at BASE+2; default 127.0.0.1:5555)");
     cmd->add_option("--requests", addr->requests, "The learner's request address (overrides)");
-    cmd->callback([addr, curve] {
+    auto metrics = std::make_shared<std::string>();
+    auto remote_metrics = std::make_shared<bool>(false);
+    cmd->add_option("--metrics", *metrics,
+                    "Prometheus /metrics, /healthz, /readyz on HOST:PORT or PORT (0: any; "
+                    "default: none)");
+    cmd->add_flag("--allow-remote-metrics", *remote_metrics,
+                  "Permit a non-loopback --metrics host (metrics carry no commands)");
+    cmd->callback([addr, curve, metrics, remote_metrics] {
       services::EvaluatorServiceOptions o;
       o.requests = resolve(*addr, false).requests;
       o.socket = client_socket(*curve);
+      if (!metrics->empty()) {
+        const auto [host, port] = metrics_address(*metrics, o.metrics_host);
+        o.metrics_host = host;
+        o.metrics_port = port;
+        o.metrics_allow_remote = *remote_metrics;
+      }
       o.stop = &service_stop_flag();
       install_stop_handlers();
       const common::StampedLines stamped(std::cerr);

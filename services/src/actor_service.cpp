@@ -3,6 +3,7 @@
 #include "actor_join.hpp"
 
 #include "freefloat/actors/collector.hpp"
+#include "freefloat/metrics/heartbeat.hpp"
 #include "freefloat/metrics/metrics.hpp"
 #include "freefloat/policy/policy.hpp"
 #include "freefloat/training/train_config.hpp"
@@ -167,23 +168,11 @@ struct ActorMetrics {
     add(weight_updates, static_cast<double>(s.weight_updates));
     weights_version.set(static_cast<double>(s.weights_version));
   }
-  void beat() {
-    heartbeat_ms.store(
-        std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now().time_since_epoch())
-            .count());
-  }
-  double quiet_seconds() const {
-    const auto now =
-        std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now().time_since_epoch());
-    return 1e-3 * static_cast<double>(now.count() - heartbeat_ms.load());
-  }
   metrics::Counter &env_steps, &episodes, &diverged, &sent, &dropped, &backpressure, &window;
   metrics::Gauge& weights_version;
   metrics::Counter& weight_updates;
   std::atomic<bool> joined{false};
-  std::atomic<std::int64_t> heartbeat_ms{
-      std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now().time_since_epoch())
-          .count()};
+  metrics::Heartbeat heartbeat;
 };
 
 // The actor's steady state once joined: step the environments with the
@@ -242,7 +231,7 @@ class ActorLoop {
     };
     while (!stopping(o_.stop) &&
            (o_.max_env_steps <= 0 || collector_.env_steps() < o_.max_env_steps)) {
-      metrics_.beat();
+      metrics_.heartbeat.beat();
       follow_weights();
       if (wait_for_learner()) continue;
       collector_.step(act, sink_);
@@ -437,11 +426,8 @@ ActorSummary run_actor(const ActorServiceOptions& o) {
     m.allow_remote = o.metrics_allow_remote;
     // A loop turn takes milliseconds (waits included); 30 s without one is a hang.
     m.unhealthy = [&actor_metrics] {
-      const double quiet = actor_metrics.quiet_seconds();
-      return actor_metrics.joined.load() && quiet > 30.0
-                 ? "the actor's loop has not run for " + std::to_string(static_cast<int>(quiet)) +
-                       " s"
-                 : std::string();
+      return actor_metrics.joined.load() ? actor_metrics.heartbeat.stalled(30.0, "the actor's loop")
+                                         : std::string();
     };
     m.not_ready = [&actor_metrics] {
       return actor_metrics.joined.load() ? std::string()

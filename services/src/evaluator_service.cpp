@@ -2,6 +2,8 @@
 
 #include "evaluation_wire.hpp"
 
+#include "freefloat/metrics/heartbeat.hpp"
+#include "freefloat/metrics/metrics.hpp"
 #include "freefloat/policy/snapshot.hpp"
 #include "freefloat/training/run_files.hpp"
 #include "freefloat/training/train_config.hpp"
@@ -9,6 +11,7 @@
 
 #include <unistd.h>
 
+#include <atomic>
 #include <iomanip>
 #include <iostream>
 #include <optional>
@@ -29,13 +32,41 @@ class Evaluator {
       : o_(o),
         log_(o.log ? *o.log : std::cerr),
         requests_(context_, o.requests,
-                  {.timeout = std::chrono::milliseconds(2000), .attempts = 2, .socket = o.socket}) {
+                  {.timeout = std::chrono::milliseconds(2000), .attempts = 2, .socket = o.socket}),
+        m_evaluations_(registry_.counter("freefloat_evaluator_evaluations_total",
+                                         "Snapshots scored on the run's suite.")),
+        m_unrecorded_(registry_.counter(
+            "freefloat_evaluator_reports_unrecorded_total",
+            "Evaluations the learner did not record (refused or not answered; resent).")),
+        m_version_(registry_.gauge("freefloat_evaluator_policy_version",
+                                   "Version of the newest snapshot scored.")),
+        m_success_(registry_.gauge("freefloat_evaluator_success_ratio",
+                                   "Its success rate on the suite (0-1).")),
+        m_capture_avoid_(registry_.gauge("freefloat_evaluator_capture_avoid_ratio",
+                                         "Its capture + avoid rate (0-1).")),
+        m_seconds_(registry_.gauge("freefloat_evaluator_evaluation_seconds",
+                                   "Wall time of the newest evaluation.")) {
     if (!(o.poll_seconds > 0)) throw std::invalid_argument("evaluator poll interval must be > 0 s");
+    if (o.metrics_port >= 0) {
+      metrics::MetricsServerOptions m;
+      m.host = o.metrics_host;
+      m.port = static_cast<std::uint16_t>(o.metrics_port);
+      m.allow_remote = o.metrics_allow_remote;
+      // One turn is a status poll, or a pull and a whole evaluation.
+      m.unhealthy = [this] { return heartbeat_.stalled(kHealthyWithin, "the evaluator's loop"); };
+      m.not_ready = [this] {
+        return discovered_.load() ? std::string() : std::string("the run is not discovered yet");
+      };
+      http_.emplace(registry_, m);
+      log_ << "[evaluator] metrics " << http_->url() << "\n" << std::flush;
+    }
   }
 
   EvaluatorSummary run() {
     if (!discover()) return summary_;
+    discovered_.store(true);
     while (!stopping() && !learner_gone()) {
+      heartbeat_.beat();
       follow_once();
       std::this_thread::sleep_for(std::chrono::duration<double>(o_.poll_seconds));
     }
@@ -193,12 +224,21 @@ class Evaluator {
     if (!snapshot) return;
     const std::uint64_t version = snapshot->metadata.policy_version;
     if (version <= summary_.last_version) return;
+    const auto started = Clock::now();
     const evaluator::EvalSummary eval = training::evaluate_snapshot(*snapshot, config_);
+    m_seconds_.set(std::chrono::duration<double>(Clock::now() - started).count());
+    m_evaluations_.inc();
+    m_version_.set(static_cast<double>(version));
+    m_success_.set(eval.success_rate);
+    m_capture_avoid_.set(eval.capture_avoid_rate);
     summary_.last_version = version;
     summary_.last_success_rate = eval.success_rate;
     ++summary_.evaluations;
     const auto env_steps = static_cast<std::int64_t>(snapshot->metadata.env_steps);
-    if (!report(version, eval, env_steps)) pending_ = Pending{version, eval, env_steps};
+    if (!report(version, eval, env_steps)) {
+      pending_ = Pending{version, eval, env_steps};
+      m_unrecorded_.inc();
+    }
   }
 
   // Logs each new cause of a skipped pull once.
@@ -229,6 +269,17 @@ class Evaluator {
   bool silent_ = false;
   bool answered_once_ = false;
   Clock::time_point last_answer_ = Clock::now();
+  static constexpr double kHealthyWithin = 600.0;  // s
+  metrics::MetricsRegistry registry_;
+  metrics::Counter& m_evaluations_;
+  metrics::Counter& m_unrecorded_;
+  metrics::Gauge& m_version_;
+  metrics::Gauge& m_success_;
+  metrics::Gauge& m_capture_avoid_;
+  metrics::Gauge& m_seconds_;
+  metrics::Heartbeat heartbeat_;
+  std::atomic<bool> discovered_{false};
+  std::optional<metrics::MetricsHttpServer> http_;
 };
 
 }  // namespace

@@ -119,12 +119,7 @@ LearnerService::LearnerService(const LearnerServiceOptions& o)
   http_opts.allow_remote = o.allow_remote;
   // /healthz: the main loop goes round every few milliseconds; a learner
   // stuck for half a minute (a hung disk, a deadlock) is not healthy.
-  http_opts.unhealthy = [this] {
-    const double quiet = seconds_since_heartbeat();
-    return quiet > kHealthyWithin ? "the learner's loop has not run for " +
-                                        std::to_string(static_cast<int>(quiet)) + " s"
-                                  : std::string();
-  };
+  http_opts.unhealthy = [this] { return heartbeat_.stalled(kHealthyWithin, "the learner's loop"); };
   // /readyz: learning has begun (replay holds learning_starts decisions'
   // worth) and at least one actor sent data in the last 10 s.
   http_opts.not_ready = [this] {
@@ -179,7 +174,7 @@ void LearnerService::await_final_evaluation(std::uint64_t final_version) {
                              std::chrono::milliseconds(50))) {
       last_request = Clock::now();
     }
-    heartbeat();
+    heartbeat_.beat();
   }
   if (eval_.version_seen() < final_version) {
     log_ << "[learner] the final snapshot was not evaluated ("
@@ -223,7 +218,7 @@ LearnerSummary LearnerService::run() {
     requests_.serve_once([this](std::string_view f, std::string& out) { handle(f, out); },
                          std::chrono::milliseconds(busy ? 0 : 2));
     refresh_gauges();
-    heartbeat();
+    heartbeat_.beat();
   }
   const training::LearnerLoopSummary s = loop_.finish(stopped_early, [this] {
     return nlohmann::json{{"frames_rejected", rejects_.total()},

@@ -12,6 +12,7 @@
 #include "freefloat/common/atomic_file.hpp"
 #include "freefloat/common/random.hpp"
 #include "freefloat/envs/env.hpp"
+#include "freefloat/metrics/heartbeat.hpp"
 #include "freefloat/metrics/metrics.hpp"
 #include "freefloat/policy/snapshot.hpp"
 #include "freefloat/training/learner_loop.hpp"
@@ -118,16 +119,6 @@ class LearnerService {
   void await_final_evaluation(std::uint64_t final_version);
   void refresh_gauges();
   void say_started() const;
-  void heartbeat() {
-    heartbeat_ms_.store(
-        std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now().time_since_epoch())
-            .count());
-  }
-  double seconds_since_heartbeat() const {
-    const auto now =
-        std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now().time_since_epoch());
-    return 1e-3 * static_cast<double>(now.count() - heartbeat_ms_.load());
-  }
   static constexpr double kHealthyWithin = 30.0;  // s
 
   const LearnerServiceOptions& o_;
@@ -157,10 +148,8 @@ class LearnerService {
   std::atomic<int> live_actors_{0};
   std::atomic<std::int64_t> replay_size_{0};
   const std::int64_t replay_needed_ = config_.learning_starts;
-  // The main loop's last round (steady clock, ms), read by /healthz's thread.
-  std::atomic<std::int64_t> heartbeat_ms_{
-      std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now().time_since_epoch())
-          .count()};
+  // The main loop's last round, read by /healthz's thread.
+  metrics::Heartbeat heartbeat_;
   std::uint64_t best_version_ = 0;
   std::optional<metrics::MetricsHttpServer> http_;
   transport::Expectations want_;

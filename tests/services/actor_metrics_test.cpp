@@ -1,5 +1,6 @@
-// `freefloat actor --metrics`: the actor's Prometheus series, /healthz and
-// /readyz, served while it runs against a real learner.
+// `freefloat actor --metrics` and `freefloat evaluator --metrics`: their
+// Prometheus series, /healthz and /readyz, served while they run against a
+// real learner.
 #include "cluster_support.hpp"
 
 #include <gmock/gmock.h>
@@ -32,6 +33,18 @@ std::string http_get(int port, const std::string& path) {
   return body;
 }
 
+// The port of the "metrics http://127.0.0.1:PORT" line of a log; 0 if none yet.
+int logged_port(const fs::path& log_file) {
+  static const std::regex url("metrics http://127\\.0\\.0\\.1:([0-9]+)");
+  for (int i = 0; i < 400; ++i) {
+    std::smatch m;
+    const std::string log = read_text(log_file);
+    if (std::regex_search(log, m, url)) return std::stoi(m[1]);
+    std::this_thread::sleep_for(25ms);
+  }
+  return 0;
+}
+
 double series(const std::string& exposition, const std::string& name) {
   const std::regex line("\n" + name + " ([0-9.e+]+)");
   std::smatch m;
@@ -47,14 +60,7 @@ TEST(ActorService, MetricsHealthAndReadinessAreServedWhileItRuns) {
   std::vector<std::string> args = actor_args(ep, 0);
   args.insert(args.end(), {"--metrics", "127.0.0.1:0"});
   Process actor(args, dir.path() / "actor.log");
-  int port = 0;
-  const std::regex url("metrics http://127\\.0\\.0\\.1:([0-9]+)");
-  for (int i = 0; i < 400 && port == 0; ++i) {
-    std::smatch m;
-    const std::string log = read_text(dir.path() / "actor.log");
-    if (std::regex_search(log, m, url)) port = std::stoi(m[1]);
-    std::this_thread::sleep_for(25ms);
-  }
+  const int port = logged_port(dir.path() / "actor.log");
   ASSERT_GT(port, 0) << read_text(dir.path() / "actor.log");
   // Joined and stepping: ready, healthy, counters rising.
   std::string metrics;
@@ -78,13 +84,7 @@ TEST(ActorService, MetricsHealthAndReadinessAreServedWhileItRuns) {
   lonely[6] = "tcp://127.0.0.1:1";  // --requests: nobody answers
   lonely.insert(lonely.end(), {"--metrics", "127.0.0.1:0"});
   Process waiting(lonely, dir.path() / "lonely.log");
-  int lonely_port = 0;
-  for (int i = 0; i < 400 && lonely_port == 0; ++i) {
-    std::smatch m;
-    const std::string log = read_text(dir.path() / "lonely.log");
-    if (std::regex_search(log, m, url)) lonely_port = std::stoi(m[1]);
-    std::this_thread::sleep_for(25ms);
-  }
+  const int lonely_port = logged_port(dir.path() / "lonely.log");
   ASSERT_GT(lonely_port, 0) << read_text(dir.path() / "lonely.log");
   const std::string not_ready = http_get(lonely_port, "/readyz");
   EXPECT_THAT(not_ready, ::testing::HasSubstr("503"));
@@ -98,6 +98,39 @@ TEST(ActorService, MetricsHealthAndReadinessAreServedWhileItRuns) {
   EXPECT_NE(refused.wait(10s), 0);
   EXPECT_THAT(read_text(dir.path() / "bad.log"),
               ::testing::HasSubstr("--metrics '127.0.0.1:notaport'"));
+}
+
+TEST(EvaluatorService, MetricsCountEvaluationsAndReadinessFollowsTheDiscovery) {
+  TempDir dir("evaluator-metrics");
+  const fs::path config = write_config(dir.path());
+  const fs::path run = dir.path() / "run";
+  Process learner(learner_args(config, run), dir.path() / "learner.log");
+  const auto ep = wait_for_endpoints(run);
+  Process actor(actor_args(ep, 0), dir.path() / "actor.log");
+  Process evaluator({"evaluator", "--requests", ep.addresses.requests, "--metrics", "127.0.0.1:0"},
+                    dir.path() / "evaluator.log");
+  const int port = logged_port(dir.path() / "evaluator.log");
+  ASSERT_GT(port, 0) << read_text(dir.path() / "evaluator.log");
+  std::string metrics;
+  for (int i = 0; i < 1200; ++i) {
+    metrics = http_get(port, "/metrics");
+    if (series(metrics, "freefloat_evaluator_evaluations_total") >= 1) break;
+    std::this_thread::sleep_for(50ms);
+  }
+  EXPECT_GE(series(metrics, "freefloat_evaluator_evaluations_total"), 1.0)
+      << metrics << read_text(dir.path() / "evaluator.log");
+  EXPECT_GT(series(metrics, "freefloat_evaluator_policy_version"), 0.0) << metrics;
+  EXPECT_GE(series(metrics, "freefloat_evaluator_success_ratio"), 0.0) << metrics;
+  EXPECT_GE(series(metrics, "freefloat_evaluator_evaluation_seconds"), 0.0) << metrics;
+  EXPECT_THAT(http_get(port, "/readyz"), ::testing::HasSubstr("200"));
+  EXPECT_THAT(http_get(port, "/healthz"), ::testing::HasSubstr("200"));
+
+  Process lonely({"evaluator", "--requests", "tcp://127.0.0.1:1", "--metrics", "127.0.0.1:0"},
+                 dir.path() / "lonely.log");
+  const int lonely_port = logged_port(dir.path() / "lonely.log");
+  ASSERT_GT(lonely_port, 0) << read_text(dir.path() / "lonely.log");
+  EXPECT_THAT(http_get(lonely_port, "/readyz"),
+              ::testing::HasSubstr("the run is not discovered yet"));
 }
 
 }  // namespace

@@ -29,6 +29,12 @@ struct EvaluatorServiceOptions {
   // How long the learner may stay silent, once it has answered, before the
   // evaluator gives up (the run is over and its learner gone).
   std::chrono::seconds learner_gone_after{120};
+  // Prometheus /metrics, /healthz (the loop turns; an evaluation may take
+  // minutes) and /readyz (the run discovered) on this port; -1: none, 0: any
+  // free port (logged as "metrics http://...").
+  int metrics_port = -1;
+  std::string metrics_host = "127.0.0.1";
+  bool metrics_allow_remote = false;
   const StopFlag* stop = nullptr;
   std::ostream* log = nullptr;  // std::cerr when null
 };

@@ -269,11 +269,36 @@ void run_bridge(const BridgeArgs& a) {
   std::cout << "bridge: " << (r.dry_run ? "dry run complete" : "mission complete") << std::endl;
 }
 
-struct TargetArgs;
+// The payload on robot B's sensor and the target it carries (`bridge
+// disturbance`, `bridge simulate-readings`, and `bridge serve`'s live readings,
+// where they are optional).
+struct TargetArgs {
+  std::string payload;  // JSON of `bridge payload-id --json`
+  double mass = 0.0;
+  std::vector<double> inertia;   // Ixx,Iyy,Izz[,Ixy,Ixz,Iyz], kg·m²
+  std::vector<double> position;  // x,y,z, m
+};
+
+void add_target_options(CLI::App* cmd, TargetArgs& a, const std::string& position_at,
+                        bool required = true) {
+  cmd->add_option("--payload", a.payload, "JSON of `bridge payload-id --json`")
+      ->required(required)
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--mass", a.mass, "The target's mass, kg")
+      ->required(required)
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--inertia", a.inertia,
+                  "The target's inertia about its CoG in the sensor axes, kg·m²: "
+                  "Ixx,Iyy,Izz[,Ixy,Ixz,Iyz]")
+      ->required(required)
+      ->delimiter(',');
+  cmd->add_option("--position", a.position,
+                  "The target's CoG " + position_at + ", x,y,z in m (lab; default 0,0,0)")
+      ->delimiter(',');
+}
+
 bridge::Payload read_payload_json(const std::string& path);
 bridge::TargetBody target_body(const TargetArgs& a);
-bridge::TargetBody target_body_of(double mass, const std::vector<double>& inertia,
-                                  const std::vector<double>& position);
 
 struct ServeArgs {
   std::string listen = "tcp://127.0.0.1:5590";
@@ -283,9 +308,7 @@ struct ServeArgs {
   std::string policy;
   std::string policy_dir;  // where load_policy may read ("" = --policy's directory)
   // Live F/T readings: the payload and the target (as `bridge disturbance`).
-  std::string payload;
-  double mass = 0.0;
-  std::vector<double> inertia, position;
+  TargetArgs target;
   double delay = 0.0, readings_max_age = 1.0;
   std::string operator_key;  // CURVE keys that may clear a fault remotely (file or dir)
   std::string learner;
@@ -343,13 +366,13 @@ void run_serve(const ServeArgs& a) {
   common::require_curve_for_remote("bridge serve", a.allow_remote, o.curve.has_value(), a.insecure);
   o.policy_path = a.policy;
   o.policy_dir = a.policy_dir;
-  if (!a.payload.empty()) {
-    if (!(a.mass > 0) || a.inertia.empty()) {
+  if (!a.target.payload.empty()) {
+    if (!(a.target.mass > 0) || a.target.inertia.empty()) {
       throw std::invalid_argument(
           "--payload (live F/T readings) needs the target's --mass and --inertia too");
     }
-    o.payload = read_payload_json(a.payload);
-    o.target_body = target_body_of(a.mass, a.inertia, a.position);
+    o.payload = read_payload_json(a.target.payload);
+    o.target_body = target_body(a.target);
     o.disturbance.compensation_delay_s = a.delay;
     o.readings_max_age_s = a.readings_max_age;
   }
@@ -439,32 +462,6 @@ void run_payload_id(const PayloadIdArgs& a) {
   std::cout << os.str() << std::flush;
 }
 
-// The payload on robot B's sensor and the target it carries (`bridge
-// disturbance`, `bridge simulate-readings`).
-struct TargetArgs {
-  std::string payload;  // JSON of `bridge payload-id --json`
-  double mass = 0.0;
-  std::vector<double> inertia;   // Ixx,Iyy,Izz[,Ixy,Ixz,Iyz], kg·m²
-  std::vector<double> position;  // x,y,z, m
-};
-
-void add_target_options(CLI::App* cmd, TargetArgs& a, const std::string& position_at) {
-  cmd->add_option("--payload", a.payload, "JSON of `bridge payload-id --json`")
-      ->required()
-      ->check(CLI::ExistingFile);
-  cmd->add_option("--mass", a.mass, "The target's mass, kg")
-      ->required()
-      ->check(CLI::PositiveNumber);
-  cmd->add_option("--inertia", a.inertia,
-                  "The target's inertia about its CoG in the sensor axes, kg·m²: "
-                  "Ixx,Iyy,Izz[,Ixy,Ixz,Iyz]")
-      ->required()
-      ->delimiter(',');
-  cmd->add_option("--position", a.position,
-                  "The target's CoG " + position_at + ", x,y,z in m (lab; default 0,0,0)")
-      ->delimiter(',');
-}
-
 struct DisturbanceArgs {
   std::string readings, out;
   TargetArgs target;
@@ -507,13 +504,10 @@ bridge::Payload read_payload_json(const std::string& path) {
 
 // The target of --mass, --inertia, --position.
 bridge::TargetBody target_body(const TargetArgs& a) {
-  return target_body_of(a.mass, a.inertia, a.position);
-}
-
-bridge::TargetBody target_body_of(double mass, const std::vector<double>& I,
-                                  const std::vector<double>& position) {
+  const std::vector<double>& I = a.inertia;
+  const std::vector<double>& position = a.position;
   bridge::TargetBody body;
-  body.mass = mass;
+  body.mass = a.mass;
   if (I.size() != 3 && I.size() != 6)
     throw std::invalid_argument("--inertia: give Ixx,Iyy,Izz or Ixx,Iyy,Izz,Ixy,Ixz,Iyz (kg·m²)");
   body.inertia << I[0], 0, 0, 0, I[1], 0, 0, 0, I[2];
@@ -682,18 +676,8 @@ void register_bridge_commands(CLI::App& app) {
                    "--curve-authorized) that may clear a fault from another machine; without "
                    "one a fault is reset only from this machine")
       ->check(CLI::ExistingPath);
-  serve
-      ->add_option("--payload", serve_args->payload,
-                   "Live F/T readings (op readings): JSON of `bridge payload-id --json` for robot "
-                   "B's sensor; with --mass and --inertia")
-      ->check(CLI::ExistingFile);
-  serve->add_option("--mass", serve_args->mass, "The target's mass, kg (with --payload)")
-      ->check(CLI::PositiveNumber);
-  serve
-      ->add_option("--inertia", serve_args->inertia,
-                   "The target's inertia about its CoG in the sensor axes, kg·m²: "
-                   "Ixx,Iyy,Izz[,Ixy,Ixz,Iyz] (with --payload)")
-      ->delimiter(',');
+  // Live F/T readings (op readings): all three, or none.
+  add_target_options(serve, serve_args->target, "at the first reading", false);
   serve
       ->add_option("--delay", serve_args->delay,
                    "Gravity compensation delay t_gc, s (thesis §7.3; default 0)")

@@ -1,8 +1,10 @@
-// Helpers shared by the bridge protocol tests: the robot model file, and a
+// Helpers shared by the bridge tests: the robot model and testbed files, and a
 // raw Stream Motion client that sends exactly what a test tells it to
 // (including the mistakes the simulator must catch).
 #pragma once
 
+#include "freefloat/bridge/equivalence.hpp"
+#include "freefloat/bridge/kinematics.hpp"
 #include "freefloat/bridge/robot_model.hpp"
 #include "freefloat/bridge/robot_sim.hpp"
 #include "freefloat/bridge/stream_motion.hpp"
@@ -19,6 +21,16 @@ namespace freefloat::bridge::testing {
 
 inline std::string source_path(const std::string& rel) {
   return std::string(FREEFLOAT_SOURCE_DIR) + "/" + rel;
+}
+
+// The shipped testbed layout and its robot's kinematics, read once.
+inline const TestbedConfig& shipped_testbed() {
+  static const TestbedConfig t = load_testbed_config(source_path("configs/testbed/testbed.yaml"));
+  return t;
+}
+inline const Kinematics& shipped_kinematics() {
+  static const Kinematics k(load_robot_model(robot_model_path(shipped_testbed())));
+  return k;
 }
 
 inline RobotModel m20id25() {

@@ -2,6 +2,8 @@
 #include "freefloat/policy/policy.hpp"
 #include "freefloat/policy/random_policy.hpp"
 
+#include "bridge_test_util.hpp"
+
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -15,18 +17,8 @@ using fb::JointVector;
 
 namespace {
 
-std::string cfg(const std::string& f) {
-  return std::string(FREEFLOAT_SOURCE_DIR) + "/configs/testbed/" + f;
-}
-
-const fb::TestbedConfig& testbed() {
-  static const fb::TestbedConfig t = fb::load_testbed_config(cfg("testbed.yaml"));
-  return t;
-}
-const fb::Kinematics& kin() {
-  static const fb::Kinematics k(fb::load_robot_model(fb::robot_model_path(testbed())));
-  return k;
-}
+const fb::TestbedConfig& testbed() { return fb::testing::shipped_testbed(); }
+const fb::Kinematics& kin() { return fb::testing::shipped_kinematics(); }
 
 // A stand-in for a trained ffsm6 snapshot: a joint-space PD law written as
 // the same MLP the snapshots hold (ReLU pairs carry ±u, the tanh output

@@ -5,6 +5,8 @@
 #include "freefloat/common/config.hpp"
 #include "freefloat/common/random.hpp"
 
+#include "bridge_test_util.hpp"
+
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -16,17 +18,8 @@ using ::testing::HasSubstr;
 
 namespace {
 
-std::string cfg(const std::string& f) {
-  return std::string(FREEFLOAT_SOURCE_DIR) + "/configs/testbed/" + f;
-}
-const fb::TestbedConfig& testbed() {
-  static const fb::TestbedConfig t = fb::load_testbed_config(cfg("testbed.yaml"));
-  return t;
-}
-const fb::Kinematics& kin() {
-  static const fb::Kinematics k(fb::load_robot_model(fb::robot_model_path(testbed())));
-  return k;
-}
+const fb::TestbedConfig& testbed() { return fb::testing::shipped_testbed(); }
+const fb::Kinematics& kin() { return fb::testing::shipped_kinematics(); }
 
 fb::JointTrajectory holding(const JointVector& q, std::size_t samples = 3) {
   fb::JointTrajectory t;

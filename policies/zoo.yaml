@@ -56,3 +56,9 @@ policies:
     suite: {episodes: 100, seed: 424242}
     success_pct: 85
     measured: "freefloat evaluate --policy policies/s6.3.3-random-all/policy.pb --config policies/s6.3.3-random-all/config.yaml --episodes 100 --seed 424242 (2-core AMD EPYC VM, 2026-12-21): 85 %, capture + avoid 67 %"
+  - name: s6.3.2-random-joints-obstacle-noisy
+    snapshot: s6.3.2-random-joints-obstacle-noisy/policy.pb
+    config: s6.3.2-random-joints-obstacle-noisy/config.yaml
+    suite: {episodes: 100, seed: 424242}
+    success_pct: 100
+    measured: "freefloat evaluate --policy policies/s6.3.2-random-joints-obstacle-noisy/policy.pb --config policies/s6.3.2-random-joints-obstacle-noisy/config.yaml --episodes 100 --seed 424242 (2-core AMD EPYC VM, 2026-12-21): 100 %, capture + avoid 89 %"

@@ -77,6 +77,9 @@ services:
       - evaluator
       - --learner
       - learner:5555
+      - --metrics
+      - 0.0.0.0:9103
+      - --allow-remote-metrics
       - --curve-client-key
       - /run/secrets/actor_secret
       - --curve-server-key

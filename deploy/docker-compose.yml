@@ -118,7 +118,9 @@ services:
     # new snapshot, scores it on the run's fixed suite and reports the result
     # back (the learner writes eval/policy-N.json). No volume: it can run on
     # any host that reaches the learner.
-    command: [freefloat, evaluator, --learner, "learner:5555"]
+    # /metrics, /healthz, /readyz on 9103 (docs/operations.md).
+    command: [freefloat, evaluator, --learner, "learner:5555", --metrics, "0.0.0.0:9103",
+              --allow-remote-metrics]
     depends_on: [learner]
     restart: unless-stopped
     deploy:

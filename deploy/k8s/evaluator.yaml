@@ -22,6 +22,17 @@ spec:
         - name: evaluator
           image: freefloat:latest
           imagePullPolicy: IfNotPresent
-          args: [freefloat, evaluator, --learner, "learner:5555"]
+          args: [freefloat, evaluator, --learner, "learner:5555", --metrics, "0.0.0.0:9103",
+                 --allow-remote-metrics]
+          ports:
+            - {name: metrics, containerPort: 9103}
+          # A turn of its loop may be a whole evaluation: liveness is generous.
+          livenessProbe:
+            httpGet: {path: /healthz, port: metrics}
+            periodSeconds: 30
+            failureThreshold: 3
+          readinessProbe:
+            httpGet: {path: /readyz, port: metrics}
+            periodSeconds: 10
           resources:
             requests: {cpu: "1", memory: 512Mi}

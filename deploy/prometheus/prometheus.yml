@@ -15,6 +15,9 @@ scrape_configs:
       - names: ["actor"]
         type: A
         port: 9102
+  - job_name: freefloat-evaluator
+    static_configs:
+      - targets: ["evaluator:9103"]
   # The bridge runs only under the hil profile; without it this target is down.
   - job_name: freefloat-bridge
     static_configs:

@@ -144,7 +144,8 @@ TEST(Compose, ServicesHaveTheDocumentedShape) {
   EXPECT_EQ(mounts("learner").count("runs:/runs"), 1u);
   EXPECT_TRUE(mounts("evaluator").empty());
   EXPECT_EQ(c.services.at("evaluator").command,
-            (Argv{"freefloat", "evaluator", "--learner", "learner:5555"}));
+            (Argv{"freefloat", "evaluator", "--learner", "learner:5555", "--metrics",
+                  "0.0.0.0:9103", "--allow-remote-metrics"}));
   // The scrape config targets the learner's metrics port by service name.
   const YAML::Node prom = YAML::LoadFile((deploy_dir() / "prometheus" / "prometheus.yml").string());
   EXPECT_EQ(prom["scrape_configs"][0]["static_configs"][0]["targets"][0].as<std::string>(),

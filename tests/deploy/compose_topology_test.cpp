@@ -201,7 +201,8 @@ void run_topology(const std::string& override_file) {
       {"learner:5555", b},
       {"127.0.0.1:5555", b},
       {"0.0.0.0:9100", "127.0.0.1:" + std::to_string(metrics_port)},
-      {"0.0.0.0:9102", "127.0.0.1:0"}};  // each actor's own metrics: any free port here
+      {"0.0.0.0:9102", "127.0.0.1:0"},
+      {"0.0.0.0:9103", "127.0.0.1:0"}};  // each actor's own metrics: any free port here
   const fs::path entry = source_dir() / "docker" / "entrypoint.sh";
   const auto start = [&](const std::string& service, std::map<std::string, std::string> env,
                          const std::string& log) {
@@ -255,7 +256,16 @@ void run_topology(const std::string& override_file) {
   EXPECT_TRUE(eventually([&] { return any_file(run_dir / "eval", "policy-", ".json"); },
                          std::chrono::seconds(240)))
       << log_of("evaluator.log");
-  // Every actor serves its own metrics, ready once joined.
+  // The evaluator and every actor serve their own metrics, ready once joined.
+  {
+    const std::string log = log_of("evaluator.log");
+    const auto at = log.find("metrics http://127.0.0.1:");
+    ASSERT_NE(at, std::string::npos) << log;
+    const int port = std::stoi(log.substr(at + std::string("metrics http://127.0.0.1:").size()));
+    EXPECT_NE(http_get(port, "/readyz").find("200 OK"), std::string::npos);
+    EXPECT_NE(http_get(port, "/metrics").find("freefloat_evaluator_evaluations_total"),
+              std::string::npos);
+  }
   for (int i = 1; i <= 3; ++i) {
     const std::string log = log_of(("actor-" + std::to_string(i) + ".log").c_str());
     const auto at = log.find("metrics http://127.0.0.1:");

@@ -5,7 +5,9 @@
 # containers as compose secrets (/run/secrets/NAME):
 #   docker-compose -f docker-compose.yml -f docker-compose.curve.yml up -d
 # The learner admits the public keys listed in keys/authorized (one per line):
-# the actors' and its own (its healthcheck is a CURVE client too).
+# the actors' and its own (its healthcheck is a CURVE client too). The HIL
+# bridge (profile hil) serves with keys/bridge.secret and admits the public
+# keys listed in keys/bridge-clients (the camera pipeline's, the operators').
 version: "3.9"
 
 services:
@@ -88,6 +90,44 @@ services:
       - {source: actor_secret, uid: "10001", gid: "10001", mode: 0400}
       - {source: learner_public, uid: "10001", gid: "10001", mode: 0444}
 
+
+  bridge:
+    # The testbed service as a CURVE server: only the clients listed in
+    # keys/bridge-clients (camera pipeline, operators) reach it, and it pulls
+    # policies from the learner as a CURVE client with the actors' key pair.
+    command:
+      - freefloat
+      - bridge
+      - serve
+      - --listen
+      - tcp://0.0.0.0:5590
+      - --allow-remote
+      - --learner
+      - tcp://learner:5557
+      - --robot-a
+      - udp://robot-sim-a:60015
+      - --robot-b
+      - udp://robot-sim-b:60015
+      - --testbed
+      - /opt/freefloat/configs/testbed/testbed.yaml
+      - --metrics-host
+      - 0.0.0.0
+      - --metrics-port
+      - "9101"
+      - --curve-server-key
+      - /run/secrets/bridge_secret
+      - --curve-authorized
+      - /run/secrets/bridge_clients
+      - --learner-curve-client-key
+      - /run/secrets/actor_secret
+      - --learner-curve-server-key
+      - /run/secrets/learner_public
+    secrets:
+      - {source: bridge_secret, uid: "10001", gid: "10001", mode: 0400}
+      - {source: bridge_clients, uid: "10001", gid: "10001", mode: 0444}
+      - {source: actor_secret, uid: "10001", gid: "10001", mode: 0400}
+      - {source: learner_public, uid: "10001", gid: "10001", mode: 0444}
+
 secrets:
   learner_secret:
     file: ${KEYS_DIR:-./keys}/learner.secret
@@ -97,3 +137,7 @@ secrets:
     file: ${KEYS_DIR:-./keys}/actor.secret
   curve_authorized:
     file: ${KEYS_DIR:-./keys}/authorized
+  bridge_secret:
+    file: ${KEYS_DIR:-./keys}/bridge.secret
+  bridge_clients:
+    file: ${KEYS_DIR:-./keys}/bridge-clients

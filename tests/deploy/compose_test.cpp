@@ -203,26 +203,29 @@ TEST(K8s, ManifestsRunTheComposeImageCommandsAndPorts) {
 TEST(Compose, CurveOverrideAddsKeysToTheBaseCommandLines) {
   const Compose base = load_compose();
   const Compose curve = load_compose({}, deploy_dir() / "docker-compose.curve.yml");
-  for (const char* name : {"learner", "actor", "evaluator"}) {
+  for (const char* name : {"learner", "actor", "evaluator", "bridge"}) {
     // The base file's open bind asks for it by name (--insecure); with the
     // keys that flag goes: the same command line without it, then only
     // --curve-* options.
     Argv b = base.services.at(name).command;
     const Argv& c = curve.services.at(name).command;
     const auto insecure = std::find(b.begin(), b.end(), "--insecure");
-    EXPECT_EQ(insecure != b.end(), std::string(name) == "learner") << name << ": " << join(b);
+    EXPECT_EQ(insecure != b.end(), std::string(name) == "learner" || std::string(name) == "bridge")
+        << name << ": " << join(b);
     if (insecure != b.end()) b.erase(insecure);
     EXPECT_EQ(std::find(c.begin(), c.end(), "--insecure"), c.end()) << name << ": " << join(c);
     ASSERT_GT(c.size(), b.size()) << name;
     EXPECT_TRUE(std::equal(b.begin(), b.end(), c.begin())) << name << ": " << join(c);
     for (std::size_t i = b.size(); i < c.size(); i += 2)
-      EXPECT_EQ(c[i].rfind("--curve-", 0), 0u) << name << ": " << c[i];
+      EXPECT_TRUE(c[i].rfind("--curve-", 0) == 0 || c[i].rfind("--learner-curve-", 0) == 0)
+          << name << ": " << c[i];
   }
   const Argv& hb = base.services.at("learner").healthcheck;
   const Argv& hc = curve.services.at("learner").healthcheck;
   EXPECT_TRUE(std::equal(hb.begin(), hb.end(), hc.begin())) << join(hc);
   for (const char* secret :
-       {"learner_secret", "learner_public", "actor_secret", "curve_authorized"})
+       {"learner_secret", "learner_public", "actor_secret", "curve_authorized", "bridge_secret",
+        "bridge_clients"})
     EXPECT_TRUE(curve.root["secrets"][secret]) << secret;
 }
 

@@ -223,9 +223,8 @@ TEST(Compose, CurveOverrideAddsKeysToTheBaseCommandLines) {
   const Argv& hb = base.services.at("learner").healthcheck;
   const Argv& hc = curve.services.at("learner").healthcheck;
   EXPECT_TRUE(std::equal(hb.begin(), hb.end(), hc.begin())) << join(hc);
-  for (const char* secret :
-       {"learner_secret", "learner_public", "actor_secret", "curve_authorized", "bridge_secret",
-        "bridge_clients"})
+  for (const char* secret : {"learner_secret", "learner_public", "actor_secret", "curve_authorized",
+                             "bridge_secret", "bridge_clients"})
     EXPECT_TRUE(curve.root["secrets"][secret]) << secret;
 }
 

@@ -10,6 +10,8 @@
 // learner carries on after an actor is killed, and everything stops cleanly.
 #include "deploy_support.hpp"
 
+#include "../support/metrics_client.hpp"
+
 #include <gtest/gtest.h>
 
 #include <arpa/inet.h>
@@ -57,39 +59,10 @@ int free_base_port() {
   throw std::runtime_error("no three consecutive free ports");
 }
 
-std::string http_get(int port, const std::string& path) {
-  const int fd = socket(AF_INET, SOCK_STREAM, 0);
-  timeval tv{2, 0};
-  setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  a.sin_port = htons(static_cast<std::uint16_t>(port));
-  std::string out;
-  if (connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0) {
-    const std::string req = "GET " + path + " HTTP/1.0\r\nHost: localhost\r\n\r\n";
-    if (send(fd, req.data(), req.size(), 0) == static_cast<ssize_t>(req.size())) {
-      char buf[4096];
-      ssize_t n;
-      while ((n = recv(fd, buf, sizeof buf, 0)) > 0) out.append(buf, static_cast<std::size_t>(n));
-    }
-  }
-  close(fd);
-  return out;
-}
+using freefloat::testing_support::http_get;
+using freefloat::testing_support::logged_metrics_port;
 
-// Value of a series (labels included; with or without the counter suffix
-// _total) in Prometheus text.
-std::optional<double> metric(const std::string& text, const std::string& series) {
-  std::istringstream in(text);
-  std::string line;
-  while (std::getline(in, line)) {
-    for (const std::string& name : {series, series + "_total"}) {
-      if (line.rfind(name + " ", 0) == 0) return std::stod(line.substr(name.size() + 1));
-    }
-  }
-  return std::nullopt;
-}
+using freefloat::testing_support::metric;
 
 // Actors with transitions > 0 in /metrics (counter name with or without _total).
 int actors_with_transitions(const std::string& text) {
@@ -258,19 +231,16 @@ void run_topology(const std::string& override_file) {
       << log_of("evaluator.log");
   // The evaluator and every actor serve their own metrics, ready once joined.
   {
-    const std::string log = log_of("evaluator.log");
-    const auto at = log.find("metrics http://127.0.0.1:");
-    ASSERT_NE(at, std::string::npos) << log;
-    const int port = std::stoi(log.substr(at + std::string("metrics http://127.0.0.1:").size()));
+    const int port = logged_metrics_port(log_of("evaluator.log"));
+    ASSERT_GT(port, 0) << log_of("evaluator.log");
     EXPECT_NE(http_get(port, "/readyz").find("200 OK"), std::string::npos);
     EXPECT_NE(http_get(port, "/metrics").find("freefloat_evaluator_evaluations_total"),
               std::string::npos);
   }
   for (int i = 1; i <= 3; ++i) {
     const std::string log = log_of(("actor-" + std::to_string(i) + ".log").c_str());
-    const auto at = log.find("metrics http://127.0.0.1:");
-    ASSERT_NE(at, std::string::npos) << log;
-    const int port = std::stoi(log.substr(at + std::string("metrics http://127.0.0.1:").size()));
+    const int port = logged_metrics_port(log);
+    ASSERT_GT(port, 0) << log;
     const std::string ready = http_get(port, "/readyz");
     EXPECT_NE(ready.find("200 OK"), std::string::npos) << "actor-" << i << ": " << ready;
     EXPECT_NE(http_get(port, "/metrics").find("freefloat_actor_batches_sent_total"),

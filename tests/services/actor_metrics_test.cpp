@@ -3,52 +3,26 @@
 // real learner.
 #include "cluster_support.hpp"
 
+#include "../support/metrics_client.hpp"
+
 #include <gmock/gmock.h>
-
-#include <arpa/inet.h>
-#include <netinet/in.h>
-#include <sys/socket.h>
-#include <unistd.h>
-
-#include <regex>
 
 namespace {
 
-// One GET on 127.0.0.1:port; "" when nothing answers.
-std::string http_get(int port, const std::string& path) {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in addr{};
-  addr.sin_family = AF_INET;
-  addr.sin_port = htons(static_cast<std::uint16_t>(port));
-  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  std::string body;
-  if (::connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) == 0) {
-    const std::string req = "GET " + path + " HTTP/1.1\r\nHost: x\r\n\r\n";
-    if (::send(fd, req.data(), req.size(), 0) == static_cast<ssize_t>(req.size())) {
-      char buf[4096];
-      for (ssize_t n; (n = ::recv(fd, buf, sizeof buf, 0)) > 0;) body.append(buf, std::size_t(n));
-    }
-  }
-  ::close(fd);
-  return body;
-}
+using freefloat::testing_support::http_get;
 
 // The port of the "metrics http://127.0.0.1:PORT" line of a log; 0 if none yet.
 int logged_port(const fs::path& log_file) {
-  static const std::regex url("metrics http://127\\.0\\.0\\.1:([0-9]+)");
   for (int i = 0; i < 400; ++i) {
-    std::smatch m;
-    const std::string log = read_text(log_file);
-    if (std::regex_search(log, m, url)) return std::stoi(m[1]);
+    if (const int port = freefloat::testing_support::logged_metrics_port(read_text(log_file)))
+      return port;
     std::this_thread::sleep_for(25ms);
   }
   return 0;
 }
 
 double series(const std::string& exposition, const std::string& name) {
-  const std::regex line("\n" + name + " ([0-9.e+]+)");
-  std::smatch m;
-  return std::regex_search(exposition, m, line) ? std::stod(m[1]) : -1.0;
+  return freefloat::testing_support::metric(exposition, name).value_or(-1.0);
 }
 
 TEST(ActorService, MetricsHealthAndReadinessAreServedWhileItRuns) {

@@ -1,5 +1,7 @@
 #include "freefloat/bridge/bridge_service.hpp"
 
+#include "csv_text.hpp"
+
 #include "freefloat/client/client.hpp"
 #include "freefloat/metrics/metrics.hpp"
 #include "freefloat/policy/snapshot.hpp"
@@ -22,11 +24,7 @@
 namespace freefloat::bridge {
 namespace {
 
-std::string fmt_number(double v) {
-  std::ostringstream s;
-  s << std::setprecision(9) << v;
-  return s.str();
-}
+std::string fmt_number(double v) { return csv::short_number(v); }
 
 using nlohmann::json;
 using Clock = std::chrono::steady_clock;

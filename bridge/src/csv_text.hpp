@@ -1,13 +1,22 @@
 // Private to bridge: the line handling of its CSV readers (F/T readings,
-// target motions): trimmed fields split at commas, errors with file:line.
+// target motions): trimmed fields split at commas, errors with file:line;
+// and the short form of a number its messages use.
 #pragma once
 
+#include <cstdio>
 #include <stdexcept>
 #include <string>
 #include <string_view>
 #include <vector>
 
 namespace freefloat::bridge::csv {
+
+// A number for a message: six significant digits ("0.125", "1e+06").
+inline std::string short_number(double v) {
+  char buf[48];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
+}
 
 inline std::string trim(std::string_view s) {
   const auto b = s.find_first_not_of(" \t\r");

@@ -1,5 +1,7 @@
 #include "freefloat/bridge/mission.hpp"
 
+#include "csv_text.hpp"
+
 #include "freefloat/bridge/workspace.hpp"
 
 #include "freefloat/envs/env.hpp"
@@ -51,11 +53,7 @@ Eigen::Isometry3d interpolate(const Eigen::Isometry3d& a, const Eigen::Isometry3
   return T;
 }
 
-std::string num(double v) {
-  char buf[48];
-  std::snprintf(buf, sizeof buf, "%.6g", v);
-  return buf;
-}
+std::string num(double v) { return csv::short_number(v); }
 
 std::string deg(double rad) { return num(rad / kDeg); }
 

@@ -1,5 +1,7 @@
 #include "freefloat/bridge/robot_sim.hpp"
 
+#include "csv_text.hpp"
+
 #include "freefloat/bridge/kinematics.hpp"
 #include "freefloat/bridge/udp_socket.hpp"
 #include "freefloat/common/config.hpp"
@@ -20,12 +22,7 @@ namespace {
 constexpr double kDeg = std::numbers::pi / 180.0;
 using Clock = std::chrono::steady_clock;
 
-std::string fmt(double v) {
-  std::ostringstream s;
-  s.precision(6);
-  s << v;
-  return s.str();
-}
+std::string fmt(double v) { return csv::short_number(v); }
 
 // The wire carries float32 degrees: a controller differencing them sees the
 // rounding as well as the motion. Per axis, the largest rounding error (one

@@ -126,13 +126,17 @@ TEST(LocalCluster, HeldDecisionsRunFromActorsToEvaluatorAndTheSnapshotsRecordThe
   const auto learner_steps = summary.at("env_steps").get<std::int64_t>();
   EXPECT_GE(learner_steps, 4000);
   EXPECT_GT(summary.at("updates").get<std::int64_t>(), 0);
-  // The learner counts control steps, not transitions (one per 4 steps):
-  // the actor stepped about what the learner counted.
+  // The learner counts control steps, not transitions (one per 4 steps).
+  // Had it counted transitions, the actor would have stepped about four
+  // times what the learner counted; batches still in flight when the run
+  // stops (more of them on a loaded machine) are control steps the learner
+  // never saw, so the bound is a factor, not an offset.
   const std::string actor_log = read_text(run / "logs" / "actor-0.log");
   const auto at = actor_log.find("stopped: ");
   ASSERT_NE(at, std::string::npos) << actor_log;
   const std::int64_t actor_steps = std::stoll(actor_log.substr(at + 9));
-  EXPECT_LE(actor_steps, learner_steps + 2000) << actor_log;
+  EXPECT_GE(actor_steps, learner_steps) << actor_log;
+  EXPECT_LT(actor_steps, 2 * learner_steps) << actor_log;
 }
 
 TEST(LearnerService, KilledActorDoesNotStopTrainingAndARestartedOneRejoins) {

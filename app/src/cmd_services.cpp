@@ -122,6 +122,8 @@ struct LearnerArgs {
   std::int64_t max_env_steps = -1;  // -1: the config's
   double max_minutes = -1.0;
   double final_evaluation_timeout = 600.0;
+  int max_actors = 256;
+  double forget_actors_after = 60.0;
 };
 
 void run_learner_cmd(const LearnerArgs& args) {
@@ -170,6 +172,8 @@ void run_learner_cmd(const LearnerArgs& args) {
   if (a.max_env_steps >= 0) o.max_env_steps = a.max_env_steps;
   if (a.max_minutes >= 0) o.max_minutes = a.max_minutes;
   o.final_evaluation_timeout_s = a.final_evaluation_timeout;
+  o.max_actors = a.max_actors;
+  o.forget_actor_after_s = a.forget_actors_after;
   o.stop = &service_stop_flag();
   install_stop_handlers();
   const common::StampedLines stamped(std::cerr);
@@ -295,6 +299,15 @@ void register_services_commands(CLI::App& app) {
                   "the ports can join, read the config, pull policies and send data)");
     cmd->add_option("--publish-every", a->publish_every, "Broadcast weights every N updates")
         ->check(CLI::PositiveNumber);
+    cmd->add_option("--max-actors", a->max_actors,
+                    "Actor ids to keep state and metrics for; a new id beyond them replaces "
+                    "one silent for --forget-actors-after, or its batches are refused (counted)")
+        ->check(CLI::PositiveNumber)
+        ->capture_default_str();
+    cmd->add_option("--forget-actors-after", a->forget_actors_after,
+                    "Seconds of silence after which an actor's place may go to a new id")
+        ->check(CLI::PositiveNumber)
+        ->capture_default_str();
     cmd->add_option("--max-env-steps", a->max_env_steps,
                     "Env-step budget of the whole run, resumed steps included (default: the "
                     "config's; 0 = unlimited); config.yaml is not changed")

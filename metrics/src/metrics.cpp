@@ -155,6 +155,13 @@ Gauge& MetricsRegistry::gauge(std::string_view name, std::string_view help, cons
   return *child(name, help, labels, MetricType::kGauge).gauge;
 }
 
+bool MetricsRegistry::remove(std::string_view name, const Labels& labels) {
+  std::lock_guard lock(mutex_);
+  const auto it = families_.find(name);
+  if (it == families_.end()) return false;
+  return it->second.children.erase(render_labels(labels)) > 0;
+}
+
 std::string MetricsRegistry::render_prometheus() const {
   std::string out;
   std::lock_guard lock(mutex_);

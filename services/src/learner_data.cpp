@@ -52,6 +52,8 @@ int LearnerService::ingest_round() {
 
 void LearnerService::accept_batch() {
   const proto::TransitionBatch& b = decoder_.batch();
+  ActorState* const a = admit(b);
+  if (!a) return;
   loop_.note_acting_version(b.policy_version());
   const auto n = static_cast<Eigen::Index>(decoder_.size());
   loop_.observe(Eigen::Map<const Eigen::MatrixXf>(b.obs().data(), env_.observation_size(), n));
@@ -74,29 +76,50 @@ void LearnerService::accept_batch() {
                        .diverged = e.diverged()});
   }
   if (b.episodes_size() > 0) loop_.flush_episodes();
-  ActorState& a = actor_state(b);
-  a.last_seen = Clock::now();
-  a.transitions += static_cast<std::uint64_t>(n);
-  a.last_seen_gauge->set(
+  a->last_seen = Clock::now();
+  a->transitions += static_cast<std::uint64_t>(n);
+  a->last_seen_gauge->set(
       std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count());
-  a.transitions_counter->inc(static_cast<double>(n));
-  a.diverged_counter->inc(static_cast<double>(diverged));
+  a->transitions_counter->inc(static_cast<double>(n));
+  a->diverged_counter->inc(static_cast<double>(diverged));
   acks_changed_ = true;
 }
 
+namespace {
+
+metrics::Labels actor_labels(std::uint32_t id) { return {{"actor", std::to_string(id)}}; }
+
+constexpr const char* kActorSeries[] = {"freefloat_learner_actor_last_seen_timestamp_seconds",
+                                        "freefloat_learner_actor_transitions_total",
+                                        "freefloat_learner_actor_episodes_diverged_total"};
+
+}  // namespace
+
 // The sender's entry (created with its metric series on its first batch),
-// with its sequence gap counted.
-ActorState& LearnerService::actor_state(const proto::TransitionBatch& b) {
+// with its sequence gap counted; null when there is no room for a new id.
+ActorState* LearnerService::admit(const proto::TransitionBatch& b) {
+  const bool known = actors_.contains(b.actor_id());
+  if (!known && static_cast<int>(actors_.size()) >= o_.max_actors && !make_room(b.actor_id())) {
+    m_actors_refused_.inc();
+    if (std::int64_t skipped = 0; refused_actor_lines_.allow(skipped)) {
+      log_ << "[learner] refused a batch from actor " << b.actor_id() << ": " << o_.max_actors
+           << " actor ids are known and each sent data in the last " << o_.forget_actor_after_s
+           << " s (--max-actors)";
+      if (skipped > 0) log_ << "; " << skipped << " more such lines held back";
+      log_ << "\n" << std::flush;
+    }
+    return nullptr;
+  }
   auto [it, fresh] = actors_.try_emplace(b.actor_id());
   ActorState& a = it->second;
   if (fresh) {
-    const metrics::Labels labels{{"actor", std::to_string(b.actor_id())}};
-    a.last_seen_gauge = &m_.gauge("freefloat_learner_actor_last_seen_timestamp_seconds",
-                                  "Unix time of the last accepted batch from each actor.", labels);
-    a.transitions_counter = &m_.counter("freefloat_learner_actor_transitions_total",
-                                        "Transitions accepted from each actor.", labels);
+    const metrics::Labels labels = actor_labels(b.actor_id());
+    a.last_seen_gauge =
+        &m_.gauge(kActorSeries[0], "Unix time of the last accepted batch from each actor.", labels);
+    a.transitions_counter =
+        &m_.counter(kActorSeries[1], "Transitions accepted from each actor.", labels);
     a.diverged_counter =
-        &m_.counter("freefloat_learner_actor_episodes_diverged_total",
+        &m_.counter(kActorSeries[2],
                     "Episodes each actor's envs cut short because the physics ran away.", labels);
     log_ << "[learner] actor " << b.actor_id() << " is sending (sequence " << b.sequence() << ")\n"
          << std::flush;
@@ -106,7 +129,33 @@ ActorState& LearnerService::actor_state(const proto::TransitionBatch& b) {
   }
   // A restarted actor starts again at 0: not a gap.
   a.next_sequence = b.sequence() + 1;
-  return a;
+  return &a;
+}
+
+// Forgets the actor silent longest if it has been silent forget_actor_after_s.
+bool LearnerService::make_room(std::uint32_t newcomer) {
+  auto stalest = actors_.begin();
+  for (auto it = actors_.begin(); it != actors_.end(); ++it)
+    if (it->second.last_seen < stalest->second.last_seen) stalest = it;
+  if (stalest == actors_.end() ||
+      seconds_since(stalest->second.last_seen) < o_.forget_actor_after_s)
+    return false;
+  if (std::int64_t skipped = 0; forgotten_actor_lines_.allow(skipped)) {
+    log_ << "[learner] forgot actor " << stalest->first << " (silent "
+         << static_cast<int>(seconds_since(stalest->second.last_seen)) << " s) to admit actor "
+         << newcomer << " (--max-actors " << o_.max_actors << ")";
+    if (skipped > 0) log_ << "; " << skipped << " more such lines held back";
+    log_ << "\n" << std::flush;
+  }
+  forget(stalest);
+  return true;
+}
+
+void LearnerService::forget(std::map<std::uint32_t, ActorState>::iterator actor) {
+  const metrics::Labels labels = actor_labels(actor->first);
+  for (const char* series : kActorSeries) m_.remove(series, labels);
+  actors_.erase(actor);
+  m_actors_forgotten_.inc();
 }
 
 }  // namespace freefloat::services::detail

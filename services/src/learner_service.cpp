@@ -65,8 +65,21 @@ transport::SocketOptions broadcast_socket_options(const LearnerServiceOptions& o
   return sock;
 }
 
+namespace {
+
+const LearnerServiceOptions& checked(const LearnerServiceOptions& o) {
+  if (o.max_actors < 1)
+    throw std::invalid_argument("max_actors must be >= 1, got " + std::to_string(o.max_actors));
+  if (!(o.forget_actor_after_s > 0.0))
+    throw std::invalid_argument("forget_actor_after_s must be > 0 s, got " +
+                                std::to_string(o.forget_actor_after_s));
+  return o;
+}
+
+}  // namespace
+
 LearnerService::LearnerService(const LearnerServiceOptions& o)
-    : o_(o),
+    : o_(checked(o)),
       log_(o.log ? *o.log : std::cerr),
       config_(o.config),
       env_(o.config.scenario),
@@ -98,6 +111,12 @@ LearnerService::LearnerService(const LearnerServiceOptions& o)
                                "CURVE handshakes refused by the ZAP allow-list.")),
       m_evaluations_(m_.counter("freefloat_learner_evaluations_total",
                                 "Evaluations the evaluator reported and the run recorded.")),
+      m_actors_refused_(
+          m_.counter("freefloat_learner_batches_refused_too_many_actors_total",
+                     "Batches refused because max_actors ids are known and none is silent.")),
+      m_actors_forgotten_(
+          m_.counter("freefloat_learner_actors_forgotten_total",
+                     "Silent actors whose state and series made room for a new id (max_actors).")),
       eval_(m_),
       want_{.run_id = loop_.run_id(),
             .config_hash = hash_,
@@ -228,14 +247,17 @@ LearnerSummary LearnerService::run() {
   });
   const training::LearnerLoopCounters& k = s.counters;
   await_final_evaluation(k.latest_snapshot_version);
+  const auto refused = static_cast<std::int64_t>(m_actors_refused_.value());
   log_ << "[learner] stopped: " << k.env_steps << " env steps, " << k.transitions
-       << " transitions, rejected " << rejects_.summary() << ", " << k.updates
-       << " updates, weights version " << k.weights_version << "\n"
+       << " transitions, rejected " << rejects_.summary();
+  if (refused > 0) log_ << ", " << refused << " batches refused (more than max_actors ids)";
+  log_ << ", " << k.updates << " updates, weights version " << k.weights_version << "\n"
        << std::flush;
   LearnerSummary summary;
   summary.env_steps = k.env_steps;
   summary.transitions = k.transitions;
   summary.frames_rejected = static_cast<std::int64_t>(rejects_.total());
+  summary.batches_refused_too_many_actors = refused;
   summary.updates = k.updates;
   summary.weights_version = k.weights_version;
   summary.final_snapshot = s.final_snapshot;

@@ -108,7 +108,10 @@ class LearnerService {
  private:
   int ingest_round();  // frames read
   void accept_batch();
-  ActorState& actor_state(const proto::TransitionBatch& batch);
+  // The sender's entry, or null when the id table is full (counted).
+  ActorState* admit(const proto::TransitionBatch& batch);
+  bool make_room(std::uint32_t newcomer);
+  void forget(std::map<std::uint32_t, ActorState>::iterator actor);
   void publish(const policy::PolicySnapshot& snapshot, std::uint64_t version);
   void broadcast_weights();
   void handle(std::string_view frame, std::string& out);
@@ -142,6 +145,8 @@ class LearnerService {
   metrics::Counter& m_zap_denied_;
   std::array<metrics::Counter*, transport::kRejectReasonCount> m_rejected_{};
   metrics::Counter& m_evaluations_;
+  metrics::Counter& m_actors_refused_;
+  metrics::Counter& m_actors_forgotten_;
   EvaluationGauges eval_;
   bool evaluator_attached_ = false;
   // What /readyz reads from the server's thread (set by refresh_gauges).
@@ -170,6 +175,7 @@ class LearnerService {
   bool acks_changed_ = false;
   Clock::time_point last_broadcast_ = Clock::now();
   LogRateLimit join_lines_;
+  LogRateLimit refused_actor_lines_, forgotten_actor_lines_;
   std::uint64_t zap_denied_seen_ = 0;
   proto::Request request_;
   proto::Reply reply_;

@@ -137,6 +137,20 @@ TEST(MetricsRegistry, RendersTheTextExpositionFormat) {
             "freefloat_odd_labels{path=\"a\\\"b\\\\c\\nd\"} -2.5\n");
 }
 
+TEST(MetricsRegistry, RemoveDropsOneSeriesAndARecreatedOneStartsAtZero) {
+  MetricsRegistry m;
+  const Labels a{{"actor", "1"}}, b{{"actor", "2"}};
+  m.counter("freefloat_x_total", "X.", a).inc(5);
+  m.counter("freefloat_x_total", "X.", b).inc(7);
+  EXPECT_TRUE(m.remove("freefloat_x_total", a));
+  EXPECT_FALSE(m.remove("freefloat_x_total", a));
+  EXPECT_FALSE(m.remove("freefloat_none_total", a));
+  const std::string text = m.render_prometheus();
+  EXPECT_EQ(text.find("actor=\"1\""), std::string::npos) << text;
+  EXPECT_NE(text.find("freefloat_x_total{actor=\"2\"} 7"), std::string::npos) << text;
+  EXPECT_EQ(m.counter("freefloat_x_total", "X.", a).value(), 0.0);
+}
+
 TEST(MetricsHttpServer, ServesMetricsToARealHttpClient) {
   MetricsRegistry m;
   Counter& updates = m.counter("freefloat_learner_updates_total", "Updates.");

@@ -1,6 +1,7 @@
 // Multi-process tests of the cluster services on loopback
 // (reliability and bad input): real `freefloat learner|actor|train`
 // processes, bounded in time.
+#include "../support/metrics_client.hpp"
 #include "cluster_support.hpp"
 #include "freefloat/common/atomic_file.hpp"
 #include "freefloat/policy/random_policy.hpp"
@@ -363,6 +364,58 @@ TEST(LearnerService, HostileIngestFramesAreRejectedByReasonWhileValidTrafficCont
     ++lines;
   EXPECT_LE(lines, freefloat::transport::kRejectReasonCount) << log;
   EXPECT_GE(lines, 2u);
+}
+
+// A learner with room for one actor id: a second id is refused (counted,
+// logged) while the first keeps sending, and takes the place once the first
+// has been silent --forget-actors-after seconds, its per-actor series gone.
+TEST(LearnerService, ActorIdsBeyondMaxActorsAreRefusedUntilASilentOneIsForgotten) {
+  using freefloat::testing_support::http_get;
+  using freefloat::testing_support::metric;
+  TempDir dir("max-actors");
+  const fs::path config = write_config(dir.path());
+  const fs::path run = dir.path() / "run";
+  auto args = learner_args(config, run);
+  for (const char* a : {"--max-actors", "1", "--forget-actors-after", "3"}) args.push_back(a);
+  Process learner(args, dir.path() / "learner.log");
+  const auto ep = wait_for_endpoints(run);
+  const int port = std::stoi(ep.metrics_url.substr(ep.metrics_url.rfind(':') + 1));
+  auto a0 = std::make_unique<Process>(actor_args(ep, 0), dir.path() / "a0.log");
+  auto s = wait_status(
+      ep.addresses.requests, [](const auto& st) { return find_actor(st, 0) != nullptr; }, 60s);
+  ASSERT_NE(find_actor(s, 0), nullptr) << read_text(dir.path() / "learner.log");
+  Process a7(actor_args(ep, 7), dir.path() / "a7.log");
+  const auto refused = [&] {
+    return metric(http_get(port, "/metrics"),
+                  "freefloat_learner_batches_refused_too_many_actors_total")
+        .value_or(0.0);
+  };
+  for (int i = 0; i < 300 && refused() < 1.0; ++i) std::this_thread::sleep_for(100ms);
+  EXPECT_GE(refused(), 1.0) << read_text(dir.path() / "learner.log");
+  s = query_status(ep.addresses.requests);
+  EXPECT_EQ(s.actors_size(), 1);
+  EXPECT_NE(find_actor(s, 0), nullptr);
+  EXPECT_NE(read_text(dir.path() / "learner.log").find("refused a batch from actor 7"),
+            std::string::npos);
+
+  a0->kill(SIGKILL);
+  a0.reset();
+  s = wait_status(
+      ep.addresses.requests, [](const auto& st) { return find_actor(st, 7) != nullptr; }, 60s);
+  ASSERT_NE(find_actor(s, 7), nullptr) << read_text(dir.path() / "learner.log");
+  EXPECT_EQ(find_actor(s, 0), nullptr);
+  const std::string text = http_get(port, "/metrics");
+  EXPECT_EQ(metric(text, "freefloat_learner_actors_forgotten_total").value_or(0.0), 1.0) << text;
+  EXPECT_EQ(text.find("freefloat_learner_actor_transitions_total{actor=\"0\"}"), std::string::npos)
+      << text;
+  EXPECT_NE(text.find("freefloat_learner_actor_transitions_total{actor=\"7\"}"), std::string::npos)
+      << text;
+  EXPECT_NE(read_text(dir.path() / "learner.log").find("forgot actor 0"), std::string::npos);
+  learner.kill(SIGTERM);
+  EXPECT_EQ(learner.wait(60s), 0);
+  EXPECT_NE(
+      read_text(dir.path() / "learner.log").find("batches refused (more than max_actors ids)"),
+      std::string::npos);
 }
 
 TEST(LearnerService, CurveAdmitsOnlyListedActorKeys) {

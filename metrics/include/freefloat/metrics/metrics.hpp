@@ -71,7 +71,8 @@ struct MetricSample {
   std::string key() const;
 };
 
-// Thread-safe. References returned stay valid for the registry's lifetime.
+// Thread-safe. References returned stay valid for the registry's lifetime,
+// or until remove() drops that series.
 class MetricsRegistry {
  public:
   // Returns the existing metric for the same name and labels. Throws
@@ -80,6 +81,9 @@ class MetricsRegistry {
   // or a family whose label names differ from its first member's.
   Counter& counter(std::string_view name, std::string_view help, const Labels& labels = {});
   Gauge& gauge(std::string_view name, std::string_view help, const Labels& labels = {});
+  // Drops one labelled series (a peer that is gone, so per-peer series stay
+  // bounded); references to it become invalid. Whether it was there.
+  bool remove(std::string_view name, const Labels& labels);
 
   // The Prometheus text exposition (# HELP, # TYPE, samples), families sorted by name.
   std::string render_prometheus() const;

@@ -68,6 +68,13 @@ struct LearnerServiceOptions {
   // learner keeps answering requests until the evaluator has reported the
   // final snapshot, at most this long (0: do not wait).
   double final_evaluation_timeout_s = 600.0;
+  // Actor ids the learner keeps state and metric series for. A batch from a
+  // new id beyond it takes the place of the id silent longest if that one has
+  // sent nothing for forget_actor_after_s, and is refused (counted)
+  // otherwise: a peer cycling through ids cannot grow the learner's memory,
+  // its broadcasts or its metrics without bound.
+  int max_actors = 256;
+  double forget_actor_after_s = 60.0;
   const StopFlag* stop = nullptr;
   std::ostream* log = nullptr;  // std::cerr when null
 };
@@ -76,6 +83,7 @@ struct LearnerSummary {
   std::int64_t env_steps = 0;
   std::int64_t transitions = 0;
   std::int64_t frames_rejected = 0;
+  std::int64_t batches_refused_too_many_actors = 0;
   std::int64_t updates = 0;
   std::uint64_t weights_version = 0;
   std::string final_snapshot;

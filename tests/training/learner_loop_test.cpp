@@ -140,6 +140,7 @@ TEST(LearnerLoop, SnapshotsAtTheirIntervalAndTheEndThenASummaryAndACheckpoint) {
   EXPECT_EQ(j["freefloat_learner_env_steps_total"], 350);
   EXPECT_EQ(j["freefloat_learner_updates_total"], s.counters.updates);
   EXPECT_EQ(j["freefloat_learner_episodes_total"], 14);
+  EXPECT_GT(j["freefloat_learner_run_dir_free_bytes"].get<double>(), 0.0);
   // episodes.jsonl: one line per episode, stamped with the loop's env steps.
   std::ifstream episodes(dir + "/episodes.jsonl");
   int lines = 0;
@@ -230,6 +231,49 @@ TEST(LearnerLoop, AnUpdateWhoseLossIsNotFiniteIsUndoneAndCounted) {
   EXPECT_NO_THROW(read_checkpoint(s.final_checkpoint));
   const auto summary = nlohmann::json::parse(common::read_file(dir + "/summary.json"));
   EXPECT_EQ(summary["updates_undone"], s.counters.updates_undone);
+}
+
+// A snapshot or checkpoint that cannot be written (here its folder is a
+// file; a full disk alike) is counted and said once, and training goes on;
+// once the folder is back both are written again.
+TEST(LearnerLoop, UnwritableSnapshotsAndCheckpointsAreCountedAndTrainingGoesOn) {
+  TrainConfig c = small_config();
+  c.checkpoint.every_seconds = 0.001;
+  const envs::Env env(c.scenario);
+  const std::string dir = fresh_dir("unwritable");
+  std::ostringstream log;
+  LearnerLoop loop(c, {.run_dir = dir, .log = &log}, env.model(), env.observation_layout());
+  loop.start();
+  Feeder feeder(env);
+  feeder.feed(loop, 120);
+  ASSERT_TRUE(fs::exists(dir + "/checkpoints"));
+  for (const char* sub : {"/snapshots", "/checkpoints"}) {
+    fs::rename(dir + sub, dir + sub + std::string(".away"));
+    std::ofstream(dir + sub) << "not a folder";
+  }
+  const std::int64_t updates_before = loop.counters().updates;
+  feeder.feed(loop, 200);  // two snapshot intervals, many checkpoint ones
+  EXPECT_EQ(loop.counters().snapshot_write_failures, 2);
+  EXPECT_GE(loop.counters().checkpoint_write_failures, 2);
+  EXPECT_EQ(loop.counters().updates, updates_before + 200) << "training stopped";
+  const std::string said = log.str();
+  for (const char* what : {"cannot write the snapshot: ", "cannot write the checkpoint: "}) {
+    const auto first = said.find(what);
+    ASSERT_NE(first, std::string::npos) << said;
+    EXPECT_EQ(said.find(what, first + 1), std::string::npos) << "said once: " << said;
+  }
+  for (const char* sub : {"/snapshots", "/checkpoints"}) {
+    fs::remove(dir + sub);
+    fs::rename(dir + sub + std::string(".away"), dir + sub);
+  }
+  feeder.feed(loop, 100);
+  EXPECT_THAT(log.str(), HasSubstr("snapshots are written again (2 failed in all)"));
+  EXPECT_THAT(log.str(), HasSubstr("checkpoints are written again"));
+  const LearnerLoopSummary s = loop.finish(false);
+  EXPECT_NO_THROW(policy::load_snapshot(s.final_snapshot));
+  const auto summary = nlohmann::json::parse(common::read_file(dir + "/summary.json"));
+  EXPECT_EQ(summary["snapshot_write_failures"], 2);
+  EXPECT_EQ(summary["checkpoint_write_failures"], s.counters.checkpoint_write_failures);
 }
 
 TEST(LearnerLoop, RefusesBadOptions) {

@@ -70,7 +70,18 @@ struct LoopMetrics {
                               "Checkpoints written by this process.")),
         undone(m.counter("freefloat_learner_updates_undone_total",
                          "Updates whose loss was not finite, undone by restoring the learner "
-                         "state of at most ~1 s before.")) {}
+                         "state of at most ~1 s before.")),
+        snapshot_failures(m.counter("freefloat_learner_write_failures_total",
+                                    "Periodic files that could not be written (training goes "
+                                    "on; the next interval tries again), by file.",
+                                    {{"file", "snapshot"}})),
+        checkpoint_failures(m.counter("freefloat_learner_write_failures_total",
+                                      "Periodic files that could not be written (training goes "
+                                      "on; the next interval tries again), by file.",
+                                      {{"file", "checkpoint"}})),
+        free_bytes(m.gauge("freefloat_learner_run_dir_free_bytes",
+                           "Bytes free to this process on the run directory's file system "
+                           "(snapshots, checkpoints, metrics and episode records go there).")) {}
   metrics::Counter& env_steps;
   metrics::Counter& received;
   metrics::Counter& updates;
@@ -86,7 +97,13 @@ struct LoopMetrics {
   metrics::Gauge& busy;
   metrics::Counter& checkpoints;
   metrics::Counter& undone;
+  metrics::Counter& snapshot_failures;
+  metrics::Counter& checkpoint_failures;
+  metrics::Gauge& free_bytes;
 };
+
+// Below this the learner says once that the run directory is filling up.
+constexpr double kLowDiskBytes = 1024.0 * 1024.0 * 1024.0;
 
 // Inserts are env steps; learning_starts counts decisions (the replay's
 // transitions without hindsight copies), each decision_interval env steps.
@@ -132,6 +149,12 @@ struct LearnerLoop::Impl {
   void snapshot();
   void checkpoint();
   void write_metrics();
+  void check_free_disk();
+  // Runs a periodic write; a failure is counted and logged (once until one
+  // succeeds again), never thrown: training does not stop for a full disk.
+  template <class Write>
+  void write_periodic(const char* what, std::int64_t& failures, metrics::Counter& counter,
+                      bool& failing, Write write);
   double wall_now() const { return wall_offset + seconds_since(started); }
   policy::PolicySnapshot current_snapshot() const {
     return build_snapshot(ddpg, model, layout, config,
@@ -180,6 +203,9 @@ struct LearnerLoop::Impl {
   Clock::time_point busy_window_start = Clock::now();
   double busy = 0.0;
   bool metrics_failing = false, episodes_failing = false;
+  Clock::time_point disk_checked{};
+  bool disk_low = false;
+  bool snapshots_failing = false, checkpoints_failing = false;
   // Updates at which each recent version was published (the ingest lag): a
   // fixed ring indexed by version, no allocation per publish; a slot holds
   // the version it was written for, so an overwritten one is not read.
@@ -309,7 +335,55 @@ void LearnerLoop::Impl::checkpoint() {
   series.checkpoints.inc();
 }
 
+template <class Write>
+void LearnerLoop::Impl::write_periodic(const char* what, std::int64_t& failures,
+                                       metrics::Counter& counter, bool& failing, Write write) {
+  try {
+    write();
+  } catch (const std::exception& e) {
+    ++failures;
+    counter.inc();
+    if (!failing) {
+      log << options.log_tag << " cannot write the " << what << ": " << e.what()
+          << "; training goes on and tries again at the next one (counted in "
+             "freefloat_learner_write_failures_total)\n"
+          << std::flush;
+    }
+    failing = true;
+    return;
+  }
+  if (failing) {
+    log << options.log_tag << " " << what << "s are written again (" << failures
+        << " failed in all)\n"
+        << std::flush;
+  }
+  failing = false;
+}
+
+// Every 10 s (a statvfs): the gauge, and one line when space runs low and
+// one when it is back.
+void LearnerLoop::Impl::check_free_disk() {
+  if (disk_checked != Clock::time_point{} && seconds_since(disk_checked) < 10.0) return;
+  disk_checked = Clock::now();
+  std::error_code ec;
+  const fs::space_info space = fs::space(options.run_dir, ec);
+  if (ec) return;
+  const auto free = static_cast<double>(space.available);
+  series.free_bytes.set(free);
+  if (free < kLowDiskBytes && !disk_low) {
+    log << options.log_tag << " " << options.run_dir << " has "
+        << static_cast<std::int64_t>(free / (1024.0 * 1024.0))
+        << " MiB free; training goes on when it fills, but snapshots, checkpoints and records "
+           "are lost (counted) until space is freed\n"
+        << std::flush;
+  } else if (free >= 2.0 * kLowDiskBytes && disk_low) {
+    log << options.log_tag << " " << options.run_dir << " has space again\n" << std::flush;
+  }
+  disk_low = free < (disk_low ? 2.0 : 1.0) * kLowDiskBytes;
+}
+
 void LearnerLoop::Impl::write_metrics() {
+  check_free_disk();
   c.updates = ddpg.updates();
   series.env_steps.inc(static_cast<double>(c.env_steps - env_steps_reported));
   series.updates.inc(static_cast<double>(c.updates - updates_reported));
@@ -487,12 +561,15 @@ int LearnerLoop::run_updates(std::chrono::duration<double> budget) {
 void LearnerLoop::tick() {
   Impl& s = *impl_;
   if (s.next_snapshot > 0 && s.c.env_steps >= s.next_snapshot) {
-    s.snapshot();
+    s.write_periodic("snapshot", s.c.snapshot_write_failures, s.series.snapshot_failures,
+                     s.snapshots_failing, [&s] { s.snapshot(); });
     while (s.next_snapshot <= s.c.env_steps) s.next_snapshot += s.config.evaluation.every_env_steps;
   }
   if (s.config.checkpoint.every_seconds > 0 &&
       seconds_since(s.last_checkpoint) >= s.config.checkpoint.every_seconds) {
-    s.checkpoint();
+    s.write_periodic("checkpoint", s.c.checkpoint_write_failures, s.series.checkpoint_failures,
+                     s.checkpoints_failing, [&s] { s.checkpoint(); });
+    s.last_checkpoint = Clock::now();  // a failed one too: the next try is an interval away
   }
   s.write_metrics();
 }
@@ -552,6 +629,8 @@ LearnerLoopSummary LearnerLoop::finish(bool stopped_early,
                       {"wall_s_total", s.wall_now()},
                       {"resumes", s.c.resumes},
                       {"updates_undone", s.c.updates_undone},
+                      {"snapshot_write_failures", s.c.snapshot_write_failures},
+                      {"checkpoint_write_failures", s.c.checkpoint_write_failures},
                       {"final_checkpoint", s.last_checkpoint_path},
                       {"stopped_early", stopped_early},
                       {"final_policy_version", s.c.weights_version},

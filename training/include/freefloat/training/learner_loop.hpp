@@ -86,6 +86,10 @@ struct LearnerLoopCounters {
   // Updates undone for a non-finite loss or state (the state last found
   // finite restored, the update count kept).
   std::int64_t updates_undone = 0;
+  // Periodic snapshots and checkpoints that could not be written (a full
+  // disk): training went on, the next interval tried again.
+  std::int64_t snapshot_write_failures = 0;
+  std::int64_t checkpoint_write_failures = 0;
 };
 
 struct LearnerLoopSummary {

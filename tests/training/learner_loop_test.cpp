@@ -276,6 +276,30 @@ TEST(LearnerLoop, UnwritableSnapshotsAndCheckpointsAreCountedAndTrainingGoesOn) 
   EXPECT_EQ(summary["checkpoint_write_failures"], s.counters.checkpoint_write_failures);
 }
 
+// With snapshots.keep_last 2 a run of ten snapshot intervals keeps a few
+// versioned files, not ten; `latest` is the newest, and none was evaluated
+// here, so each stays until four more have been written.
+TEST(LearnerLoop, SnapshotRetentionBoundsTheVersionedFiles) {
+  TrainConfig c = small_config();
+  c.snapshots = {.keep_last = 2, .keep_every = 0};
+  const envs::Env env(c.scenario);
+  const std::string dir = fresh_dir("retention");
+  std::ostringstream log;
+  LearnerLoop loop(c, {.run_dir = dir, .log = &log}, env.model(), env.observation_layout());
+  int snapshots = 0;
+  loop.on_snapshot = [&](const policy::PolicySnapshot&, const std::string&) { ++snapshots; };
+  loop.start();
+  Feeder(env).feed(loop, 1000);
+  EXPECT_EQ(snapshots, 10);
+  int versioned = 0;
+  for (const auto& e : fs::directory_iterator(dir + "/snapshots"))
+    versioned += e.path().filename().string().starts_with("policy-") ? 1 : 0;
+  EXPECT_EQ(versioned, 4);
+  EXPECT_TRUE(fs::exists(dir + "/snapshots/latest"));
+  EXPECT_TRUE(fs::exists(dir + "/snapshots/policy-" +
+                         std::to_string(loop.counters().latest_snapshot_version) + ".pb"));
+}
+
 TEST(LearnerLoop, RefusesBadOptions) {
   TrainConfig c = small_config();
   const envs::Env env(c.scenario);

@@ -49,6 +49,24 @@ TEST(TrainConfig, ParsesOverridesAndRoundTripsThroughYaml) {
   EXPECT_NE(config_hash(other), config_hash(c));
 }
 
+// Snapshot retention is written only when it is not the default, so the
+// configs (and hashes) of runs from before it existed stay the same.
+TEST(TrainConfig, SnapshotRetentionRoundTripsAndTheDefaultLeavesTheYamlAsItWas) {
+  const TrainConfig plain = parse_train_config("scenario: reach3\n", "plain.yaml");
+  EXPECT_EQ(plain.snapshots.keep_last, 50);
+  EXPECT_EQ(plain.snapshots.keep_every, 10);
+  EXPECT_EQ(to_yaml(plain).find("snapshots"), std::string::npos) << to_yaml(plain);
+  const TrainConfig c = parse_train_config(
+      "scenario: reach3\nsnapshots:\n  keep_last: 5\n  keep_every: 0\n", "kept.yaml");
+  EXPECT_EQ(c.snapshots.keep_last, 5);
+  EXPECT_EQ(c.snapshots.keep_every, 0);
+  const TrainConfig again = parse_train_config(to_yaml(c), "round-trip");
+  EXPECT_EQ(again.snapshots, c.snapshots);
+  EXPECT_NE(config_hash(c), config_hash(plain));
+  EXPECT_THROW(parse_train_config("snapshots:\n  keep_last: -1\n", "bad.yaml"), std::exception);
+  EXPECT_THROW(parse_train_config("snapshots:\n  keep: 3\n", "bad.yaml"), std::exception);
+}
+
 TEST(TrainConfig, BadKeysAndValuesNameTheKey) {
   const auto error = [](const std::string& yaml) {
     try {

@@ -3,6 +3,7 @@
 #include "freefloat/common/atomic_file.hpp"
 #include "freefloat/learner/rate_limiter.hpp"
 #include "freefloat/training/checkpoint.hpp"
+#include "freefloat/training/snapshot_retention.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -133,6 +134,7 @@ struct LearnerLoop::Impl {
         jsonl((fs::path(options.run_dir) / "metrics.jsonl").string(), registry,
               std::chrono::milliseconds(static_cast<std::int64_t>(1000.0 * config.report_seconds))),
         episode_log(options.run_dir),
+        retention(options.run_dir, config.snapshots, config.evaluation.every_env_steps),
         next_snapshot(config.evaluation.every_env_steps > 0 ? config.evaluation.every_env_steps
                                                             : -1),
         max_env_steps(options.max_env_steps.value_or(config.max_env_steps)),
@@ -182,6 +184,7 @@ struct LearnerLoop::Impl {
   LoopMetrics series;
   metrics::MetricsJsonlWriter jsonl;
   EpisodeLog episode_log;
+  SnapshotRetention retention;
 
   LearnerLoopCounters c;
   std::int64_t next_snapshot;
@@ -305,6 +308,7 @@ void LearnerLoop::Impl::snapshot() {
       << " updates\n"
       << std::flush;
   if (on_snapshot != nullptr && *on_snapshot) (*on_snapshot)(s, last_snapshot_path);
+  retention.written(s.metadata.policy_version, s.metadata.env_steps);
 }
 
 void LearnerLoop::Impl::checkpoint() {

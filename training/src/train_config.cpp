@@ -71,6 +71,12 @@ TrainConfig parse_train_config(const std::string& yaml_text, const std::string& 
   c.checkpoint.replay = ckpt.boolean("replay", c.checkpoint.replay);
   c.checkpoint.keep = static_cast<int>(ckpt.integer("keep", c.checkpoint.keep, {1, 1000}));
   ckpt.finish();
+  const ConfigMap snaps = map.child_or_empty("snapshots");
+  c.snapshots.keep_last =
+      static_cast<int>(snaps.integer("keep_last", c.snapshots.keep_last, {0, 1000000}));
+  c.snapshots.keep_every =
+      static_cast<int>(snaps.integer("keep_every", c.snapshots.keep_every, {0, 1000000}));
+  snaps.finish();
   map.finish();
   if (c.learner.decision_interval > 1 && c.collector.hindsight_goals > 0) {
     map.fail("hindsight_goals",
@@ -184,6 +190,13 @@ std::string to_yaml(const TrainConfig& c) {
   out << YAML::Key << "replay" << YAML::Value << c.checkpoint.replay;
   out << YAML::Key << "keep" << YAML::Value << c.checkpoint.keep;
   out << YAML::EndMap;
+  if (c.snapshots !=
+      SnapshotRetentionOptions{}) {  // written only when set: older runs keep their hash
+    out << YAML::Key << "snapshots" << YAML::Value << YAML::BeginMap;
+    out << YAML::Key << "keep_last" << YAML::Value << c.snapshots.keep_last;
+    out << YAML::Key << "keep_every" << YAML::Value << c.snapshots.keep_every;
+    out << YAML::EndMap;
+  }
   out << YAML::EndMap;
   return std::string(out.c_str()) + "\n";
 }

@@ -14,11 +14,13 @@
 //   exploration: {noise: gaussian, sigma: 0.2, random_steps: 5000}
 //   evaluation: {every_env_steps: 20000, episodes: 20, seed: 1000}
 //   checkpoint: {every_seconds: 60, replay: false, keep: 2}
+//   snapshots: {keep_last: 50, keep_every: 10}
 #pragma once
 
 #include "freefloat/actors/collector.hpp"
 #include "freefloat/envs/scenario.hpp"
 #include "freefloat/learner/options.hpp"
+#include "freefloat/training/snapshot_retention.hpp"
 
 #include <cstdint>
 #include <string>
@@ -57,6 +59,7 @@ struct TrainConfig {
   learner::LearnerOptions learner;     // networks, DDPG/TD3, replay (spec §6)
   EvaluationOptions evaluation;
   CheckpointOptions checkpoint;
+  SnapshotRetentionOptions snapshots;  // which versioned snapshots stay on disk
 
   std::string source;  // where it was read from
 };

@@ -203,6 +203,7 @@ services:
       - --web.listen-address=0.0.0.0:9090
     volumes:
       - ./prometheus/prometheus.yml:/etc/prometheus/prometheus.yml:ro
+      - ./prometheus/alerts.yml:/etc/prometheus/alerts.yml:ro
       - prometheus:/prometheus
     ports:
       - "${PROMETHEUS_PUBLISH:-127.0.0.1}:${PROMETHEUS_PORT:-9090}:9090"

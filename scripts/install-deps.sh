@@ -22,6 +22,7 @@ packages=(
   pybind11-dev python3-dev python3-pytest  # the Python module (python/) and its tests
   python3-torch            # examples/python: TD3 in PyTorch on freefloat.EnvPool
   docker-compose           # deploy tests: `docker-compose config` validates deploy/docker-compose.yml (no engine needed)
+  prometheus               # promtool: deploy tests check deploy/prometheus/ and unit-test the alert rules
 )
 
 missing=()
@@ -41,4 +42,12 @@ if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
 echo "install-deps: installing ${missing[*]}"
 $SUDO apt-get update
 DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y --no-install-recommends "${missing[@]}"
+# Only promtool is wanted from the prometheus package: the server it installs
+# and (under systemd) starts is stopped and disabled again, so no Prometheus
+# is left listening on :9090 unasked.
+if [[ " ${missing[*]} " == *" prometheus "* ]] && command -v systemctl > /dev/null &&
+  systemctl list-unit-files prometheus.service > /dev/null 2>&1; then
+  $SUDO systemctl disable --now prometheus.service > /dev/null 2>&1 || true
+  echo "install-deps: prometheus.service stopped and disabled (only promtool is used)"
+fi
 echo "install-deps: done"

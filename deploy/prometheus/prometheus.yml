@@ -5,6 +5,10 @@
 global:
   scrape_interval: 5s
   evaluation_interval: 15s
+# Alert rules (their unit tests: alerts_test.yml). Alertmanager is not part
+# of the profile: the alerts show on Prometheus' /alerts page, and an
+# `alerting:` block here sends them on.
+rule_files: [alerts.yml]
 scrape_configs:
   - job_name: freefloat-learner
     static_configs:

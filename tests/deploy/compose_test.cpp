@@ -7,6 +7,8 @@
 
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+
 #include <algorithm>
 #include <set>
 
@@ -66,6 +68,49 @@ TEST(Compose, DockerComposeConfigValidatesTheFileWithEveryProfile) {
   const ProcessResult bad =
       compose_config(tmp, {"-f", (tmp.path() / "bad.yml").string(), "config", "-q"});
   EXPECT_NE(bad.exit_code, 0) << bad.output;
+}
+
+// The monitoring profile's Prometheus config loads, and every alert rule
+// fires on the series its unit test gives it and not on the healthy ones.
+TEST(Monitoring, PromtoolAcceptsTheConfigAndTheAlertRulesPassTheirUnitTests) {
+  if (!on_path("promtool"))
+    GTEST_SKIP() << "promtool not installed (Debian package prometheus, which "
+                    "scripts/install-deps.sh installs); the alert rules are not checked";
+  TempDir tmp("ff-promtool");
+  const fs::path dir = deploy_dir() / "prometheus";
+  for (const Argv& args : {Argv{"promtool", "check", "config", (dir / "prometheus.yml").string()},
+                           Argv{"promtool", "test", "rules", (dir / "alerts_test.yml").string()}}) {
+    Process p(args, {}, tmp.path() / "promtool.log");
+    const ProcessResult r = p.wait_for(std::chrono::seconds(120));
+    ASSERT_FALSE(r.timed_out);
+    EXPECT_EQ(r.exit_code, 0) << join(args) << ":\n" << r.output;
+  }
+  // The check can fail: a rule file with a broken expression is refused.
+  std::ofstream(tmp.path() / "bad.yml")
+      << "groups:\n  - name: g\n    rules:\n      - alert: A\n        expr: rate(x[5m]\n";
+  Process bad({"promtool", "check", "rules", (tmp.path() / "bad.yml").string()}, {},
+              tmp.path() / "bad.log");
+  EXPECT_NE(bad.wait_for(std::chrono::seconds(60)).exit_code, 0);
+}
+
+// Every panel of the Grafana dashboard queries Prometheus through the
+// import-time datasource, and the alert rules and the dashboard name only
+// metrics of the fleet (compose_topology_test.cpp checks that the running
+// services export each of them).
+TEST(Monitoring, TheDashboardIsImportableAndNamesOnlyFreefloatMetrics) {
+  const auto dashboard =
+      nlohmann::json::parse(read_text(deploy_dir() / "grafana" / "freefloat-fleet.json"));
+  EXPECT_EQ(dashboard.at("__inputs").at(0).at("name"), "DS_PROMETHEUS");
+  ASSERT_GE(dashboard.at("panels").size(), 10u);
+  std::set<std::string> titles;
+  for (const auto& panel : dashboard.at("panels")) {
+    EXPECT_TRUE(titles.insert(panel.at("title").get<std::string>()).second) << panel.at("title");
+    EXPECT_EQ(panel.at("datasource").at("uid"), "${DS_PROMETHEUS}");
+    ASSERT_FALSE(panel.at("targets").empty()) << panel.at("title");
+    for (const auto& t : panel.at("targets"))
+      EXPECT_FALSE(monitored_metrics(t.at("expr").get<std::string>()).empty()) << t.at("expr");
+  }
+  EXPECT_GE(monitored_metrics(read_text(deploy_dir() / "prometheus" / "alerts.yml")).size(), 10u);
 }
 
 TEST(Swarm, StackDeployRendersTheComposeFileWithoutWhatSwarmRefuses) {

@@ -230,12 +230,14 @@ void run_topology(const std::string& override_file) {
                          std::chrono::seconds(240)))
       << log_of("evaluator.log");
   // The evaluator and every actor serve their own metrics, ready once joined.
+  std::string exported = metrics();
   {
     const int port = logged_metrics_port(log_of("evaluator.log"));
     ASSERT_GT(port, 0) << log_of("evaluator.log");
     EXPECT_NE(http_get(port, "/readyz").find("200 OK"), std::string::npos);
-    EXPECT_NE(http_get(port, "/metrics").find("freefloat_evaluator_evaluations_total"),
-              std::string::npos);
+    const std::string text = http_get(port, "/metrics");
+    EXPECT_NE(text.find("freefloat_evaluator_evaluations_total"), std::string::npos);
+    exported += text;
   }
   for (int i = 1; i <= 3; ++i) {
     const std::string log = log_of(("actor-" + std::to_string(i) + ".log").c_str());
@@ -243,8 +245,20 @@ void run_topology(const std::string& override_file) {
     ASSERT_GT(port, 0) << log;
     const std::string ready = http_get(port, "/readyz");
     EXPECT_NE(ready.find("200 OK"), std::string::npos) << "actor-" << i << ": " << ready;
-    EXPECT_NE(http_get(port, "/metrics").find("freefloat_actor_batches_sent_total"),
-              std::string::npos);
+    const std::string text = http_get(port, "/metrics");
+    EXPECT_NE(text.find("freefloat_actor_batches_sent_total"), std::string::npos);
+    exported += text;
+  }
+  // What the alert rules and the dashboard query, the fleet exports (the
+  // bridge's series come from `bridge serve`, not part of this fleet).
+  const std::set<std::string> have = monitored_metrics(exported);
+  for (const fs::path& file : {deploy_dir() / "prometheus" / "alerts.yml",
+                               deploy_dir() / "grafana" / "freefloat-fleet.json"}) {
+    for (const std::string& name : monitored_metrics(read_text(file))) {
+      if (name.starts_with("freefloat_bridge_")) continue;
+      EXPECT_TRUE(have.contains(name))
+          << file.filename() << " names " << name << ", which no service of the fleet exports";
+    }
   }
   // The healthcheck command passes against a running learner, and its
   // /healthz says ok; the log lines carry their UTC time.

@@ -47,6 +47,17 @@ inline std::string read_text(const fs::path& p) {
 }
 
 // KEY=VALUE lines of an env file (compose's .env syntax without quotes).
+// The freefloat_* metric names a PromQL text (alert rules, dashboard
+// queries) mentions, without the label sets.
+inline std::set<std::string> monitored_metrics(const std::string& text) {
+  std::set<std::string> names;
+  const std::regex name(R"(freefloat_[a-z0-9_]+)");
+  for (auto it = std::sregex_iterator(text.begin(), text.end(), name); it != std::sregex_iterator();
+       ++it)
+    names.insert(it->str());
+  return names;
+}
+
 inline std::map<std::string, std::string> read_env_file(const fs::path& p) {
   std::map<std::string, std::string> env;
   std::istringstream in(read_text(p));

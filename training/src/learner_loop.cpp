@@ -80,6 +80,8 @@ struct LoopMetrics {
                                       "Periodic files that could not be written (training goes "
                                       "on; the next interval tries again), by file.",
                                       {{"file", "checkpoint"}})),
+        last_checkpoint(m.gauge("freefloat_learner_last_checkpoint_timestamp_seconds",
+                                "Unix time of this process's newest checkpoint (0: none yet).")),
         free_bytes(m.gauge("freefloat_learner_run_dir_free_bytes",
                            "Bytes free to this process on the run directory's file system "
                            "(snapshots, checkpoints, metrics and episode records go there).")) {}
@@ -100,6 +102,7 @@ struct LoopMetrics {
   metrics::Counter& undone;
   metrics::Counter& snapshot_failures;
   metrics::Counter& checkpoint_failures;
+  metrics::Gauge& last_checkpoint;
   metrics::Gauge& free_bytes;
 };
 
@@ -337,6 +340,8 @@ void LearnerLoop::Impl::checkpoint() {
   last_checkpoint_path = write_checkpoint(options.run_dir, k, config.checkpoint.keep);
   last_checkpoint = Clock::now();
   series.checkpoints.inc();
+  series.last_checkpoint.set(
+      std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count());
 }
 
 template <class Write>

@@ -8,6 +8,7 @@ option(FREEFLOAT_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSani
 option(FREEFLOAT_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(FREEFLOAT_WERROR "Treat warnings as errors" OFF)
 option(FREEFLOAT_BUILD_PYTHON "Build the freefloat Python module (needs pybind11-dev, python3-dev, python3-numpy)" ON)
+option(FREEFLOAT_FUZZ "Build the libFuzzer targets (clang; scripts/fuzz-codec.sh)" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -33,6 +34,13 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
   else()
     target_compile_options(freefloat_flags INTERFACE -march=${FREEFLOAT_PORTABLE_ARCH})
   endif()
+endif()
+if(FREEFLOAT_FUZZ)
+  # Coverage for libFuzzer on the project's code, with the sanitizers that
+  # turn a memory error into a reported crash.
+  target_compile_options(freefloat_flags INTERFACE -fsanitize=fuzzer-no-link,address,undefined
+                                                   -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  target_link_options(freefloat_flags INTERFACE -fsanitize=address,undefined)
 endif()
 if(FREEFLOAT_SANITIZE)
   target_compile_options(freefloat_flags INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
@@ -75,6 +83,9 @@ add_subdirectory(bridge)
 add_subdirectory(report)
 add_subdirectory(reproduce)
 add_subdirectory(app)
+if(FREEFLOAT_FUZZ)
+  add_subdirectory(fuzz)
+endif()
 # A sanitizer build's module would need the ASan runtime preloaded into the
 # interpreter: the Python module and its tests are Release-build only.
 if(FREEFLOAT_BUILD_PYTHON AND NOT FREEFLOAT_SANITIZE)

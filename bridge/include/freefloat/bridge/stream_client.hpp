@@ -101,6 +101,7 @@ class StreamClient {
 
  private:
   class Log;
+  class Session;  // one stream() call: its state and steps (stream_client.cpp)
   UdpPeer robot_;
   RobotModel model_;
   StreamClientOptions options_;

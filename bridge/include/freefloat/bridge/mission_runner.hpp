@@ -81,6 +81,14 @@ class MissionRunner {
   void request_abort();
 
  private:
+  struct Robots;  // the two clients and the models and joints planned from
+  void say(const std::string& line) const;
+  bool probe(MissionResult& res, Robots& robots);
+  bool plan(MissionResult& res, const policy::Policy& policy, const TargetEstimate& target,
+            const Robots& robots, MissionPlan& plan);
+  void stream(MissionResult& res, const MissionPlan& plan, Robots& robots);
+  MissionResult finish(MissionResult& res) const;
+
   TestbedConfig testbed_;
   MissionRunOptions options_;
   RobotModel model_;

@@ -62,3 +62,9 @@ policies:
     suite: {episodes: 100, seed: 424242}
     success_pct: 100
     measured: "freefloat evaluate --policy policies/s6.3.2-random-joints-obstacle-noisy/policy.pb --config policies/s6.3.2-random-joints-obstacle-noisy/config.yaml --episodes 100 --seed 424242 (2-core AMD EPYC VM, 2026-12-21): 100 %, capture + avoid 89 %"
+  - name: s6.2.2-random-target-orientation
+    snapshot: s6.2.2-random-target-orientation/policy.pb
+    config: s6.2.2-random-target-orientation/config.yaml
+    suite: {episodes: 100, seed: 424242}
+    success_pct: 45
+    measured: "freefloat evaluate --policy policies/s6.2.2-random-target-orientation/policy.pb --config policies/s6.2.2-random-target-orientation/config.yaml --episodes 100 --seed 424242 (2-core AMD EPYC VM, 2026-12-21): 45 %"

@@ -7,6 +7,7 @@
 #include <netinet/in.h>
 #include <poll.h>
 #include <sys/socket.h>
+#include <sys/time.h>
 #include <unistd.h>
 
 #include <nlohmann/json.hpp>
@@ -269,6 +270,12 @@ void MetricsHttpServer::run() {
     if ((fds[0].revents & POLLIN) == 0) continue;
     const int fd = ::accept4(listen_fd_, nullptr, nullptr, SOCK_CLOEXEC);
     if (fd < 0) continue;  // the client went away before we accepted
+    // A client that asks and then does not read must not hold the server in
+    // send() once the socket buffers are full: sends give up after
+    // read_timeout as reads do.
+    const auto ms = options_.read_timeout.count();
+    const timeval limit{static_cast<time_t>(ms / 1000), static_cast<suseconds_t>(ms % 1000 * 1000)};
+    ::setsockopt(fd, SOL_SOCKET, SO_SNDTIMEO, &limit, sizeof limit);
     serve(fd);
     // Lingering close: closing with unread request bytes (a 431) makes the
     // kernel send RST, which can destroy the response before the client
@@ -293,7 +300,7 @@ void send_all(int fd, std::string_view data) {
   while (!data.empty()) {
     const ssize_t n = ::send(fd, data.data(), data.size(), MSG_NOSIGNAL);
     if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) return;  // client gone: nothing to do
+    if (n <= 0) return;  // client gone, or not reading within SO_SNDTIMEO: nothing to do
     data.remove_prefix(static_cast<std::size_t>(n));
   }
 }

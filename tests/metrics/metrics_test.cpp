@@ -3,6 +3,7 @@
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
+#include <sys/time.h>
 #include <unistd.h>
 
 #include <gtest/gtest.h>
@@ -17,6 +18,7 @@
 #include <map>
 #include <sstream>
 #include <thread>
+#include <vector>
 
 namespace freefloat::metrics {
 namespace {
@@ -30,6 +32,8 @@ struct HttpResponse {
 // A real HTTP client over a socket: sends `request` verbatim, reads to EOF.
 HttpResponse http(std::uint16_t port, const std::string& request) {
   const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  const timeval patience{10, 0};  // a server that never answers fails the test, not hangs it
+  ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &patience, sizeof patience);
   sockaddr_in a{};
   a.sin_family = AF_INET;
   a.sin_port = htons(port);
@@ -245,6 +249,47 @@ TEST(MetricsHttpServer, RefusesNonLoopbackUnlessAllowed) {
   o.host = "not-an-ip";
   o.allow_remote = true;
   EXPECT_THROW(MetricsHttpServer(m, o), std::invalid_argument);
+}
+
+// Slow-loris clients: some connect and send nothing, one asks for a large
+// exposition and never reads it. Each is dropped after read_timeout, so a
+// scraper behind them is answered within that many timeouts, not never.
+TEST(MetricsHttpServer, ClientsThatStallOrDoNotReadAreDroppedAfterTheTimeout) {
+  MetricsRegistry m;
+  // ~9 MB of text: more than the server's send buffer (up to 4 MB,
+  // tcp_wmem) and the stalled reader's small window hold together.
+  for (int i = 0; i < 250000; ++i)
+    m.gauge("freefloat_many", "Many series.", {{"i", std::to_string(i)}}).set(i);
+  MetricsServerOptions o;
+  o.read_timeout = std::chrono::milliseconds(300);
+  MetricsHttpServer server(m, o);
+  const auto connect_to = [&](int receive_buffer) {
+    const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+    if (receive_buffer > 0)  // before connect: it sets the window the server sees
+      ::setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &receive_buffer, sizeof receive_buffer);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_port = htons(server.port());
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    EXPECT_EQ(::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
+    return fd;
+  };
+  const int reader_that_never_reads = connect_to(4096);
+  const std::string get = "GET /metrics HTTP/1.1\r\nHost: x\r\n\r\n";
+  ASSERT_EQ(::send(reader_that_never_reads, get.data(), get.size(), MSG_NOSIGNAL),
+            static_cast<ssize_t>(get.size()));
+  std::vector<int> silent;
+  for (int i = 0; i < 3; ++i) silent.push_back(connect_to(0));
+  const auto t0 = std::chrono::steady_clock::now();
+  const HttpResponse r = http(server.port(), "GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n");
+  const double waited =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_EQ(r.status, 200);
+  EXPECT_EQ(r.body, "ok\n");
+  // Four stalled connections of 0.3 s each, plus the lingering closes.
+  EXPECT_LT(waited, 4 * 0.3 + 2.0) << "the server was held by a stalled client";
+  for (int fd : silent) ::close(fd);
+  ::close(reader_that_never_reads);
 }
 
 TEST(MetricsHttpServer, ScrapesWhileOtherThreadsCount) {

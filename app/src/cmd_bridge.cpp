@@ -609,9 +609,8 @@ void run_simulate_readings(const SimulateReadingsArgs& a) {
   std::cout << os.str() << std::flush;
 }
 
-}  // namespace
-
-void register_bridge_commands(CLI::App& app) {
+// `freefloat robot-sim`: a simulated controller.
+void add_robot_sim_command(CLI::App& app) {
   auto sim_args = std::make_shared<RobotSimArgs>();
   CLI::App* sim = app.add_subcommand("robot-sim",
                                      "A simulated FANUC controller speaking Stream Motion on UDP "
@@ -634,18 +633,12 @@ void register_bridge_commands(CLI::App& app) {
   sim->add_option("--servo-tau", sim_args->servo_tau_s, "Servo lag time constant in s (0: none)");
   sim->add_option("--seconds", sim_args->seconds, "Stop after this many seconds (0: on SIGINT)");
   sim->callback([sim_args, sim] { run_robot_sim(*sim_args, *sim); });
+}
 
-  auto bridge_args = std::make_shared<BridgeArgs>();
-  CLI::App* br = app.add_subcommand(
-      "bridge",
-      "Run a capture mission (§7.6) on the HIL testbed: plan with the policy, stream robots A and "
-      "B (docs/stream-motion.md)");
-  br->add_option("--policy", bridge_args->policy, "Policy snapshot file");
-  br->add_option("--target-pose", bridge_args->target_pose,
-                 "Camera's target estimate x,y,z,roll,pitch,yaw (m, rad)");
-  add_mission_options(br, bridge_args->mission);
+// `freefloat bridge serve`: the testbed's long-running service.
+CLI::App* add_serve_command(CLI::App& bridge) {
   auto serve_args = std::make_shared<ServeArgs>();
-  CLI::App* serve = br->add_subcommand(
+  CLI::App* serve = bridge.add_subcommand(
       "serve",
       "The testbed's long-running service: ZeroMQ REP, JSON requests (docs/stream-motion.md)");
   serve->add_option("--listen", serve_args->listen,
@@ -710,8 +703,13 @@ void register_bridge_commands(CLI::App& app) {
   serve->add_option("--metrics-host", serve_args->metrics_host, "Metrics bind address");
   add_mission_options(serve, serve_args->mission);
   serve->callback([serve_args] { run_serve(*serve_args); });
+  return serve;
+}
+
+// `freefloat bridge payload-id`.
+CLI::App* add_payload_id_command(CLI::App& bridge) {
   auto payload_args = std::make_shared<PayloadIdArgs>();
-  CLI::App* payload = br->add_subcommand(
+  CLI::App* payload = bridge.add_subcommand(
       "payload-id",
       "Identify the payload on robot B's F/T sensor (mass, centre of gravity, sensor bias) from "
       "static readings in several poses (thesis §7.3; docs/bridge.md \"F/T readings\")");
@@ -725,8 +723,13 @@ void register_bridge_commands(CLI::App& app) {
                     "The readings were taken after zeroing the sensor: fit no bias");
   payload->add_flag("--json", payload_args->json, "One JSON object instead of text");
   payload->callback([payload_args] { run_payload_id(*payload_args); });
+  return payload;
+}
+
+// `freefloat bridge disturbance`.
+CLI::App* add_disturbance_command(CLI::App& bridge) {
   auto dist_args = std::make_shared<DisturbanceArgs>();
-  CLI::App* dist = br->add_subcommand(
+  CLI::App* dist = bridge.add_subcommand(
       "disturbance",
       "The tumbling target's motion from a stream of F/T readings: gravity-compensated with the "
       "identified payload, applied to the target as a free rigid body after the compensation "
@@ -748,9 +751,13 @@ void register_bridge_commands(CLI::App& app) {
       ->check(CLI::NonNegativeNumber);
   dist->add_option("--out", dist_args->out, "MOTION.csv to write")->required();
   dist->callback([dist_args] { run_disturbance(*dist_args); });
+  return dist;
+}
 
+// `freefloat bridge simulate-readings`.
+CLI::App* add_simulate_readings_command(CLI::App& bridge) {
   auto sim_readings = std::make_shared<SimulateReadingsArgs>();
-  CLI::App* simr = br->add_subcommand(
+  CLI::App* simr = bridge.add_subcommand(
       "simulate-readings",
       "Readings robot B's F/T sensor would give while scripted pushes move the target (payload "
       "weight and bias included), to run the sensor loop without hardware (docs/bridge.md)");
@@ -768,6 +775,26 @@ void register_bridge_commands(CLI::App& app) {
   simr->add_option("--motion-out", sim_readings->motion_out,
                    "Also write the scripted (true) motion as MOTION.csv");
   simr->callback([sim_readings] { run_simulate_readings(*sim_readings); });
+  return simr;
+}
+
+}  // namespace
+
+void register_bridge_commands(CLI::App& app) {
+  add_robot_sim_command(app);
+  auto bridge_args = std::make_shared<BridgeArgs>();
+  CLI::App* br = app.add_subcommand(
+      "bridge",
+      "Run a capture mission (§7.6) on the HIL testbed: plan with the policy, stream robots A and "
+      "B (docs/stream-motion.md)");
+  br->add_option("--policy", bridge_args->policy, "Policy snapshot file");
+  br->add_option("--target-pose", bridge_args->target_pose,
+                 "Camera's target estimate x,y,z,roll,pitch,yaw (m, rad)");
+  add_mission_options(br, bridge_args->mission);
+  CLI::App* serve = add_serve_command(*br);
+  CLI::App* payload = add_payload_id_command(*br);
+  CLI::App* dist = add_disturbance_command(*br);
+  CLI::App* simr = add_simulate_readings_command(*br);
   br->callback([bridge_args, serve, payload, dist, simr] {
     if (serve->parsed() || payload->parsed() || dist->parsed() || simr->parsed()) return;
     run_bridge(*bridge_args);

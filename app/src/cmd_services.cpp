@@ -263,195 +263,208 @@ void register_bench_cluster(CLI::App& bench) {
   });
 }
 
+// `freefloat learner`: the cluster learner's flags (docs/operations.md).
+void add_learner_command(CLI::App& app) {
+  auto a = std::make_shared<LearnerArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "learner", "Cluster learner: replay + DDPG/TD3 behind ingest/broadcast/request sockets");
+  cmd->add_option("--config", a->config_path,
+                  "Training config YAML (docs/configuration.md); required unless --resume")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--run-dir", a->run_dir, "Run directory (snapshots, metrics, eval)")->required();
+  cmd->add_flag("--resume", a->resume,
+                "Continue RUN_DIR from its newest good checkpoint (its own config.yaml, the "
+                "same ports)");
+  cmd->add_flag("--resume-if-checkpoint", a->resume_if_checkpoint,
+                "--resume when RUN_DIR has a checkpoint, else start the run from --config "
+                "(for a supervisor that restarts the same command)");
+  cmd->add_option("--curve-server-key", a->curve_server_key,
+                  "CURVE: the learner's secret key file (freefloat keygen; mode 0600)")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--curve-authorized", a->curve_authorized,
+                  "CURVE: admitted client keys, an allow-list file or a directory of *.public")
+      ->check(CLI::ExistingPath);
+  cmd->add_option("--learner", a->addr.learner,
+                  "Bind HOST[:BASE]: ingest BASE, broadcast BASE+1, requests BASE+2 (default "
+                  "127.0.0.1:5555)");
+  add_address_options(cmd, a->addr, true);
+  cmd->add_option("--metrics", a->metrics, "Prometheus /metrics HOST:PORT or PORT (0: any)");
+  cmd->add_flag("--allow-remote", a->allow_remote,
+                "Permit binding non-loopback addresses (needs the CURVE keys, or --insecure)");
+  cmd->add_flag("--insecure", a->insecure,
+                "With --allow-remote and no CURVE keys: run open anyway (any peer that reaches "
+                "the ports can join, read the config, pull policies and send data)");
+  cmd->add_option("--publish-every", a->publish_every, "Broadcast weights every N updates")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--max-actors", a->max_actors,
+                  "Actor ids to keep state and metrics for; a new id beyond them replaces "
+                  "one silent for --forget-actors-after, or its batches are refused (counted)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  cmd->add_option("--forget-actors-after", a->forget_actors_after,
+                  "Seconds of silence after which an actor's place may go to a new id")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  cmd->add_option("--max-env-steps", a->max_env_steps,
+                  "Env-step budget of the whole run, resumed steps included (default: the "
+                  "config's; 0 = unlimited); config.yaml is not changed")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--max-minutes", a->max_minutes,
+                  "Learner wall-time budget of the whole run, summed over resumes (default: the "
+                  "config's; 0 = unlimited)")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--final-evaluation-timeout", a->final_evaluation_timeout,
+                  "Seconds to wait at the end of the run for an attached evaluator's score of "
+                  "the final snapshot (0: do not wait)")
+      ->check(CLI::Range(0.0, 86400.0))
+      ->capture_default_str();
+  cmd->callback([a] { run_learner_cmd(*a); });
+}
+
+// `freefloat actor`: one actor process.
+void add_actor_command(CLI::App& app) {
+  auto a = std::make_shared<ActorArgs>();
+  CLI::App* cmd =
+      app.add_subcommand("actor", "Cluster actor: steps envs with the learner's newest weights");
+  cmd->add_option("--learner", a->addr.learner,
+                  "Learner HOST[:BASE] (ports BASE..BASE+2, default 5555)");
+  add_address_options(cmd, a->addr, false);
+  cmd->add_option("--id", a->id, "Actor id (seed stream derive_seed(run seed, id))")
+      ->required()
+      ->check(CLI::Range(0, static_cast<int>(transport::kMaxActorId)));
+  cmd->add_option("--fleet-size", a->fleet_size,
+                  "Actors in the run (K): this one does random_steps / K of the warm-up")
+      ->check(CLI::Range(1, static_cast<int>(transport::kMaxActorId) + 1));
+  add_client_curve_options(cmd, a->curve);
+  cmd->add_option("--envs", a->envs, "Environments (default: the run config's)")
+      ->check(CLI::Range(1, 4096));
+  cmd->add_option("--batch", a->batch, "Transitions per batch")->check(CLI::Range(1, 65536));
+  cmd->add_option("--queue", a->queue, "Batches held while the learner is away")
+      ->check(CLI::Range(1, 100000));
+  cmd->add_option("--window", a->window,
+                  "Frames the learner may have unacknowledged before stepping waits (0: off)")
+      ->check(CLI::Range(0, 100000));
+  cmd->add_option("--max-env-steps", a->max_env_steps, "Stop after N env steps (0: never)")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--metrics", a->metrics,
+                  "Prometheus /metrics, /healthz, /readyz on HOST:PORT or PORT (0: any; "
+                  "default: none)");
+  cmd->add_flag("--allow-remote-metrics", a->allow_remote_metrics,
+                "Permit a non-loopback --metrics host (metrics carry no commands)");
+  cmd->callback([a] {
+    services::ActorServiceOptions o;
+    o.learner = resolve(a->addr, false);
+    o.socket = client_socket(a->curve);
+    o.fleet_size = a->fleet_size;
+    o.actor_id = a->id;
+    o.envs = a->envs;
+    o.batch_transitions = a->batch;
+    o.queue_frames = a->queue;
+    o.window_frames = a->window;
+    o.max_env_steps = a->max_env_steps;
+    if (!a->metrics.empty()) {
+      const auto [host, port] = metrics_address(a->metrics, o.metrics_host);
+      o.metrics_host = host;
+      o.metrics_port = port;
+      o.metrics_allow_remote = a->allow_remote_metrics;
+    }
+    o.stop = &service_stop_flag();
+    install_stop_handlers();
+    const common::StampedLines stamped(std::cerr);
+    services::run_actor(o);
+  });
+}
+
+// `freefloat evaluator`: scores a running learner's snapshots.
+void add_evaluator_command(CLI::App& app) {
+  auto addr = std::make_shared<AddressArgs>();
+  auto curve = std::make_shared<ClientCurveArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "evaluator",
+      "Cluster evaluator: scores each new snapshot of a running learner on the run's fixed "
+      "suite and reports it back (no shared folder)");
+  add_client_curve_options(cmd, *curve);
+  cmd->add_option("--learner", addr->learner,
+                  "Learner HOST[:BASE] (requests at BASE+2; default 127.0.0.1:5555)");
+  cmd->add_option("--requests", addr->requests, "The learner's request address (overrides)");
+  auto metrics = std::make_shared<std::string>();
+  auto remote_metrics = std::make_shared<bool>(false);
+  cmd->add_option("--metrics", *metrics,
+                  "Prometheus /metrics, /healthz, /readyz on HOST:PORT or PORT (0: any; "
+                  "default: none)");
+  cmd->add_flag("--allow-remote-metrics", *remote_metrics,
+                "Permit a non-loopback --metrics host (metrics carry no commands)");
+  cmd->callback([addr, curve, metrics, remote_metrics] {
+    services::EvaluatorServiceOptions o;
+    o.requests = resolve(*addr, false).requests;
+    o.socket = client_socket(*curve);
+    if (!metrics->empty()) {
+      const auto [host, port] = metrics_address(*metrics, o.metrics_host);
+      o.metrics_host = host;
+      o.metrics_port = port;
+      o.metrics_allow_remote = *remote_metrics;
+    }
+    o.stop = &service_stop_flag();
+    install_stop_handlers();
+    const common::StampedLines stamped(std::cerr);
+    services::run_evaluator(o);
+  });
+}
+
+// `freefloat status`: a running learner's state.
+void add_status_command(CLI::App& app) {
+  auto addr = std::make_shared<AddressArgs>();
+  auto curve = std::make_shared<ClientCurveArgs>();
+  CLI::App* cmd = app.add_subcommand("status", "A running learner's state, as a table");
+  cmd->add_option("--learner", addr->learner, "Learner HOST[:BASE] (requests at BASE+2)");
+  cmd->add_option("--requests", addr->requests, "The learner's request address (overrides)");
+  add_client_curve_options(cmd, *curve);
+  auto timeout_ms = std::make_shared<int>(1000);
+  cmd->add_option("--timeout-ms", *timeout_ms, "Wait per attempt (3 attempts) for the answer")
+      ->check(CLI::Range(1, 600000));
+  cmd->callback([addr, curve, timeout_ms] {
+    std::cout << client::status_table(client::query_status(resolve(*addr, false).requests,
+                                                           std::chrono::milliseconds(*timeout_ms),
+                                                           client_socket(*curve)));
+  });
+}
+
+// `freefloat pull`: a snapshot from a running learner.
+void add_pull_command(CLI::App& app) {
+  auto addr = std::make_shared<AddressArgs>();
+  auto out = std::make_shared<std::string>();
+  auto version = std::make_shared<std::uint64_t>(0);
+  auto curve = std::make_shared<ClientCurveArgs>();
+  CLI::App* cmd = app.add_subcommand("pull", "Fetch a snapshot from a running learner");
+  add_client_curve_options(cmd, *curve);
+  cmd->add_option("--learner", addr->learner, "Learner HOST[:BASE] (requests at BASE+2)");
+  cmd->add_option("--requests", addr->requests, "The learner's request address (overrides)");
+  cmd->add_option("--out", *out, "Snapshot file to write")->required();
+  auto best = std::make_shared<bool>(false);
+  CLI::Option* version_option =
+      cmd->add_option("--version", *version, "Snapshot version (default: the latest)");
+  cmd->add_flag("--best", *best,
+                "The run's best-ranked snapshot on its own evaluation suite (snapshots/best)")
+      ->excludes(version_option);
+  auto timeout_ms = std::make_shared<int>(5000);
+  cmd->add_option("--timeout-ms", *timeout_ms, "Wait per attempt (3 attempts) for the snapshot")
+      ->check(CLI::Range(1, 600000));
+  cmd->callback([addr, out, version, best, curve, timeout_ms] {
+    const std::uint64_t v = client::pull_snapshot(
+        resolve(*addr, false).requests, *out, {.version = *version, .best = *best},
+        client_socket(*curve), std::chrono::milliseconds(*timeout_ms));
+    std::cout << "wrote " << *out << " (policy version " << v << (*best ? ", the run's best" : "")
+              << ")\n";
+  });
+}
 }  // namespace
 
 void register_services_commands(CLI::App& app) {
-  {
-    auto a = std::make_shared<LearnerArgs>();
-    CLI::App* cmd = app.add_subcommand(
-        "learner", "Cluster learner: replay + DDPG/TD3 behind ingest/broadcast/request sockets");
-    cmd->add_option("--config", a->config_path,
-                    "Training config YAML (docs/configuration.md); required unless --resume")
-        ->check(CLI::ExistingFile);
-    cmd->add_option("--run-dir", a->run_dir, "Run directory (snapshots, metrics, eval)")
-        ->required();
-    cmd->add_flag("--resume", a->resume,
-                  "Continue RUN_DIR from its newest good checkpoint (its own config.yaml, the "
-                  "same ports)");
-    cmd->add_flag("--resume-if-checkpoint", a->resume_if_checkpoint,
-                  "--resume when RUN_DIR has a checkpoint, else start the run from --config "
-                  "(for a supervisor that restarts the same command)");
-    cmd->add_option("--curve-server-key", a->curve_server_key,
-                    "CURVE: the learner's secret key file (freefloat keygen; mode 0600)")
-        ->check(CLI::ExistingFile);
-    cmd->add_option("--curve-authorized", a->curve_authorized,
-                    "CURVE: admitted client keys, an allow-list file or a directory of *.public")
-        ->check(CLI::ExistingPath);
-    cmd->add_option("--learner", a->addr.learner,
-                    "Bind HOST[:BASE]: ingest BASE, broadcast BASE+1, requests BASE+2 (default "
-                    "127.0.0.1:5555)");
-    add_address_options(cmd, a->addr, true);
-    cmd->add_option("--metrics", a->metrics, "Prometheus /metrics HOST:PORT or PORT (0: any)");
-    cmd->add_flag("--allow-remote", a->allow_remote,
-                  "Permit binding non-loopback addresses (needs the CURVE keys, or --insecure)");
-    cmd->add_flag("--insecure", a->insecure,
-                  "With --allow-remote and no CURVE keys: run open anyway (any peer that reaches "
-                  "the ports can join, read the config, pull policies and send data)");
-    cmd->add_option("--publish-every", a->publish_every, "Broadcast weights every N updates")
-        ->check(CLI::PositiveNumber);
-    cmd->add_option("--max-actors", a->max_actors,
-                    "Actor ids to keep state and metrics for; a new id beyond them replaces "
-                    "one silent for --forget-actors-after, or its batches are refused (counted)")
-        ->check(CLI::PositiveNumber)
-        ->capture_default_str();
-    cmd->add_option("--forget-actors-after", a->forget_actors_after,
-                    "Seconds of silence after which an actor's place may go to a new id")
-        ->check(CLI::PositiveNumber)
-        ->capture_default_str();
-    cmd->add_option("--max-env-steps", a->max_env_steps,
-                    "Env-step budget of the whole run, resumed steps included (default: the "
-                    "config's; 0 = unlimited); config.yaml is not changed")
-        ->check(CLI::NonNegativeNumber);
-    cmd->add_option("--max-minutes", a->max_minutes,
-                    "Learner wall-time budget of the whole run, summed over resumes (default: the "
-                    "config's; 0 = unlimited)")
-        ->check(CLI::NonNegativeNumber);
-    cmd->add_option("--final-evaluation-timeout", a->final_evaluation_timeout,
-                    "Seconds to wait at the end of the run for an attached evaluator's score of "
-                    "the final snapshot (0: do not wait)")
-        ->check(CLI::Range(0.0, 86400.0))
-        ->capture_default_str();
-    cmd->callback([a] { run_learner_cmd(*a); });
-  }
-  {
-    auto a = std::make_shared<ActorArgs>();
-    CLI::App* cmd =
-        app.add_subcommand("actor", "Cluster actor: steps envs with the learner's newest weights");
-    cmd->add_option("--learner", a->addr.learner,
-                    "Learner HOST[:BASE] (ports BASE..BASE+2, default 5555)");
-    add_address_options(cmd, a->addr, false);
-    cmd->add_option("--id", a->id, "Actor id (seed stream derive_seed(run seed, id))")
-        ->required()
-        ->check(CLI::Range(0, static_cast<int>(transport::kMaxActorId)));
-    cmd->add_option("--fleet-size", a->fleet_size,
-                    "Actors in the run (K): this one does random_steps / K of the warm-up")
-        ->check(CLI::Range(1, static_cast<int>(transport::kMaxActorId) + 1));
-    add_client_curve_options(cmd, a->curve);
-    cmd->add_option("--envs", a->envs, "Environments (default: the run config's)")
-        ->check(CLI::Range(1, 4096));
-    cmd->add_option("--batch", a->batch, "Transitions per batch")->check(CLI::Range(1, 65536));
-    cmd->add_option("--queue", a->queue, "Batches held while the learner is away")
-        ->check(CLI::Range(1, 100000));
-    cmd->add_option("--window", a->window,
-                    "Frames the learner may have unacknowledged before stepping waits (0: off)")
-        ->check(CLI::Range(0, 100000));
-    cmd->add_option("--max-env-steps", a->max_env_steps, "Stop after N env steps (0: never)")
-        ->check(CLI::NonNegativeNumber);
-    cmd->add_option("--metrics", a->metrics,
-                    "Prometheus /metrics, /healthz, /readyz on HOST:PORT or PORT (0: any; "
-                    "default: none)");
-    cmd->add_flag("--allow-remote-metrics", a->allow_remote_metrics,
-                  "Permit a non-loopback --metrics host (metrics carry no commands)");
-    cmd->callback([a] {
-      services::ActorServiceOptions o;
-      o.learner = resolve(a->addr, false);
-      o.socket = client_socket(a->curve);
-      o.fleet_size = a->fleet_size;
-      o.actor_id = a->id;
-      o.envs = a->envs;
-      o.batch_transitions = a->batch;
-      o.queue_frames = a->queue;
-      o.window_frames = a->window;
-      o.max_env_steps = a->max_env_steps;
-      if (!a->metrics.empty()) {
-        const auto [host, port] = metrics_address(a->metrics, o.metrics_host);
-        o.metrics_host = host;
-        o.metrics_port = port;
-        o.metrics_allow_remote = a->allow_remote_metrics;
-      }
-      o.stop = &service_stop_flag();
-      install_stop_handlers();
-      const common::StampedLines stamped(std::cerr);
-      services::run_actor(o);
-    });
-  }
-  {
-    auto addr = std::make_shared<AddressArgs>();
-    auto curve = std::make_shared<ClientCurveArgs>();
-    CLI::App* cmd = app.add_subcommand(
-        "evaluator",
-        "Cluster evaluator: scores each new snapshot of a running learner on the run's fixed "
-        "suite and reports it back (no shared folder)");
-    add_client_curve_options(cmd, *curve);
-    cmd->add_option("--learner", addr->learner,
-                    "Learner HOST[:BASE] (requests at BASE+2; default 127.0.0.1:5555)");
-    cmd->add_option("--requests", addr->requests, "The learner's request address (overrides)");
-    auto metrics = std::make_shared<std::string>();
-    auto remote_metrics = std::make_shared<bool>(false);
-    cmd->add_option("--metrics", *metrics,
-                    "Prometheus /metrics, /healthz, /readyz on HOST:PORT or PORT (0: any; "
-                    "default: none)");
-    cmd->add_flag("--allow-remote-metrics", *remote_metrics,
-                  "Permit a non-loopback --metrics host (metrics carry no commands)");
-    cmd->callback([addr, curve, metrics, remote_metrics] {
-      services::EvaluatorServiceOptions o;
-      o.requests = resolve(*addr, false).requests;
-      o.socket = client_socket(*curve);
-      if (!metrics->empty()) {
-        const auto [host, port] = metrics_address(*metrics, o.metrics_host);
-        o.metrics_host = host;
-        o.metrics_port = port;
-        o.metrics_allow_remote = *remote_metrics;
-      }
-      o.stop = &service_stop_flag();
-      install_stop_handlers();
-      const common::StampedLines stamped(std::cerr);
-      services::run_evaluator(o);
-    });
-  }
-  {
-    auto addr = std::make_shared<AddressArgs>();
-    auto curve = std::make_shared<ClientCurveArgs>();
-    CLI::App* cmd = app.add_subcommand("status", "A running learner's state, as a table");
-    cmd->add_option("--learner", addr->learner, "Learner HOST[:BASE] (requests at BASE+2)");
-    cmd->add_option("--requests", addr->requests, "The learner's request address (overrides)");
-    add_client_curve_options(cmd, *curve);
-    auto timeout_ms = std::make_shared<int>(1000);
-    cmd->add_option("--timeout-ms", *timeout_ms, "Wait per attempt (3 attempts) for the answer")
-        ->check(CLI::Range(1, 600000));
-    cmd->callback([addr, curve, timeout_ms] {
-      std::cout << client::status_table(client::query_status(resolve(*addr, false).requests,
-                                                             std::chrono::milliseconds(*timeout_ms),
-                                                             client_socket(*curve)));
-    });
-  }
-  {
-    auto addr = std::make_shared<AddressArgs>();
-    auto out = std::make_shared<std::string>();
-    auto version = std::make_shared<std::uint64_t>(0);
-    auto curve = std::make_shared<ClientCurveArgs>();
-    CLI::App* cmd = app.add_subcommand("pull", "Fetch a snapshot from a running learner");
-    add_client_curve_options(cmd, *curve);
-    cmd->add_option("--learner", addr->learner, "Learner HOST[:BASE] (requests at BASE+2)");
-    cmd->add_option("--requests", addr->requests, "The learner's request address (overrides)");
-    cmd->add_option("--out", *out, "Snapshot file to write")->required();
-    auto best = std::make_shared<bool>(false);
-    CLI::Option* version_option =
-        cmd->add_option("--version", *version, "Snapshot version (default: the latest)");
-    cmd->add_flag("--best", *best,
-                  "The run's best-ranked snapshot on its own evaluation suite (snapshots/best)")
-        ->excludes(version_option);
-    auto timeout_ms = std::make_shared<int>(5000);
-    cmd->add_option("--timeout-ms", *timeout_ms, "Wait per attempt (3 attempts) for the snapshot")
-        ->check(CLI::Range(1, 600000));
-    cmd->callback([addr, out, version, best, curve, timeout_ms] {
-      const std::uint64_t v = client::pull_snapshot(
-          resolve(*addr, false).requests, *out, {.version = *version, .best = *best},
-          client_socket(*curve), std::chrono::milliseconds(*timeout_ms));
-      std::cout << "wrote " << *out << " (policy version " << v << (*best ? ", the run's best" : "")
-                << ")\n";
-    });
-  }
+  add_learner_command(app);
+  add_actor_command(app);
+  add_evaluator_command(app);
+  add_status_command(app);
+  add_pull_command(app);
   register_bench_cluster(*app.get_subcommand("bench"));
 }
 

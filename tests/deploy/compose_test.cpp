@@ -345,9 +345,12 @@ TEST(Commands, EveryFreefloatCommandLineIsAcceptedByTheBinarysParser) {
     // (services) or fails in its callback with "freefloat: error:".
     const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
         deadline - std::chrono::steady_clock::now());
-    const ProcessResult r = procs[i]->wait_for(std::max(left, std::chrono::milliseconds(0)));
-    const std::string what = commands[i].where + ": " + join(commands[i].argv) + "\n" + r.output;
     const bool learner = commands[i].argv.size() > 1 && commands[i].argv[1] == "learner";
+    // A learner must end by itself (at its config): on a loaded host, or
+    // under a sanitizer, starting up can take longer than the shared deadline.
+    const ProcessResult r = procs[i]->wait_for(
+        learner ? std::chrono::milliseconds(60000) : std::max(left, std::chrono::milliseconds(0)));
+    const std::string what = commands[i].where + ": " + join(commands[i].argv) + "\n" + r.output;
     if (learner) {
       // Refused at its config, before binding anything.
       EXPECT_FALSE(r.timed_out) << what;

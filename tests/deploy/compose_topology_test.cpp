@@ -301,10 +301,13 @@ void run_topology(const std::string& override_file) {
       << metrics();
   EXPECT_TRUE(learner->running()) << log_of("learner.log");
 
-  // docker-compose down: SIGTERM to everything; the learner writes summary.json.
-  for (auto& a : actors) a->kill(SIGTERM);
-  evaluator->kill(SIGTERM);
+  // SIGTERM to everything; the learner writes summary.json. The learner goes
+  // first: libzmq 4.3.4 can abort a process whose peer disconnects while
+  // output to it is pending (docs/operations.md, "Known limitations"), and
+  // actors stopping first on a loaded host did that to the learner here.
   learner->kill(SIGTERM);
+  evaluator->kill(SIGTERM);
+  for (auto& a : actors) a->kill(SIGTERM);
   const ProcessResult lr = learner->wait_for(std::chrono::seconds(60));
   EXPECT_FALSE(lr.timed_out) << lr.output;
   EXPECT_EQ(lr.exit_code, 0) << lr.output;

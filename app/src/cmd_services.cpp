@@ -180,6 +180,29 @@ void run_learner_cmd(const LearnerArgs& args) {
   services::run_learner(o);
 }
 
+// The --metrics / --allow-remote-metrics pair of the actor and the evaluator.
+struct ServiceMetricsArgs {
+  std::string address;  // "": no metrics server
+  bool allow_remote = false;
+};
+
+void add_service_metrics_options(CLI::App* cmd, ServiceMetricsArgs& m) {
+  cmd->add_option("--metrics", m.address,
+                  "Prometheus /metrics, /healthz, /readyz on HOST:PORT or PORT (0: any; "
+                  "default: none)");
+  cmd->add_flag("--allow-remote-metrics", m.allow_remote,
+                "Permit a non-loopback --metrics host (metrics carry no commands)");
+}
+
+template <class ServiceOptions>
+void apply_service_metrics(const ServiceMetricsArgs& m, ServiceOptions& o) {
+  if (m.address.empty()) return;
+  const auto [host, port] = metrics_address(m.address, o.metrics_host);
+  o.metrics_host = host;
+  o.metrics_port = port;
+  o.metrics_allow_remote = m.allow_remote;
+}
+
 struct ActorArgs {
   AddressArgs addr;
   ClientCurveArgs curve;
@@ -190,8 +213,7 @@ struct ActorArgs {
   std::size_t queue = 64;
   std::uint64_t window = 4;
   std::int64_t max_env_steps = 0;
-  std::string metrics;  // "": no metrics server
-  bool allow_remote_metrics = false;
+  ServiceMetricsArgs metrics;
 };
 
 struct BenchClusterArgs {
@@ -346,11 +368,7 @@ void add_actor_command(CLI::App& app) {
       ->check(CLI::Range(0, 100000));
   cmd->add_option("--max-env-steps", a->max_env_steps, "Stop after N env steps (0: never)")
       ->check(CLI::NonNegativeNumber);
-  cmd->add_option("--metrics", a->metrics,
-                  "Prometheus /metrics, /healthz, /readyz on HOST:PORT or PORT (0: any; "
-                  "default: none)");
-  cmd->add_flag("--allow-remote-metrics", a->allow_remote_metrics,
-                "Permit a non-loopback --metrics host (metrics carry no commands)");
+  add_service_metrics_options(cmd, a->metrics);
   cmd->callback([a] {
     services::ActorServiceOptions o;
     o.learner = resolve(a->addr, false);
@@ -362,12 +380,7 @@ void add_actor_command(CLI::App& app) {
     o.queue_frames = a->queue;
     o.window_frames = a->window;
     o.max_env_steps = a->max_env_steps;
-    if (!a->metrics.empty()) {
-      const auto [host, port] = metrics_address(a->metrics, o.metrics_host);
-      o.metrics_host = host;
-      o.metrics_port = port;
-      o.metrics_allow_remote = a->allow_remote_metrics;
-    }
+    apply_service_metrics(a->metrics, o);
     o.stop = &service_stop_flag();
     install_stop_handlers();
     const common::StampedLines stamped(std::cerr);
@@ -387,23 +400,13 @@ void add_evaluator_command(CLI::App& app) {
   cmd->add_option("--learner", addr->learner,
                   "Learner HOST[:BASE] (requests at BASE+2; default 127.0.0.1:5555)");
   cmd->add_option("--requests", addr->requests, "The learner's request address (overrides)");
-  auto metrics = std::make_shared<std::string>();
-  auto remote_metrics = std::make_shared<bool>(false);
-  cmd->add_option("--metrics", *metrics,
-                  "Prometheus /metrics, /healthz, /readyz on HOST:PORT or PORT (0: any; "
-                  "default: none)");
-  cmd->add_flag("--allow-remote-metrics", *remote_metrics,
-                "Permit a non-loopback --metrics host (metrics carry no commands)");
-  cmd->callback([addr, curve, metrics, remote_metrics] {
+  auto metrics = std::make_shared<ServiceMetricsArgs>();
+  add_service_metrics_options(cmd, *metrics);
+  cmd->callback([addr, curve, metrics] {
     services::EvaluatorServiceOptions o;
     o.requests = resolve(*addr, false).requests;
     o.socket = client_socket(*curve);
-    if (!metrics->empty()) {
-      const auto [host, port] = metrics_address(*metrics, o.metrics_host);
-      o.metrics_host = host;
-      o.metrics_port = port;
-      o.metrics_allow_remote = *remote_metrics;
-    }
+    apply_service_metrics(*metrics, o);
     o.stop = &service_stop_flag();
     install_stop_handlers();
     const common::StampedLines stamped(std::cerr);

@@ -1,39 +1,27 @@
 // The hardware bridge (spec §8, docs/stream-motion.md, docs/bridge.md):
-// `robot-sim` (a simulated FANUC controller on UDP), `bridge` (one capture
-// mission streamed to robots A and B) and `bridge serve` (the testbed's
-// long-running service).
+// `bridge` (one capture mission streamed to robots A and B) and `bridge serve`
+// (the testbed's long-running service). The F/T sensor tools are in
+// cmd_bridge_sensor.cpp, `robot-sim` in cmd_robot_sim.cpp.
+#include "bridge_cli.hpp"
 #include "commands.hpp"
-
-#include "freefloat/common/log_stamp.hpp"
 
 #include "freefloat/bridge/bridge_service.hpp"
 #include "freefloat/bridge/disturbance.hpp"
-#include "freefloat/bridge/ft_readings.hpp"
-#include "freefloat/bridge/gravity.hpp"
 #include "freefloat/bridge/mission_runner.hpp"
-#include "freefloat/bridge/robot_model.hpp"
-#include "freefloat/bridge/robot_sim.hpp"
 #include "freefloat/common/address.hpp"
-#include "freefloat/common/atomic_file.hpp"
+#include "freefloat/common/log_stamp.hpp"
 #include "freefloat/policy/policy.hpp"
 #include "freefloat/policy/snapshot.hpp"
 #include "freefloat/transport/curve.hpp"
 
 #include <nlohmann/json.hpp>
 
-#include <algorithm>
 #include <atomic>
-#include <cctype>
 #include <chrono>
-#include <cmath>
-#include <csignal>
 #include <filesystem>
 #include <iostream>
 #include <memory>
-#include <mutex>
-#include <numbers>
 #include <optional>
-#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <thread>
@@ -42,116 +30,9 @@
 namespace freefloat::app {
 namespace {
 
-constexpr double kDeg = std::numbers::pi / 180.0;
-
-// POSIX signal handlers can reach nothing else: the flag only asks the
-// running loop to stop at its next iteration.
-std::atomic<bool>& bridge_stop_flag() {
-  static std::atomic<bool> flag{false};
-  return flag;
-}
-extern "C" void handle_bridge_signal(int) { bridge_stop_flag().store(true); }
-void install_bridge_stop_handlers() {
-  bridge_stop_flag().store(false);
-  std::signal(SIGINT, handle_bridge_signal);
-  std::signal(SIGTERM, handle_bridge_signal);
-}
-
-std::string default_model_path() { return "configs/testbed/m20id25.yaml"; }
-
-void require_file(const std::string& path, const std::string& option) {
-  if (!std::filesystem::is_regular_file(path)) {
-    throw std::invalid_argument(option + " " + path +
-                                ": no such file (run from the repository root or pass " + option +
-                                " PATH)");
-  }
-}
-
-// "a,b,c,d,e,f": six finite numbers.
-std::vector<double> parse_six(const std::string& text, const std::string& option) {
-  std::vector<double> v;
-  std::stringstream in(text);
-  std::string item;
-  while (std::getline(in, item, ',')) {
-    std::size_t used = 0;
-    double x = 0;
-    try {
-      x = std::stod(item, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    while (used < item.size() && std::isspace(static_cast<unsigned char>(item[used]))) ++used;
-    if (used == 0 || used != item.size() || !std::isfinite(x)) {
-      throw std::invalid_argument(option + " '" + text + "': '" + item +
-                                  "' is not a number (expected six comma-separated numbers)");
-    }
-    v.push_back(x);
-  }
-  if (v.size() != 6) {
-    throw std::invalid_argument(option + " '" + text + "': " + std::to_string(v.size()) +
-                                " values, expected six comma-separated numbers");
-  }
-  return v;
-}
-
-struct RobotSimArgs {
-  std::string host = "127.0.0.1";
-  int port = 60015;
-  int cycle_ms = 8;
-  int version = 1;
-  std::string config;
-  std::string model;
-  std::string initial_deg;
-  double servo_tau_s = -1;  // < 0: keep the config's / the default
-  double seconds = 0;       // 0: until SIGINT/SIGTERM
-};
-
-void run_robot_sim(const RobotSimArgs& a, const CLI::App& cmd) {
-  bridge::RobotSimOptions o;
-  if (!a.config.empty()) {
-    require_file(a.config, "--config");
-    o = bridge::load_robot_sim_options(a.config);
-  } else {
-    const std::string model = a.model.empty() ? default_model_path() : a.model;
-    require_file(model, "--model");
-    o.model = bridge::load_robot_model(model);
-  }
-  if (!a.model.empty() && !a.config.empty()) o.model = bridge::load_robot_model(a.model);
-  // Command-line flags given explicitly override the config file.
-  if (a.config.empty() || cmd.count("--cycle-ms") > 0) o.cycle_s = a.cycle_ms / 1000.0;
-  if (a.config.empty() || cmd.count("--version") > 0)
-    o.version = static_cast<std::uint32_t>(a.version);
-  if (!a.initial_deg.empty()) {
-    const auto v = parse_six(a.initial_deg, "--initial-deg");
-    for (int i = 0; i < 6; ++i) o.initial[i] = v[static_cast<std::size_t>(i)] * kDeg;
-  }
-  if (a.servo_tau_s >= 0) o.servo_tau_s = a.servo_tau_s;
-  o.host = a.host;
-  o.port = static_cast<std::uint16_t>(a.port);
-  auto print_mutex = std::make_shared<std::mutex>();
-  o.log = [print_mutex](const std::string& line) {
-    std::lock_guard lock(*print_mutex);
-    std::cout << "robot-sim: " << line << std::endl;
-  };
-  install_bridge_stop_handlers();
-  bridge::RobotSim sim(o);
-  {
-    std::lock_guard lock(*print_mutex);
-    std::cout << "robot-sim: listening on " << sim.url() << " (" << o.model.name << ", cycle "
-              << o.cycle_s * 1000 << " ms, protocol version " << o.version << ")" << std::endl;
-  }
-  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(a.seconds);
-  while (!bridge_stop_flag().load() && (a.seconds <= 0 || std::chrono::steady_clock::now() < end)) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  const auto alarms = sim.alarms();
-  std::lock_guard lock(*print_mutex);
-  std::cout << "robot-sim: stopped; " << sim.commands_accepted() << " commands accepted, "
-            << sim.sessions_completed() << " streams completed, " << alarms.size() << " alarm(s)"
-            << std::endl;
-  for (const auto& al : alarms)
-    std::cout << "robot-sim: alarm " << al.code << " " << al.message << "\n";
-}
+using bridge_cli::install_stop_handlers;
+using bridge_cli::require_file;
+using bridge_cli::stop_flag;
 
 // Options shared by `bridge` and `bridge serve`.
 struct MissionArgs {
@@ -241,13 +122,13 @@ void run_bridge(const BridgeArgs& a) {
   bridge::MissionRunOptions o = run_options(a.mission, snap.metadata.scenario_name);
   o.mission.observation = envs::observation_options_of(snap.metadata.observation_names);
   o.progress = [](const std::string& line) { std::cout << "bridge: " << line << std::endl; };
-  install_bridge_stop_handlers();
+  install_stop_handlers();
   bridge::MissionRunner runner(bridge::load_testbed_config(a.mission.testbed), o);
   // SIGINT/SIGTERM: slow both robots to rest along their paths, then stop.
   std::atomic<bool> done{false};
   std::thread watcher([&] {
     while (!done.load()) {
-      if (bridge_stop_flag().load()) {
+      if (stop_flag().load()) {
         runner.request_abort();
         break;
       }
@@ -269,37 +150,6 @@ void run_bridge(const BridgeArgs& a) {
   std::cout << "bridge: " << (r.dry_run ? "dry run complete" : "mission complete") << std::endl;
 }
 
-// The payload on robot B's sensor and the target it carries (`bridge
-// disturbance`, `bridge simulate-readings`, and `bridge serve`'s live readings,
-// where they are optional).
-struct TargetArgs {
-  std::string payload;  // JSON of `bridge payload-id --json`
-  double mass = 0.0;
-  std::vector<double> inertia;   // Ixx,Iyy,Izz[,Ixy,Ixz,Iyz], kg·m²
-  std::vector<double> position;  // x,y,z, m
-};
-
-void add_target_options(CLI::App* cmd, TargetArgs& a, const std::string& position_at,
-                        bool required = true) {
-  cmd->add_option("--payload", a.payload, "JSON of `bridge payload-id --json`")
-      ->required(required)
-      ->check(CLI::ExistingFile);
-  cmd->add_option("--mass", a.mass, "The target's mass, kg")
-      ->required(required)
-      ->check(CLI::PositiveNumber);
-  cmd->add_option("--inertia", a.inertia,
-                  "The target's inertia about its CoG in the sensor axes, kg·m²: "
-                  "Ixx,Iyy,Izz[,Ixy,Ixz,Iyz]")
-      ->required(required)
-      ->delimiter(',');
-  cmd->add_option("--position", a.position,
-                  "The target's CoG " + position_at + ", x,y,z in m (lab; default 0,0,0)")
-      ->delimiter(',');
-}
-
-bridge::Payload read_payload_json(const std::string& path);
-bridge::TargetBody target_body(const TargetArgs& a);
-
 struct ServeArgs {
   std::string listen = "tcp://127.0.0.1:5590";
   bool allow_remote = false;
@@ -308,7 +158,7 @@ struct ServeArgs {
   std::string policy;
   std::string policy_dir;  // where load_policy may read ("" = --policy's directory)
   // Live F/T readings: the payload and the target (as `bridge disturbance`).
-  TargetArgs target;
+  bridge_cli::TargetArgs target;
   double delay = 0.0, readings_max_age = 1.0;
   std::string operator_key;  // CURVE keys that may clear a fault remotely (file or dir)
   std::string learner;
@@ -371,8 +221,8 @@ void run_serve(const ServeArgs& a) {
       throw std::invalid_argument(
           "--payload (live F/T readings) needs the target's --mass and --inertia too");
     }
-    o.payload = read_payload_json(a.target.payload);
-    o.target_body = target_body(a.target);
+    o.payload = bridge_cli::read_payload_json(a.target.payload);
+    o.target_body = bridge_cli::target_body(a.target);
     o.disturbance.compensation_delay_s = a.delay;
     o.readings_max_age_s = a.readings_max_age;
   }
@@ -398,7 +248,7 @@ void run_serve(const ServeArgs& a) {
   o.run.progress = [](const std::string& line) {
     std::cout << "bridge serve: " << line << std::endl;
   };
-  install_bridge_stop_handlers();
+  install_stop_handlers();
   const common::StampedLines stamped(std::cout);
   bridge::BridgeService svc(o);
   std::cout << "bridge serve: listening on " << svc.endpoint();
@@ -410,229 +260,8 @@ void run_serve(const ServeArgs& a) {
   }
   std::cout << (a.mission.dry_run ? " (dry run: nothing is sent to robots)" : "") << std::endl;
   std::cout << "bridge serve: policy " << policy_line(svc) << std::endl;
-  svc.serve(bridge_stop_flag());
+  svc.serve(stop_flag());
   std::cout << "bridge serve: stopped (state " << svc.state() << ")" << std::endl;
-}
-
-struct PayloadIdArgs {
-  std::string readings;
-  bool tared = false;
-  bool json = false;
-};
-
-// The payload on robot B's wrist sensor from static readings in several
-// poses (gravity.hpp); refusals (too few or too similar poses, bad file)
-// are the reader's and identify_payload's messages.
-void run_payload_id(const PayloadIdArgs& a) {
-  const std::vector<bridge::GravityReading> readings = bridge::read_ft_readings_csv(a.readings);
-  bridge::IdentifyOptions options;
-  options.estimate_bias = !a.tared;
-  const bridge::PayloadFit fit = bridge::identify_payload(readings, options);
-  const bridge::Payload& p = fit.payload;
-  const auto v = [](const Eigen::Vector3d& x) { return std::vector<double>{x[0], x[1], x[2]}; };
-  if (a.json) {
-    std::cout << nlohmann::json{{"readings_file", a.readings},
-                                {"readings", fit.readings},
-                                {"tared", a.tared},
-                                {"mass_kg", p.mass},
-                                {"cog_m", v(p.cog)},
-                                {"bias_force_n", v(p.bias_force)},
-                                {"bias_moment_nm", v(p.bias_moment)},
-                                {"rms_force_residual_n", fit.rms_force_residual},
-                                {"rms_moment_residual_nm", fit.rms_moment_residual}}
-                     .dump()
-              << std::endl;
-    return;
-  }
-  std::ostringstream os;
-  os.setf(std::ios::fixed);
-  os.precision(3);
-  os << "payload:   " << p.mass << " kg, centre of gravity (" << 1e3 * p.cog[0] << ", "
-     << 1e3 * p.cog[1] << ", " << 1e3 * p.cog[2] << ") mm in the sensor frame\n";
-  if (a.tared) {
-    os << "bias:      none (--tared: readings taken after zeroing the sensor)\n";
-  } else {
-    os << "bias:      force (" << p.bias_force[0] << ", " << p.bias_force[1] << ", "
-       << p.bias_force[2] << ") N, moment (" << p.bias_moment[0] << ", " << p.bias_moment[1] << ", "
-       << p.bias_moment[2] << ") N·m\n";
-  }
-  os.precision(4);
-  os << "residual:  rms " << fit.rms_force_residual << " N, " << fit.rms_moment_residual
-     << " N·m over " << fit.readings << " readings (" << a.readings << ")\n";
-  std::cout << os.str() << std::flush;
-}
-
-struct DisturbanceArgs {
-  std::string readings, out;
-  TargetArgs target;
-  double delay = 0.0;
-  double deadband_force = 0.0, deadband_moment = 0.0;
-};
-
-// The payload `bridge payload-id --json` wrote.
-bridge::Payload read_payload_json(const std::string& path) {
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(common::read_file(path));
-  } catch (const std::exception& e) {
-    throw std::invalid_argument("--payload " + path +
-                                ": not a JSON file of `bridge payload-id "
-                                "--json` (" +
-                                e.what() + ")");
-  }
-  const auto vec = [&](const char* key) {
-    if (!j.contains(key) || !j[key].is_array() || j[key].size() != 3)
-      throw std::invalid_argument("--payload " + path + ": no \"" + std::string(key) +
-                                  "\" of three numbers (is it `bridge payload-id --json` output?)");
-    Eigen::Vector3d v;
-    for (int i = 0; i < 3; ++i) {
-      if (!j[key][i].is_number())
-        throw std::invalid_argument("--payload " + path + ": \"" + key + "\" holds a non-number");
-      v[i] = j[key][i].get<double>();
-    }
-    return v;
-  };
-  if (!j.contains("mass_kg") || !j["mass_kg"].is_number() || !(j["mass_kg"].get<double>() > 0))
-    throw std::invalid_argument("--payload " + path + ": no positive \"mass_kg\"");
-  bridge::Payload p;
-  p.mass = j["mass_kg"].get<double>();
-  p.cog = vec("cog_m");
-  p.bias_force = vec("bias_force_n");
-  p.bias_moment = vec("bias_moment_nm");
-  return p;
-}
-
-// The target of --mass, --inertia, --position.
-bridge::TargetBody target_body(const TargetArgs& a) {
-  const std::vector<double>& I = a.inertia;
-  const std::vector<double>& position = a.position;
-  bridge::TargetBody body;
-  body.mass = a.mass;
-  if (I.size() != 3 && I.size() != 6)
-    throw std::invalid_argument("--inertia: give Ixx,Iyy,Izz or Ixx,Iyy,Izz,Ixy,Ixz,Iyz (kg·m²)");
-  body.inertia << I[0], 0, 0, 0, I[1], 0, 0, 0, I[2];
-  if (I.size() == 6) {
-    body.inertia(0, 1) = body.inertia(1, 0) = I[3];
-    body.inertia(0, 2) = body.inertia(2, 0) = I[4];
-    body.inertia(1, 2) = body.inertia(2, 1) = I[5];
-  }
-  if (!position.empty()) {
-    if (position.size() != 3) throw std::invalid_argument("--position: give x,y,z (m)");
-    body.position = Eigen::Vector3d(position[0], position[1], position[2]);
-  }
-  return body;
-}
-
-// The target's motion from a stream of F/T readings (disturbance.hpp).
-void run_disturbance(const DisturbanceArgs& a) {
-  const std::vector<bridge::TimedReading> readings = bridge::read_timed_ft_readings_csv(a.readings);
-  const bridge::Payload payload = read_payload_json(a.target.payload);
-  const bridge::TargetBody body = target_body(a.target);
-  const std::vector<bridge::MotionSample> motion =
-      bridge::target_motion(readings, payload, body,
-                            {.compensation_delay_s = a.delay,
-                             .force_deadband_n = a.deadband_force,
-                             .moment_deadband_nm = a.deadband_moment});
-  common::write_file_atomically(a.out, bridge::motion_csv(motion));
-  const bridge::MotionSample& last = motion.back();
-  std::ostringstream os;
-  os.setf(std::ios::fixed);
-  os.precision(4);
-  os << "motion:    " << motion.size() << " samples over " << last.t - motion.front().t << " s ("
-     << readings.size() << " readings, compensation delay " << a.delay << " s) -> " << a.out << "\n"
-     << "final:     moved " << (last.position - body.position).norm() << " m, speed "
-     << last.velocity.norm() << " m/s, turning "
-     << last.angular_velocity.norm() * 180.0 / std::numbers::pi << " deg/s\n";
-  std::cout << os.str() << std::flush;
-}
-
-struct SimulateReadingsArgs {
-  std::string out, motion_out;
-  TargetArgs target;
-  std::vector<std::string> pushes;  // START,END,FX,FY,FZ[,MX,MY,MZ]
-  double duration = 0.0, rate = 250.0;
-};
-
-bridge::ScriptedPush parse_push(const std::string& text) {
-  std::vector<double> v;
-  std::stringstream in(text);
-  for (std::string field; std::getline(in, field, ',');) {
-    std::size_t used = 0;
-    double x = 0.0;
-    try {
-      x = std::stod(field, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    if (used == 0 || used != field.size() || !std::isfinite(x)) {
-      v.clear();
-      break;
-    }
-    v.push_back(x);
-  }
-  if (v.size() != 5 && v.size() != 8) {
-    throw std::invalid_argument("--push '" + text +
-                                "': give START,END,FX,FY,FZ[,MX,MY,MZ] (s, N in the lab frame, "
-                                "N·m in the target's axes), finite numbers");
-  }
-  bridge::ScriptedPush p{.start_s = v[0], .end_s = v[1], .force_lab = {v[2], v[3], v[4]}};
-  if (v.size() == 8) p.moment_body = Eigen::Vector3d(v[5], v[6], v[7]);
-  return p;
-}
-
-// Readings robot B's sensor would give while scripted pushes move the
-// target: the sensor loop run without hardware (disturbance.hpp).
-void run_simulate_readings(const SimulateReadingsArgs& a) {
-  const bridge::Payload payload = read_payload_json(a.target.payload);
-  const bridge::TargetBody body = target_body(a.target);
-  std::vector<bridge::ScriptedPush> pushes;
-  for (const std::string& p : a.pushes) pushes.push_back(parse_push(p));
-  const std::vector<bridge::MotionSample> truth = bridge::scripted_motion(body, pushes, a.duration);
-  const std::vector<bridge::TimedReading> readings = bridge::readings_of(truth, payload, a.rate);
-  common::write_file_atomically(a.out, bridge::readings_csv(readings));
-  if (!a.motion_out.empty()) {
-    std::vector<bridge::MotionSample> every_4ms;  // the motion file's usual spacing
-    for (std::size_t i = 0; i < truth.size(); i += 4) every_4ms.push_back(truth[i]);
-    if ((truth.size() - 1) % 4 != 0) every_4ms.push_back(truth.back());
-    common::write_file_atomically(a.motion_out, bridge::motion_csv(every_4ms));
-  }
-  const bridge::MotionSample& last = truth.back();
-  std::ostringstream os;
-  os.setf(std::ios::fixed);
-  os.precision(4);
-  os << "readings:  " << readings.size() << " over " << a.duration << " s at " << a.rate << " Hz ("
-     << pushes.size() << " pushes) -> " << a.out << "\n"
-     << "scripted:  moved " << (last.position - body.position).norm() << " m, speed "
-     << last.velocity.norm() << " m/s, turning "
-     << last.angular_velocity.norm() * 180.0 / std::numbers::pi << " deg/s"
-     << (a.motion_out.empty() ? "" : " -> " + a.motion_out) << "\n";
-  std::cout << os.str() << std::flush;
-}
-
-// `freefloat robot-sim`: a simulated controller.
-void add_robot_sim_command(CLI::App& app) {
-  auto sim_args = std::make_shared<RobotSimArgs>();
-  CLI::App* sim = app.add_subcommand("robot-sim",
-                                     "A simulated FANUC controller speaking Stream Motion on UDP "
-                                     "(docs/stream-motion.md)");
-  sim->add_option("--host", sim_args->host, "Address to bind (default 127.0.0.1)");
-  sim->add_option("--port", sim_args->port, "UDP port (the robot's is 60015; 0: any free port)")
-      ->check(CLI::Range(0, 65535));
-  sim->add_option("--cycle-ms", sim_args->cycle_ms, "Controller cycle: 8 (default) or 4 ms")
-      ->check(CLI::IsMember({8, 4}));
-  sim->add_option("--version", sim_args->version, "Stream Motion protocol version 1..3")
-      ->check(CLI::Range(1, 3));
-  sim->add_option("--config", sim_args->config,
-                  "Simulator config (YAML: robot_model, cycle_ms, version, initial_deg, "
-                  "servo_tau_s, jump_factor, missed_cycles, limit_scale)");
-  sim->add_option("--model", sim_args->model,
-                  "Robot model file with the limits (default configs/testbed/m20id25.yaml)");
-  sim->add_option(
-      "--initial-deg", sim_args->initial_deg,
-      "Power-on joint position J1..J6 in degrees (URDF convention), e.g. 0,0,0,0,-90,0");
-  sim->add_option("--servo-tau", sim_args->servo_tau_s, "Servo lag time constant in s (0: none)");
-  sim->add_option("--seconds", sim_args->seconds, "Stop after this many seconds (0: on SIGINT)");
-  sim->callback([sim_args, sim] { run_robot_sim(*sim_args, *sim); });
 }
 
 // `freefloat bridge serve`: the testbed's long-running service.
@@ -670,7 +299,7 @@ CLI::App* add_serve_command(CLI::App& bridge) {
                    "one a fault is reset only from this machine")
       ->check(CLI::ExistingPath);
   // Live F/T readings (op readings): all three, or none.
-  add_target_options(serve, serve_args->target, "at the first reading", false);
+  bridge_cli::add_target_options(serve, serve_args->target, "at the first reading", false);
   serve
       ->add_option("--delay", serve_args->delay,
                    "Gravity compensation delay t_gc, s (thesis §7.3; default 0)")
@@ -706,82 +335,10 @@ CLI::App* add_serve_command(CLI::App& bridge) {
   return serve;
 }
 
-// `freefloat bridge payload-id`.
-CLI::App* add_payload_id_command(CLI::App& bridge) {
-  auto payload_args = std::make_shared<PayloadIdArgs>();
-  CLI::App* payload = bridge.add_subcommand(
-      "payload-id",
-      "Identify the payload on robot B's F/T sensor (mass, centre of gravity, sensor bias) from "
-      "static readings in several poses (thesis §7.3; docs/bridge.md \"F/T readings\")");
-  payload
-      ->add_option("--readings", payload_args->readings,
-                   "CSV: w_deg,p_deg,r_deg (sensor orientation, FANUC W/P/R), fx_n,fy_n,fz_n, "
-                   "tx_nm,ty_nm,tz_nm, optional t_s; one static pose per line")
-      ->required()
-      ->check(CLI::ExistingFile);
-  payload->add_flag("--tared", payload_args->tared,
-                    "The readings were taken after zeroing the sensor: fit no bias");
-  payload->add_flag("--json", payload_args->json, "One JSON object instead of text");
-  payload->callback([payload_args] { run_payload_id(*payload_args); });
-  return payload;
-}
-
-// `freefloat bridge disturbance`.
-CLI::App* add_disturbance_command(CLI::App& bridge) {
-  auto dist_args = std::make_shared<DisturbanceArgs>();
-  CLI::App* dist = bridge.add_subcommand(
-      "disturbance",
-      "The tumbling target's motion from a stream of F/T readings: gravity-compensated with the "
-      "identified payload, applied to the target as a free rigid body after the compensation "
-      "delay (thesis §7.3; docs/bridge.md \"The disturbance model\")");
-  dist->add_option("--readings", dist_args->readings,
-                   "CSV as for payload-id, with t_s (s, increasing): one reading per line")
-      ->required()
-      ->check(CLI::ExistingFile);
-  add_target_options(dist, dist_args->target, "at the first reading");
-  dist->add_option("--delay", dist_args->delay,
-                   "Gravity compensation delay t_gc, s: a reading acts that long after it was "
-                   "taken")
-      ->check(CLI::NonNegativeNumber);
-  dist->add_option("--force-deadband", dist_args->deadband_force,
-                   "Contact forces below this are noise, N (default 0)")
-      ->check(CLI::NonNegativeNumber);
-  dist->add_option("--moment-deadband", dist_args->deadband_moment,
-                   "Contact moments below this are noise, N·m (default 0)")
-      ->check(CLI::NonNegativeNumber);
-  dist->add_option("--out", dist_args->out, "MOTION.csv to write")->required();
-  dist->callback([dist_args] { run_disturbance(*dist_args); });
-  return dist;
-}
-
-// `freefloat bridge simulate-readings`.
-CLI::App* add_simulate_readings_command(CLI::App& bridge) {
-  auto sim_readings = std::make_shared<SimulateReadingsArgs>();
-  CLI::App* simr = bridge.add_subcommand(
-      "simulate-readings",
-      "Readings robot B's F/T sensor would give while scripted pushes move the target (payload "
-      "weight and bias included), to run the sensor loop without hardware (docs/bridge.md)");
-  add_target_options(simr, sim_readings->target, "at t = 0");
-  simr->add_option("--push", sim_readings->pushes,
-                   "START,END,FX,FY,FZ[,MX,MY,MZ]: a push from START to END s, force in N "
-                   "(lab) through the CoG, moment in N·m (target axes); repeatable")
-      ->required();
-  simr->add_option("--duration", sim_readings->duration, "Seconds of readings from t = 0")
-      ->required()
-      ->check(CLI::PositiveNumber);
-  simr->add_option("--rate", sim_readings->rate, "Readings per second (default 250)")
-      ->check(CLI::Range(0.001, 10000.0));
-  simr->add_option("--out", sim_readings->out, "READINGS.csv to write")->required();
-  simr->add_option("--motion-out", sim_readings->motion_out,
-                   "Also write the scripted (true) motion as MOTION.csv");
-  simr->callback([sim_readings] { run_simulate_readings(*sim_readings); });
-  return simr;
-}
-
 }  // namespace
 
 void register_bridge_commands(CLI::App& app) {
-  add_robot_sim_command(app);
+  bridge_cli::add_robot_sim_command(app);
   auto bridge_args = std::make_shared<BridgeArgs>();
   CLI::App* br = app.add_subcommand(
       "bridge",
@@ -791,12 +348,13 @@ void register_bridge_commands(CLI::App& app) {
   br->add_option("--target-pose", bridge_args->target_pose,
                  "Camera's target estimate x,y,z,roll,pitch,yaw (m, rad)");
   add_mission_options(br, bridge_args->mission);
-  CLI::App* serve = add_serve_command(*br);
-  CLI::App* payload = add_payload_id_command(*br);
-  CLI::App* dist = add_disturbance_command(*br);
-  CLI::App* simr = add_simulate_readings_command(*br);
-  br->callback([bridge_args, serve, payload, dist, simr] {
-    if (serve->parsed() || payload->parsed() || dist->parsed() || simr->parsed()) return;
+  std::vector<CLI::App*> subcommands{add_serve_command(*br)};
+  for (CLI::App* sensor_tool : bridge_cli::add_sensor_commands(*br))
+    subcommands.push_back(sensor_tool);
+  br->callback([bridge_args, subcommands] {
+    for (const CLI::App* sub : subcommands) {
+      if (sub->parsed()) return;
+    }
     run_bridge(*bridge_args);
   });
 }

@@ -22,6 +22,48 @@ void check(bool ok, const std::string& what) {
   if (!ok) throw std::invalid_argument("collector: " + what);
 }
 
+// The success gate of a training curriculum (envs::TrainingCurriculum):
+// judges the episodes begun at the current level in blocks of `window`.
+class CurriculumGate {
+ public:
+  CurriculumGate(const envs::TrainingCurriculum& curriculum, int envs)
+      : curriculum_(curriculum),
+        level_(curriculum.enabled() ? curriculum.orientation_from : 1.0),
+        episode_level_(static_cast<std::size_t>(envs), level_) {}
+
+  double level() const { return level_; }
+
+  // Env i's episode ended; the env's next episode starts at the current level.
+  void episode_end(int env, bool success) {
+    if (!curriculum_.enabled()) return;
+    double& started_at = episode_level_[static_cast<std::size_t>(env)];
+    if (started_at == level_) {
+      ++judged_;
+      if (success) ++passed_;
+    }
+    started_at = level_;
+  }
+
+  // After a step: raises the level when a full block passed the gate; true
+  // when it did (then every later reset draws at level()).
+  bool advance() {
+    if (!curriculum_.enabled() || judged_ < curriculum_.window) return false;
+    const bool passed = passed_ >= curriculum_.gate * judged_;
+    judged_ = 0;
+    passed_ = 0;
+    if (!passed || level_ >= 1.0) return false;
+    level_ = std::min(1.0, level_ + curriculum_.step);
+    return true;
+  }
+
+ private:
+  envs::TrainingCurriculum curriculum_;
+  double level_;
+  std::vector<double> episode_level_;  // the level each env's running episode began at
+  int judged_ = 0;
+  int passed_ = 0;
+};
+
 // One env's current episode of one-step transitions, kept for hindsight
 // relabelling at its end. Sized for the scenario's episode length up front.
 class HindsightEpisode {
@@ -85,7 +127,8 @@ struct Collector::Impl {
   Impl(const envs::ScenarioConfig& scenario, const CollectorOptions& o)
       : options(o),
         pool(scenario, envs::EnvPoolOptions{o.envs, o.threads, o.seed}),
-        random_rng(common::derive_seed(o.seed ^ kRandomActionStream, 0)) {
+        random_rng(common::derive_seed(o.seed ^ kRandomActionStream, 0)),
+        curriculum(scenario.training_curriculum, o.envs) {
     const int act = pool.action_size();
     const int obs = pool.observation_size();
     for (int i = 0; i < o.envs; ++i) {
@@ -129,6 +172,14 @@ struct Collector::Impl {
     pool.reset();
   }
 
+  // Called once at the end of every step(), after its episode ends.
+  void advance_curriculum() {
+    if (curriculum.advance()) {
+      pool.set_curriculum_level(curriculum.level());
+      ++curriculum_raises;
+    }
+  }
+
   // out = clamp(in + scale .* noise of env i, -1, 1); in and out may alias.
   void add_noise(int i, const float* in, float* out) {
     noise[static_cast<std::size_t>(i)]->sample(noise_sample.data());
@@ -162,6 +213,8 @@ struct Collector::Impl {
   std::int64_t episodes = 0;
   std::int64_t diverged_episodes = 0;
   std::int64_t relabelled = 0;
+  CurriculumGate curriculum;
+  std::int64_t curriculum_raises = 0;
 };
 
 Collector::Collector(const envs::ScenarioConfig& scenario, const CollectorOptions& options) {
@@ -194,6 +247,8 @@ std::int64_t Collector::episodes() const { return impl_->episodes; }
 std::int64_t Collector::diverged_episodes() const { return impl_->diverged_episodes; }
 std::int64_t Collector::relabelled_transitions() const { return impl_->relabelled; }
 const envs::RowMatrixXf& Collector::observations() const { return impl_->pool.observations(); }
+double Collector::curriculum_level() const { return impl_->curriculum.level(); }
+std::int64_t Collector::curriculum_raises() const { return impl_->curriculum_raises; }
 
 void Collector::step(const ActFunction& act, TransitionSink& sink) {
   if (impl_->options.decision_interval > 1) {
@@ -243,6 +298,7 @@ void Collector::step(const ActFunction& act, TransitionSink& sink) {
       finish_episode(i, sink);
     }
   }
+  s.advance_curriculum();
 }
 
 void Collector::step_held(const ActFunction& act, TransitionSink& sink) {
@@ -301,6 +357,7 @@ void Collector::step_held(const ActFunction& act, TransitionSink& sink) {
     }
     if (episode_ends) finish_episode(i, sink);
   }
+  s.advance_curriculum();
 }
 
 void Collector::finish_episode(int i, TransitionSink& sink) {
@@ -323,6 +380,7 @@ void Collector::finish_episode(int i, TransitionSink& sink) {
   s.noise[idx]->reset();
   ++s.episodes;
   if (info.diverged) ++s.diverged_episodes;
+  s.curriculum.episode_end(i, info.terms.success);
 }
 
 }  // namespace freefloat::actors

@@ -152,7 +152,10 @@ struct ActorMetrics {
                          "Loop turns waiting for the learner's acks (~1 ms).")),
         weights_version(m.gauge("freefloat_actor_weights_version", "Weights version acted on.")),
         weight_updates(
-            m.counter("freefloat_actor_weight_updates_total", "Policy rebuilds after the join.")) {}
+            m.counter("freefloat_actor_weight_updates_total", "Policy rebuilds after the join.")),
+        curriculum_level(m.gauge("freefloat_actor_curriculum_level",
+                                 "Training curriculum level of the next resets (1 = the whole "
+                                 "scenario).")) {}
   // Counters follow the summary's totals (each publish adds the difference).
   void publish(const ActorSummary& s) {
     const auto add = [](metrics::Counter& c, double total) {
@@ -167,10 +170,12 @@ struct ActorMetrics {
     add(window, static_cast<double>(s.window_waits));
     add(weight_updates, static_cast<double>(s.weight_updates));
     weights_version.set(static_cast<double>(s.weights_version));
+    curriculum_level.set(s.curriculum_level);
   }
   metrics::Counter &env_steps, &episodes, &diverged, &sent, &dropped, &backpressure, &window;
   metrics::Gauge& weights_version;
   metrics::Counter& weight_updates;
+  metrics::Gauge& curriculum_level;
   std::atomic<bool> joined{false};
   metrics::Heartbeat heartbeat;
 };
@@ -206,6 +211,7 @@ class ActorLoop {
         sink_(builder_, obs_dim_, act_dim_, [this] { seal(); }),
         held_(config.collector.decision_interval > 1) {
     summary_.weights_version = joined.weights().version();
+    summary_.curriculum_level = collector.curriculum_level();
     builder_.set_policy_version(summary_.weights_version);
     // Held decisions (decision interval > 1): the collector asks for the
     // network's decision and applies the rate feedback itself on every step.
@@ -358,6 +364,14 @@ class ActorLoop {
     summary_.env_steps = collector_.env_steps();
     summary_.episodes = collector_.episodes();
     summary_.episodes_diverged = collector_.diverged_episodes();
+    if (collector_.curriculum_raises() > summary_.curriculum_raises) {
+      summary_.curriculum_raises = collector_.curriculum_raises();
+      summary_.curriculum_level = collector_.curriculum_level();
+      log_ << "[actor " << o_.actor_id << "] training curriculum: target orientation at "
+           << static_cast<int>(summary_.curriculum_level * 100.0 + 0.5) << " % of its range after "
+           << collector_.episodes() << " episodes\n"
+           << std::flush;
+    }
     metrics_.publish(summary_);
     if (o_.report_seconds <= 0 ||
         std::chrono::duration<double>(Clock::now() - last_report_).count() < o_.report_seconds)

@@ -41,6 +41,56 @@ envs::ScenarioConfig short_reach3() {
 
 void zero_policy(const envs::RowMatrixXf&, envs::RowMatrixXf& actions) { actions.setZero(); }
 
+// The training curriculum's gate (envs::TrainingCurriculum): 3 envs of
+// 10-step episodes, blocks of 6 episodes. A block passes at steps 20, 50 and
+// 80; the episodes begun before a raise (steps 21-30, 51-60) are not judged.
+TEST(Collector, ACurriculumRisesOnlyWhenABlockOfItsEpisodesPassesTheGate) {
+  const auto staged = [](const std::string& d0) {
+    auto s = short_reach3();
+    envs::apply_scenario_overrides(
+        s,
+        "reward: {d0: " + d0 + "}\n" +
+            "training_curriculum: {orientation_from: 0.2, step: 0.3, gate: 0.9, window: 6}",
+        "t");
+    return s;
+  };
+  CollectorOptions options;
+  options.envs = 3;
+  options.seed = 5;
+  Collector always(staged("50"), options);  // every episode ends within d0
+  RecordingSink sink(always);
+  EXPECT_DOUBLE_EQ(always.curriculum_level(), 0.2);
+  EXPECT_DOUBLE_EQ(always.pool().env(0).curriculum_level(), 0.2);
+  const auto run_to = [&](int steps) {
+    while (always.env_steps() < 3 * steps) always.step(zero_policy, sink);
+  };
+  run_to(19);
+  EXPECT_DOUBLE_EQ(always.curriculum_level(), 0.2);
+  run_to(20);
+  EXPECT_DOUBLE_EQ(always.curriculum_level(), 0.5);
+  run_to(49);
+  EXPECT_DOUBLE_EQ(always.curriculum_level(), 0.5);
+  run_to(50);
+  EXPECT_NEAR(always.curriculum_level(), 0.8, 1e-12);
+  run_to(200);
+  EXPECT_DOUBLE_EQ(always.curriculum_level(), 1.0);
+  EXPECT_EQ(always.curriculum_raises(), 3);
+  EXPECT_DOUBLE_EQ(always.pool().env(2).curriculum_level(), 1.0);
+  for (const auto& e : sink.episodes) EXPECT_TRUE(e.success);
+
+  Collector never(staged("1e-9"), options);  // no episode succeeds
+  RecordingSink none(never);
+  for (int i = 0; i < 200; ++i) never.step(zero_policy, none);
+  EXPECT_DOUBLE_EQ(never.curriculum_level(), 0.2);
+  EXPECT_EQ(never.curriculum_raises(), 0);
+
+  Collector plain(short_reach3(), options);  // no curriculum: level 1, never raised
+  RecordingSink any(plain);
+  for (int i = 0; i < 30; ++i) plain.step(zero_policy, any);
+  EXPECT_DOUBLE_EQ(plain.curriculum_level(), 1.0);
+  EXPECT_EQ(plain.curriculum_raises(), 0);
+}
+
 TEST(Collector, OneStepTransitionsAndEpisodeEndsAreCounted) {
   CollectorOptions options;
   options.envs = 3;

@@ -6,9 +6,11 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <memory>
 #include <set>
+#include <stdexcept>
 #include <string>
 
 namespace freefloat::envs {
@@ -295,6 +297,67 @@ TEST(TrainingStarts, EvaluationScenarioTurnsThemOffAndBadValuesAreErrors) {
   EXPECT_NE(message_of("training_starts: {along: [0.9, 0.1]}").find("along"), std::string::npos);
   EXPECT_NE(message_of("training_starts: {along: [0, 2]}").find("along"), std::string::npos);
   EXPECT_NE(message_of("training_starts: {towards: 1}").find("towards"), std::string::npos);
+}
+
+// Training curriculum (ScenarioConfig::training_curriculum): the level scales
+// each drawn angle toward its range's low end with the same random numbers, so
+// level 1 is the scenario's own draw bit for bit, level 0 the base attitude,
+// and a single drawn axis turns by exactly level x its full-range angle.
+TEST(TrainingCurriculum, TheLevelScalesTheDrawnTargetAttitudeAndNothingElse) {
+  ScenarioConfig plain = load_scenario("random-target-orientation");
+  const ModelDescription model = scenario_model(plain);
+  apply_scenario_overrides(plain, "target: {rpy_lo_deg: [0, 0, 0], rpy_hi_deg: [30, 0, 0]}", "t");
+  ScenarioConfig staged = plain;
+  apply_scenario_overrides(staged, "training_curriculum: {orientation_from: 0.25}", "t");
+  ScenarioSampler full(plain, model);
+  ScenarioSampler curriculum(staged, model);
+  EXPECT_DOUBLE_EQ(full.curriculum_level(), 1.0);
+  EXPECT_DOUBLE_EQ(curriculum.curriculum_level(), 0.25);
+  InitialConditions a;
+  InitialConditions b;
+  for (const double level : {0.0, 0.25, 0.6, 1.0}) {
+    curriculum.set_curriculum_level(level);
+    for (std::uint64_t seed = 0; seed < 40; ++seed) {
+      full.draw(seed, a);
+      curriculum.draw(seed, b);
+      EXPECT_EQ(a.target.position, b.target.position);
+      const double angle = a.target.orientation.angularDistance(plain.target_orientation);
+      const double staged_angle = b.target.orientation.angularDistance(plain.target_orientation);
+      EXPECT_NEAR(staged_angle, level * angle, 1e-9) << "level " << level << ", seed " << seed;
+      if (level == 1.0) EXPECT_EQ(a.target.orientation.coeffs(), b.target.orientation.coeffs());
+    }
+  }
+  EXPECT_THROW(curriculum.set_curriculum_level(1.5), std::invalid_argument);
+  EXPECT_THROW(curriculum.set_curriculum_level(std::nan("")), std::invalid_argument);
+}
+
+TEST(TrainingCurriculum, EvaluationScenarioTurnsItOffAndBadValuesAreErrors) {
+  ScenarioConfig s = load_scenario("random-target-orientation");
+  EXPECT_FALSE(s.training_curriculum.enabled());
+  apply_scenario_overrides(
+      s, "training_curriculum: {orientation_from: 0, step: 0.2, gate: 0.4, window: 30}", "t");
+  EXPECT_TRUE(s.training_curriculum.enabled());
+  EXPECT_DOUBLE_EQ(s.training_curriculum.step, 0.2);
+  EXPECT_DOUBLE_EQ(s.training_curriculum.gate, 0.4);
+  EXPECT_EQ(s.training_curriculum.window, 30);
+  const ScenarioConfig e = evaluation_scenario(s);
+  EXPECT_FALSE(e.training_curriculum.enabled());
+  EXPECT_DOUBLE_EQ(ScenarioSampler(e, scenario_model(e)).curriculum_level(), 1.0);
+  const auto message_of = [&](const std::string& yaml) {
+    try {
+      ScenarioConfig c = load_scenario("random-target-orientation");
+      apply_scenario_overrides(c, yaml, "t");
+      return std::string("no error");
+    } catch (const std::exception& ex) {
+      return std::string(ex.what());
+    }
+  };
+  EXPECT_NE(message_of("training_curriculum: {orientation_from: -0.1}").find("orientation_from"),
+            std::string::npos);
+  EXPECT_NE(message_of("training_curriculum: {step: 0}").find("step"), std::string::npos);
+  EXPECT_NE(message_of("training_curriculum: {gate: 2}").find("gate"), std::string::npos);
+  EXPECT_NE(message_of("training_curriculum: {window: 0}").find("window"), std::string::npos);
+  EXPECT_NE(message_of("training_curriculum: {level: 0}").find("level"), std::string::npos);
 }
 
 std::string run_and_capture(const std::string& command) {

@@ -193,6 +193,7 @@ RunSummary train_single_process(const TrainConfig& config, const std::string& ru
            << " envs, seed " << config.seed << "\n";
   loop.start();
   bool stopped_early = false;
+  std::int64_t curriculum_raises = 0;
   while (!loop.budget_reached()) {
     if (options.stop && options.stop->load()) {
       stopped_early = true;
@@ -205,6 +206,12 @@ RunSummary train_single_process(const TrainConfig& config, const std::string& ru
     loop.flush_episodes();
     loop.run_updates(std::chrono::hours(1));  // all the limiter allows: one thread does both
     loop.tick();
+    if (collector.curriculum_raises() > curriculum_raises) {
+      curriculum_raises = collector.curriculum_raises();
+      progress << "[train] training curriculum: target orientation at "
+               << static_cast<int>(collector.curriculum_level() * 100.0 + 0.5)
+               << " % of its range after " << collector.episodes() << " episodes\n";
+    }
     line.maybe_print(loop, sink, false);
   }
   line.maybe_print(loop, sink, true);

@@ -147,6 +147,8 @@ const ArmState& Env::arm_state() const { return impl_->arm; }
 const InitialConditions& Env::initial_conditions() const { return impl_->ic; }
 int Env::physics_substeps() const { return impl_->physics.options().substeps; }
 const std::string& Env::divergence_message() const { return impl_->physics.divergence_message(); }
+void Env::set_curriculum_level(double level) { impl_->sampler.set_curriculum_level(level); }
+double Env::curriculum_level() const { return impl_->sampler.curriculum_level(); }
 
 void Env::reset(std::uint64_t seed, Eigen::Ref<Eigen::VectorXf> obs, StepInfo& info) {
   Impl& m = *impl_;

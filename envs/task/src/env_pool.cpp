@@ -238,4 +238,8 @@ std::int64_t EnvPool::diverged_episodes() const {
 }
 const Env& EnvPool::env(int i) const { return impl_->envs.at(static_cast<std::size_t>(i)); }
 
+void EnvPool::set_curriculum_level(double level) {
+  for (Env& e : impl_->envs) e.set_curriculum_level(level);
+}
+
 }  // namespace freefloat::envs

@@ -191,6 +191,16 @@ void read_scenario(const ConfigMap& map, ScenarioConfig& s) {
     t.finish();
   }
 
+  if (map.has("training_curriculum")) {
+    const ConfigMap c = map.child("training_curriculum");
+    auto& k = s.training_curriculum;
+    k.orientation_from = c.number("orientation_from", k.orientation_from, {0.0, 1.0});
+    k.step = c.number("step", k.step, {1e-6, 1.0});
+    k.gate = c.number("gate", k.gate, {0.0, 1.0});
+    k.window = static_cast<int>(c.integer("window", k.window, {1, 1e6}));
+    c.finish();
+  }
+
   if (map.has("terminate_on")) {
     const ConfigMap t = map.child("terminate_on");
     auto& f = s.terminate_on;
@@ -341,6 +351,7 @@ std::vector<std::string> builtin_scenario_names() {
 
 ScenarioConfig evaluation_scenario(ScenarioConfig scenario) {
   scenario.training_starts = TrainingStarts{};
+  scenario.training_curriculum = TrainingCurriculum{};
   return scenario;
 }
 
@@ -399,6 +410,13 @@ void validate_scenario(const ScenarioConfig& s, const ModelDescription& model) {
   if (s.training_starts.along.lo < 0.0 || s.training_starts.along.hi > 1.0) {
     throw std::invalid_argument(where + "training_starts.along must lie within [0, 1]");
   }
+  const TrainingCurriculum& k = s.training_curriculum;
+  if (!(k.orientation_from >= 0.0 && k.orientation_from <= 1.0) ||
+      !(k.step > 0.0 && k.step <= 1.0) || !(k.gate >= 0.0 && k.gate <= 1.0) || k.window < 1) {
+    throw std::invalid_argument(where +
+                                "training_curriculum needs orientation_from in [0, 1], step in "
+                                "(0, 1], gate in [0, 1] and window >= 1");
+  }
   if (!(s.noise.scale >= 0.0 && s.noise.scale <= 1.0)) {
     throw std::invalid_argument(where + "noise.scale must be in [0, 1], got " +
                                 std::to_string(s.noise.scale));
@@ -413,6 +431,18 @@ ScenarioSampler::ScenarioSampler(const ScenarioConfig& scenario, const ModelDesc
     : scenario_(scenario), model_(model) {
   validate_scenario(scenario_, model_);
   for (const auto& link : model_.links) radii_.push_back(link.radius);
+  if (scenario_.training_curriculum.enabled()) {
+    curriculum_level_ = scenario_.training_curriculum.orientation_from;
+  }
+}
+
+void ScenarioSampler::set_curriculum_level(double level) {
+  if (!(level >= 0.0 && level <= 1.0)) {
+    throw std::invalid_argument("scenario '" + scenario_.name +
+                                "': a curriculum level must be in [0, 1], got " +
+                                std::to_string(level));
+  }
+  curriculum_level_ = level;
 }
 
 bool ScenarioSampler::in_collision(const InitialConditions& ic) {
@@ -458,6 +488,13 @@ void ScenarioSampler::start_toward_target(common::Rng& rng, InitialConditions& o
   }
 }
 
+double ScenarioSampler::draw_angle(int axis, common::Rng& rng) const {
+  const Interval& range = scenario_.target_rpy[static_cast<std::size_t>(axis)];
+  const double angle = draw_in(range, rng);
+  // Level 1 returns the draw itself (bit for bit the scenario without a curriculum).
+  return curriculum_level_ >= 1.0 ? angle : range.lo + curriculum_level_ * (angle - range.lo);
+}
+
 void ScenarioSampler::draw(std::uint64_t seed, InitialConditions& out) {
   common::Rng rng(seed);
   const int n = model_.joint_count();
@@ -473,9 +510,9 @@ void ScenarioSampler::draw(std::uint64_t seed, InitialConditions& out) {
     for (int i = 0; i < 3; ++i) {
       out.target.position[i] = draw_in(scenario_.target_position[static_cast<std::size_t>(i)], rng);
     }
-    const double roll = draw_in(scenario_.target_rpy[0], rng);
-    const double pitch = draw_in(scenario_.target_rpy[1], rng);
-    const double yaw = draw_in(scenario_.target_rpy[2], rng);
+    const double roll = draw_angle(0, rng);
+    const double pitch = draw_angle(1, rng);
+    const double yaw = draw_angle(2, rng);
     out.target.orientation =
         (scenario_.target_orientation * rpy_quaternion(roll, pitch, yaw)).normalized();
     out.has_obstacle = scenario_.has_obstacle;

@@ -113,6 +113,10 @@ class Collector {
   std::int64_t episodes() const;                // finished episodes, all envs together
   std::int64_t diverged_episodes() const;       // of those, ended by a physics divergence
   std::int64_t relabelled_transitions() const;  // hindsight copies handed to the sink
+  // The training curriculum (envs::TrainingCurriculum in the scenario): the
+  // level of the next resets (1 without a curriculum) and how often it rose.
+  double curriculum_level() const;
+  std::int64_t curriculum_raises() const;
   // The observations the next step() acts on (envs x obs).
   const envs::RowMatrixXf& observations() const;
 

@@ -68,6 +68,10 @@ struct ActorSummary {
   std::uint64_t weight_updates = 0;    // policy rebuilds after the join
   std::int64_t episodes = 0;           // finished episodes
   std::int64_t episodes_diverged = 0;  // of those, cut short by a physics divergence
+  // The training curriculum's level (scenario training_curriculum; 1 = none
+  // or done) and how often it rose.
+  double curriculum_level = 1.0;
+  std::int64_t curriculum_raises = 0;
 };
 
 // Throws std::runtime_error for a learner that refuses the join (names the

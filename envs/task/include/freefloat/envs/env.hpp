@@ -101,6 +101,10 @@ class Env {
   int physics_substeps() const;
   // Why the physics diverged in the last step (empty unless info.diverged).
   const std::string& divergence_message() const;
+  // The training curriculum's level for the resets that follow
+  // (ScenarioSampler::set_curriculum_level; throws outside [0, 1]).
+  void set_curriculum_level(double level);
+  double curriculum_level() const;
 
  private:
   struct Impl;

@@ -71,6 +71,9 @@ class EnvPool {
   // since construction; reset() does not clear it.
   std::int64_t diverged_episodes() const;
   const Env& env(int i) const;
+  // The training curriculum's level of every env's next reset (Env::
+  // set_curriculum_level); call between steps. Throws outside [0, 1].
+  void set_curriculum_level(double level);
 
  private:
   struct Impl;

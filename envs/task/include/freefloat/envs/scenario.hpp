@@ -65,6 +65,22 @@ struct TrainingStarts {
   bool enabled() const { return toward_target > 0.0; }
 };
 
+// Training-only curriculum on the target orientation (docs/learning.md,
+// "Orientation curriculum"): at level l in [0, 1] each drawn roll, pitch and
+// yaw is lo + l * (angle - lo) of its target.rpy interval (the same random
+// numbers as without it, so level 1 is the scenario's own draw). The actors'
+// Collector starts at `orientation_from` and raises the level by `step`
+// (at most to 1) whenever a share `gate` of the last `window` training
+// episodes begun at the current level succeeded (the spec §6 rule, under
+// exploration noise). Evaluation never uses it (evaluation_scenario).
+struct TrainingCurriculum {
+  double orientation_from = 1.0;  // starting level; 1 = off
+  double step = 0.1;              // level added at each passed gate, (0, 1]
+  double gate = 0.5;              // success share that passes, [0, 1]
+  int window = 100;               // episodes judged per gate, >= 1
+  bool enabled() const { return orientation_from < 1.0; }
+};
+
 struct ScenarioConfig {
   std::string name;                 // file stem, e.g. "random-joints"
   std::string source;               // where it was read from
@@ -88,8 +104,9 @@ struct ScenarioConfig {
   NoiseConfig noise;
   ObservationOptions observation;  // appended learning features (observation.hpp)
   TerminationConfig terminate_on;
-  TrainingStarts training_starts;  // actors only; see TrainingStarts
-  int max_redraws = 1000;          // a reset in collision is redrawn at most this often
+  TrainingStarts training_starts;          // actors only; see TrainingStarts
+  TrainingCurriculum training_curriculum;  // actors only; see TrainingCurriculum
+  int max_redraws = 1000;                  // a reset in collision is redrawn at most this often
 };
 
 // Loads a built-in scenario by name, or a file by path (contains '/' or ends
@@ -107,8 +124,8 @@ std::vector<std::string> builtin_scenario_names();
 // Checks a (possibly hand-edited) scenario against its model: joint count,
 // lo <= hi, finite values. Throws std::invalid_argument with the field name.
 void validate_scenario(const ScenarioConfig& scenario, const ModelDescription& model);
-// The scenario as evaluation runs it: training-only settings (training_starts)
-// cleared, so every evaluation starts from the spec §5 initial conditions.
+// The scenario as evaluation runs it: training-only settings (training_starts,
+// training_curriculum) cleared, so every evaluation starts from the spec §5 initial conditions.
 ScenarioConfig evaluation_scenario(ScenarioConfig scenario);
 // The model the scenario names, with the fixed-base switch applied.
 ModelDescription scenario_model(const ScenarioConfig& scenario);
@@ -132,15 +149,22 @@ class ScenarioSampler {
  public:
   ScenarioSampler(const ScenarioConfig& scenario, const ModelDescription& model);
   void draw(std::uint64_t seed, InitialConditions& out);
+  // The curriculum level of the draws that follow (TrainingCurriculum), in
+  // [0, 1]; starts at the scenario's training_curriculum.orientation_from.
+  // Throws std::invalid_argument outside [0, 1].
+  void set_curriculum_level(double level);
+  double curriculum_level() const { return curriculum_level_; }
 
  private:
   bool in_collision(const InitialConditions& ic);
   void start_toward_target(common::Rng& rng, InitialConditions& out);
+  double draw_angle(int axis, common::Rng& rng) const;  // roll, pitch, yaw at the curriculum level
   ScenarioConfig scenario_;
   ModelDescription model_;
   std::vector<double> radii_;
   ArmState scratch_;
   JointVector reach_q_;
+  double curriculum_level_ = 1.0;
 };
 
 }  // namespace freefloat::envs

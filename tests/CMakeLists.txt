@@ -56,7 +56,16 @@ function(freefloat_add_tests module)
       if(runs_binary OR kind STREQUAL slow)
         add_dependencies(${exe} freefloat)
       endif()
-      gtest_discover_tests(${exe} PROPERTIES LABELS ${labels} TIMEOUT ${limit} DISCOVERY_TIMEOUT 60)
+      # A high COST starts the slow tests first under `ctest -j` (a clean
+      # checkout has no timing history), so the fast ones fill in beside them
+      # instead of a long test starting last.
+      if(kind STREQUAL slow)
+        set(cost 1000)
+      else()
+        set(cost 1)
+      endif()
+      gtest_discover_tests(${exe} PROPERTIES LABELS ${labels} TIMEOUT ${limit} COST ${cost}
+                           DISCOVERY_TIMEOUT 60)
     endif()
   endforeach()
 endfunction()

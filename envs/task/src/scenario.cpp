@@ -97,6 +97,100 @@ void read_reward(const ConfigMap& m, RewardConfig& r) {
   m.finish();
 }
 
+// joints: {home: true} | {q_deg: [...]} | {lo_deg: [...], hi_deg: [...]}.
+void read_joints(const ConfigMap& j, ScenarioConfig& s) {
+  if (j.boolean("home", false)) {
+    s.joints.clear();
+  } else if (j.has("q_deg")) {
+    const std::vector<double> q = j.numbers("q_deg");
+    s.joints.clear();
+    for (double v : q) s.joints.push_back({v * kDeg, v * kDeg});
+  } else {
+    const std::vector<double> lo = j.numbers("lo_deg");
+    const std::vector<double> hi = j.numbers("hi_deg");
+    if (lo.size() != hi.size()) {
+      j.fail("hi_deg", "has " + std::to_string(hi.size()) + " entries but lo_deg has " +
+                           std::to_string(lo.size()) + " (one per joint)");
+    }
+    if (!lo.empty()) {
+      s.joints.clear();
+      for (std::size_t i = 0; i < lo.size(); ++i) {
+        if (lo[i] > hi[i]) {
+          j.fail("lo_deg", "joint " + std::to_string(i + 1) + ": " + std::to_string(lo[i]) +
+                               " > hi_deg " + std::to_string(hi[i]) + " (need lo <= hi)");
+        }
+        s.joints.push_back({lo[i] * kDeg, hi[i] * kDeg});
+      }
+    }
+  }
+  j.finish();
+}
+
+void read_target(const ConfigMap& t, ScenarioConfig& s) {
+  read_triple(t, "position", s.target_position);
+  if (t.has("orientation")) {
+    const Eigen::VectorXd q = t.required_vector("orientation", 4, {-1.0, 1.0});
+    if (std::abs(q.norm() - 1.0) > 1e-3) {
+      t.fail("orientation",
+             "must be a unit quaternion (w, x, y, z); its norm is " + std::to_string(q.norm()));
+    }
+    s.target_orientation = Eigen::Quaterniond(q[0], q[1], q[2], q[3]).normalized();
+  }
+  read_triple(t, "rpy", s.target_rpy, kDeg, "_deg");
+  t.finish();
+}
+
+void read_obstacle(const ConfigMap& o, ScenarioConfig& s) {
+  const bool gives_position = o.has("position") || o.has("position_lo") || o.has("position_hi");
+  s.has_obstacle = o.boolean("enabled", s.has_obstacle || gives_position);
+  read_triple(o, "position", s.obstacle_position);
+  s.obstacle_radius = o.number("radius", s.obstacle_radius, Range::positive());
+  o.finish();
+}
+
+void read_noise(const ConfigMap& n, ScenarioConfig& s) {
+  s.noise.kind = parse_noise_kind(
+      n.choice("kind", noise_kind_name(s.noise.kind), {"none", "gaussian", "uniform"}));
+  s.noise.scale = n.number("scale", s.noise.scale, {0.0, 1.0});
+  n.finish();
+}
+
+void read_observation(const ConfigMap& o, ScenarioConfig& s) {
+  s.observation.joint_sincos = o.boolean("joint_sincos", s.observation.joint_sincos);
+  s.observation.orientation_error = o.boolean("orientation_error", s.observation.orientation_error);
+  o.finish();
+}
+
+void read_training_starts(const ConfigMap& t, ScenarioConfig& s) {
+  s.training_starts.toward_target =
+      t.number("toward_target", s.training_starts.toward_target, {0.0, 1.0});
+  if (t.has("along")) {
+    const Eigen::VectorXd along = t.required_vector("along", 2, {0.0, 1.0});
+    if (along[0] > along[1]) t.fail("along", "needs lo <= hi (two numbers in [0, 1])");
+    s.training_starts.along = {along[0], along[1]};
+  }
+  t.finish();
+}
+
+void read_training_curriculum(const ConfigMap& c, ScenarioConfig& s) {
+  auto& k = s.training_curriculum;
+  k.orientation_from = c.number("orientation_from", k.orientation_from, {0.0, 1.0});
+  k.step = c.number("step", k.step, {1e-6, 1.0});
+  k.gate = c.number("gate", k.gate, {0.0, 1.0});
+  k.window = static_cast<int>(c.integer("window", k.window, {1, 1e6}));
+  c.finish();
+}
+
+void read_termination(const ConfigMap& t, ScenarioConfig& s) {
+  auto& f = s.terminate_on;
+  f.self_collision = t.boolean("self_collision", f.self_collision);
+  f.base_contact = t.boolean("base_contact", f.base_contact);
+  f.obstacle_collision = t.boolean("obstacle_collision", f.obstacle_collision);
+  f.outside_cone = t.boolean("outside_cone", f.outside_cone);
+  f.success = t.boolean("success", f.success);
+  t.finish();
+}
+
 // Applies every key of `map` on top of `s`; absent keys keep their values.
 void read_scenario(const ConfigMap& map, ScenarioConfig& s) {
   map.string("description", "");  // free text for humans
@@ -107,110 +201,15 @@ void read_scenario(const ConfigMap& map, ScenarioConfig& s) {
   s.physics = map.choice("physics", s.physics, {"default", "fast"});
   s.episode_steps = static_cast<int>(map.integer("episode_steps", s.episode_steps, {1, 1e7}));
   s.max_redraws = static_cast<int>(map.integer("max_redraws", s.max_redraws, {0, 1e7}));
-
-  if (map.has("joints")) {
-    const ConfigMap j = map.child("joints");
-    if (j.boolean("home", false)) {
-      s.joints.clear();
-    } else if (j.has("q_deg")) {
-      const std::vector<double> q = j.numbers("q_deg");
-      s.joints.clear();
-      for (double v : q) s.joints.push_back({v * kDeg, v * kDeg});
-    } else {
-      const std::vector<double> lo = j.numbers("lo_deg");
-      const std::vector<double> hi = j.numbers("hi_deg");
-      if (lo.size() != hi.size()) {
-        j.fail("hi_deg", "has " + std::to_string(hi.size()) + " entries but lo_deg has " +
-                             std::to_string(lo.size()) + " (one per joint)");
-      }
-      if (!lo.empty()) {
-        s.joints.clear();
-        for (std::size_t i = 0; i < lo.size(); ++i) {
-          if (lo[i] > hi[i]) {
-            j.fail("lo_deg", "joint " + std::to_string(i + 1) + ": " + std::to_string(lo[i]) +
-                                 " > hi_deg " + std::to_string(hi[i]) + " (need lo <= hi)");
-          }
-          s.joints.push_back({lo[i] * kDeg, hi[i] * kDeg});
-        }
-      }
-    }
-    j.finish();
-  }
-
-  if (map.has("target")) {
-    const ConfigMap t = map.child("target");
-    read_triple(t, "position", s.target_position);
-    if (t.has("orientation")) {
-      const Eigen::VectorXd q = t.required_vector("orientation", 4, {-1.0, 1.0});
-      if (std::abs(q.norm() - 1.0) > 1e-3) {
-        t.fail("orientation",
-               "must be a unit quaternion (w, x, y, z); its norm is " + std::to_string(q.norm()));
-      }
-      s.target_orientation = Eigen::Quaterniond(q[0], q[1], q[2], q[3]).normalized();
-    }
-    read_triple(t, "rpy", s.target_rpy, kDeg, "_deg");
-    t.finish();
-  }
-
-  if (map.has("obstacle")) {
-    const ConfigMap o = map.child("obstacle");
-    const bool gives_position = o.has("position") || o.has("position_lo") || o.has("position_hi");
-    s.has_obstacle = o.boolean("enabled", s.has_obstacle || gives_position);
-    read_triple(o, "position", s.obstacle_position);
-    s.obstacle_radius = o.number("radius", s.obstacle_radius, Range::positive());
-    o.finish();
-  }
-
+  if (map.has("joints")) read_joints(map.child("joints"), s);
+  if (map.has("target")) read_target(map.child("target"), s);
+  if (map.has("obstacle")) read_obstacle(map.child("obstacle"), s);
   if (map.has("reward")) read_reward(map.child("reward"), s.reward);
-
-  if (map.has("noise")) {
-    const ConfigMap n = map.child("noise");
-    s.noise.kind = parse_noise_kind(
-        n.choice("kind", noise_kind_name(s.noise.kind), {"none", "gaussian", "uniform"}));
-    s.noise.scale = n.number("scale", s.noise.scale, {0.0, 1.0});
-    n.finish();
-  }
-
-  if (map.has("observation")) {
-    const ConfigMap o = map.child("observation");
-    s.observation.joint_sincos = o.boolean("joint_sincos", s.observation.joint_sincos);
-    s.observation.orientation_error =
-        o.boolean("orientation_error", s.observation.orientation_error);
-    o.finish();
-  }
-
-  if (map.has("training_starts")) {
-    const ConfigMap t = map.child("training_starts");
-    s.training_starts.toward_target =
-        t.number("toward_target", s.training_starts.toward_target, {0.0, 1.0});
-    if (t.has("along")) {
-      const Eigen::VectorXd along = t.required_vector("along", 2, {0.0, 1.0});
-      if (along[0] > along[1]) t.fail("along", "needs lo <= hi (two numbers in [0, 1])");
-      s.training_starts.along = {along[0], along[1]};
-    }
-    t.finish();
-  }
-
-  if (map.has("training_curriculum")) {
-    const ConfigMap c = map.child("training_curriculum");
-    auto& k = s.training_curriculum;
-    k.orientation_from = c.number("orientation_from", k.orientation_from, {0.0, 1.0});
-    k.step = c.number("step", k.step, {1e-6, 1.0});
-    k.gate = c.number("gate", k.gate, {0.0, 1.0});
-    k.window = static_cast<int>(c.integer("window", k.window, {1, 1e6}));
-    c.finish();
-  }
-
-  if (map.has("terminate_on")) {
-    const ConfigMap t = map.child("terminate_on");
-    auto& f = s.terminate_on;
-    f.self_collision = t.boolean("self_collision", f.self_collision);
-    f.base_contact = t.boolean("base_contact", f.base_contact);
-    f.obstacle_collision = t.boolean("obstacle_collision", f.obstacle_collision);
-    f.outside_cone = t.boolean("outside_cone", f.outside_cone);
-    f.success = t.boolean("success", f.success);
-    t.finish();
-  }
+  if (map.has("noise")) read_noise(map.child("noise"), s);
+  if (map.has("observation")) read_observation(map.child("observation"), s);
+  if (map.has("training_starts")) read_training_starts(map.child("training_starts"), s);
+  if (map.has("training_curriculum")) read_training_curriculum(map.child("training_curriculum"), s);
+  if (map.has("terminate_on")) read_termination(map.child("terminate_on"), s);
   map.finish();
 }
 

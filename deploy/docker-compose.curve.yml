@@ -1,13 +1,15 @@
 # CURVE on the fleet's sockets (docs/deployment.md "CURVE keys",
 # docs/operations.md): an override of docker-compose.yml, for a learner whose
 # ports are reachable beyond this host (LEARNER_PUBLISH=0.0.0.0, swarm, other
-# hosts' actors). Keys are files made by `freefloat keygen`, handed to the
-# containers as compose secrets (/run/secrets/NAME):
+# hosts' actors). Keys are the files `freefloat keygen --fleet KEYS_DIR` makes
+# (one pair per role and both allow-lists), handed to the containers as
+# compose secrets (/run/secrets/NAME):
 #   docker-compose -f docker-compose.yml -f docker-compose.curve.yml up -d
-# The learner admits the public keys listed in keys/authorized (one per line):
-# the actors' and its own (its healthcheck is a CURVE client too). The HIL
-# bridge (profile hil) serves with keys/bridge.secret and admits the public
-# keys listed in keys/bridge-clients (the camera pipeline's, the operators').
+# The learner admits the public keys of KEYS_DIR/authorized: its own (its
+# healthcheck is a CURVE client too), the evaluator's, the bridge's and every
+# actor-K's; this host's actors use the pair ACTOR_KEY names (actor-1). The
+# HIL bridge (profile hil) serves with bridge.secret and admits the keys of
+# KEYS_DIR/bridge-clients (the operator's; add the camera pipeline's).
 version: "3.9"
 
 services:
@@ -73,7 +75,7 @@ services:
       - {source: learner_public, uid: "10001", gid: "10001", mode: 0444}
 
   evaluator:
-    # A client like the actors: the actors' key pair is on the allow-list.
+    # A client of the learner with its own key pair.
     command:
       - freefloat
       - evaluator
@@ -83,18 +85,19 @@ services:
       - 0.0.0.0:9103
       - --allow-remote-metrics
       - --curve-client-key
-      - /run/secrets/actor_secret
+      - /run/secrets/evaluator_secret
       - --curve-server-key
       - /run/secrets/learner_public
     secrets:
-      - {source: actor_secret, uid: "10001", gid: "10001", mode: 0400}
+      - {source: evaluator_secret, uid: "10001", gid: "10001", mode: 0400}
       - {source: learner_public, uid: "10001", gid: "10001", mode: 0444}
 
 
   bridge:
     # The testbed service as a CURVE server: only the clients listed in
-    # keys/bridge-clients (camera pipeline, operators) reach it, and it pulls
-    # policies from the learner as a CURVE client with the actors' key pair.
+    # KEYS_DIR/bridge-clients (operators, camera pipeline) reach it, and it
+    # pulls policies from the learner as a CURVE client with its own key pair
+    # (bridge.public is on the learner's allow-list).
     command:
       - freefloat
       - bridge
@@ -119,13 +122,12 @@ services:
       - --curve-authorized
       - /run/secrets/bridge_clients
       - --learner-curve-client-key
-      - /run/secrets/actor_secret
+      - /run/secrets/bridge_secret
       - --learner-curve-server-key
       - /run/secrets/learner_public
     secrets:
       - {source: bridge_secret, uid: "10001", gid: "10001", mode: 0400}
       - {source: bridge_clients, uid: "10001", gid: "10001", mode: 0444}
-      - {source: actor_secret, uid: "10001", gid: "10001", mode: 0400}
       - {source: learner_public, uid: "10001", gid: "10001", mode: 0444}
 
 secrets:
@@ -134,7 +136,9 @@ secrets:
   learner_public:
     file: ${KEYS_DIR:-./keys}/learner.public
   actor_secret:
-    file: ${KEYS_DIR:-./keys}/actor.secret
+    file: ${KEYS_DIR:-./keys}/${ACTOR_KEY:-actor-1}.secret
+  evaluator_secret:
+    file: ${KEYS_DIR:-./keys}/evaluator.secret
   curve_authorized:
     file: ${KEYS_DIR:-./keys}/authorized
   bridge_secret:

@@ -8,6 +8,7 @@
 #include "freefloat/transport/codec.hpp"
 #include "freefloat/transport/curve.hpp"
 #include "freefloat/transport/endpoints.hpp"
+#include "freefloat/transport/fleet_keys.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -35,10 +36,37 @@ double cpu_seconds(clockid_t clock) {
 struct KeygenOptions {
   std::string out;
   std::string name = "freefloat";
+  std::string fleet;  // a whole fleet's keys instead of one pair
+  int actors = 16;
   bool force = false;
 };
 
+void run_fleet_keygen(const KeygenOptions& o) {
+  const transport::FleetKeys keys = transport::write_fleet_keys(o.fleet, o.actors, o.force);
+  const auto names = [](const std::vector<std::string>& roles) {
+    std::string list;
+    for (const std::string& r : roles) list += (list.empty() ? "" : ", ") + r;
+    return list.empty() ? std::string("none") : list;
+  };
+  std::cout << "fleet keys in " << o.fleet << ": made " << keys.made.size() << " pair(s) ("
+            << names(keys.made) << "), kept " << keys.kept.size() << "\n"
+            << "learner allow-list: " << keys.authorized << " (" << keys.learner_clients
+            << " keys: learner, evaluator, bridge, actor-1..actor-" << o.actors << ")\n"
+            << "bridge allow-list:  " << keys.bridge_clients << " (operator)\n"
+            << "secret files are mode 0600: keep them private\n";
+}
+
 void run_keygen(const KeygenOptions& o) {
+  if (!o.fleet.empty()) {
+    if (!o.out.empty())
+      throw std::invalid_argument("keygen: give --out DIR or --fleet DIR, not both");
+    run_fleet_keygen(o);
+    return;
+  }
+  if (o.out.empty()) {
+    throw std::invalid_argument(
+        "keygen: give --out DIR (one key pair) or --fleet DIR (every key of a fleet)");
+  }
   const transport::KeyPair keys = transport::generate_keypair();
   transport::write_keypair(keys, o.out, o.name, o.force);
   std::cout << "wrote " << o.out << "/" << o.name << ".secret (mode 0600, keep it private)\n"
@@ -199,11 +227,20 @@ void run_bench_ingest(const IngestOptions& o) {
 void register_transport_commands(CLI::App& app, CLI::App& bench) {
   auto keygen = std::make_shared<KeygenOptions>();
   CLI::App* kg = app.add_subcommand(
-      "keygen", "Write a CURVE key pair (DIR/NAME.public, DIR/NAME.secret) for cluster sockets");
-  kg->add_option("--out", keygen->out, "Directory for the key files (created if missing)")
-      ->required();
+      "keygen",
+      "Write a CURVE key pair (DIR/NAME.public, DIR/NAME.secret) for cluster sockets, or with "
+      "--fleet every key of a fleet and its allow-lists");
+  kg->add_option("--out", keygen->out, "Directory for the key files (created if missing)");
   kg->add_option("--name", keygen->name, "File name stem")->capture_default_str();
-  kg->add_flag("--force", keygen->force, "Replace an existing key pair of that name");
+  kg->add_option("--fleet", keygen->fleet,
+                 "Directory for a fleet's keys (docs/deployment.md \"CURVE keys\"): one pair per "
+                 "role (learner, evaluator, bridge, operator, actor-1..N) and the allow-lists "
+                 "authorized and bridge-clients; existing pairs are kept");
+  kg->add_option("--actors", keygen->actors, "With --fleet: actor key pairs to hold")
+      ->check(CLI::Range(1, 4096))
+      ->capture_default_str();
+  kg->add_flag("--force", keygen->force,
+               "Replace an existing key pair of that name (with --fleet: remake every pair)");
   kg->callback([keygen] { run_keygen(*keygen); });
 
   auto ingest = std::make_shared<IngestOptions>();

@@ -268,8 +268,8 @@ TEST(Compose, CurveOverrideAddsKeysToTheBaseCommandLines) {
   const Argv& hb = base.services.at("learner").healthcheck;
   const Argv& hc = curve.services.at("learner").healthcheck;
   EXPECT_TRUE(std::equal(hb.begin(), hb.end(), hc.begin())) << join(hc);
-  for (const char* secret : {"learner_secret", "learner_public", "actor_secret", "curve_authorized",
-                             "bridge_secret", "bridge_clients"})
+  for (const char* secret : {"learner_secret", "learner_public", "actor_secret", "evaluator_secret",
+                             "curve_authorized", "bridge_secret", "bridge_clients"})
     EXPECT_TRUE(curve.root["secrets"][secret]) << secret;
 }
 
@@ -305,20 +305,17 @@ TEST(Commands, EveryFreefloatCommandLineIsAcceptedByTheBinarysParser) {
   // before binding anything: the learner then exits 1 with our message.
   const fs::path bad_config = tmp.path() / "train.yaml";
   std::ofstream(bad_config) << "not_a_config_key: 1\n";
-  // The compose secrets, made as docs/deployment.md says: freefloat keygen.
+  // The compose secrets, made as docs/deployment.md says: freefloat keygen --fleet.
   const fs::path keys = tmp.path() / "keys";
-  for (const char* name : {"learner", "actor"}) {
-    Process kg({(bin / "freefloat").string(), "keygen", "--out", keys.string(), "--name", name}, {},
-               tmp.path() / "keygen.log");
-    ASSERT_EQ(kg.wait_for(std::chrono::seconds(10)).exit_code, 0)
-        << read_text(tmp.path() / "keygen.log");
-  }
-  std::ofstream(keys / "authorized")
-      << read_text(keys / "learner.public") << read_text(keys / "actor.public");
+  Process kg({(bin / "freefloat").string(), "keygen", "--fleet", keys.string(), "--actors", "2"},
+             {}, tmp.path() / "keygen.log");
+  ASSERT_EQ(kg.wait_for(std::chrono::seconds(10)).exit_code, 0)
+      << read_text(tmp.path() / "keygen.log");
   const std::vector<std::pair<std::string, std::string>> repl{
       {"/run/secrets/learner_secret", (keys / "learner.secret").string()},
       {"/run/secrets/learner_public", (keys / "learner.public").string()},
-      {"/run/secrets/actor_secret", (keys / "actor.secret").string()},
+      {"/run/secrets/actor_secret", (keys / "actor-1.secret").string()},
+      {"/run/secrets/evaluator_secret", (keys / "evaluator.secret").string()},
       {"/run/secrets/curve_authorized", (keys / "authorized").string()},
       {"/config/train.yaml", bad_config.string()},
       {"/runs/", (tmp.path() / "runs").string() + "/"},

@@ -145,14 +145,10 @@ void run_topology(const std::string& override_file) {
                                  override_file);
   // Compose secrets (/run/secrets/NAME), made as docs/deployment.md says.
   const fs::path keys = tmp.path() / "keys";
-  for (const char* name : {"learner", "actor"}) {
-    Process kg({(bin / "freefloat").string(), "keygen", "--out", keys.string(), "--name", name}, {},
-               tmp.path() / "keygen.log");
-    ASSERT_EQ(kg.wait_for(std::chrono::seconds(10)).exit_code, 0)
-        << read_text(tmp.path() / "keygen.log");
-  }
-  std::ofstream(keys / "authorized")
-      << read_text(keys / "learner.public") << read_text(keys / "actor.public");
+  Process kg({(bin / "freefloat").string(), "keygen", "--fleet", keys.string(), "--actors", "3"},
+             {}, tmp.path() / "keygen.log");
+  ASSERT_EQ(kg.wait_for(std::chrono::seconds(10)).exit_code, 0)
+      << read_text(tmp.path() / "keygen.log");
   // The learner's config mount, resolved as compose does (relative to deploy/).
   std::string config_mount;
   for (const auto& v : c.services.at("learner").node["volumes"]) {
@@ -166,7 +162,8 @@ void run_topology(const std::string& override_file) {
   const std::vector<std::pair<std::string, std::string>> repl{
       {"/run/secrets/learner_secret", (keys / "learner.secret").string()},
       {"/run/secrets/learner_public", (keys / "learner.public").string()},
-      {"/run/secrets/actor_secret", (keys / "actor.secret").string()},
+      {"/run/secrets/actor_secret", (keys / "actor-1.secret").string()},
+      {"/run/secrets/evaluator_secret", (keys / "evaluator.secret").string()},
       {"/run/secrets/curve_authorized", (keys / "authorized").string()},
       {"/config/train.yaml", config.string()},
       {"/runs/", (tmp.path() / "runs").string() + "/"},

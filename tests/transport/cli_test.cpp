@@ -53,6 +53,25 @@ TEST(Cli, KeygenWritesAUsableOwnerOnlyKeyPair) {
   std::filesystem::remove_all(dir);
 }
 
+TEST(Cli, KeygenFleetWritesEveryRoleAndSaysWhatItMadeAndKept) {
+  const std::string dir =
+      (std::filesystem::temp_directory_path() / ("ff-keygen-fleet-" + std::to_string(::getpid())))
+          .string();
+  std::filesystem::remove_all(dir);
+  CommandResult r = run("keygen --fleet " + dir + " --actors 2");
+  ASSERT_EQ(r.status, 0) << r.out;
+  EXPECT_NE(r.out.find("made 6 pair(s)"), std::string::npos) << r.out;
+  EXPECT_EQ(read_authorized_keys(dir + "/authorized").size(), 5u);
+  r = run("keygen --fleet " + dir + " --actors 2");
+  ASSERT_EQ(r.status, 0) << r.out;
+  EXPECT_NE(r.out.find("made 0 pair(s) (none), kept 6"), std::string::npos) << r.out;
+  r = run("keygen");
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.out.find("--fleet DIR"), std::string::npos) << r.out;
+  EXPECT_EQ(run("keygen --out " + dir + " --fleet " + dir).status, 1);
+  std::filesystem::remove_all(dir);
+}
+
 TEST(Cli, BenchIngestPrintsJsonLines) {
   CommandResult r = run("bench ingest --pushers 2 --seconds 0.3 --warmup 0.1 --batch 32");
   ASSERT_EQ(r.status, 0) << r.out;

@@ -1,15 +1,13 @@
-# CURVE on the fleet's sockets (docs/deployment.md "CURVE keys",
-# docs/operations.md): an override of docker-compose.yml, for a learner whose
-# ports are reachable beyond this host (LEARNER_PUBLISH=0.0.0.0, swarm, other
-# hosts' actors). Keys are the files `freefloat keygen --fleet KEYS_DIR` makes
-# (one pair per role and both allow-lists), handed to the containers as
-# compose secrets (/run/secrets/NAME):
+# The fleet's CURVE keys from files of this host, as compose (or swarm)
+# secrets, instead of the `keys` volume docker-compose.yml's keygen service
+# fills (docs/deployment.md "CURVE keys"): for a fleet on several hosts,
+# where one volume cannot reach every container, or for keys kept elsewhere.
+# The command lines are docker-compose.yml's with each /keys/NAME path
+# replaced by its secret /run/secrets/SECRET. Make the files once with
+#   freefloat keygen --fleet KEYS_DIR --actors N
+# (a pair per role and the allow-lists authorized and bridge-clients), then
 #   docker-compose -f docker-compose.yml -f docker-compose.curve.yml up -d
-# The learner admits the public keys of KEYS_DIR/authorized: its own (its
-# healthcheck is a CURVE client too), the evaluator's, the bridge's and every
-# actor-K's; this host's actors use the pair ACTOR_KEY names (actor-1). The
-# HIL bridge (profile hil) serves with bridge.secret and admits the keys of
-# KEYS_DIR/bridge-clients (the operator's; add the camera pipeline's).
+# This host's actors use the pair ACTOR_KEY names (actor-1).
 version: "3.9"
 
 services:

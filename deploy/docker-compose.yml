@@ -1,7 +1,10 @@
 # The freefloat training fleet on docker compose (how to run it:
 # docs/deployment.md). One learner, N actors, one evaluator; the HIL bridge
 # and its robot simulators under the `hil` profile; Prometheus under the
-# `monitoring` profile. The same file deploys as a Docker Swarm stack
+# `monitoring` profile. Every ZeroMQ socket runs CURVE: the one-shot `keygen`
+# service fills the `keys` volume once (freefloat keygen --fleet: a pair per
+# role and the allow-lists), and the learner and the bridge admit only those
+# keys. The same file deploys as a Docker Swarm stack
 # (`docker stack deploy`, docs/deployment.md "Several hosts").
 #
 # Knobs come from deploy/.env (copy deploy/.env.example) and the mounted
@@ -25,6 +28,17 @@ x-freefloat: &freefloat
     options: {max-size: "10m", max-file: "3"}
 
 services:
+  keygen:
+    <<: *freefloat
+    # One-shot, before the others: existing keys are kept, so it runs at every
+    # `up` and changes nothing once they are made (docs/deployment.md "CURVE keys").
+    command: [freefloat, keygen, --fleet, /keys, --actors, "${ACTOR_KEYS:-16}"]
+    volumes:
+      - keys:/keys
+    restart: "no"
+    deploy:
+      restart_policy: {condition: none}
+
   learner:
     <<: *freefloat
     build:
@@ -49,21 +63,26 @@ services:
       - --metrics
       - 0.0.0.0:9100
       - --allow-remote
-      # No CURVE keys in this file, so the open bind is asked for by name;
-      # docker-compose.curve.yml runs the same learner with CURVE instead.
-      - --insecure
       - --publish-every
       - "${PUBLISH_EVERY:-100}"
+      - --curve-server-key
+      - /keys/learner.secret
+      - --curve-authorized
+      - /keys/authorized
     volumes:
       - runs:/runs
+      - keys:/keys:ro
       - ${TRAIN_CONFIG:-./config/train.yaml}:/config/train.yaml:ro
+    depends_on:
+      keygen: {condition: service_completed_successfully}
     ports:
       # Published on the host (loopback by default): `freefloat status` and
       # `pull` from the host, and actors of other hosts (LEARNER_PUBLISH=0.0.0.0).
       - "${LEARNER_PUBLISH:-127.0.0.1}:${LEARNER_PORTS:-5555-5557}:5555-5557"
       - "${LEARNER_PUBLISH:-127.0.0.1}:${METRICS_PORT:-9100}:9100"
     healthcheck:
-      test: ["CMD", "freefloat", "status", "--learner", "127.0.0.1:5555"]
+      test: ["CMD", "freefloat", "status", "--learner", "127.0.0.1:5555", "--curve-client-key",
+             "/keys/learner.secret", "--curve-server-key", "/keys/learner.public"]
       interval: 15s
       timeout: 10s
       retries: 3
@@ -104,9 +123,18 @@ services:
       - --metrics
       - 0.0.0.0:9102
       - --allow-remote-metrics
+      # This host's actors share the pair ACTOR_KEY names (docs/deployment.md "CURVE keys").
+      - --curve-client-key
+      - /keys/${ACTOR_KEY:-actor-1}.secret
+      - --curve-server-key
+      - /keys/learner.public
+    volumes:
+      - keys:/keys:ro
     environment:
       FREEFLOAT_ACTOR_ID: "{{.Task.Slot}}"
-    depends_on: [learner]
+    depends_on:
+      keygen: {condition: service_completed_successfully}
+      learner: {condition: service_started}
     restart: unless-stopped
     deploy:
       replicas: ${ACTORS:-3}
@@ -120,8 +148,13 @@ services:
     # any host that reaches the learner.
     # /metrics, /healthz, /readyz on 9103 (docs/operations.md).
     command: [freefloat, evaluator, --learner, "learner:5555", --metrics, "0.0.0.0:9103",
-              --allow-remote-metrics]
-    depends_on: [learner]
+              --allow-remote-metrics, --curve-client-key, /keys/evaluator.secret,
+              --curve-server-key, /keys/learner.public]
+    volumes:
+      - keys:/keys:ro
+    depends_on:
+      keygen: {condition: service_completed_successfully}
+      learner: {condition: service_started}
     restart: unless-stopped
     deploy:
       replicas: 1
@@ -164,13 +197,13 @@ services:
       - freefloat
       - bridge
       - serve
-      # Reachable from the fleet network (camera pipeline, Prometheus):
-      # a non-loopback bind needs --allow-remote, and without CURVE keys
-      # (--curve-server-key, --curve-authorized) an explicit --insecure.
+      # Reachable from the fleet network (camera pipeline, Prometheus): a
+      # non-loopback bind needs --allow-remote and CURVE; the bridge admits the
+      # keys of /keys/bridge-clients (the operator's) and pulls from the
+      # learner with its own pair.
       - --listen
       - tcp://0.0.0.0:5590
       - --allow-remote
-      - --insecure
       - --learner
       - tcp://learner:5557
       - --robot-a
@@ -183,7 +216,21 @@ services:
       - 0.0.0.0
       - --metrics-port
       - "9101"
-    depends_on: [learner, robot-sim-a, robot-sim-b]
+      - --curve-server-key
+      - /keys/bridge.secret
+      - --curve-authorized
+      - /keys/bridge-clients
+      - --learner-curve-client-key
+      - /keys/bridge.secret
+      - --learner-curve-server-key
+      - /keys/learner.public
+    volumes:
+      - keys:/keys:ro
+    depends_on:
+      keygen: {condition: service_completed_successfully}
+      learner: {condition: service_started}
+      robot-sim-a: {condition: service_started}
+      robot-sim-b: {condition: service_started}
     # It pulls a snapshot at start: retried until the learner has one.
     restart: on-failure
 
@@ -213,4 +260,5 @@ networks:
 
 volumes:
   runs: {}
+  keys: {}
   prometheus: {}

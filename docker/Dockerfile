@@ -57,9 +57,10 @@ RUN if ldd /usr/local/bin/freefloat | grep 'not found'; then \
  && useradd --system --uid 10001 --gid 10001 --home-dir /home/freefloat --create-home \
       --shell /usr/sbin/nologin freefloat \
  && mkdir -p /runs /config /keys \
- && chown freefloat:freefloat /runs
-# Named volumes mounted at /runs start with this directory's owner, so the
-# unprivileged learner can write its run directory there.
+ && chown freefloat:freefloat /runs /keys
+# Named volumes mounted at /runs and /keys start with these directories'
+# owner, so the unprivileged learner can write its run directory there and
+# the keygen service the fleet's keys.
 VOLUME ["/runs"]
 USER freefloat:freefloat
 WORKDIR /home/freefloat

@@ -168,7 +168,9 @@ dc up -d --no-build --scale actor=3 learner actor evaluator || fail "docker-comp
 phase "compose up"
 
 learner_exec() { dc exec -T learner "$@"; }
-status() { learner_exec freefloat status --learner 127.0.0.1:5555 2>&1; }
+# CURVE on every socket: the learner's own pair from the keygen service's volume.
+curve=(--curve-client-key /keys/learner.secret --curve-server-key /keys/learner.public)
+status() { learner_exec freefloat status --learner 127.0.0.1:5555 "${curve[@]}" 2>&1; }
 metrics() {  # the learner's /metrics through the published port (bash only, no curl needed)
   local out
   out=$( (exec 3<>"/dev/tcp/127.0.0.1/$METRICS_PORT" && printf 'GET /metrics HTTP/1.0\r\nHost: localhost\r\n\r\n' >&3 && cat <&3) 2>/dev/null) || true
@@ -205,7 +207,7 @@ wait_for "an evaluation in /runs/e2e/eval (evaluator)" snapshot_evaluated
 status
 learner_exec sh -c 'ls -l /runs/e2e /runs/e2e/snapshots /runs/e2e/eval'
 # Pull the newest snapshot out of the running cluster and verify it.
-learner_exec freefloat pull --learner 127.0.0.1:5555 --out /tmp/pulled.pb || fail "freefloat pull"
+learner_exec freefloat pull --learner 127.0.0.1:5555 "${curve[@]}" --out /tmp/pulled.pb || fail "freefloat pull"
 docker cp "$(dc ps -q learner):/tmp/pulled.pb" "$work/pulled.pb" || fail "docker cp of the pulled snapshot"
 # The image's user (uid 10001) reads it through the bind mount.
 chmod 0755 "$work" && chmod 0644 "$work/pulled.pb"

@@ -18,7 +18,19 @@ spec:
     metadata:
       labels: {app.kubernetes.io/name: freefloat, app.kubernetes.io/component: actor}
     spec:
-      securityContext: {runAsNonRoot: true, runAsUser: 10001, runAsGroup: 10001}
+      securityContext: {runAsNonRoot: true, runAsUser: 10001, runAsGroup: 10001, fsGroup: 10001}
+      # The CURVE keys (docs/deployment.md "Kubernetes"): the Secret
+      # freefloat-curve-keys (files of `freefloat keygen --fleet`) is mounted
+      # group-readable, which the services refuse for a secret key; this copy
+      # into a memory volume owned by the pod's user makes them owner-only.
+      initContainers:
+        - name: keys
+          image: freefloat:latest
+          imagePullPolicy: IfNotPresent
+          command: [sh, -c, "cp /curve-secret/* /keys/ && chmod 0600 /keys/*.secret"]
+          volumeMounts:
+            - {name: curve-secret, mountPath: /curve-secret, readOnly: true}
+            - {name: keys, mountPath: /keys}
       containers:
         - name: actor
           image: freefloat:latest
@@ -38,6 +50,10 @@ spec:
             - --metrics
             - 0.0.0.0:9102
             - --allow-remote-metrics
+            - --curve-client-key
+            - /keys/actor-1.secret
+            - --curve-server-key
+            - /keys/learner.public
           ports:
             - {name: metrics, containerPort: 9102}
           # The loop turning (healthz) and the join answered (readyz).
@@ -50,3 +66,10 @@ spec:
             periodSeconds: 5
           resources:
             requests: {cpu: "1", memory: 256Mi}
+          volumeMounts:
+            - {name: keys, mountPath: /keys, readOnly: true}
+      volumes:
+        - name: curve-secret
+          secret: {secretName: freefloat-curve-keys, defaultMode: 0440}
+        - name: keys
+          emptyDir: {medium: Memory}

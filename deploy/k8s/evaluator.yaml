@@ -17,13 +17,26 @@ spec:
     metadata:
       labels: {app.kubernetes.io/name: freefloat, app.kubernetes.io/component: evaluator}
     spec:
-      securityContext: {runAsNonRoot: true, runAsUser: 10001, runAsGroup: 10001}
+      securityContext: {runAsNonRoot: true, runAsUser: 10001, runAsGroup: 10001, fsGroup: 10001}
+      # The CURVE keys (docs/deployment.md "Kubernetes"): the Secret
+      # freefloat-curve-keys (files of `freefloat keygen --fleet`) is mounted
+      # group-readable, which the services refuse for a secret key; this copy
+      # into a memory volume owned by the pod's user makes them owner-only.
+      initContainers:
+        - name: keys
+          image: freefloat:latest
+          imagePullPolicy: IfNotPresent
+          command: [sh, -c, "cp /curve-secret/* /keys/ && chmod 0600 /keys/*.secret"]
+          volumeMounts:
+            - {name: curve-secret, mountPath: /curve-secret, readOnly: true}
+            - {name: keys, mountPath: /keys}
       containers:
         - name: evaluator
           image: freefloat:latest
           imagePullPolicy: IfNotPresent
           args: [freefloat, evaluator, --learner, "learner:5555", --metrics, "0.0.0.0:9103",
-                 --allow-remote-metrics]
+                 --allow-remote-metrics, --curve-client-key, /keys/evaluator.secret,
+                 --curve-server-key, /keys/learner.public]
           ports:
             - {name: metrics, containerPort: 9103}
           # A turn of its loop may be a whole evaluation: liveness is generous.
@@ -36,3 +49,10 @@ spec:
             periodSeconds: 10
           resources:
             requests: {cpu: "1", memory: 512Mi}
+          volumeMounts:
+            - {name: keys, mountPath: /keys, readOnly: true}
+      volumes:
+        - name: curve-secret
+          secret: {secretName: freefloat-curve-keys, defaultMode: 0440}
+        - name: keys
+          emptyDir: {medium: Memory}

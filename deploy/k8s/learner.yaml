@@ -40,6 +40,18 @@ spec:
       securityContext: {runAsNonRoot: true, runAsUser: 10001, runAsGroup: 10001, fsGroup: 10001}
       # SIGTERM -> final snapshot + summary.json before the pod goes.
       terminationGracePeriodSeconds: 60
+      # The CURVE keys (docs/deployment.md "Kubernetes"): the Secret
+      # freefloat-curve-keys (files of `freefloat keygen --fleet`) is mounted
+      # group-readable, which the services refuse for a secret key; this copy
+      # into a memory volume owned by the pod's user makes them owner-only.
+      initContainers:
+        - name: keys
+          image: freefloat:latest
+          imagePullPolicy: IfNotPresent
+          command: [sh, -c, "cp /curve-secret/* /keys/ && chmod 0600 /keys/*.secret"]
+          volumeMounts:
+            - {name: curve-secret, mountPath: /curve-secret, readOnly: true}
+            - {name: keys, mountPath: /keys}
       containers:
         - name: learner
           image: freefloat:latest
@@ -60,9 +72,12 @@ spec:
             - 0.0.0.0:9100
             - --allow-remote
             # no CURVE keys mounted here: the open bind is asked for by name
-            - --insecure
             - --publish-every
             - "100"
+            - --curve-server-key
+            - /keys/learner.secret
+            - --curve-authorized
+            - /keys/authorized
           ports:
             - {name: ingest, containerPort: 5555}
             - {name: broadcast, containerPort: 5556}
@@ -70,13 +85,15 @@ spec:
             - {name: metrics, containerPort: 9100}
           readinessProbe:
             exec:
-              command: ["freefloat", "status", "--learner", "127.0.0.1:5555"]
+              command: ["freefloat", "status", "--learner", "127.0.0.1:5555", "--curve-client-key",
+                        "/keys/learner.secret", "--curve-server-key", "/keys/learner.public"]
             initialDelaySeconds: 10
             periodSeconds: 15
             timeoutSeconds: 10
           livenessProbe:
             exec:
-              command: ["freefloat", "status", "--learner", "127.0.0.1:5555"]
+              command: ["freefloat", "status", "--learner", "127.0.0.1:5555", "--curve-client-key",
+                        "/keys/learner.secret", "--curve-server-key", "/keys/learner.public"]
             initialDelaySeconds: 30
             periodSeconds: 30
             timeoutSeconds: 10
@@ -86,9 +103,14 @@ spec:
           volumeMounts:
             - {name: runs, mountPath: /runs}
             - {name: config, mountPath: /config, readOnly: true}
+            - {name: keys, mountPath: /keys, readOnly: true}
       volumes:
         - name: config
           configMap: {name: freefloat-config}
+        - name: curve-secret
+          secret: {secretName: freefloat-curve-keys, defaultMode: 0440}
+        - name: keys
+          emptyDir: {medium: Memory}
   volumeClaimTemplates:
     - metadata:
         name: runs

@@ -131,7 +131,7 @@ TEST(Swarm, StackDeployRendersTheComposeFileWithoutWhatSwarmRefuses) {
       EXPECT_FALSE(kv.second["profiles"]) << kv.first.as<std::string>();
       EXPECT_FALSE(kv.second["build"]) << kv.first.as<std::string>();
     }
-    std::set<std::string> want{"learner", "actor", "evaluator"};
+    std::set<std::string> want{"keygen", "learner", "actor", "evaluator"};
     if (monitoring) want.insert("prometheus");
     EXPECT_EQ(names, want);
     const YAML::Node learner = doc["services"]["learner"];
@@ -163,8 +163,8 @@ TEST(Compose, EnvExampleHoldsEveryKnobWithTheComposeDefault) {
 
 TEST(Compose, ServicesHaveTheDocumentedShape) {
   const Compose c = load_compose();
-  for (const char* s :
-       {"learner", "actor", "evaluator", "bridge", "robot-sim-a", "robot-sim-b", "prometheus"})
+  for (const char* s : {"keygen", "learner", "actor", "evaluator", "bridge", "robot-sim-a",
+                        "robot-sim-b", "prometheus"})
     ASSERT_EQ(c.services.count(s), 1u) << s;
   const auto& learner = c.services.at("learner");
   EXPECT_FALSE(learner.healthcheck.empty());
@@ -187,10 +187,11 @@ TEST(Compose, ServicesHaveTheDocumentedShape) {
     return m;
   };
   EXPECT_EQ(mounts("learner").count("runs:/runs"), 1u);
-  EXPECT_TRUE(mounts("evaluator").empty());
+  EXPECT_EQ(mounts("evaluator"), std::set<std::string>{"keys:/keys:ro"});
   EXPECT_EQ(c.services.at("evaluator").command,
             (Argv{"freefloat", "evaluator", "--learner", "learner:5555", "--metrics",
-                  "0.0.0.0:9103", "--allow-remote-metrics"}));
+                  "0.0.0.0:9103", "--allow-remote-metrics", "--curve-client-key",
+                  "/keys/evaluator.secret", "--curve-server-key", "/keys/learner.public"}));
   // The scrape config targets the learner's metrics port by service name.
   const YAML::Node prom = YAML::LoadFile((deploy_dir() / "prometheus" / "prometheus.yml").string());
   EXPECT_EQ(prom["scrape_configs"][0]["static_configs"][0]["targets"][0].as<std::string>(),
@@ -245,29 +246,75 @@ TEST(K8s, ManifestsRunTheComposeImageCommandsAndPorts) {
   EXPECT_TRUE(claim);
 }
 
-TEST(Compose, CurveOverrideAddsKeysToTheBaseCommandLines) {
+// CURVE by default: the keygen service fills the keys volume before any
+// peer starts; every fleet socket is a CURVE server or client of those keys,
+// and no command asks for an open bind.
+TEST(Compose, EveryFleetSocketRunsCurveWithTheKeygenServicesKeys) {
+  const Compose c = load_compose();
+  EXPECT_EQ(c.services.at("keygen").command,
+            (Argv{"freefloat", "keygen", "--fleet", "/keys", "--actors", "16"}));
+  EXPECT_EQ(c.services.at("keygen").node["volumes"][0].as<std::string>(), "keys:/keys");
+  EXPECT_TRUE(c.root["volumes"]["keys"]);
+  const std::map<std::string, std::vector<std::string>> keys{
+      {"learner",
+       {"--curve-server-key", "/keys/learner.secret", "--curve-authorized", "/keys/authorized"}},
+      {"actor",
+       {"--curve-client-key", "/keys/actor-1.secret", "--curve-server-key",
+        "/keys/learner.public"}},
+      {"evaluator",
+       {"--curve-client-key", "/keys/evaluator.secret", "--curve-server-key",
+        "/keys/learner.public"}},
+      {"bridge",
+       {"--curve-server-key", "/keys/bridge.secret", "--curve-authorized", "/keys/bridge-clients",
+        "--learner-curve-client-key", "/keys/bridge.secret", "--learner-curve-server-key",
+        "/keys/learner.public"}}};
+  for (const auto& [name, flags] : keys) {
+    const Argv& cmd = c.services.at(name).command;
+    EXPECT_EQ(std::find(cmd.begin(), cmd.end(), "--insecure"), cmd.end())
+        << name << ": " << join(cmd);
+    for (std::size_t i = 0; i < flags.size(); i += 2) {
+      const auto at = std::find(cmd.begin(), cmd.end(), flags[i]);
+      ASSERT_NE(at, cmd.end()) << name << " lacks " << flags[i];
+      EXPECT_EQ(*(at + 1), flags[i + 1]) << name;
+    }
+    EXPECT_EQ(c.services.at(name).node["depends_on"]["keygen"]["condition"].as<std::string>(),
+              "service_completed_successfully")
+        << name;
+    bool mounted = false;
+    for (const auto& v : c.services.at(name).node["volumes"])
+      mounted |= v.as<std::string>() == "keys:/keys:ro";
+    EXPECT_TRUE(mounted) << name << " does not mount the keys volume read-only";
+  }
+  const Argv& hc = c.services.at("learner").healthcheck;
+  EXPECT_NE(std::find(hc.begin(), hc.end(), "/keys/learner.secret"), hc.end()) << join(hc);
+}
+
+// The secrets override: the same command lines, each /keys/NAME path a secret.
+TEST(Compose, SecretsOverrideIsTheBaseCommandLinesWithSecretPaths) {
   const Compose base = load_compose();
   const Compose curve = load_compose({}, deploy_dir() / "docker-compose.curve.yml");
+  const std::vector<std::pair<std::string, std::string>> secret_of{
+      {"/keys/learner.secret", "/run/secrets/learner_secret"},
+      {"/keys/learner.public", "/run/secrets/learner_public"},
+      {"/keys/authorized", "/run/secrets/curve_authorized"},
+      {"/keys/actor-1.secret", "/run/secrets/actor_secret"},
+      {"/keys/evaluator.secret", "/run/secrets/evaluator_secret"},
+      {"/keys/bridge.secret", "/run/secrets/bridge_secret"},
+      {"/keys/bridge-clients", "/run/secrets/bridge_clients"}};
+  const auto with_secrets = [&](Argv argv) {
+    for (auto& a : argv) {
+      for (const auto& [path, secret] : secret_of) {
+        if (a == path) a = secret;
+      }
+    }
+    return argv;
+  };
   for (const char* name : {"learner", "actor", "evaluator", "bridge"}) {
-    // The base file's open bind asks for it by name (--insecure); with the
-    // keys that flag goes: the same command line without it, then only
-    // --curve-* options.
-    Argv b = base.services.at(name).command;
-    const Argv& c = curve.services.at(name).command;
-    const auto insecure = std::find(b.begin(), b.end(), "--insecure");
-    EXPECT_EQ(insecure != b.end(), std::string(name) == "learner" || std::string(name) == "bridge")
-        << name << ": " << join(b);
-    if (insecure != b.end()) b.erase(insecure);
-    EXPECT_EQ(std::find(c.begin(), c.end(), "--insecure"), c.end()) << name << ": " << join(c);
-    ASSERT_GT(c.size(), b.size()) << name;
-    EXPECT_TRUE(std::equal(b.begin(), b.end(), c.begin())) << name << ": " << join(c);
-    for (std::size_t i = b.size(); i < c.size(); i += 2)
-      EXPECT_TRUE(c[i].rfind("--curve-", 0) == 0 || c[i].rfind("--learner-curve-", 0) == 0)
-          << name << ": " << c[i];
+    EXPECT_EQ(curve.services.at(name).command, with_secrets(base.services.at(name).command))
+        << name << ": " << join(curve.services.at(name).command);
   }
-  const Argv& hb = base.services.at("learner").healthcheck;
-  const Argv& hc = curve.services.at("learner").healthcheck;
-  EXPECT_TRUE(std::equal(hb.begin(), hb.end(), hc.begin())) << join(hc);
+  EXPECT_EQ(curve.services.at("learner").healthcheck,
+            with_secrets(base.services.at("learner").healthcheck));
   for (const char* secret : {"learner_secret", "learner_public", "actor_secret", "evaluator_secret",
                              "curve_authorized", "bridge_secret", "bridge_clients"})
     EXPECT_TRUE(curve.root["secrets"][secret]) << secret;
@@ -311,7 +358,9 @@ TEST(Commands, EveryFreefloatCommandLineIsAcceptedByTheBinarysParser) {
              {}, tmp.path() / "keygen.log");
   ASSERT_EQ(kg.wait_for(std::chrono::seconds(10)).exit_code, 0)
       << read_text(tmp.path() / "keygen.log");
+  // "/keys" first: the later rules put paths under `keys` that it must not touch.
   const std::vector<std::pair<std::string, std::string>> repl{
+      {"/keys", keys.string()},
       {"/run/secrets/learner_secret", (keys / "learner.secret").string()},
       {"/run/secrets/learner_public", (keys / "learner.public").string()},
       {"/run/secrets/actor_secret", (keys / "actor-1.secret").string()},

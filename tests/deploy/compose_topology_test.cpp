@@ -159,7 +159,9 @@ void run_topology(const std::string& override_file) {
   ASSERT_EQ(config_mount, "./config/smoke.yaml");
   const fs::path config = fs::canonical(deploy_dir() / config_mount);
   const std::string b = "127.0.0.1:" + std::to_string(base);
+  // "/keys" first: the later rules put paths under `keys` that it must not touch.
   const std::vector<std::pair<std::string, std::string>> repl{
+      {"/keys", keys.string()},
       {"/run/secrets/learner_secret", (keys / "learner.secret").string()},
       {"/run/secrets/learner_public", (keys / "learner.public").string()},
       {"/run/secrets/actor_secret", (keys / "actor-1.secret").string()},
@@ -184,6 +186,11 @@ void run_topology(const std::string& override_file) {
   const fs::path run_dir = tmp.path() / "runs" / "topo";
   const auto log_of = [&](const char* f) { return read_text(tmp.path() / f); };
 
+  // The keygen service first, as compose orders it: it keeps the pairs above
+  // and adds the actor pairs its --actors asks for.
+  auto keygen = start("keygen", {}, "keygen-service.log");
+  ASSERT_EQ(keygen->wait_for(std::chrono::seconds(20)).exit_code, 0)
+      << log_of("keygen-service.log");
   auto learner = start("learner", {}, "learner.log");
   // Before any actor: alive but not ready, saying what it waits for.
   std::string not_ready;
@@ -270,11 +277,10 @@ void run_topology(const std::string& override_file) {
   EXPECT_EQ(learner_log.find("[learner]"), 25u) << learner_log.substr(0, 200);  // after the stamp
   EXPECT_EQ(learner_log[4], '-');
   EXPECT_EQ(learner_log[23], 'Z');
-  if (!override_file.empty()) {
-    // With CURVE on, a client without keys gets no answer.
-    Argv plain = localize(load_compose().services.at("learner").healthcheck, repl);
-    plain[0] = (bin / "freefloat").string();
-    Process p(plain, {}, tmp.path() / "plain-status.log");
+  {
+    // CURVE is on in both files: a client without keys gets no answer.
+    Process p({(bin / "freefloat").string(), "status", "--learner", b}, {},
+              tmp.path() / "plain-status.log");
     const ProcessResult r = p.wait_for(std::chrono::seconds(30));
     EXPECT_EQ(r.exit_code, 1) << r.output;
     EXPECT_NE(r.output.find("freefloat: error:"), std::string::npos) << r.output;
@@ -316,10 +322,11 @@ void run_topology(const std::string& override_file) {
   EXPECT_FALSE(evaluator->wait_for(std::chrono::seconds(60)).timed_out);
 }
 
+// Keys from the keygen service's volume; every socket encrypted, the
+// healthcheck a CURVE client too.
 TEST(ComposeTopology, LearnerThreeActorsAndEvaluatorRunAsTheComposeFileSays) { run_topology(""); }
 
-// The same fleet with the CURVE override: keys from `freefloat keygen` as the
-// secrets, every socket encrypted, the healthcheck a CURVE client too.
+// The same fleet with the secrets override: keys from files of this host.
 TEST(ComposeTopology, TheSameFleetRunsWithTheCurveOverride) {
   run_topology("docker-compose.curve.yml");
 }

@@ -276,6 +276,29 @@ TEST(LearnerLoop, UnwritableSnapshotsAndCheckpointsAreCountedAndTrainingGoesOn) 
   EXPECT_EQ(summary["checkpoint_write_failures"], s.counters.checkpoint_write_failures);
 }
 
+// Below the low-disk threshold one line says how much is left and what is
+// lost when it fills; it is said once, not at every metrics write.
+TEST(LearnerLoop, LowFreeSpaceIsSaidOnceWithWhatItCosts) {
+  TrainConfig c = small_config();
+  const envs::Env env(c.scenario);
+  const std::string dir = fresh_dir("low-disk");
+  std::ostringstream log;
+  LearnerLoop loop(c, {.run_dir = dir, .log = &log, .low_disk_bytes = 1e18}, env.model(),
+                   env.observation_layout());
+  loop.start();
+  Feeder feeder(env);
+  feeder.feed(loop, 150);
+  loop.finish(false);
+  const std::string said = log.str();
+  const std::string line = dir + " has ";
+  const auto first = said.find(line);
+  ASSERT_NE(first, std::string::npos) << said;
+  EXPECT_NE(said.find("MiB free; training goes on when it fills", first), std::string::npos)
+      << said;
+  EXPECT_EQ(said.find(line, first + 1), std::string::npos) << "said once: " << said;
+  EXPECT_EQ(said.find("has space again"), std::string::npos) << said;
+}
+
 // With snapshots.keep_last 2 a run of ten snapshot intervals keeps a few
 // versioned files, not ten; `latest` is the newest, and none was evaluated
 // here, so each stays until four more have been written.

@@ -107,7 +107,6 @@ struct LoopMetrics {
 };
 
 // Below this the learner says once that the run directory is filling up.
-constexpr double kLowDiskBytes = 1024.0 * 1024.0 * 1024.0;
 
 // Inserts are env steps; learning_starts counts decisions (the replay's
 // transitions without hindsight copies), each decision_interval env steps.
@@ -379,16 +378,17 @@ void LearnerLoop::Impl::check_free_disk() {
   if (ec) return;
   const auto free = static_cast<double>(space.available);
   series.free_bytes.set(free);
-  if (free < kLowDiskBytes && !disk_low) {
+  const double low = options.low_disk_bytes;
+  if (free < low && !disk_low) {
     log << options.log_tag << " " << options.run_dir << " has "
         << static_cast<std::int64_t>(free / (1024.0 * 1024.0))
         << " MiB free; training goes on when it fills, but snapshots, checkpoints and records "
            "are lost (counted) until space is freed\n"
         << std::flush;
-  } else if (free >= 2.0 * kLowDiskBytes && disk_low) {
+  } else if (free >= 2.0 * low && disk_low) {
     log << options.log_tag << " " << options.run_dir << " has space again\n" << std::flush;
   }
-  disk_low = free < (disk_low ? 2.0 : 1.0) * kLowDiskBytes;
+  disk_low = free < (disk_low ? 2.0 : 1.0) * low;
 }
 
 void LearnerLoop::Impl::write_metrics() {

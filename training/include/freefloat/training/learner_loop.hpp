@@ -70,6 +70,10 @@ struct LearnerLoopOptions {
   std::int64_t publish_every_updates = 100;  // >= 1
   std::ostream* log = nullptr;               // std::cerr when null
   std::string log_tag = "[learner]";         // prefix of every log line
+  // Free space of run_dir below which one line warns (and one more says when
+  // twice this is free again); the gauge freefloat_learner_run_dir_free_bytes
+  // is set either way.
+  double low_disk_bytes = 1024.0 * 1024.0 * 1024.0;
 };
 
 // The run's totals (whole run: resumed ones included).

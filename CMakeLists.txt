@@ -7,6 +7,7 @@ set(FREEFLOAT_PORTABLE_ARCH "x86-64-v2" CACHE STRING "Portable -march level used
 option(FREEFLOAT_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(FREEFLOAT_TSAN "Build with ThreadSanitizer (not with FREEFLOAT_SANITIZE; run with TSAN_OPTIONS=suppressions=tests/tsan.supp)" OFF)
 option(FREEFLOAT_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(FREEFLOAT_UNITY_TESTS "Compile each test module's sources in unity batches (faster full builds; OFF recompiles only the edited test file)" ON)
 option(FREEFLOAT_WERROR "Treat warnings as errors" OFF)
 option(FREEFLOAT_BUILD_PYTHON "Build the freefloat Python module (needs pybind11-dev, python3-dev, python3-numpy)" ON)
 option(FREEFLOAT_FUZZ "Build the libFuzzer targets (clang; scripts/fuzz-codec.sh)" OFF)

@@ -12,6 +12,7 @@
 
 #include <array>
 #include <chrono>
+#include <numbers>
 #include <optional>
 #include <span>
 #include <string>
@@ -32,6 +33,12 @@ inline const Kinematics& shipped_kinematics() {
   static const Kinematics k(load_robot_model(robot_model_path(shipped_testbed())));
   return k;
 }
+
+inline constexpr double kDeg = std::numbers::pi / 180.0;
+
+// Short names for the tests that use the shipped files throughout.
+inline const TestbedConfig& testbed() { return shipped_testbed(); }
+inline const Kinematics& kin() { return shipped_kinematics(); }
 
 inline RobotModel m20id25() {
   return load_robot_model(source_path("configs/testbed/m20id25.yaml"));

@@ -3,6 +3,8 @@
 #include "freefloat/common/config.hpp"
 #include "freefloat/common/random.hpp"
 
+#include "bridge_test_util.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -16,14 +18,7 @@ namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
 
-std::string model_path() {
-  return std::string(FREEFLOAT_SOURCE_DIR) + "/configs/testbed/m20id25.yaml";
-}
-
-const fb::Kinematics& kin() {
-  static const fb::Kinematics k(fb::load_robot_model(model_path()));
-  return k;
-}
+using fb::testing::kin;  // the shipped testbed's robot (configs/testbed/m20id25.yaml)
 
 JointVector deg(double a, double b, double c, double d, double e, double f) {
   JointVector q;

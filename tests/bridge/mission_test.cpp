@@ -17,8 +17,8 @@ using fb::JointVector;
 
 namespace {
 
-const fb::TestbedConfig& testbed() { return fb::testing::shipped_testbed(); }
-const fb::Kinematics& kin() { return fb::testing::shipped_kinematics(); }
+using fb::testing::kin;
+using fb::testing::testbed;
 
 // A stand-in for a trained ffsm6 snapshot: a joint-space PD law written as
 // the same MLP the snapshots hold (ReLU pairs carry ±u, the tanh output

@@ -20,12 +20,9 @@ namespace {
 
 using namespace freefloat::bridge::testing;
 using ::testing::HasSubstr;
-constexpr double kDeg = std::numbers::pi / 180.0;
+using testing::kDeg;
 
-const Kinematics& kin() {
-  static const Kinematics k(m20id25());
-  return k;
-}
+using testing::kin;
 
 // Minimum-jerk progress 0 -> 1 (a simulated motion starts and ends at rest).
 double min_jerk(double u) { return u * u * u * (10 - 15 * u + 6 * u * u); }

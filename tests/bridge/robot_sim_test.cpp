@@ -15,7 +15,7 @@ namespace {
 
 using namespace freefloat::bridge::testing;
 using ::testing::HasSubstr;
-constexpr double kDeg = std::numbers::pi / 180.0;
+using testing::kDeg;
 
 // Starts a session and returns the first status.
 StatusPacket begin(RawClient& c) {

@@ -21,7 +21,7 @@ namespace {
 
 using namespace freefloat::bridge::testing;
 using ::testing::HasSubstr;
-constexpr double kDeg = std::numbers::pi / 180.0;
+using testing::kDeg;
 
 // Minimum-jerk move a -> b over `seconds`, sampled every `dt`, with analytic rates.
 JointTrajectory min_jerk(const JointVector& a, const JointVector& b, double seconds,

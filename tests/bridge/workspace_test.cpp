@@ -18,8 +18,8 @@ using ::testing::HasSubstr;
 
 namespace {
 
-const fb::TestbedConfig& testbed() { return fb::testing::shipped_testbed(); }
-const fb::Kinematics& kin() { return fb::testing::shipped_kinematics(); }
+using fb::testing::kin;
+using fb::testing::testbed;
 
 fb::JointTrajectory holding(const JointVector& q, std::size_t samples = 3) {
   fb::JointTrajectory t;

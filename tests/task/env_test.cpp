@@ -12,14 +12,12 @@
 #include <sstream>
 #include <string>
 
+#include "task_test_util.hpp"
+
 namespace freefloat::envs {
 namespace {
 
-ScenarioConfig with(const std::string& name, const std::string& overrides) {
-  ScenarioConfig s = load_scenario(name);
-  apply_scenario_overrides(s, overrides, "test");
-  return s;
-}
+using test_support::with;
 
 TEST(Env, TruncatesAt400StepsNotTerminates) {
   Env env(load_scenario("reach"));

@@ -10,14 +10,12 @@
 #include <string>
 #include <vector>
 
+#include "task_test_util.hpp"
+
 namespace freefloat::envs {
 namespace {
 
-ScenarioConfig with(const std::string& name, const std::string& overrides) {
-  ScenarioConfig s = load_scenario(name);
-  apply_scenario_overrides(s, overrides, "test");
-  return s;
-}
+using test_support::with;
 
 Eigen::VectorXf torques_at(int k) {
   Eigen::VectorXf a(6);

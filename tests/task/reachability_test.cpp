@@ -19,16 +19,14 @@
 #include <string>
 #include <vector>
 
+#include "task_test_util.hpp"
+
 namespace freefloat::envs {
 namespace {
 
-constexpr double kDeg = 0.017453292519943295;
+using test_support::kDeg;
 
-ScenarioConfig with(const std::string& name, const std::string& overrides) {
-  ScenarioConfig s = load_scenario(name);
-  apply_scenario_overrides(s, overrides, "test");
-  return s;
-}
+using test_support::with;
 
 ReachabilityReport run(const ScenarioConfig& s, int samples, std::uint64_t seed, int starts = 32) {
   ReachabilityOptions o;

@@ -13,10 +13,12 @@
 #include <stdexcept>
 #include <string>
 
+#include "task_test_util.hpp"
+
 namespace freefloat::envs {
 namespace {
 
-constexpr double kDeg = 0.017453292519943295;
+using test_support::kDeg;
 
 const std::vector<std::string> kNames = {"reach3-fixed-base",
                                          "reach3",
@@ -324,7 +326,9 @@ TEST(TrainingCurriculum, TheLevelScalesTheDrawnTargetAttitudeAndNothingElse) {
       const double angle = a.target.orientation.angularDistance(plain.target_orientation);
       const double staged_angle = b.target.orientation.angularDistance(plain.target_orientation);
       EXPECT_NEAR(staged_angle, level * angle, 1e-9) << "level " << level << ", seed " << seed;
-      if (level == 1.0) EXPECT_EQ(a.target.orientation.coeffs(), b.target.orientation.coeffs());
+      if (level == 1.0) {
+        EXPECT_EQ(a.target.orientation.coeffs(), b.target.orientation.coeffs());
+      }
     }
   }
   EXPECT_THROW(curriculum.set_curriculum_level(1.5), std::invalid_argument);

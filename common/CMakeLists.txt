@@ -6,6 +6,7 @@ add_library(freefloat_common
   src/progress.cpp
   src/address.cpp
   src/log_stamp.cpp
+  src/number_list.cpp
   src/child_process.cpp
 )
 add_library(freefloat::common ALIAS freefloat_common)

@@ -1,6 +1,7 @@
 #include "bridge_cli.hpp"
 
 #include "freefloat/common/atomic_file.hpp"
+#include "freefloat/common/number_list.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -39,24 +40,13 @@ void require_file(const std::string& path, const std::string& option) {
 }
 
 std::vector<double> parse_six(const std::string& text, const std::string& option) {
-  std::vector<double> v;
-  std::stringstream in(text);
   std::string item;
-  while (std::getline(in, item, ',')) {
-    std::size_t used = 0;
-    double x = 0;
-    try {
-      x = std::stod(item, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    while (used < item.size() && std::isspace(static_cast<unsigned char>(item[used]))) ++used;
-    if (used == 0 || used != item.size() || !std::isfinite(x)) {
-      throw std::invalid_argument(option + " '" + text + "': '" + item +
-                                  "' is not a number (expected six comma-separated numbers)");
-    }
-    v.push_back(x);
+  const std::optional<std::vector<double>> parsed = common::parse_number_list(text, &item);
+  if (!parsed) {
+    throw std::invalid_argument(option + " '" + text + "': '" + item +
+                                "' is not a number (expected six comma-separated numbers)");
   }
+  const std::vector<double>& v = *parsed;
   if (v.size() != 6) {
     throw std::invalid_argument(option + " '" + text + "': " + std::to_string(v.size()) +
                                 " values, expected six comma-separated numbers");

@@ -5,6 +5,7 @@
 
 #include "freefloat/bridge/ft_readings.hpp"
 #include "freefloat/common/atomic_file.hpp"
+#include "freefloat/common/number_list.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -106,22 +107,7 @@ struct SimulateReadingsArgs {
 };
 
 bridge::ScriptedPush parse_push(const std::string& text) {
-  std::vector<double> v;
-  std::stringstream in(text);
-  for (std::string field; std::getline(in, field, ',');) {
-    std::size_t used = 0;
-    double x = 0.0;
-    try {
-      x = std::stod(field, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    if (used == 0 || used != field.size() || !std::isfinite(x)) {
-      v.clear();
-      break;
-    }
-    v.push_back(x);
-  }
+  const std::vector<double> v = common::parse_number_list(text).value_or(std::vector<double>{});
   if (v.size() != 5 && v.size() != 8) {
     throw std::invalid_argument("--push '" + text +
                                 "': give START,END,FX,FY,FZ[,MX,MY,MZ] (s, N in the lab frame, "

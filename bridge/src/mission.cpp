@@ -1,5 +1,7 @@
 #include "freefloat/bridge/mission.hpp"
 
+#include "freefloat/common/number_list.hpp"
+
 #include "csv_text.hpp"
 
 #include "freefloat/bridge/workspace.hpp"
@@ -307,26 +309,15 @@ Planned plan_robot_impl(const std::vector<Eigen::Isometry3d>& flange_path, const
 }  // namespace
 
 TargetEstimate parse_target_pose(const std::string& text) {
-  std::vector<double> v;
   std::string item;
-  std::istringstream in(text);
-  while (std::getline(in, item, ',')) {
-    std::size_t used = 0;
-    double x = 0.0;
-    try {
-      x = std::stod(item, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    while (used < item.size() && std::isspace(static_cast<unsigned char>(item[used]))) ++used;
-    if (used == 0 || used != item.size() || !std::isfinite(x)) {
-      throw std::invalid_argument(
-          "target pose '" + text + "': '" + item +
-          "' is not a finite number; expected x,y,z,roll,pitch,yaw (m, rad), e.g. "
-          "1.0950,0.1510,0.6384,0,0,0");
-    }
-    v.push_back(x);
+  const std::optional<std::vector<double>> parsed = common::parse_number_list(text, &item);
+  if (!parsed) {
+    throw std::invalid_argument(
+        "target pose '" + text + "': '" + item +
+        "' is not a finite number; expected x,y,z,roll,pitch,yaw (m, rad), e.g. "
+        "1.0950,0.1510,0.6384,0,0,0");
   }
+  const std::vector<double>& v = *parsed;
   if (v.size() != 6) {
     throw std::invalid_argument("target pose '" + text + "' has " + std::to_string(v.size()) +
                                 " values; expected 6: x,y,z,roll,pitch,yaw (m, rad)");

@@ -66,8 +66,8 @@ policies:
     snapshot: s6.2.2-random-target-orientation/policy.pb
     config: s6.2.2-random-target-orientation/config.yaml
     suite: {episodes: 100, seed: 424242}
-    success_pct: 45
-    measured: "freefloat evaluate --policy policies/s6.2.2-random-target-orientation/policy.pb --config policies/s6.2.2-random-target-orientation/config.yaml --episodes 100 --seed 424242 (2-core AMD EPYC VM, 2026-12-21): 45 %"
+    success_pct: 50
+    measured: "freefloat evaluate --policy policies/s6.2.2-random-target-orientation/policy.pb --config policies/s6.2.2-random-target-orientation/config.yaml --episodes 100 --seed 424242 (2-core AMD EPYC VM, 2026-12-21): 50 %"
   - name: s6.3.3-random-all-noisy
     snapshot: s6.3.3-random-all-noisy/policy.pb
     config: s6.3.3-random-all-noisy/config.yaml

@@ -52,7 +52,8 @@ class CurriculumGate {
     judged_ = 0;
     passed_ = 0;
     if (!passed || level_ >= 1.0) return false;
-    level_ = std::min(1.0, level_ + curriculum_.step);
+    // Snapped to 1 within rounding, so 0.2 + 8 x 0.1 is the whole range, not 0.9999.
+    level_ = level_ + curriculum_.step >= 1.0 - 1e-9 ? 1.0 : level_ + curriculum_.step;
     return true;
   }
 

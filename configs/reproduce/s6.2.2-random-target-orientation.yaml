@@ -14,6 +14,12 @@
 scenario: random-target-orientation
 scenario_overrides:
   reward: {p_j: 0.005}      # the velocity term of eq. 6.1, spec §4
+  # Training targets' attitudes start at 20 % of their range and widen by 10 %
+  # whenever 40 of 100 training episodes at the current range succeed
+  # (docs/learning.md "Orientation curriculum"; evaluation always draws the
+  # whole range). Measured: 50 % best / 52 % final in 60 minutes against
+  # 45 / 44 % without it (docs/results.md).
+  training_curriculum: {orientation_from: 0.2, step: 0.1, gate: 0.4, window: 100}
 seed: 1
 envs: 8
 max_env_steps: 6000000   # the dissertation's 15000 episodes x 400 steps

@@ -1,9 +1,10 @@
-# configs/reproduce/s6.2.2-random-target-orientation.yaml with configs/reproduce/overlays/decision-interval-wide.yaml laid over it, as trained by `freefloat bench learning --case s6.2.2-random-target-orientation --overlay decision-interval-wide --minutes 60 --seeds 1` (the resolved config the run wrote; the file is its best snapshot, policy version 6015)
+# configs/reproduce/s6.2.2-random-target-orientation.yaml (with its attitude curriculum) and configs/reproduce/overlays/decision-interval-wide.yaml laid over it, as trained by `freefloat bench learning --case s6.2.2-random-target-orientation --minutes 60 --seeds 1` (the resolved config the run wrote; the file is its best snapshot, policy version 5640)
 scenario: random-target-orientation
 scenario_overrides:
   reward: {p_j: 0.005, k_d: 1.0, k_theta: 0.01}
   observation: {joint_sincos: true, orientation_error: true}
   training_starts: {toward_target: 0.5}
+  training_curriculum: {orientation_from: 0.2, step: 0.1, gate: 0.4, window: 100}
 seed: 1
 max_env_steps: 0
 max_minutes: 60

@@ -78,6 +78,17 @@ TEST(Collector, ACurriculumRisesOnlyWhenABlockOfItsEpisodesPassesTheGate) {
   EXPECT_DOUBLE_EQ(always.pool().env(2).curriculum_level(), 1.0);
   for (const auto& e : sink.episodes) EXPECT_TRUE(e.success);
 
+  // Steps that do not add up to 1 exactly in floating point still end at 1, raised once each.
+  auto tenths = short_reach3();
+  envs::apply_scenario_overrides(
+      tenths,
+      "reward: {d0: 50}\ntraining_curriculum: {orientation_from: 0.2, step: 0.1, window: 3}", "t");
+  Collector stepped(tenths, options);
+  RecordingSink steps_sink(stepped);
+  for (int i = 0; i < 400; ++i) stepped.step(zero_policy, steps_sink);
+  EXPECT_EQ(stepped.curriculum_level(), 1.0);
+  EXPECT_EQ(stepped.curriculum_raises(), 8);
+
   Collector never(staged("1e-9"), options);  // no episode succeeds
   RecordingSink none(never);
   for (int i = 0; i < 200; ++i) never.step(zero_policy, none);

@@ -13,7 +13,9 @@
 #   noise_sigma 0.1 times action_noise_scale (0.5, 0.5, 0.5, 1, 1, 1);
 # - the plain §4 reward of the case (its scenario's coefficients; no shaping,
 #   no rate feedback, no training starts, no learning features).
-scenario_overrides: {}
+# The dissertation's method trains on the whole scenario: no attitude
+# curriculum (a case file's training_curriculum is turned off).
+scenario_overrides: {training_curriculum: {orientation_from: 1}}
 random_steps: 0
 learning_starts: 128
 updates_per_env_step: 1

@@ -7,7 +7,7 @@ set(FREEFLOAT_PORTABLE_ARCH "x86-64-v2" CACHE STRING "Portable -march level used
 option(FREEFLOAT_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(FREEFLOAT_TSAN "Build with ThreadSanitizer (not with FREEFLOAT_SANITIZE; run with TSAN_OPTIONS=suppressions=tests/tsan.supp)" OFF)
 option(FREEFLOAT_BUILD_TESTS "Build the GoogleTest suites" ON)
-option(FREEFLOAT_UNITY_TESTS "Compile each test module's sources in unity batches (faster full builds; OFF recompiles only the edited test file)" ON)
+option(FREEFLOAT_UNITY "Compile each target's sources in unity batches of 8 (faster full builds; OFF recompiles only an edited file)" ON)
 option(FREEFLOAT_WERROR "Treat warnings as errors" OFF)
 option(FREEFLOAT_BUILD_PYTHON "Build the freefloat Python module (needs pybind11-dev, python3-dev, python3-numpy)" ON)
 option(FREEFLOAT_FUZZ "Build the libFuzzer targets (clang; scripts/fuzz-codec.sh)" OFF)
@@ -74,6 +74,15 @@ pkg_check_modules(ODE REQUIRED IMPORTED_TARGET ode)
 pkg_check_modules(ZMQ REQUIRED IMPORTED_TARGET libzmq)
 
 # ---- modules (dependencies point downward: app -> services -> policy/envs -> common)
+# Unity batches: most of a source's compile time is parsing its headers
+# (Eigen, CLI11, protobuf, GoogleTest); a batch of 8 parses them once
+# (docs/performance.md, "Build time"). File-local helpers must not share a
+# name within a target.
+if(FREEFLOAT_UNITY)
+  set(CMAKE_UNITY_BUILD ON)
+  set(CMAKE_UNITY_BUILD_BATCH_SIZE 8)
+endif()
+
 add_subdirectory(common)
 add_subdirectory(metrics)
 add_subdirectory(proto)

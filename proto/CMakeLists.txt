@@ -11,3 +11,5 @@ protobuf_generate(TARGET freefloat_proto LANGUAGE cpp
   PROTOC_OUT_DIR ${CMAKE_CURRENT_BINARY_DIR}/freefloat/proto)
 target_include_directories(freefloat_proto PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
 target_link_libraries(freefloat_proto PUBLIC protobuf::libprotobuf)
+# Generated sources define the same file-local tables; each compiles alone.
+set_target_properties(freefloat_proto PROPERTIES UNITY_BUILD OFF)

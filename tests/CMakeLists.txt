@@ -50,13 +50,6 @@ function(freefloat_add_tests module)
       # -O1 compiles these sources in ~70 % of the time (docs/performance.md,
       # "Build time"); the libraries under test keep -O3.
       target_compile_options(${exe} PRIVATE $<$<CONFIG:Release>:-O1>)
-      # Unity batches: the test sources of a module parse their headers
-      # (GoogleTest, Eigen, the module's) once per batch of 8 instead of once
-      # each, most of a test source's compile time (docs/performance.md,
-      # "Build time"). File-local helpers must not share a name within a
-      # module (shared ones live in the module's *_test_util.hpp).
-      set_target_properties(${exe} PROPERTIES UNITY_BUILD ${FREEFLOAT_UNITY_TESTS}
-                                              UNITY_BUILD_BATCH_SIZE 8)
       target_compile_definitions(${exe} PRIVATE
         FREEFLOAT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
         FREEFLOAT_BINARY="$<TARGET_FILE:freefloat>")

@@ -1,6 +1,7 @@
 #include "freefloat/bridge/equivalence.hpp"
 
 #include "freefloat/common/config.hpp"
+#include "freefloat/common/units.hpp"
 
 #include <filesystem>
 #include <numbers>
@@ -9,19 +10,18 @@
 namespace freefloat::bridge {
 namespace {
 
-constexpr double kDeg = std::numbers::pi / 180.0;
-
 Eigen::Isometry3d read_transform(const common::ConfigMap& parent, const char* key) {
   if (!parent.has(key)) return Eigen::Isometry3d::Identity();
   const common::ConfigMap t = parent.child(key);
   const Eigen::Vector3d xyz = t.vector("xyz", 3, Eigen::Vector3d::Zero(), {-100.0, 100.0});
   const Eigen::Vector3d rpy = t.vector("rpy_deg", 3, Eigen::Vector3d::Zero(), {-360.0, 360.0});
   t.finish();
-  return pose_from_xyz_rpy(xyz, rpy * kDeg);
+  return pose_from_xyz_rpy(xyz, rpy * common::kRadPerDeg);
 }
 
 JointVector read_joints(const common::ConfigMap& map, const char* key) {
-  return map.vector(key, kRobotJoints, Eigen::VectorXd::Zero(kRobotJoints), {-720.0, 720.0}) * kDeg;
+  return map.vector(key, kRobotJoints, Eigen::VectorXd::Zero(kRobotJoints), {-720.0, 720.0}) *
+         common::kRadPerDeg;
 }
 
 }  // namespace

@@ -6,6 +6,7 @@
 
 #include "freefloat/bridge/workspace.hpp"
 
+#include "freefloat/common/units.hpp"
 #include "freefloat/envs/env.hpp"
 #include "freefloat/envs/scenario.hpp"
 
@@ -17,8 +18,6 @@
 
 namespace freefloat::bridge {
 namespace {
-
-constexpr double kDeg = std::numbers::pi / 180.0;
 
 Eigen::Isometry3d to_iso(const envs::Pose& p) {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
@@ -40,7 +39,7 @@ Eigen::Isometry3d tumble(const Eigen::Isometry3d& T0, const TumbleOptions& o, do
     return T;
   }
   T.translation() += o.drift_m_s * t;
-  const Eigen::Vector3d w = o.rates_deg_s * kDeg;
+  const Eigen::Vector3d w = o.rates_deg_s * common::kRadPerDeg;
   if (w.norm() > 0.0) {
     T.linear() = T0.linear() * Eigen::AngleAxisd(w.norm() * t, w.normalized()).toRotationMatrix();
   }
@@ -57,7 +56,7 @@ Eigen::Isometry3d interpolate(const Eigen::Isometry3d& a, const Eigen::Isometry3
 
 std::string num(double v) { return csv::short_number(v); }
 
-std::string deg(double rad) { return num(rad / kDeg); }
+std::string deg(double rad) { return num(rad / common::kRadPerDeg); }
 
 // Why step k of the path cannot be followed: either continuing it would take
 // a joint past its range end (the nearest in-range solution is then a branch

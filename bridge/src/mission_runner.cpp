@@ -1,6 +1,7 @@
 #include "freefloat/bridge/mission_runner.hpp"
 
 #include "freefloat/common/atomic_file.hpp"
+#include "freefloat/common/units.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -19,7 +20,6 @@
 namespace freefloat::bridge {
 namespace {
 
-constexpr double kDeg = std::numbers::pi / 180.0;
 using Clock = std::chrono::steady_clock;
 
 double seconds_since(Clock::time_point t0) {
@@ -30,7 +30,7 @@ std::string joints_csv(const JointTrajectory& t) {
   std::string out = "sample,t_s,j1_deg,j2_deg,j3_deg,j4_deg,j5_deg,j6_deg\n";
   char line[256];
   for (std::size_t k = 0; k < t.size(); ++k) {
-    const JointVector q = t.position[k] / kDeg;
+    const JointVector q = t.position[k] / common::kRadPerDeg;
     std::snprintf(line, sizeof line, "%zu,%.6f,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", k,
                   t.cycle_s * static_cast<double>(k), q[0], q[1], q[2], q[3], q[4], q[5]);
     out += line;

@@ -5,6 +5,7 @@
 #include "freefloat/bridge/kinematics.hpp"
 #include "freefloat/bridge/udp_socket.hpp"
 #include "freefloat/common/config.hpp"
+#include "freefloat/common/units.hpp"
 
 #include <array>
 #include <chrono>
@@ -19,10 +20,7 @@
 namespace freefloat::bridge {
 namespace {
 
-constexpr double kDeg = std::numbers::pi / 180.0;
 using Clock = std::chrono::steady_clock;
-
-std::string fmt(double v) { return csv::short_number(v); }
 
 // The wire carries float32 degrees: a controller differencing them sees the
 // rounding as well as the motion. Per axis, the largest rounding error (one
@@ -68,10 +66,11 @@ RobotSimOptions load_robot_sim_options(const std::string& path) {
   o.model = load_robot_model(model_path.string());
   const std::int64_t cycle_ms = map.integer("cycle_ms", 8, {4, 8});
   if (cycle_ms != 4 && cycle_ms != 8)
-    map.fail("cycle_ms", "must be 8 or 4, got " + fmt(double(cycle_ms)));
+    map.fail("cycle_ms", "must be 8 or 4, got " + csv::short_number(double(cycle_ms)));
   o.cycle_s = static_cast<double>(cycle_ms) / 1000.0;
   o.version = static_cast<std::uint32_t>(map.integer("version", 1, {1, 3}));
-  o.initial = map.vector("initial_deg", 6, Eigen::VectorXd::Zero(6), {-720, 720}) * kDeg;
+  o.initial =
+      map.vector("initial_deg", 6, Eigen::VectorXd::Zero(6), {-720, 720}) * common::kRadPerDeg;
   o.servo_tau_s = map.number("servo_tau_s", o.servo_tau_s, {0.0, 1.0});
   o.jump_factor = map.number("jump_factor", o.jump_factor, {1.0, 100.0});
   o.missed_cycles = static_cast<int>(map.integer("missed_cycles", o.missed_cycles, {1, 1000}));
@@ -199,9 +198,9 @@ struct RobotSim::Impl {
       for (int i = 0; i < 3; ++i) {
         st.cartesian[static_cast<std::size_t>(i)] = static_cast<float>(T.translation()[i] * 1000.0);
       }
-      st.cartesian[3] = static_cast<float>(rpw[2] / kDeg);
-      st.cartesian[4] = static_cast<float>(rpw[1] / kDeg);
-      st.cartesian[5] = static_cast<float>(rpw[0] / kDeg);
+      st.cartesian[3] = static_cast<float>(rpw[2] / common::kRadPerDeg);
+      st.cartesian[4] = static_cast<float>(rpw[1] / common::kRadPerDeg);
+      st.cartesian[5] = static_cast<float>(rpw[0] / common::kRadPerDeg);
       ++statuses;
     }
     got_command = false;
@@ -259,7 +258,7 @@ struct RobotSim::Impl {
     const double v = req.kind == LimitKind::kVelocity       ? l.max_velocity[i]
                      : req.kind == LimitKind::kAcceleration ? l.max_acceleration[i]
                                                             : l.max_jerk[i];
-    rep.value = static_cast<float>(v / kDeg * o.limit_scale);
+    rep.value = static_cast<float>(v / common::kRadPerDeg * o.limit_scale);
     socket.send_to(from, encode(rep));
   }
 
@@ -284,7 +283,7 @@ struct RobotSim::Impl {
     got_command = false;
     end_cycles = 0;
     cmd = actual;  // the robot is at rest where it is
-    q1 = actual / kDeg;
+    q1 = actual / common::kRadPerDeg;
     v1.setZero();
     a1.setZero();
     if (o.log)
@@ -335,42 +334,45 @@ struct RobotSim::Impl {
     const JointLimits& l = o.model.limits;
     for (int i = 0; i < kRobotJoints; ++i) {
       if (q_rad[i] < l.lower[i] || q_rad[i] > l.upper[i]) {
-        trip("MOTN-017", joint_name(i) + " commanded to " + fmt(q_rad[i] / kDeg) +
-                             " deg, outside [" + fmt(l.lower[i] / kDeg) + ", " +
-                             fmt(l.upper[i] / kDeg) + "]");
+        trip("MOTN-017", joint_name(i) + " commanded to " +
+                             csv::short_number(q_rad[i] / common::kRadPerDeg) + " deg, outside [" +
+                             csv::short_number(l.lower[i] / common::kRadPerDeg) + ", " +
+                             csv::short_number(l.upper[i] / common::kRadPerDeg) + "]");
         return;
       }
     }
     const double dt = o.cycle_s;
-    const JointVector q = q_rad / kDeg;
+    const JointVector q = q_rad / common::kRadPerDeg;
     const JointVector e = wire_rounding_deg(w);
     const JointVector v = (q - q1) / dt;
     const JointVector a = (v - v1) / dt;
     const JointVector j = (a - a1) / dt;
     for (int i = 0; i < kRobotJoints; ++i) {
       const std::string axis = joint_name(i);
-      const double vmax = l.max_velocity[i] / kDeg * o.limit_scale;
-      const double amax = l.max_acceleration[i] / kDeg * o.limit_scale;
-      const double jmax = l.max_jerk[i] / kDeg * o.limit_scale;
+      const double vmax = l.max_velocity[i] / common::kRadPerDeg * o.limit_scale;
+      const double amax = l.max_acceleration[i] / common::kRadPerDeg * o.limit_scale;
+      const double jmax = l.max_jerk[i] / common::kRadPerDeg * o.limit_scale;
       const double step = std::fabs(q[i] - q1[i]);
       if (step > o.jump_factor * vmax * dt + e[i]) {
         trip("MOTN-720",
-             axis + " jumps " + fmt(step) + " deg in one cycle (allowed " +
-                 fmt(o.jump_factor * vmax * dt) + " deg)" +
+             axis + " jumps " + csv::short_number(step) + " deg in one cycle (allowed " +
+                 csv::short_number(o.jump_factor * vmax * dt) + " deg)" +
                  (commanding ? "" : " on the first command, away from the actual position"));
         return;
       }
       if (std::fabs(v[i]) > vmax + 2 * e[i] / dt) {
-        trip("MOTN-721", axis + " velocity " + fmt(v[i]) + " deg/s over the limit " + fmt(vmax));
+        trip("MOTN-721", axis + " velocity " + csv::short_number(v[i]) + " deg/s over the limit " +
+                             csv::short_number(vmax));
         return;
       }
       if (std::fabs(a[i]) > amax + 4 * e[i] / (dt * dt)) {
-        trip("MOTN-721",
-             axis + " acceleration " + fmt(a[i]) + " deg/s^2 over the limit " + fmt(amax));
+        trip("MOTN-721", axis + " acceleration " + csv::short_number(a[i]) +
+                             " deg/s^2 over the limit " + csv::short_number(amax));
         return;
       }
       if (std::fabs(j[i]) > jmax + 8 * e[i] / (dt * dt * dt)) {
-        trip("MOTN-722", axis + " jerk " + fmt(j[i]) + " deg/s^3 over the limit " + fmt(jmax));
+        trip("MOTN-722", axis + " jerk " + csv::short_number(j[i]) + " deg/s^3 over the limit " +
+                             csv::short_number(jmax));
         return;
       }
     }
@@ -390,7 +392,7 @@ struct RobotSim::Impl {
 
 RobotSim::RobotSim(RobotSimOptions options) {
   if (options.cycle_s != 0.008 && options.cycle_s != 0.004) {
-    throw std::invalid_argument("robot-sim: cycle " + fmt(options.cycle_s * 1000) +
+    throw std::invalid_argument("robot-sim: cycle " + csv::short_number(options.cycle_s * 1000) +
                                 " ms is not one a controller offers (8 or 4 ms)");
   }
   if (options.version < kMinProtocolVersion || options.version > kMaxProtocolVersion) {

@@ -1,4 +1,5 @@
 #include "freefloat/bridge/safety.hpp"
+#include "freefloat/common/units.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -8,8 +9,6 @@
 
 namespace freefloat::bridge {
 namespace {
-
-constexpr double kDeg = 180.0 / std::numbers::pi;
 
 std::string num(double v) {
   char buf[48];
@@ -63,9 +62,9 @@ Peaks finite_difference_peaks(const std::vector<JointVector>& q, const JointVect
 
 std::string describe(const Violation& w, const char* unit) {
   return std::string("sample ").append(std::to_string(w.sample)) + ", J" +
-         std::to_string(w.joint + 1) + " " + w.quantity + " " + num(std::abs(w.value) * kDeg) +
-         " " + unit + " exceeds the limit " + num(w.limit * kDeg) + " " + unit +
-         " (margin included)";
+         std::to_string(w.joint + 1) + " " + w.quantity + " " +
+         num(std::abs(w.value) * common::kDegPerRad) + " " + unit + " exceeds the limit " +
+         num(w.limit * common::kDegPerRad) + " " + unit + " (margin included)";
 }
 
 void check_positions(const std::vector<JointVector>& q, const JointLimits& lim, const char* what) {
@@ -78,9 +77,10 @@ void check_positions(const std::vector<JointVector>& q, const JointLimits& lim, 
       }
       if (x < lim.lower[i] || x > lim.upper[i]) {
         throw SafetyError(std::string("safety: refused ") + what + ": sample " + std::to_string(k) +
-                          ", J" + std::to_string(i + 1) + " at " + num(x * kDeg) +
-                          " deg is outside its range [" + num(lim.lower[i] * kDeg) + ", " +
-                          num(lim.upper[i] * kDeg) + "] deg (margin included)");
+                          ", J" + std::to_string(i + 1) + " at " + num(x * common::kDegPerRad) +
+                          " deg is outside its range [" + num(lim.lower[i] * common::kDegPerRad) +
+                          ", " + num(lim.upper[i] * common::kDegPerRad) +
+                          "] deg (margin included)");
       }
     }
   }
@@ -151,7 +151,7 @@ SafeTrajectory enforce_limits(const JointTrajectory& trajectory, const JointVect
   for (int i = 0; i < kRobotJoints; ++i) {
     const double d = std::abs(trajectory.position.front()[i] - live[i]);
     if (d > options.start_tolerance_rad) {
-      throw SafetyError("safety: refused trajectory: it starts " + num(d * kDeg) +
+      throw SafetyError("safety: refused trajectory: it starts " + num(d * common::kDegPerRad) +
                         " deg away from the live position on J" + std::to_string(i + 1) +
                         "; shape it from the live position read from the controller");
     }
@@ -228,17 +228,18 @@ bool CommandGuard::would_pass(const JointVector& next, std::string* why) const {
     if (!std::isfinite(next[i])) {
       reason = J + " is not finite";
     } else if (next[i] < l.lower[i] || next[i] > l.upper[i]) {
-      reason = J + " at " + num(next[i] * kDeg) + " deg is outside [" + num(l.lower[i] * kDeg) +
-               ", " + num(l.upper[i] * kDeg) + "] deg";
+      reason = J + " at " + num(next[i] * common::kDegPerRad) + " deg is outside [" +
+               num(l.lower[i] * common::kDegPerRad) + ", " + num(l.upper[i] * common::kDegPerRad) +
+               "] deg";
     } else if (!(std::abs(v[i]) <= l.max_velocity[i])) {
-      reason = J + " velocity " + num(std::abs(v[i]) * kDeg) + " deg/s exceeds " +
-               num(l.max_velocity[i] * kDeg);
+      reason = J + " velocity " + num(std::abs(v[i]) * common::kDegPerRad) + " deg/s exceeds " +
+               num(l.max_velocity[i] * common::kDegPerRad);
     } else if (!(std::abs(a[i]) <= l.max_acceleration[i])) {
-      reason = J + " acceleration " + num(std::abs(a[i]) * kDeg) + " deg/s^2 exceeds " +
-               num(l.max_acceleration[i] * kDeg);
+      reason = J + " acceleration " + num(std::abs(a[i]) * common::kDegPerRad) +
+               " deg/s^2 exceeds " + num(l.max_acceleration[i] * common::kDegPerRad);
     } else if (!(std::abs(j[i]) <= l.max_jerk[i])) {
-      reason = J + " jerk " + num(std::abs(j[i]) * kDeg) + " deg/s^3 exceeds " +
-               num(l.max_jerk[i] * kDeg);
+      reason = J + " jerk " + num(std::abs(j[i]) * common::kDegPerRad) + " deg/s^3 exceeds " +
+               num(l.max_jerk[i] * common::kDegPerRad);
     }
     if (!reason.empty()) {
       if (why) *why = reason + " (margin included)";

@@ -1,6 +1,7 @@
 #include "freefloat/bridge/stream_client.hpp"
 
 #include "freefloat/bridge/safety.hpp"
+#include "freefloat/common/units.hpp"
 
 #include <algorithm>
 #include <array>
@@ -14,7 +15,6 @@
 namespace freefloat::bridge {
 namespace {
 
-constexpr double kDeg = std::numbers::pi / 180.0;
 using Clock = std::chrono::steady_clock;
 
 std::string fmt(double v, int precision = 6) {
@@ -311,12 +311,12 @@ std::optional<std::string> StreamClient::Session::await_ready() {
 
 // Never from an assumed position: the live joints must be the trajectory's start.
 std::optional<std::string> StreamClient::Session::check_start(const JointVector& live) const {
-  const JointVector d = (live - traj_.position.front()).cwiseAbs() / kDeg;
+  const JointVector d = (live - traj_.position.front()).cwiseAbs() / common::kRadPerDeg;
   Eigen::Index worst = 0;
   if (d.maxCoeff(&worst) <= o_.start_tolerance_deg) return std::nullopt;
   return "the robot is not where the trajectory starts: J" + std::to_string(worst + 1) + " is at " +
-         fmt(live[worst] / kDeg) + " deg, the trajectory starts at " +
-         fmt(traj_.position.front()[worst] / kDeg) + " deg (tolerance " +
+         fmt(live[worst] / common::kRadPerDeg) + " deg, the trajectory starts at " +
+         fmt(traj_.position.front()[worst] / common::kRadPerDeg) + " deg (tolerance " +
          fmt(o_.start_tolerance_deg) + " deg); plan again from the live position";
 }
 

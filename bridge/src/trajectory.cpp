@@ -1,4 +1,5 @@
 #include "freefloat/bridge/trajectory.hpp"
+#include "freefloat/common/units.hpp"
 
 #include <algorithm>
 #include <array>
@@ -11,7 +12,6 @@
 namespace freefloat::bridge {
 namespace {
 
-constexpr double kRadToDeg = 180.0 / std::numbers::pi;
 // A stop planned to end at a range end ends this far inside it, so that
 // rounding never puts the resting sample a hair outside.
 constexpr double kStopClearanceRad = 1e-6;
@@ -172,10 +172,11 @@ JointVector stop_durations(const JointVector& w_end, const JointVector& v_end, d
                   "its %s limit %.3f deg, %.3f deg away; the quickest stop within %.0f %% of its "
                   "acceleration and jerk limits takes %.3f s and would end at %.3f deg. End the "
                   "path elsewhere (--max-steps) or move the robot's base in the testbed file",
-                  i + 1, t_end * sc, slowed, w_end[i] * kRadToDeg, v_end[i] / sc * kRadToDeg,
-                  up ? "upper" : "lower", (up ? l.upper[i] : l.lower[i]) * kRadToDeg,
-                  room * kRadToDeg, 100.0 * o.stop_fraction_max, T_quick * sc,
-                  (w_end[i] + v_end[i] * T_quick / 2.0) * kRadToDeg);
+                  i + 1, t_end * sc, slowed, w_end[i] * common::kDegPerRad,
+                  v_end[i] / sc * common::kDegPerRad, up ? "upper" : "lower",
+                  (up ? l.upper[i] : l.lower[i]) * common::kDegPerRad, room * common::kDegPerRad,
+                  100.0 * o.stop_fraction_max, T_quick * sc,
+                  (w_end[i] + v_end[i] * T_quick / 2.0) * common::kDegPerRad);
     throw ShapingRefused(buf);
   }
   return T;

@@ -2,6 +2,7 @@
 
 #include "episode.hpp"
 #include "freefloat/common/random.hpp"
+#include "freefloat/common/units.hpp"
 #include "freefloat/envs/env.hpp"
 
 #include <nlohmann/json.hpp>
@@ -14,9 +15,7 @@
 
 namespace freefloat::evaluator {
 
-namespace {
-constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
-}  // namespace
+namespace {}  // namespace
 
 namespace detail {
 
@@ -163,9 +162,9 @@ nlohmann::json episode_json(const EpisodeResult& r) {
       {"self_collision", r.self_collision},
       {"diverged", r.diverged},
       {"final_d", r.final_d},
-      {"final_theta_deg", r.final_theta * kRadToDeg},
+      {"final_theta_deg", r.final_theta * common::kDegPerRad},
       {"min_d", r.min_d},
-      {"min_theta_deg", r.min_theta * kRadToDeg},
+      {"min_theta_deg", r.min_theta * common::kDegPerRad},
       {"joint_rate_sq", r.joint_rate_sq},
       {"time_to_capture", r.time_to_capture},
       {"target", {r.target_position.x(), r.target_position.y(), r.target_position.z()}}};
@@ -205,7 +204,7 @@ EvalSummary evaluate(const policy::Policy& policy, const envs::ScenarioConfig& s
     summary.diverged_episodes += r.diverged ? 1 : 0;
     if (r.success && r.time_to_capture >= 0.0) capture_time_sum += r.time_to_capture;
     summary.min_d_mean += r.min_d;
-    summary.min_theta_deg_mean += r.min_theta * kRadToDeg;
+    summary.min_theta_deg_mean += r.min_theta * common::kDegPerRad;
     summary.final_d_mean += r.final_d;
     summary.return_mean += r.episode_return;
     summary.joint_rate_sq_mean += r.joint_rate_sq;

@@ -2,6 +2,7 @@
 
 #include "episode.hpp"
 #include "freefloat/common/random.hpp"
+#include "freefloat/common/units.hpp"
 #include "freefloat/envs/env.hpp"
 
 #include <nlohmann/json.hpp>
@@ -11,8 +12,6 @@
 namespace freefloat::evaluator {
 
 namespace {
-
-constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
 
 nlohmann::json vec3(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
 nlohmann::json quat(const Eigen::Quaterniond& q) { return {q.w(), q.x(), q.y(), q.z()}; }
@@ -73,7 +72,7 @@ std::string to_json(const EpisodeTrace& t) {
                {"axis", vec3(t.cone.axis)},
                {"penalised", t.cone_penalised}};
   j["d0"] = t.d0;
-  j["theta0_deg"] = t.theta0 * kRadToDeg;
+  j["theta0_deg"] = t.theta0 * common::kDegPerRad;
   j["success_needs_orientation"] = t.success_needs_orientation;
   j["base_size"] = t.base_size;
   j["link_radius"] = t.link_radius;
@@ -81,7 +80,7 @@ std::string to_json(const EpisodeTrace& t) {
   j["time"] = t.time;
   j["d"] = t.d;
   nlohmann::json theta_deg = nlohmann::json::array();
-  for (double v : t.theta) theta_deg.push_back(v * kRadToDeg);
+  for (double v : t.theta) theta_deg.push_back(v * common::kDegPerRad);
   j["theta_deg"] = std::move(theta_deg);
   j["reward"] = t.reward;
   j["torque"] = per_joint(t.torque, n, t.joints);

@@ -2,6 +2,7 @@
 
 #include "builtin_models.hpp"
 #include "freefloat/common/config.hpp"
+#include "number_text.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -42,13 +43,6 @@ Eigen::Vector3d ModelDescription::home_ee_position() const {
 }
 
 namespace {
-
-std::string fmt(double v) {
-  std::ostringstream out;
-  out.precision(6);
-  out << v;
-  return out.str();
-}
 
 // A principal inertia triple of a real rigid body satisfies the triangle
 // inequality (each moment at most the sum of the other two); the small
@@ -109,7 +103,8 @@ LinkDescription parse_link(const ConfigMap& map, int index) {
     const double norm = axis.norm();
     if (!(norm > 1e-9)) {
       map.fail("axis",
-               "[" + fmt(axis[0]) + ", " + fmt(axis[1]) + ", " + fmt(axis[2]) +
+               "[" + detail::number_text(axis[0]) + ", " + detail::number_text(axis[1]) + ", " +
+                   detail::number_text(axis[2]) +
                    "] cannot be normalised; allowed: any non-zero vector (it is normalised)");
     }
     link.joint_axis = axis / norm;

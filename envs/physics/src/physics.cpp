@@ -1,6 +1,7 @@
 #include "freefloat/envs/physics.hpp"
 
 #include "chain.hpp"
+#include "number_text.hpp"
 #include "ode_runtime.hpp"
 
 #include <ode/ode.h>
@@ -15,12 +16,6 @@
 namespace freefloat::envs {
 
 namespace {
-
-std::string fmt(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%g", v);
-  return buf;
-}
 
 Eigen::Matrix3d rotation_of(dBodyID b) {
   const dReal* r = dBodyGetRotation(b);  // 3x4, row-major
@@ -58,7 +53,7 @@ PhysicsOptions PhysicsOptions::preset(const std::string& name, const ModelDescri
 
 void PhysicsOptions::validate() const {
   if (!(control_dt > 0.0) || !std::isfinite(control_dt) || control_dt > 10.0) {
-    throw std::invalid_argument("physics control_dt = " + fmt(control_dt) +
+    throw std::invalid_argument("physics control_dt = " + detail::number_text(control_dt) +
                                 " s is invalid; allowed: (0, 10] s");
   }
   if (substeps < 1 || substeps > 100000) {
@@ -66,19 +61,22 @@ void PhysicsOptions::validate() const {
                                 " is invalid; allowed: 1 to 100000");
   }
   if (!(erp >= 0.0 && erp <= 1.0)) {
-    throw std::invalid_argument("physics erp = " + fmt(erp) + " is invalid; allowed: [0, 1]");
+    throw std::invalid_argument("physics erp = " + detail::number_text(erp) +
+                                " is invalid; allowed: [0, 1]");
   }
   if (!(max_substep_rotation == 0.0 ||
         (max_substep_rotation >= 0.01 && max_substep_rotation <= 1.0))) {
-    throw std::invalid_argument("physics max_substep_rotation = " + fmt(max_substep_rotation) +
-                                " rad is invalid; allowed: 0 (fixed substeps) or [0.01, 1]");
+    throw std::invalid_argument(
+        "physics max_substep_rotation = " + detail::number_text(max_substep_rotation) +
+        " rad is invalid; allowed: 0 (fixed substeps) or [0.01, 1]");
   }
   if (max_substeps < 1 || max_substeps > 100000) {
     throw std::invalid_argument("physics max_substeps = " + std::to_string(max_substeps) +
                                 " is invalid; allowed: 1 to 100000");
   }
   if (!(cfm >= 0.0) || !std::isfinite(cfm)) {
-    throw std::invalid_argument("physics cfm = " + fmt(cfm) + " is invalid; allowed: >= 0");
+    throw std::invalid_argument("physics cfm = " + detail::number_text(cfm) +
+                                " is invalid; allowed: >= 0");
   }
 }
 
@@ -406,16 +404,17 @@ struct Physics::Impl {
       if (finite && turn <= Physics::kDivergedRotation) continue;
       const std::string who = g == 0 ? std::string("the base")
                                      : "body " + std::to_string(g) + " (" + group_name(g) + ")";
-      divergence = "model '" + model.name + "': the motion ran away at t = " +
-                   fmt(static_cast<double>(step_count) * options.control_dt) + " s, substep " +
-                   std::to_string(substep + 1) + " of " + std::to_string(current_substeps) + ": " +
-                   who +
-                   (finite ? " turns " + fmt(turn) + " rad per substep (|w| = " + fmt(w.norm()) +
-                                 " rad/s, h = " + fmt(h) +
-                                 " s; allowed <= " + fmt(Physics::kDivergedRotation) + ")"
-                           : " has a non-finite state") +
-                   "; the integration stopped there. Raise max_substeps (or substeps), or keep "
-                   "the torques from spinning a light link up for this long";
+      divergence =
+          "model '" + model.name + "': the motion ran away at t = " +
+          detail::number_text(static_cast<double>(step_count) * options.control_dt) +
+          " s, substep " + std::to_string(substep + 1) + " of " + std::to_string(current_substeps) +
+          ": " + who +
+          (finite ? " turns " + detail::number_text(turn) + " rad per substep (|w| = " +
+                        detail::number_text(w.norm()) + " rad/s, h = " + detail::number_text(h) +
+                        " s; allowed <= " + detail::number_text(Physics::kDivergedRotation) + ")"
+                  : " has a non-finite state") +
+          "; the integration stopped there. Raise max_substeps (or substeps), or keep "
+          "the torques from spinning a light link up for this long";
       return false;
     }
     return true;
@@ -438,7 +437,8 @@ struct Physics::Impl {
     for (int j = 0; j < n; ++j) {
       if (!std::isfinite(u[j])) {
         throw std::invalid_argument("Physics::step: torque " + std::to_string(j + 1) + " = " +
-                                    fmt(u[j]) + " N·m is not finite (model '" + model.name + "')");
+                                    detail::number_text(u[j]) + " N·m is not finite (model '" +
+                                    model.name + "')");
       }
     }
     if (diverged) {

@@ -16,10 +16,6 @@ namespace {
 constexpr std::uint64_t kDrawStream = 0;
 constexpr std::uint64_t kNoiseStream = 1;
 
-Eigen::Quaterniond sign_fixed(const Eigen::Quaterniond& q) {
-  return q.w() < 0.0 ? Eigen::Quaterniond(-q.w(), -q.x(), -q.y(), -q.z()) : q;
-}
-
 }  // namespace
 
 struct Env::Impl {
@@ -71,7 +67,7 @@ struct Env::Impl {
     // except 180 degrees away from the target, the pose farthest from
     // success (a w >= 0 rule would jump at 180 degrees from home instead,
     // wherever the target is).
-    const Eigen::Quaterniond target_q = sign_fixed(geometry.target.orientation);
+    const Eigen::Quaterniond target_q = detail::sign_fixed(geometry.target.orientation);
     Eigen::Quaterniond ee_q = arm.ee.orientation.normalized();
     if (ee_q.dot(target_q) < 0.0) ee_q.coeffs() = -ee_q.coeffs();
     put(ee_q.w());
@@ -87,7 +83,7 @@ struct Env::Impl {
     // observation stays a rotation.
     const Eigen::Quaterniond& tq = target_q;
     Eigen::Quaterniond nq(noisy(tq.w()), noisy(tq.x()), noisy(tq.y()), noisy(tq.z()));
-    nq = sign_fixed(nq.norm() > 1e-12 ? nq.normalized() : tq);
+    nq = detail::sign_fixed(nq.norm() > 1e-12 ? nq.normalized() : tq);
     put(nq.w());
     put(nq.x());
     put(nq.y());

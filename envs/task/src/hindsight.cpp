@@ -4,6 +4,8 @@
 #include "freefloat/envs/observation.hpp"
 #include "freefloat/envs/reward.hpp"
 
+#include "angles.hpp"
+
 #include <stdexcept>
 #include <string>
 
@@ -12,11 +14,6 @@ namespace {
 
 Eigen::Quaterniond read_quaternion(const float* v) {
   return Eigen::Quaterniond(v[0], v[1], v[2], v[3]).normalized();
-}
-
-// w >= 0, the observation's sign convention (docs/observation.md).
-Eigen::Quaterniond sign_fixed(const Eigen::Quaterniond& q) {
-  return q.w() < 0.0 ? Eigen::Quaterniond(-q.w(), -q.x(), -q.y(), -q.z()) : q;
 }
 
 }  // namespace
@@ -62,7 +59,7 @@ Pose GoalRelabeler::target_of(const float* obs) const {
 
 void GoalRelabeler::write_goal(float* obs, const Pose& goal) const {
   const Pose ee = achieved_goal(obs);
-  const Eigen::Quaterniond q = sign_fixed(goal.orientation.normalized());
+  const Eigen::Quaterniond q = detail::sign_fixed(goal.orientation.normalized());
   for (int i = 0; i < 3; ++i) {
     obs[target_position_ + i] = static_cast<float>(goal.position[i]);
     obs[relative_ + i] = static_cast<float>(goal.position[i] - ee.position[i]);

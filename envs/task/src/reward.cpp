@@ -1,4 +1,5 @@
 #include "freefloat/envs/reward.hpp"
+#include "freefloat/common/units.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -8,7 +9,6 @@ namespace freefloat::envs {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-constexpr double kRadToDeg = 57.29577951308232;
 
 double point_box_distance(const Eigen::Vector3d& local, double half) {
   const Eigen::Vector3d outside = (local.cwiseAbs().array() - half).cwiseMax(0.0).matrix();
@@ -169,11 +169,11 @@ void evaluate_goal_terms(const RewardConfig& c, const Pose& target, const Pose& 
   out.theta = orientation_error(target.orientation, ee.orientation);
 
   out.position = -c.k_d * out.d;
-  out.orientation = -c.k_theta * out.theta * kRadToDeg;
+  out.orientation = -c.k_theta * out.theta * common::kDegPerRad;
   out.distance_change = previous_d >= 0.0 ? -c.k_dd * (c.shaping_gamma * out.d - previous_d) : 0.0;
   out.orientation_change =
       previous_theta >= 0.0
-          ? -c.k_dtheta * kRadToDeg * (c.shaping_gamma * out.theta - previous_theta)
+          ? -c.k_dtheta * common::kDegPerRad * (c.shaping_gamma * out.theta - previous_theta)
           : 0.0;
 
   const bool near = out.d < c.d0;

@@ -4,6 +4,7 @@
 #include "freefloat/common/atomic_file.hpp"
 #include "freefloat/common/config.hpp"
 #include "freefloat/common/random.hpp"
+#include "freefloat/common/units.hpp"
 #include "reach_ik.hpp"
 
 #include <cmath>
@@ -16,8 +17,6 @@ namespace {
 using common::ConfigError;
 using common::ConfigMap;
 using common::Range;
-
-constexpr double kDeg = 0.017453292519943295;
 
 Eigen::VectorXd to_vec(const Interval3& v, bool hi) {
   Eigen::VectorXd out(3);
@@ -72,7 +71,8 @@ void read_reward(const ConfigMap& m, RewardConfig& r) {
   r.k_dtheta = m.number("k_dtheta", r.k_dtheta, nonneg);
   r.shaping_gamma = m.number("shaping_gamma", r.shaping_gamma, {0.0, 1.0});
   r.d0 = m.number("d0", r.d0, Range::positive());
-  r.theta0 = m.number("theta0_deg", r.theta0 / kDeg, {1e-9, 180.0}) * kDeg;
+  r.theta0 =
+      m.number("theta0_deg", r.theta0 / common::kRadPerDeg, {1e-9, 180.0}) * common::kRadPerDeg;
   r.r_d = m.number("r_d", r.r_d, nonneg);
   r.r_theta = m.number("r_theta", r.r_theta, nonneg);
   r.p_l = m.number("p_l", r.p_l, nonneg);
@@ -104,7 +104,7 @@ void read_joints(const ConfigMap& j, ScenarioConfig& s) {
   } else if (j.has("q_deg")) {
     const std::vector<double> q = j.numbers("q_deg");
     s.joints.clear();
-    for (double v : q) s.joints.push_back({v * kDeg, v * kDeg});
+    for (double v : q) s.joints.push_back({v * common::kRadPerDeg, v * common::kRadPerDeg});
   } else {
     const std::vector<double> lo = j.numbers("lo_deg");
     const std::vector<double> hi = j.numbers("hi_deg");
@@ -119,7 +119,7 @@ void read_joints(const ConfigMap& j, ScenarioConfig& s) {
           j.fail("lo_deg", "joint " + std::to_string(i + 1) + ": " + std::to_string(lo[i]) +
                                " > hi_deg " + std::to_string(hi[i]) + " (need lo <= hi)");
         }
-        s.joints.push_back({lo[i] * kDeg, hi[i] * kDeg});
+        s.joints.push_back({lo[i] * common::kRadPerDeg, hi[i] * common::kRadPerDeg});
       }
     }
   }
@@ -136,7 +136,7 @@ void read_target(const ConfigMap& t, ScenarioConfig& s) {
     }
     s.target_orientation = Eigen::Quaterniond(q[0], q[1], q[2], q[3]).normalized();
   }
-  read_triple(t, "rpy", s.target_rpy, kDeg, "_deg");
+  read_triple(t, "rpy", s.target_rpy, common::kRadPerDeg, "_deg");
   t.finish();
 }
 

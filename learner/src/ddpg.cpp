@@ -301,13 +301,23 @@ void Ddpg::run_update(Batch& batch, bool actor_step) {
 void Ddpg::member_work(int m, Batch& batch, bool actor_step) {
   const int T = options_.threads;
   const int B = options_.batch_size;
-  const int K = critic_count();
   const int c0 = static_cast<int>(split(B, m, T));
   const int n = static_cast<int>(split(B, m + 1, T)) - c0;
-  const int od = obs_dim_, ad = act_dim_;
+  // Each member owns batch columns [c0, c0 + n) and a slice of every
+  // parameter array; the barriers order the phases that read another
+  // member's results.
+  critic_targets(batch, c0, n);
+  critic_step(m, batch, c0, n);
+  if (!actor_step) return;
+  team_->barrier();  // the actor step reads the updated critic
+  actor_update(m, batch, c0, n);
+  soft_target_updates(m);
+}
 
-  // ---- critic step, on columns [c0, c0 + n) ----
-  // Target action mu'(s') (TD3: smoothed and clipped).
+// y = r + discount * min_k Q'_k(s', mu'(s')) (TD3: mu' smoothed and clipped).
+void Ddpg::critic_targets(const Batch& batch, int c0, int n) {
+  const int K = critic_count();
+  const int od = obs_dim_, ad = act_dim_;
   std::memcpy(actor_ws_.input().col(c0).data(), batch.next_obs.col(c0).data(),
               sizeof(float) * od * n);
   actor_.forward(actor_target_.data(), actor_ws_, c0, n);
@@ -332,7 +342,14 @@ void Ddpg::member_work(int m, Batch& batch, bool actor_step) {
       qn = std::min(qn, critic_ws_[static_cast<std::size_t>(k)].output()(0, j));
     y_[j] = batch.reward[j] + batch.discount[j] * qn;  // discount 0: terminal, y = r
   }
-  // Online critics on (s, a), loss 1/B sum w (y - Q)^2.
+}
+
+// One gradient step of every online critic on (s, a), loss 1/B sum w (y - Q)^2.
+void Ddpg::critic_step(int m, const Batch& batch, int c0, int n) {
+  const int T = options_.threads;
+  const int B = options_.batch_size;
+  const int K = critic_count();
+  const int od = obs_dim_, ad = act_dim_;
   const float scale = 2.0f / static_cast<float>(B);
   for (int k = 0; k < K; ++k) {
     MlpWorkspace<float>& ws = critic_ws_[static_cast<std::size_t>(k)];
@@ -368,10 +385,14 @@ void Ddpg::member_work(int m, Batch& batch, bool actor_step) {
         critic_params_[static_cast<std::size_t>(k)].data(),
         critic_grad_[static_cast<std::size_t>(k)].data(), split(P, m, T), split(P, m + 1, T), f);
   }
-  if (!actor_step) return;
-  team_->barrier();  // the actor step reads the updated critic
+}
 
-  // ---- actor step: ascend Q1(s, mu(s)) ----
+// One gradient step of the actor ascending Q1(s, mu(s)).
+void Ddpg::actor_update(int m, const Batch& batch, int c0, int n) {
+  const int T = options_.threads;
+  const int B = options_.batch_size;
+  const int K = critic_count();
+  const int od = obs_dim_, ad = act_dim_;
   std::memcpy(actor_ws_.input().col(c0).data(), batch.obs.col(c0).data(), sizeof(float) * od * n);
   actor_.forward(actor_params_.data(), actor_ws_, c0, n);
   MlpWorkspace<float>& cw = critic_ws_[0];
@@ -437,8 +458,13 @@ void Ddpg::member_work(int m, Batch& batch, bool actor_step) {
     }
     team_->barrier();  // the target update below reads the scaled parameters
   }
+}
 
-  // ---- soft target updates (DDPG: every update; TD3: with the delayed actor step) ----
+// DDPG: every update; TD3: with the delayed actor step.
+void Ddpg::soft_target_updates(int m) {
+  const int T = options_.threads;
+  const int K = critic_count();
+  const std::int64_t PA = actor_.param_count();
   const float tau = static_cast<float>(options_.tau);
   soft_update(actor_target_.data(), actor_params_.data(), split(PA, m, T), split(PA, m + 1, T),
               tau);

@@ -154,6 +154,11 @@ class Ddpg {
  private:
   void run_update(Batch& batch, bool actor_step);
   void member_work(int member, Batch& batch, bool actor_step);
+  // The phases of one update, each on one member's share (member_work).
+  void critic_targets(const Batch& batch, int c0, int n);
+  void critic_step(int member, const Batch& batch, int c0, int n);
+  void actor_update(int member, const Batch& batch, int c0, int n);
+  void soft_target_updates(int member);
   // The feedback term of column j: a_k <- clamp(a_k - g_k * rates(k, j), -1, 1).
   void apply_feedback(const Eigen::MatrixXf& rates, int j, float* a) const;
 

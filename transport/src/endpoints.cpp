@@ -24,8 +24,11 @@ void configure(zmq::socket_t& s, const SocketOptions& o, bool binding) {
   s.set(zmq::sockopt::maxmsgsize, o.max_message_bytes);
   s.set(zmq::sockopt::reconnect_ivl, ms(o.reconnect_ivl));
   s.set(zmq::sockopt::reconnect_ivl_max, ms(o.reconnect_ivl_max));
-  s.set(zmq::sockopt::heartbeat_ivl, ms(o.heartbeat_ivl));
-  s.set(zmq::sockopt::heartbeat_timeout, ms(o.heartbeat_timeout));
+  s.set(zmq::sockopt::tcp_keepalive, 1);
+  s.set(zmq::sockopt::tcp_keepalive_idle, static_cast<int>(o.keepalive_idle.count()));
+  s.set(zmq::sockopt::tcp_keepalive_intvl, static_cast<int>(o.keepalive_interval.count()));
+  s.set(zmq::sockopt::tcp_keepalive_cnt, o.keepalive_probes);
+  s.set(zmq::sockopt::tcp_maxrt, ms(o.max_retransmit));
   if (binding && o.curve_client) {
     throw std::invalid_argument(
         "SocketOptions: a binding socket is the CURVE server; set curve_server, not curve_client");

@@ -54,9 +54,18 @@ struct SocketOptions {
   std::int64_t max_message_bytes = std::int64_t{64} << 20;
   std::chrono::milliseconds reconnect_ivl{100};
   std::chrono::milliseconds reconnect_ivl_max{5000};
-  // ZMTP heartbeats detect a dead peer (kill -9, cable) within heartbeat_timeout.
-  std::chrono::milliseconds heartbeat_ivl{1000};
-  std::chrono::milliseconds heartbeat_timeout{5000};
+  // A dead peer is noticed by TCP, not by ZMTP heartbeats: a killed process's
+  // kernel resets the connection at once; a silent one (cable, powered-off
+  // host) fails keepalive_probes probes sent keepalive_interval apart after
+  // keepalive_idle without traffic, and unacknowledged data fails after
+  // max_retransmit (TCP_USER_TIMEOUT). libzmq 4.3.4 aborts the process
+  // (`!_io_error`, stream_engine_base.cpp) when a heartbeat is written on a
+  // connection whose input it stopped at the receive HWM: a learner whose
+  // ingest is full, the normal backpressure, would die of it.
+  std::chrono::seconds keepalive_idle{2};
+  std::chrono::seconds keepalive_interval{1};
+  int keepalive_probes = 3;
+  std::chrono::milliseconds max_retransmit{5000};
   bool allow_remote = false;                    // permit binding a non-loopback address
   std::optional<CurveServerKeys> curve_server;  // binding side with CURVE
   std::optional<CurveClientKeys> curve_client;  // connecting side with CURVE

@@ -30,6 +30,12 @@ target_compile_options(freefloat_flags INTERFACE -Wall -Wextra -Wpedantic)
 if(FREEFLOAT_WERROR)
   target_compile_options(freefloat_flags INTERFACE -Werror)
 endif()
+if(FREEFLOAT_UNITY AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  # In a unity batch every source is an included file, so GCC takes a class
+  # of a source with a member from that source's anonymous namespace for a
+  # header's class that leaks internal linkage; it is not one.
+  target_compile_options(freefloat_flags INTERFACE -Wno-subobject-linkage)
+endif()
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
   if(FREEFLOAT_NATIVE)
     target_compile_options(freefloat_flags INTERFACE -march=native)

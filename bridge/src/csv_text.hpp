@@ -3,6 +3,8 @@
 // and the short form of a number its messages use.
 #pragma once
 
+#include "freefloat/common/number_text.hpp"
+
 #include <cstdio>
 #include <stdexcept>
 #include <string>
@@ -11,12 +13,7 @@
 
 namespace freefloat::bridge::csv {
 
-// A number for a message: six significant digits ("0.125", "1e+06").
-inline std::string short_number(double v) {
-  char buf[48];
-  std::snprintf(buf, sizeof buf, "%.6g", v);
-  return buf;
-}
+using common::short_number;  // a number for a message
 
 inline std::string trim(std::string_view s) {
   const auto b = s.find_first_not_of(" \t\r");

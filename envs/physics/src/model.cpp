@@ -2,7 +2,7 @@
 
 #include "builtin_models.hpp"
 #include "freefloat/common/config.hpp"
-#include "number_text.hpp"
+#include "freefloat/common/number_text.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -103,8 +103,8 @@ LinkDescription parse_link(const ConfigMap& map, int index) {
     const double norm = axis.norm();
     if (!(norm > 1e-9)) {
       map.fail("axis",
-               "[" + detail::number_text(axis[0]) + ", " + detail::number_text(axis[1]) + ", " +
-                   detail::number_text(axis[2]) +
+               "[" + common::short_number(axis[0]) + ", " + common::short_number(axis[1]) + ", " +
+                   common::short_number(axis[2]) +
                    "] cannot be normalised; allowed: any non-zero vector (it is normalised)");
     }
     link.joint_axis = axis / norm;

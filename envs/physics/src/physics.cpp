@@ -1,7 +1,7 @@
 #include "freefloat/envs/physics.hpp"
 
 #include "chain.hpp"
-#include "number_text.hpp"
+#include "freefloat/common/number_text.hpp"
 #include "ode_runtime.hpp"
 
 #include <ode/ode.h>
@@ -53,7 +53,7 @@ PhysicsOptions PhysicsOptions::preset(const std::string& name, const ModelDescri
 
 void PhysicsOptions::validate() const {
   if (!(control_dt > 0.0) || !std::isfinite(control_dt) || control_dt > 10.0) {
-    throw std::invalid_argument("physics control_dt = " + detail::number_text(control_dt) +
+    throw std::invalid_argument("physics control_dt = " + common::short_number(control_dt) +
                                 " s is invalid; allowed: (0, 10] s");
   }
   if (substeps < 1 || substeps > 100000) {
@@ -61,13 +61,13 @@ void PhysicsOptions::validate() const {
                                 " is invalid; allowed: 1 to 100000");
   }
   if (!(erp >= 0.0 && erp <= 1.0)) {
-    throw std::invalid_argument("physics erp = " + detail::number_text(erp) +
+    throw std::invalid_argument("physics erp = " + common::short_number(erp) +
                                 " is invalid; allowed: [0, 1]");
   }
   if (!(max_substep_rotation == 0.0 ||
         (max_substep_rotation >= 0.01 && max_substep_rotation <= 1.0))) {
     throw std::invalid_argument(
-        "physics max_substep_rotation = " + detail::number_text(max_substep_rotation) +
+        "physics max_substep_rotation = " + common::short_number(max_substep_rotation) +
         " rad is invalid; allowed: 0 (fixed substeps) or [0.01, 1]");
   }
   if (max_substeps < 1 || max_substeps > 100000) {
@@ -75,7 +75,7 @@ void PhysicsOptions::validate() const {
                                 " is invalid; allowed: 1 to 100000");
   }
   if (!(cfm >= 0.0) || !std::isfinite(cfm)) {
-    throw std::invalid_argument("physics cfm = " + detail::number_text(cfm) +
+    throw std::invalid_argument("physics cfm = " + common::short_number(cfm) +
                                 " is invalid; allowed: >= 0");
   }
 }
@@ -406,12 +406,12 @@ struct Physics::Impl {
                                      : "body " + std::to_string(g) + " (" + group_name(g) + ")";
       divergence =
           "model '" + model.name + "': the motion ran away at t = " +
-          detail::number_text(static_cast<double>(step_count) * options.control_dt) +
+          common::short_number(static_cast<double>(step_count) * options.control_dt) +
           " s, substep " + std::to_string(substep + 1) + " of " + std::to_string(current_substeps) +
           ": " + who +
-          (finite ? " turns " + detail::number_text(turn) + " rad per substep (|w| = " +
-                        detail::number_text(w.norm()) + " rad/s, h = " + detail::number_text(h) +
-                        " s; allowed <= " + detail::number_text(Physics::kDivergedRotation) + ")"
+          (finite ? " turns " + common::short_number(turn) + " rad per substep (|w| = " +
+                        common::short_number(w.norm()) + " rad/s, h = " + common::short_number(h) +
+                        " s; allowed <= " + common::short_number(Physics::kDivergedRotation) + ")"
                   : " has a non-finite state") +
           "; the integration stopped there. Raise max_substeps (or substeps), or keep "
           "the torques from spinning a light link up for this long";
@@ -437,7 +437,7 @@ struct Physics::Impl {
     for (int j = 0; j < n; ++j) {
       if (!std::isfinite(u[j])) {
         throw std::invalid_argument("Physics::step: torque " + std::to_string(j + 1) + " = " +
-                                    detail::number_text(u[j]) + " N·m is not finite (model '" +
+                                    common::short_number(u[j]) + " N·m is not finite (model '" +
                                     model.name + "')");
       }
     }

@@ -106,7 +106,8 @@ std::vector<std::string> make_frames(const IngestOptions& o, const transport::Ex
   return frames;
 }
 
-void run_bench_ingest(const IngestOptions& o) {
+// The frames' expectations, after checking the options a user typed.
+transport::Expectations bench_expectations(const IngestOptions& o) {
   if (o.pushers < 1 || o.pushers > 64) throw std::invalid_argument("--pushers must be 1..64");
   if (o.batch < 1 || o.batch > 65536) throw std::invalid_argument("--batch must be 1..65536");
   if (!(o.seconds > 0)) throw std::invalid_argument("--seconds must be > 0");
@@ -119,33 +120,69 @@ void run_bench_ingest(const IngestOptions& o) {
   e.act_dim = static_cast<std::uint32_t>(o.act_dim);
   e.max_transitions = static_cast<std::uint32_t>(o.batch);
 
-  // Decode-only throughput (one thread, no sockets): the ceiling of the edge.
-  {
-    const std::vector<std::string> frames = make_frames(o, e, 999);
-    transport::TransitionDecoder decoder(e);
-    std::uint64_t n = 0, bytes = 0;
-    const auto t0 = std::chrono::steady_clock::now();
-    double elapsed = 0;
-    while (elapsed < std::min(1.0, o.seconds)) {
-      for (const std::string& f : frames) {
-        if (!decoder.decode(f)) throw std::runtime_error("bench frame rejected");
-        n += decoder.size();
-        bytes += f.size();
-      }
-      elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    }
-    nlohmann::json j{{"bench", "ingest_decode"},
-                     {"batch", o.batch},
-                     {"obs_dim", o.obs_dim},
-                     {"act_dim", o.act_dim},
-                     {"frame_bytes", frames[0].size()},
-                     {"seconds", elapsed},
-                     {"transitions_per_s", static_cast<double>(n) / elapsed},
-                     {"mbytes_per_s", static_cast<double>(bytes) / elapsed / 1e6}};
-    std::cout << j.dump() << std::endl;
-  }
+  return e;
+}
 
-  // Separate contexts, as the actors and the learner are separate processes.
+// Decode-only throughput (one thread, no sockets): the ceiling of the edge.
+void bench_decode_only(const IngestOptions& o, const transport::Expectations& e) {
+  const std::vector<std::string> frames = make_frames(o, e, 999);
+  transport::TransitionDecoder decoder(e);
+  std::uint64_t n = 0, bytes = 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  double elapsed = 0;
+  while (elapsed < std::min(1.0, o.seconds)) {
+    for (const std::string& f : frames) {
+      if (!decoder.decode(f)) throw std::runtime_error("bench frame rejected");
+      n += decoder.size();
+      bytes += f.size();
+    }
+    elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
+  nlohmann::json j{{"bench", "ingest_decode"},
+                   {"batch", o.batch},
+                   {"obs_dim", o.obs_dim},
+                   {"act_dim", o.act_dim},
+                   {"frame_bytes", frames[0].size()},
+                   {"seconds", elapsed},
+                   {"transitions_per_s", static_cast<double>(n) / elapsed},
+                   {"mbytes_per_s", static_cast<double>(bytes) / elapsed / 1e6}};
+  std::cout << j.dump() << std::endl;
+}
+
+// What the receiver of the loopback run counted while measuring.
+struct IngestTally {
+  std::uint64_t transitions = 0, batches = 0, bytes = 0, rejected = 0, would_block = 0;
+  double seconds = 0, process_cpu = 0, receiver_cpu = 0;
+};
+
+void print_ingest(const IngestOptions& o, const IngestTally& t) {
+  const double elapsed = t.seconds;
+  const std::uint64_t transitions = t.transitions;
+  const double receiver_cpu = t.receiver_cpu;
+  nlohmann::json j{{"bench", "ingest"},
+                   {"pushers", o.pushers},
+                   {"batch", o.batch},
+                   {"obs_dim", o.obs_dim},
+                   {"act_dim", o.act_dim},
+                   {"transport", "tcp loopback"},
+                   {"seconds", elapsed},
+                   {"batches", t.batches},
+                   {"transitions", transitions},
+                   {"transitions_per_s", static_cast<double>(transitions) / elapsed},
+                   {"mbytes_per_s", static_cast<double>(t.bytes) / elapsed / 1e6},
+                   {"rejected", t.rejected},
+                   {"process_cpu_seconds", t.process_cpu},
+                   {"receiver_cpu_seconds", receiver_cpu},
+                   {"transitions_per_receiver_cpu_s",
+                    receiver_cpu > 0 ? static_cast<double>(transitions) / receiver_cpu : 0.0},
+                   {"pusher_would_block", t.would_block},
+                   {"hardware_threads", std::thread::hardware_concurrency()}};
+  std::cout << j.dump() << std::endl;
+}
+
+// K pusher threads on one context, the receiver on another (actors and the
+// learner are separate processes), over loopback tcp.
+IngestTally bench_loopback(const IngestOptions& o, const transport::Expectations& e) {
   transport::Context learner_ctx(1);
   transport::Context actors_ctx(1);
   transport::PullReceiver ingest(learner_ctx, "tcp://127.0.0.1:*");
@@ -201,25 +238,20 @@ void run_bench_ingest(const IngestOptions& o) {
   const double receiver_cpu = cpu_seconds(CLOCK_THREAD_CPUTIME_ID) - receiver_cpu0;
   stop = true;
   for (auto& t : pushers) t.join();
-  nlohmann::json j{{"bench", "ingest"},
-                   {"pushers", o.pushers},
-                   {"batch", o.batch},
-                   {"obs_dim", o.obs_dim},
-                   {"act_dim", o.act_dim},
-                   {"transport", "tcp loopback"},
-                   {"seconds", elapsed},
-                   {"batches", batches},
-                   {"transitions", transitions},
-                   {"transitions_per_s", static_cast<double>(transitions) / elapsed},
-                   {"mbytes_per_s", static_cast<double>(bytes) / elapsed / 1e6},
-                   {"rejected", rejects.total()},
-                   {"process_cpu_seconds", process_cpu},
-                   {"receiver_cpu_seconds", receiver_cpu},
-                   {"transitions_per_receiver_cpu_s",
-                    receiver_cpu > 0 ? static_cast<double>(transitions) / receiver_cpu : 0.0},
-                   {"pusher_would_block", would_block.load()},
-                   {"hardware_threads", std::thread::hardware_concurrency()}};
-  std::cout << j.dump() << std::endl;
+  return IngestTally{.transitions = transitions,
+                     .batches = batches,
+                     .bytes = bytes,
+                     .rejected = rejects.total(),
+                     .would_block = would_block.load(),
+                     .seconds = elapsed,
+                     .process_cpu = process_cpu,
+                     .receiver_cpu = receiver_cpu};
+}
+
+void run_bench_ingest(const IngestOptions& o) {
+  const transport::Expectations e = bench_expectations(o);
+  bench_decode_only(o, e);
+  print_ingest(o, bench_loopback(o, e));
 }
 
 }  // namespace

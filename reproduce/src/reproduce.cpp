@@ -471,6 +471,70 @@ std::string results_json(const std::vector<CaseOutcome>& outcomes, const TableCo
       .dump(1);
 }
 
+namespace {
+
+// The case's config with its overlay (source, text) laid over it, if any.
+std::string case_config_text(const CaseInfo& info,
+                             const std::pair<std::string, std::string>& overlay,
+                             const std::string& configs_dir) {
+  std::string text = config_text(info, configs_dir);
+  if (!overlay.first.empty()) {
+    const std::string case_source =
+        info.config_file.empty() ? "configs/reproduce/" + info.name + ".yaml" : info.config_file;
+    text = "# " + case_source + " with " + overlay.first +
+           " laid over it (freefloat reproduce --overlay; docs/results.md)\n" +
+           common::merge_yaml(text, case_source, overlay.second, overlay.first);
+  }
+  return text;
+}
+
+// Trains one case in its own `freefloat train` and fills `o` from its run;
+// throws on a config that cannot run.
+void train_case(CaseOutcome& o, const std::string& text, const ReproduceOptions& options,
+                const std::string& binary, const std::string& log_path,
+                std::chrono::steady_clock::time_point start, std::ostream& log) {
+  // Parsed here so a broken config (or a best-snapshot suite that is the
+  // run's own) fails before a subprocess is started.
+  const training::TrainConfig parsed = training::parse_train_config(text, o.config_path);
+  if (options.best_eval_seed == parsed.evaluation.seed) {
+    throw std::invalid_argument("--best-eval-seed " + std::to_string(options.best_eval_seed) +
+                                " is this case's own evaluation seed (the best snapshot is "
+                                "picked on that suite); pick another");
+  }
+  common::write_file_atomically(o.config_path, text);
+  fs::remove_all(o.run_dir);  // a re-run starts clean: old snapshots would be mixed in
+  std::vector<std::string> argv = {
+      binary,      "train",   "--config",      o.config_path,
+      "--run-dir", o.run_dir, "--max-minutes", fmt(options.budget_minutes, 4)};
+  if (options.actors > 0) {
+    argv.push_back("--actors");
+    argv.push_back(std::to_string(options.actors));
+  }
+  argv.insert(argv.end(), options.train_args.begin(), options.train_args.end());
+  const int rc = common::ChildProcess(argv, common::log_to(log_path, false)).wait();
+  o.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  if (rc != 0) {
+    o.error = "freefloat train ended with " + common::describe_exit_status(rc) + " (" + log_path +
+              "): " + tail_of(log_path, 300);
+  } else {
+    fill_from_run(o, options, log);
+  }
+}
+
+void log_outcome(const CaseOutcome& o, std::ostream& log) {
+  if (o.ok) {
+    log << "[reproduce]   " << o.info.name << ": success " << fmt(o.success, 1)
+        << " %, capture+avoid " << fmt(o.capture_avoid, 1) << " %, min d " << fmt(o.min_d, 4)
+        << " m, min theta " << fmt(o.min_theta_deg, 2) << " deg, " << o.env_steps
+        << " env steps in " << fmt(o.wall_seconds, 0) << " s; report " << o.report << "\n";
+  } else {
+    log << "[reproduce]   " << o.info.name << " FAILED: " << o.error << "\n";
+  }
+  log << std::flush;
+}
+
+}  // namespace
+
 std::vector<CaseOutcome> run_reproduction(const ReproduceOptions& options) {
   if (!(options.budget_minutes > 0) || !std::isfinite(options.budget_minutes)) {
     throw std::invalid_argument("--budget-minutes must be > 0, got " +
@@ -519,42 +583,8 @@ std::vector<CaseOutcome> run_reproduction(const ReproduceOptions& options) {
         << std::flush;
     const auto start = std::chrono::steady_clock::now();
     try {
-      std::string text = config_text(o.info, options.configs_dir);
-      if (!overlay.first.empty()) {
-        const std::string case_source = o.info.config_file.empty()
-                                            ? "configs/reproduce/" + o.info.name + ".yaml"
-                                            : o.info.config_file;
-        text = "# " + case_source + " with " + overlay.first +
-               " laid over it (freefloat reproduce --overlay; docs/results.md)\n" +
-               common::merge_yaml(text, case_source, overlay.second, overlay.first);
-      }
-      // Parsed here so a broken config (or a best-snapshot suite that is the
-      // run's own) fails before a subprocess is started.
-      const training::TrainConfig parsed = training::parse_train_config(text, o.config_path);
-      if (options.best_eval_seed == parsed.evaluation.seed) {
-        throw std::invalid_argument("--best-eval-seed " + std::to_string(options.best_eval_seed) +
-                                    " is this case's own evaluation seed (the best snapshot is "
-                                    "picked on that suite); pick another");
-      }
-      common::write_file_atomically(o.config_path, text);
-      fs::remove_all(o.run_dir);  // a re-run starts clean: old snapshots would be mixed in
-      std::vector<std::string> argv = {
-          binary,      "train",   "--config",      o.config_path,
-          "--run-dir", o.run_dir, "--max-minutes", fmt(options.budget_minutes, 4)};
-      if (options.actors > 0) {
-        argv.push_back("--actors");
-        argv.push_back(std::to_string(options.actors));
-      }
-      argv.insert(argv.end(), options.train_args.begin(), options.train_args.end());
-      const int rc = common::ChildProcess(argv, common::log_to(log_path, false)).wait();
-      o.wall_seconds =
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-      if (rc != 0) {
-        o.error = "freefloat train ended with " + common::describe_exit_status(rc) + " (" +
-                  log_path + "): " + tail_of(log_path, 300);
-      } else {
-        fill_from_run(o, options, log);
-      }
+      const std::string text = case_config_text(o.info, overlay, options.configs_dir);
+      train_case(o, text, options, binary, log_path, start, log);
     } catch (const std::exception& e) {
       if (o.wall_seconds == 0.0) {
         o.wall_seconds =
@@ -563,15 +593,7 @@ std::vector<CaseOutcome> run_reproduction(const ReproduceOptions& options) {
       o.ok = false;
       o.error = e.what();
     }
-    if (o.ok) {
-      log << "[reproduce]   " << o.info.name << ": success " << fmt(o.success, 1)
-          << " %, capture+avoid " << fmt(o.capture_avoid, 1) << " %, min d " << fmt(o.min_d, 4)
-          << " m, min theta " << fmt(o.min_theta_deg, 2) << " deg, " << o.env_steps
-          << " env steps in " << fmt(o.wall_seconds, 0) << " s; report " << o.report << "\n";
-    } else {
-      log << "[reproduce]   " << o.info.name << " FAILED: " << o.error << "\n";
-    }
-    log << std::flush;
+    log_outcome(o, log);
     outcomes.push_back(o);
     common::write_file_atomically((fs::path(options.run_root) / "results.md").string(),
                                   results_markdown(outcomes, context));

@@ -77,9 +77,8 @@ void add_meta(onnx::ModelProto& model, const std::string& key, const std::string
   e->set_value(value);
 }
 
-}  // namespace
-
-std::string export_onnx(const PolicySnapshot& snapshot) {
+// Refuses what a stateless graph cannot express.
+void check_exportable(const PolicySnapshot& snapshot) {
   validate_snapshot(snapshot, "snapshot to export");
   if (snapshot.decision_interval != 1) {
     // One graph call is one control step of a stateless function; this
@@ -91,10 +90,11 @@ std::string export_onnx(const PolicySnapshot& snapshot) {
         " control steps and holds its decision in between; an ONNX graph is stateless and "
         "cannot hold it. Export it with --format c (its _decide/_control pair does)");
   }
-  const NetworkWeights& net = snapshot.network;
-  const SnapshotMetadata& meta = snapshot.metadata;
+}
 
-  onnx::ModelProto model;
+// The model's header: versions, producer, and the snapshot's metadata.
+void describe_model(onnx::ModelProto& model, const PolicySnapshot& snapshot) {
+  const SnapshotMetadata& meta = snapshot.metadata;
   model.set_ir_version(kIrVersion);
   onnx::OperatorSetIdProto* opset = model.add_opset_import();
   opset->set_domain("");
@@ -118,28 +118,24 @@ std::string export_onnx(const PolicySnapshot& snapshot) {
   add_meta(model, "config_hash", meta.config_hash);
   add_meta(model, "observation_names", join(meta.observation_names));
   add_meta(model, "action_names", join(meta.action_names));
+}
 
-  onnx::GraphProto& g = *model.mutable_graph();
-  g.set_name("freefloat_policy");
-  set_io(g.add_input(), "obs", net.input_size(),
-         "observations, one row each, layout: " + join(meta.observation_names));
-  set_io(g.add_output(), "torques", net.output_size(),
-         "joint torques in N*m: " + join(meta.action_names));
+// (obs - mean) / stddev clipped to +-clip; returns the graph value it wrote.
+std::string add_normalizer(onnx::GraphProto& g, const NormalizerState& norm, std::string x) {
+  if (norm.mean.size() == 0) return x;
+  const auto d = static_cast<std::int64_t>(norm.mean.size());
+  add_tensor(g, "norm_mean", {d}, norm.mean.data(), norm.mean.size());
+  add_tensor(g, "norm_stddev", {d}, norm.stddev.data(), norm.stddev.size());
+  const Eigen::VectorXf clip = Eigen::VectorXf::Constant(d, norm.clip);
+  add_tensor(g, "norm_clip", {d}, clip.data(), static_cast<std::size_t>(d));
+  add_node(g, "Sub", {x, "norm_mean"}, "obs_centred");
+  add_node(g, "Div", {"obs_centred", "norm_stddev"}, "obs_scaled");
+  add_clamp(g, "obs_scaled", "norm_clip", "clip", "obs_normalised");
+  return "obs_normalised";
+}
 
-  std::string x = "obs";
-  const NormalizerState& norm = snapshot.normalizer;
-  if (norm.mean.size() > 0) {
-    const auto d = static_cast<std::int64_t>(norm.mean.size());
-    add_tensor(g, "norm_mean", {d}, norm.mean.data(), norm.mean.size());
-    add_tensor(g, "norm_stddev", {d}, norm.stddev.data(), norm.stddev.size());
-    const Eigen::VectorXf clip = Eigen::VectorXf::Constant(d, norm.clip);
-    add_tensor(g, "norm_clip", {d}, clip.data(), static_cast<std::size_t>(d));
-    add_node(g, "Sub", {x, "norm_mean"}, "obs_centred");
-    add_node(g, "Div", {"obs_centred", "norm_stddev"}, "obs_scaled");
-    add_clamp(g, "obs_scaled", "norm_clip", "clip", "obs_normalised");
-    x = "obs_normalised";
-  }
-
+// The MLP's layers after value x; returns its output's name.
+std::string add_network(onnx::GraphProto& g, const NetworkWeights& net, std::string x) {
   for (std::size_t i = 0; i < net.layers.size(); ++i) {
     const DenseLayer& layer = net.layers[i];
     const std::string p = "layer" + std::to_string(i);
@@ -163,24 +159,50 @@ std::string export_onnx(const PolicySnapshot& snapshot) {
       x = p + "_tanh";
     }
   }
-  if (const RateFeedback& feedback = snapshot.rate_feedback; !feedback.empty()) {
-    // action = clamp(h - obs S, -1, 1), S (obs x act) holding gain_k at
-    // (index_k, k): a MatMul picks and scales the rates, where Gather would
-    // need an opset many small runtimes lack.
-    const std::int64_t obs_dim = net.input_size(), act_dim = net.output_size();
-    Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> select =
-        Eigen::MatrixXf::Zero(obs_dim, act_dim);
-    for (std::int64_t k = 0; k < act_dim; ++k)
-      select(feedback.observation_index[static_cast<std::size_t>(k)], k) = feedback.gain(k);
-    add_tensor(g, "rate_feedback_select", {obs_dim, act_dim}, select.data(),
-               static_cast<std::size_t>(select.size()));
-    const Eigen::VectorXf one = Eigen::VectorXf::Ones(act_dim);
-    add_tensor(g, "action_bound", {act_dim}, one.data(), static_cast<std::size_t>(act_dim));
-    add_node(g, "MatMul", {"obs", "rate_feedback_select"}, "rate_feedback");
-    add_node(g, "Sub", {x, "rate_feedback"}, "action_unclamped");
-    add_clamp(g, "action_unclamped", "action_bound", "action_clip", "action");
-    x = "action";
-  }
+  return x;
+}
+
+// action = clamp(h - obs S, -1, 1), S (obs x act) holding gain_k at
+// (index_k, k): a MatMul picks and scales the rates, where Gather would
+// need an opset many small runtimes lack.
+std::string add_rate_feedback(onnx::GraphProto& g, const PolicySnapshot& snapshot, std::string x) {
+  const RateFeedback& feedback = snapshot.rate_feedback;
+  if (feedback.empty()) return x;
+  const NetworkWeights& net = snapshot.network;
+  const std::int64_t obs_dim = net.input_size(), act_dim = net.output_size();
+  Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> select =
+      Eigen::MatrixXf::Zero(obs_dim, act_dim);
+  for (std::int64_t k = 0; k < act_dim; ++k)
+    select(feedback.observation_index[static_cast<std::size_t>(k)], k) = feedback.gain(k);
+  add_tensor(g, "rate_feedback_select", {obs_dim, act_dim}, select.data(),
+             static_cast<std::size_t>(select.size()));
+  const Eigen::VectorXf one = Eigen::VectorXf::Ones(act_dim);
+  add_tensor(g, "action_bound", {act_dim}, one.data(), static_cast<std::size_t>(act_dim));
+  add_node(g, "MatMul", {"obs", "rate_feedback_select"}, "rate_feedback");
+  add_node(g, "Sub", {x, "rate_feedback"}, "action_unclamped");
+  add_clamp(g, "action_unclamped", "action_bound", "action_clip", "action");
+  return "action";
+}
+
+}  // namespace
+
+std::string export_onnx(const PolicySnapshot& snapshot) {
+  check_exportable(snapshot);
+  const NetworkWeights& net = snapshot.network;
+  const SnapshotMetadata& meta = snapshot.metadata;
+  onnx::ModelProto model;
+  describe_model(model, snapshot);
+
+  onnx::GraphProto& g = *model.mutable_graph();
+  g.set_name("freefloat_policy");
+  set_io(g.add_input(), "obs", net.input_size(),
+         "observations, one row each, layout: " + join(meta.observation_names));
+  set_io(g.add_output(), "torques", net.output_size(),
+         "joint torques in N*m: " + join(meta.action_names));
+
+  std::string x = add_normalizer(g, snapshot.normalizer, "obs");
+  x = add_network(g, net, x);
+  x = add_rate_feedback(g, snapshot, x);
   add_tensor(g, "torque_limits", {snapshot.torque_limits.size()}, snapshot.torque_limits.data(),
              static_cast<std::size_t>(snapshot.torque_limits.size()));
   add_node(g, "Mul", {x, "torque_limits"}, "torques");

@@ -7,20 +7,24 @@
 # not take (profiles, build, depends_on conditions), gives the learner DNS
 # round-robin discovery with its ports published on its node, and deploys it.
 #
-# Usage: deploy/stack-deploy.sh [--profile NAME]... [--print] STACK
-#   --profile NAME  also deploy the services of profile NAME (hil, monitoring)
-#   --print         print the rendered stack file instead of deploying it
+# Usage: deploy/stack-deploy.sh [--profile NAME]... [--curve-secrets] [--print] STACK
+#   --profile NAME   also deploy the services of profile NAME (hil, monitoring)
+#   --curve-secrets  the CURVE keys as swarm secrets from this host's files
+#                    (docker-compose.curve.yml; needed on several nodes, where
+#                    the keygen service's node-local volume reaches one node)
+#   --print          print the rendered stack file instead of deploying it
 # Needs docker-compose (v1, a Python program: its python3 and PyYAML render)
 # and, to deploy, a swarm manager (docker swarm init).
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 
-profiles=() print=0 stack=""
+profiles=() print=0 secrets=0 stack=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --profile) profiles+=("$2"); shift 2 ;;
     --print) print=1; shift ;;
-    -h|--help) sed -n '2,14p' "$0"; exit 0 ;;
+    --curve-secrets) secrets=1; shift ;;
+    -h|--help) sed -n '2,17p' "$0"; exit 0 ;;
     -*) echo "stack-deploy: unknown option '$1' (see --help)" >&2; exit 2 ;;
     *) [ -z "$stack" ] || { echo "stack-deploy: one STACK name only" >&2; exit 2; }; stack="$1"; shift ;;
   esac
@@ -29,19 +33,30 @@ done
 
 env_args=()
 [ -f "$here/.env" ] && env_args=(--env-file "$here/.env")
-rendered=$(docker-compose -f "$here/docker-compose.yml" "${env_args[@]}" config)
+files=(-f "$here/docker-compose.yml")
+[ "$secrets" = 1 ] && files+=(-f "$here/docker-compose.curve.yml")
+rendered=$(docker-compose "${files[@]}" "${env_args[@]}" config)
 
 python=/usr/bin/python3
 [ -x "$python" ] || python=python3
-stackfile=$(FREEFLOAT_PROFILES="${profiles[*]:-}" "$python" -c '
+stackfile=$(FREEFLOAT_PROFILES="${profiles[*]:-}" FREEFLOAT_CURVE_SECRETS="$secrets" "$python" -c '
 import os, sys, yaml
 doc = yaml.safe_load(sys.stdin)
 wanted = set(os.environ["FREEFLOAT_PROFILES"].split())
+# With the keys as secrets, the keygen service and its node-local volume go:
+# compose merges the override into the volume lists, it cannot remove them.
+secrets = os.environ["FREEFLOAT_CURVE_SECRETS"] == "1"
 services = {}
 for name, s in doc["services"].items():
     p = s.pop("profiles", None)
     if p and not wanted.intersection(p):
         continue
+    if secrets and name == "keygen":
+        continue
+    if secrets and "volumes" in s:
+        s["volumes"] = [v for v in s["volumes"] if str(v).split(":")[1:2] != ["/keys"]]
+        if not s["volumes"]:
+            del s["volumes"]
     s.pop("build", None)
     # Swarm takes depends_on as a list (and ignores it); compose renders conditions.
     if isinstance(s.get("depends_on"), dict):
@@ -68,6 +83,13 @@ if learner is not None:
     if ports:
         learner["ports"] = ports
 doc["services"] = services
+if secrets:
+    doc.get("volumes", {}).pop("keys", None)
+    if not doc.get("volumes"):
+        doc.pop("volumes", None)
+    # Only the secrets a deployed service reads: swarm creates every one listed.
+    used = {x["source"] for s in services.values() for x in s.get("secrets", [])}
+    doc["secrets"] = {k: v for k, v in doc.get("secrets", {}).items() if k in used}
 doc["version"] = "3.9"
 yaml.safe_dump(doc, sys.stdout, default_flow_style=False, sort_keys=False)
 ' <<<"$rendered")

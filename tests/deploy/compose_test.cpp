@@ -147,6 +147,50 @@ TEST(Swarm, StackDeployRendersTheComposeFileWithoutWhatSwarmRefuses) {
   }
 }
 
+TEST(Swarm, StackDeployWithCurveSecretsHandsEveryServiceItsKeysAsSecrets) {
+  if (!on_path("docker-compose"))
+    GTEST_SKIP() << "docker-compose not installed: deploy/stack-deploy.sh cannot render";
+  TempDir tmp("ff-stack-secrets");
+  const std::string keys = (tmp.path() / "keys").string();
+  Process keygen({FREEFLOAT_BINARY, "keygen", "--fleet", keys, "--actors", "2"}, {},
+                 tmp.path() / "keygen.log");
+  ASSERT_EQ(keygen.wait_for(std::chrono::seconds(60)).exit_code, 0);
+  Process p({"bash", (deploy_dir() / "stack-deploy.sh").string(), "--curve-secrets", "--print"},
+            {{"DOCKER_HOST", "unix://" + (tmp.path() / "none.sock").string()}, {"KEYS_DIR", keys}},
+            tmp.path() / "stack.log");
+  const ProcessResult r = p.wait_for(std::chrono::seconds(60));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  // The rendered file starts at its first top-level key (any warnings come first).
+  std::size_t start = r.output.find("services:");
+  for (const char* key : {"networks:", "secrets:"}) start = std::min(start, r.output.find(key));
+  const YAML::Node doc = YAML::Load(r.output.substr(start));
+  // No keygen and no node-local key volume: on several nodes it reaches one.
+  EXPECT_FALSE(doc["services"]["keygen"]);
+  EXPECT_FALSE(doc["volumes"] && doc["volumes"]["keys"]);
+  std::set<std::string> read;
+  for (const char* name : {"learner", "actor", "evaluator"}) {
+    const YAML::Node service = doc["services"][name];
+    ASSERT_TRUE(service) << name;
+    for (const auto& v : service["volumes"])
+      EXPECT_EQ(v.as<std::string>().find(":/keys"), std::string::npos) << name;
+    ASSERT_TRUE(service["secrets"]) << name;
+    for (const auto& secret : service["secrets"]) read.insert(secret["source"].as<std::string>());
+    for (const auto& arg : service["command"])
+      EXPECT_EQ(arg.as<std::string>().rfind("/keys/", 0), std::string::npos) << name << ": " << arg;
+  }
+  // Exactly the secrets a deployed service reads, each from a key file that exists.
+  std::set<std::string> listed;
+  for (const auto& kv : doc["secrets"]) {
+    listed.insert(kv.first.as<std::string>());
+    const std::string file = kv.second["file"].as<std::string>();
+    EXPECT_EQ(file.rfind(keys, 0), 0u) << file;
+    EXPECT_TRUE(std::filesystem::exists(file)) << file;
+  }
+  EXPECT_EQ(listed, read);
+  EXPECT_EQ(read.count("learner_secret"), 1u);
+  EXPECT_EQ(read.count("actor_secret"), 1u);
+}
+
 TEST(Compose, EnvExampleHoldsEveryKnobWithTheComposeDefault) {
   const auto env = read_env_file(deploy_dir() / ".env.example");
   auto vars = interpolations(read_text(deploy_dir() / "docker-compose.yml"));

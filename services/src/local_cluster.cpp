@@ -4,6 +4,7 @@
 #include "freefloat/common/atomic_file.hpp"
 #include "freefloat/common/child_process.hpp"
 #include "freefloat/common/progress.hpp"
+#include "freefloat/training/checkpoint.hpp"
 #include "freefloat/training/run_files.hpp"
 
 #include <nlohmann/json.hpp>
@@ -186,6 +187,35 @@ std::vector<std::string> learner_arguments(const LocalClusterOptions& o,
   return learner_args;
 }
 
+// A learner that fails before its budget ends (a signal, a failing exit) is
+// started again from its newest checkpoint at most this often, as compose's
+// `restart: on-failure:3`: libzmq 4.3.4 can abort a process
+// (docs/operations.md, "Known limitations"). It binds its old ports again,
+// so the actors and the evaluator reconnect on their own.
+constexpr int kLearnerRestarts = 3;
+
+// Whether the exited learner is to be resumed; says so, or why not.
+bool restart_learner(Service& learner, LocalClusterSummary& summary, const std::string& run_dir,
+                     std::ostream& out) {
+  const int status = learner.process.exit_status().value_or(0);
+  if (status == 0) return false;  // its budget ended: it wrote its final snapshot
+  out << "[train] the learner exited (" << common::describe_exit_status(status) << "); see "
+      << learner.process.log_path() << "\n";
+  if (summary.learner_restarts >= kLearnerRestarts) {
+    out << "[train] not restarting it: it failed " << kLearnerRestarts + 1 << " times\n";
+    return false;
+  }
+  if (training::list_checkpoints(run_dir).empty()) {
+    out << "[train] not restarting it: the run has no checkpoint yet\n";
+    return false;
+  }
+  ++summary.learner_restarts;
+  out << "[train] restarting the learner from its newest checkpoint (" << summary.learner_restarts
+      << " of at most " << kLearnerRestarts << ")\n"
+      << std::flush;
+  return true;
+}
+
 }  // namespace
 
 LocalClusterSummary run_local_cluster(const LocalClusterOptions& o) {
@@ -223,8 +253,16 @@ LocalClusterSummary run_local_cluster(const LocalClusterOptions& o) {
                         // a resumed run's minutes count its past too
                         o.resume ? 0.0 : o.max_minutes.value_or(config.max_minutes));
   auto last_report = Clock::now() - std::chrono::hours(1);
+  LocalClusterOptions resumed = o;
+  resumed.resume = true;
   while (true) {
-    if (!learner.process.running()) break;  // budget reached: it wrote its final snapshot
+    if (!learner.process.running()) {
+      progress.end_line();
+      if (stopping() || !restart_learner(learner, summary, o.run_dir, out)) break;
+      learner = start_service(o.binary, "learner", learner_arguments(resumed, config_file),
+                              logfile("learner"));
+      continue;
+    }
     if (stopping()) {
       summary.stopped_early = true;
       break;

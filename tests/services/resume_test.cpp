@@ -254,3 +254,34 @@ TEST(LearnerService, ResumeIfCheckpointStartsFreshThenResumes) {
     EXPECT_EQ(summary.at("resumes").get<int>(), start);
   }
 }
+
+TEST(LocalCluster, ALearnerThatDiesIsResumedFromItsCheckpointAndTheRunFinishes) {
+  // libzmq 4.3.4 can abort a learner (docs/operations.md, "Known
+  // limitations"); `train` resumes it as compose's on-failure restart does.
+  TempDir dir("train-restart");
+  const fs::path config = write_config(dir.path());
+  const fs::path run = dir.path() / "run";
+  Process train({"train", "--config", config.string(), "--actors", "1", "--envs", "2",
+                 "--max-env-steps", "12000", "--run-dir", run.string()},
+                dir.path() / "train.log");
+  const auto ep = wait_for_endpoints(run);
+  ASSERT_GT(ep.pid, 0);
+  std::int64_t ckpt_updates = 0;
+  for (int i = 0; i < 1200 && ckpt_updates < 50; ++i) {
+    std::this_thread::sleep_for(50ms);
+    newest_checkpoint(run, &ckpt_updates);
+  }
+  ASSERT_GE(ckpt_updates, 50) << read_text(dir.path() / "train.log");
+  ASSERT_EQ(::kill(ep.pid, SIGABRT), 0);
+
+  ASSERT_EQ(train.wait(240s), 0) << read_text(dir.path() / "train.log");
+  const std::string log = read_text(dir.path() / "train.log");
+  EXPECT_NE(log.find("[train] the learner exited (killed by signal 6"), std::string::npos) << log;
+  EXPECT_NE(log.find("restarting the learner from its newest checkpoint (1 of at most 3)"),
+            std::string::npos)
+      << log;
+  // The resumed learner finished the whole budget and wrote its summary.
+  const auto summary = nlohmann::json::parse(read_text(run / "summary.json"));
+  EXPECT_GE(summary.at("env_steps").get<std::int64_t>(), 12000);
+  EXPECT_TRUE(fs::exists(run / "snapshots" / "latest"));
+}

@@ -45,6 +45,7 @@ struct LocalClusterSummary {
   std::uint64_t weights_version = 0;
   int evaluations = 0;
   bool stopped_early = false;
+  int learner_restarts = 0;  // times a failed learner was resumed from its checkpoint
 };
 
 LocalClusterSummary run_local_cluster(const LocalClusterOptions& options);

@@ -4,8 +4,8 @@
 // that ends within d < 0.1 m of the target in at least half of 100 seeded
 // evaluation episodes (an untrained policy: 0 %). Budget and settings:
 // configs/reach3-fixed-base-random-target.yaml (TD3, 200 000 env steps).
-// The run is deterministic on one machine but not across CPUs (the BLAS
-// kernels differ); measured finals of this budget, seeds 1 / 2 / 3: 67 / 67 /
+// The run is deterministic on one machine but not across CPUs (likely the
+// BLAS kernels OpenBLAS picks per CPU); measured finals of this budget, seeds 1 / 2 / 3: 67 / 67 /
 // 100 % on the 2-core AMD EPYC VM of docs/experiments/2026-12-21-reach-check-seeds.md,
 // 96 % for seed 1 on an earlier machine. The bound leaves room for that
 // spread; the 90 % figure is a benchmark (docs/learning.md).

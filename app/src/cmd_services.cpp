@@ -360,7 +360,8 @@ void add_actor_command(CLI::App& app) {
   add_client_curve_options(cmd, a->curve);
   cmd->add_option("--envs", a->envs, "Environments (default: the run config's)")
       ->check(CLI::Range(1, 4096));
-  cmd->add_option("--batch", a->batch, "Transitions per batch")->check(CLI::Range(1, 65536));
+  cmd->add_option("--batch", a->batch, "Transitions per batch")
+      ->check(CLI::Range(1, static_cast<int>(transport::kMaxBatchTransitions)));
   cmd->add_option("--queue", a->queue, "Batches held while the learner is away")
       ->check(CLI::Range(1, 100000));
   cmd->add_option("--window", a->window,

@@ -427,6 +427,11 @@ ActorSummary run_actor(const ActorServiceOptions& o) {
   std::ostream& log = o.log ? *o.log : std::cerr;
   if (o.batch_transitions < 1 || o.queue_frames < 1)
     throw std::invalid_argument("actor batch_transitions and queue_frames must be >= 1");
+  if (o.batch_transitions > transport::kMaxBatchTransitions)
+    throw std::invalid_argument("actor batch_transitions must be at most " +
+                                std::to_string(transport::kMaxBatchTransitions) +
+                                " (the learner refuses larger batches), got " +
+                                std::to_string(o.batch_transitions));
   if (o.fleet_size < 1)
     throw std::invalid_argument("actor fleet size must be >= 1, got " +
                                 std::to_string(o.fleet_size));

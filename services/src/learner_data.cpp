@@ -47,7 +47,15 @@ int LearnerService::ingest_round() {
     }
     accept_batch();
   }
+  count_ingest_connections();
   return read;
+}
+
+void LearnerService::count_ingest_connections() {
+  const transport::ConnectionCounts now = ingest_.connections();
+  m_ingest_accepted_.inc(static_cast<double>(now.accepted - ingest_connections_seen_.accepted));
+  m_ingest_closed_.inc(static_cast<double>(now.closed - ingest_connections_seen_.closed));
+  ingest_connections_seen_ = now;
 }
 
 void LearnerService::accept_batch() {

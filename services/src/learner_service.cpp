@@ -49,10 +49,15 @@ transport::SocketOptions socket_options(const LearnerServiceOptions& o) {
 // Few frames queued per actor in libzmq: a rate-limited learner leaves the
 // rest in the actors' bounded rings, which then wait (actor_service.cpp),
 // instead of thousands of frames piling up here, old and unbounded in bytes.
-transport::SocketOptions ingest_socket_options(const LearnerServiceOptions& o) {
+// A frame above max_frame_bytes closes its sender's connection in libzmq
+// (counted: freefloat_learner_ingest_connections_closed_total), so a peer can
+// make the learner hold at most recv_hwm such frames.
+transport::SocketOptions ingest_socket_options(const LearnerServiceOptions& o,
+                                               std::size_t max_frame_bytes) {
   transport::SocketOptions sock = socket_options(o);
   sock.recv_hwm = 8;
   sock.kernel_recv_buffer = 256 * 1024;  // SO_RCVBUF, bytes: bounded in bytes too
+  sock.max_message_bytes = static_cast<std::int64_t>(max_frame_bytes);
   return sock;
 }
 
@@ -66,6 +71,20 @@ transport::SocketOptions broadcast_socket_options(const LearnerServiceOptions& o
 }
 
 namespace {
+
+// Twice the largest legal batch: room for any actor's frame, nothing a
+// thousand times larger.
+transport::Expectations ingest_expectations(std::string run_id, std::uint64_t config_hash,
+                                            const envs::Env& env) {
+  transport::Expectations want{.run_id = std::move(run_id),
+                               .config_hash = config_hash,
+                               .obs_dim = static_cast<std::uint32_t>(env.observation_size()),
+                               .act_dim = static_cast<std::uint32_t>(env.action_size())};
+  want.max_transitions = transport::kMaxBatchTransitions;
+  want.max_frame_bytes =
+      2 * transport::largest_batch_frame_bytes(want, transport::kMaxBatchTransitions);
+  return want;
+}
 
 const LearnerServiceOptions& checked(const LearnerServiceOptions& o) {
   if (o.max_actors < 1)
@@ -94,10 +113,11 @@ LearnerService::LearnerService(const LearnerServiceOptions& o)
             env_.model(), env_.observation_layout()),
       hash_(wire_config_hash(o.config)),
       plan_(plan_binds(o)),
+      want_(ingest_expectations(loop_.run_id(), hash_, env_)),
       zap_(o.curve
                ? std::optional<transport::ZapHandler>(std::in_place, context_, o.curve_authorized)
                : std::nullopt),
-      ingest_(context_, plan_.bind.ingest, ingest_socket_options(o)),
+      ingest_(context_, plan_.bind.ingest, ingest_socket_options(o, want_.max_frame_bytes)),
       broadcast_(context_, plan_.bind.broadcast, broadcast_socket_options(o)),
       requests_(context_, plan_.bind.requests, socket_options(o)),
       m_(loop_.metrics()),
@@ -117,11 +137,12 @@ LearnerService::LearnerService(const LearnerServiceOptions& o)
       m_actors_forgotten_(
           m_.counter("freefloat_learner_actors_forgotten_total",
                      "Silent actors whose state and series made room for a new id (max_actors).")),
+      m_ingest_accepted_(m_.counter("freefloat_learner_ingest_connections_accepted_total",
+                                    "Connections the ingest socket accepted.")),
+      m_ingest_closed_(m_.counter(
+          "freefloat_learner_ingest_connections_closed_total",
+          "Ingest connections closed: peers that left, or sent a frame above the size limit.")),
       eval_(m_),
-      want_{.run_id = loop_.run_id(),
-            .config_hash = hash_,
-            .obs_dim = static_cast<std::uint32_t>(env_.observation_size()),
-            .act_dim = static_cast<std::uint32_t>(env_.action_size())},
       decoder_(want_),
       instance_(common::derive_seed(
           static_cast<std::uint64_t>(std::chrono::system_clock::now().time_since_epoch().count()),

@@ -65,7 +65,8 @@ struct BindPlan {
 
 BindPlan plan_binds(const LearnerServiceOptions& o);
 transport::SocketOptions socket_options(const LearnerServiceOptions& o);
-transport::SocketOptions ingest_socket_options(const LearnerServiceOptions& o);
+transport::SocketOptions ingest_socket_options(const LearnerServiceOptions& o,
+                                               std::size_t max_frame_bytes);
 transport::SocketOptions broadcast_socket_options(const LearnerServiceOptions& o);
 
 // At most kLinesPerWindow log lines per 10 s for one kind of event (a peer
@@ -107,6 +108,7 @@ class LearnerService {
 
  private:
   int ingest_round();  // frames read
+  void count_ingest_connections();
   void accept_batch();
   // The sender's entry, or null when the id table is full (counted).
   ActorState* admit(const proto::TransitionBatch& batch);
@@ -131,6 +133,8 @@ class LearnerService {
   training::LearnerLoop loop_;
   const std::uint64_t hash_;
   const BindPlan plan_;
+  // What a legal batch of this run is (also sizes the ingest socket's frame limit).
+  const transport::Expectations want_;
   transport::Context context_;
   // Before any socket binds: libzmq consults ZAP only if a handler is there.
   std::optional<transport::ZapHandler> zap_;
@@ -147,6 +151,9 @@ class LearnerService {
   metrics::Counter& m_evaluations_;
   metrics::Counter& m_actors_refused_;
   metrics::Counter& m_actors_forgotten_;
+  metrics::Counter& m_ingest_accepted_;
+  metrics::Counter& m_ingest_closed_;
+  transport::ConnectionCounts ingest_connections_seen_;
   EvaluationGauges eval_;
   bool evaluator_attached_ = false;
   // What /readyz reads from the server's thread (set by refresh_gauges).
@@ -157,7 +164,6 @@ class LearnerService {
   metrics::Heartbeat heartbeat_;
   std::uint64_t best_version_ = 0;
   std::optional<metrics::MetricsHttpServer> http_;
-  transport::Expectations want_;
   transport::TransitionDecoder decoder_;
   transport::RejectCounter rejects_;
   std::map<std::uint32_t, ActorState> actors_;

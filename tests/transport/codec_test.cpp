@@ -396,5 +396,42 @@ TEST(Codec, EnvStepsAddUpPerTransitionAndAreBoundedByTheLongestDecision) {
       << s.detail();
 }
 
+TEST(Codec, LargestBatchFrameBoundsAFullBatchAndIsNotFarAboveIt) {
+  const Expectations e = test_expectations();
+  constexpr std::uint32_t kFull = 512;
+  TransitionBatchBuilder builder(make_header(e.run_id, e.config_hash), kMaxActorId, e.obs_dim,
+                                 e.act_dim, kFull);
+  // Values whose encodings are the longest: every float field set, varints at their maximum.
+  std::vector<float> obs(e.obs_dim, -1e5f), act(e.act_dim, -1.0f);
+  proto::EpisodeSummary episode;
+  episode.set_episode_return(-1e300);
+  episode.set_length(std::numeric_limits<std::uint32_t>::max());
+  episode.set_success(true);
+  episode.set_obstacle_contact(true);
+  episode.set_min_distance_m(1.5f);
+  episode.set_min_orientation_deg(170.0f);
+  episode.set_env_index(std::numeric_limits<std::uint32_t>::max());
+  episode.set_capture_avoid(true);
+  episode.set_diverged(true);
+  for (std::uint32_t i = 0; i < kFull; ++i) {
+    builder.add(obs, act, -1e5f, obs, true, true, 0.99f, 1000);
+    builder.add_episode(episode);
+  }
+  builder.set_policy_version(std::numeric_limits<std::uint64_t>::max());
+  std::string frame;
+  builder.finish(frame);
+  const std::size_t bound = largest_batch_frame_bytes(e, kFull);
+  EXPECT_LE(frame.size(), bound);
+  EXPECT_GE(static_cast<double>(frame.size()), 0.6 * static_cast<double>(bound))
+      << frame.size() << " bytes against a bound of " << bound;
+  // The learner's limit, twice the bound, passes the frame; half of it does not.
+  Expectations limited = e;
+  limited.max_frame_bytes = 2 * bound;
+  proto::TransitionBatch out;
+  EXPECT_TRUE(decode_batch(frame, limited, out).ok());
+  limited.max_frame_bytes = frame.size() / 2;
+  expect_rejected(decode_batch(frame, limited, out), RejectReason::kTooLarge);
+}
+
 }  // namespace
 }  // namespace freefloat::transport

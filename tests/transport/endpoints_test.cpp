@@ -124,6 +124,32 @@ TEST(PushPull, HighWaterMarkBoundsWhatAStalledLearnerHolds) {
   EXPECT_EQ(push.send("more", milliseconds(1000)), SendResult::kSent);
 }
 
+TEST(PushPull, AFrameAboveTheLimitClosesItsSendersConnectionAndIsCounted) {
+  Context ctx;
+  SocketOptions o;
+  o.max_message_bytes = 1000;
+  PullReceiver pull(ctx, "tcp://127.0.0.1:*", o);
+  PushSender oversized(ctx, pull.endpoint());
+  PushSender honest(ctx, pull.endpoint());
+  ASSERT_EQ(honest.send("small", milliseconds(2000)), SendResult::kSent);
+  const auto f = pull.receive(milliseconds(2000));
+  ASSERT_TRUE(f);
+  EXPECT_EQ(*f, "small");
+  ASSERT_EQ(oversized.send(std::string(10000, 'x'), milliseconds(2000)), SendResult::kSent);
+  ConnectionCounts c;
+  for (int i = 0; i < 200 && c.closed == 0; ++i) {
+    EXPECT_FALSE(pull.receive(milliseconds(10))) << "the oversized frame was delivered";
+    c = pull.connections();
+  }
+  EXPECT_EQ(c.accepted, 2u);
+  EXPECT_GE(c.closed, 1u);
+  // The honest sender's connection is untouched.
+  ASSERT_EQ(honest.send("still here", milliseconds(2000)), SendResult::kSent);
+  const auto g = pull.receive(milliseconds(2000));
+  ASSERT_TRUE(g);
+  EXPECT_EQ(*g, "still here");
+}
+
 TEST(PubSub, NewestOnlySubscriberSeesTheLatestWeights) {
   Context ctx;
   Publisher pub(ctx, "tcp://127.0.0.1:*");

@@ -11,6 +11,21 @@
 #include <stdexcept>
 
 namespace freefloat::transport {
+
+// Each packed repeated field costs a tag byte and a length varint (<= 5
+// bytes); each scalar at most a tag and 10 bytes; an EpisodeSummary is 9
+// fields of at most 11 bytes inside its own tag and length.
+std::size_t largest_batch_frame_bytes(const Expectations& want, std::uint32_t transitions) {
+  constexpr std::size_t kFieldOverhead = 1 + 5;
+  constexpr std::size_t kScalar = 1 + 10;
+  constexpr std::size_t kEpisode = kFieldOverhead + 9 * kScalar;
+  const std::size_t n = transitions;
+  const std::size_t header = kFieldOverhead + 3 * kScalar + want.run_id.size();
+  const std::size_t floats = 4 * n * (2 * std::size_t{want.obs_dim} + want.act_dim + 2);
+  return header + 7 * kScalar + 7 * kFieldOverhead + floats + 2 * n + n * kEpisode +
+         kFrameTrailerBytes;
+}
+
 namespace {
 
 using google::protobuf::RepeatedField;

@@ -1,6 +1,8 @@
 #include "freefloat/transport/endpoints.hpp"
 
 #include <cerrno>
+#include <cstdint>
+#include <cstring>
 #include <stdexcept>
 
 namespace freefloat::transport {
@@ -115,9 +117,36 @@ SendResult PushSender::send(std::string_view frame, std::chrono::milliseconds ti
 
 PullReceiver::PullReceiver(Context& context, std::string_view endpoint,
                            const SocketOptions& options)
-    : socket_(context.native(), zmq::socket_type::pull) {
+    : socket_(context.native(), zmq::socket_type::pull),
+      monitor_(context.native(), zmq::socket_type::pair) {
   configure(socket_, options, true);
+  // One inproc name per socket: the address of this object is unique while it lives.
+  const std::string monitor_address =
+      "inproc://freefloat-pull-monitor-" + std::to_string(reinterpret_cast<std::uintptr_t>(this));
+  if (zmq_socket_monitor(socket_.handle(), monitor_address.c_str(),
+                         ZMQ_EVENT_ACCEPTED | ZMQ_EVENT_DISCONNECTED) != 0) {
+    throw std::runtime_error("cannot monitor the ingest socket's connections: " +
+                             std::string(zmq_strerror(zmq_errno())));
+  }
+  monitor_.set(zmq::sockopt::linger, 0);
+  monitor_.connect(monitor_address);
   endpoint_ = bind(socket_, endpoint, options);
+}
+
+PullReceiver::~PullReceiver() { zmq_socket_monitor(socket_.handle(), nullptr, 0); }
+
+ConnectionCounts PullReceiver::connections() {
+  // Each event is two frames: 16-bit event id + 32-bit value, then the peer's address.
+  zmq::message_t event, address;
+  while (monitor_.recv(event, zmq::recv_flags::dontwait)) {
+    if (event.more()) (void)monitor_.recv(address, zmq::recv_flags::dontwait);
+    if (event.size() < sizeof(std::uint16_t)) continue;
+    std::uint16_t id = 0;
+    std::memcpy(&id, event.data(), sizeof id);
+    if (id == ZMQ_EVENT_ACCEPTED) ++connections_.accepted;
+    if (id == ZMQ_EVENT_DISCONNECTED) ++connections_.closed;
+  }
+  return connections_;
 }
 
 std::optional<std::string_view> PullReceiver::receive(std::chrono::milliseconds timeout) {

@@ -84,6 +84,10 @@ class Status {
 // kMaxActorId + 1).
 inline constexpr std::uint32_t kMaxActorId = 4095;
 
+// Actors send at most this many transitions per batch (`freefloat actor
+// --batch`; the default is 64).
+inline constexpr std::uint32_t kMaxBatchTransitions = 4096;
+
 struct Expectations {
   std::uint32_t schema_version = kClusterSchemaVersion;
   std::string run_id;
@@ -109,6 +113,12 @@ struct Expectations {
   // counts these steps, so a larger claim would buy an actor updates.
   std::uint32_t max_env_steps_per_transition = 1000;
 };
+
+// An upper bound of the encoded size of a legal TransitionBatch of
+// `transitions` transitions (and as many episode summaries) for want's
+// obs_dim, act_dim and run_id. The learner refuses frames above twice this
+// and has libzmq close the connection of a peer that sends one.
+std::size_t largest_batch_frame_bytes(const Expectations& want, std::uint32_t transitions);
 
 // Header checks. Strict: every field must equal the expectation (transitions,
 // weights). Requests use wildcards: an empty run_id or a zero config_hash

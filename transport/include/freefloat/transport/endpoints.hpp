@@ -88,19 +88,35 @@ class PushSender {
   zmq::socket_t socket_;
 };
 
+// Connections a bound socket has taken and lost since it was made. libzmq
+// closes a connection when its peer leaves and also, without telling the
+// application why, when the peer sends a message above max_message_bytes:
+// counting the closes is how an operator sees either.
+struct ConnectionCounts {
+  std::uint64_t accepted = 0;
+  std::uint64_t closed = 0;
+};
+
 // Learner ingest. Binds. Frames from all pushers are fair-queued.
 class PullReceiver {
  public:
   PullReceiver(Context& context, std::string_view endpoint, const SocketOptions& options = {});
+  ~PullReceiver();
+  PullReceiver(const PullReceiver&) = delete;
+  PullReceiver& operator=(const PullReceiver&) = delete;
   // The bound endpoint with the real port (for "tcp://127.0.0.1:*").
   const std::string& endpoint() const { return endpoint_; }
   // Waits up to `timeout` (0: poll). The view stays valid until the next call.
   std::optional<std::string_view> receive(std::chrono::milliseconds timeout);
+  // Totals so far (reads the socket's pending connection events; never blocks).
+  ConnectionCounts connections();
 
  private:
   zmq::socket_t socket_;
+  zmq::socket_t monitor_;  // PAIR end of the socket's event monitor
   zmq::message_t message_;
   std::string endpoint_;
+  ConnectionCounts connections_;
 };
 
 // Learner weight broadcast. Binds. publish() never blocks: a subscriber that

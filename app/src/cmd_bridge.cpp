@@ -160,6 +160,7 @@ struct ServeArgs {
   // Live F/T readings: the payload and the target (as `bridge disturbance`).
   bridge_cli::TargetArgs target;
   double delay = 0.0, readings_max_age = 1.0;
+  std::string readings_udp;  // udp://HOST:PORT of a readings stream ("" = none)
   std::string operator_key;  // CURVE keys that may clear a fault remotely (file or dir)
   std::string learner;
   // A CURVE learner: this bridge's .secret and the learner's .public, the
@@ -225,6 +226,11 @@ void run_serve(const ServeArgs& a) {
     o.target_body = bridge_cli::target_body(a.target);
     o.disturbance.compensation_delay_s = a.delay;
     o.readings_max_age_s = a.readings_max_age;
+    o.readings_udp = a.readings_udp;
+  } else if (!a.readings_udp.empty()) {
+    throw std::invalid_argument(
+        "--readings-udp needs the payload and target the readings move (--payload, --mass, "
+        "--inertia)");
   }
   if (!a.operator_key.empty()) {
     if (!o.curve) {
@@ -258,6 +264,7 @@ void run_serve(const ServeArgs& a) {
   if (svc.metrics_port() != 0) {
     std::cout << ", metrics http://" << a.metrics_host << ":" << svc.metrics_port() << "/metrics";
   }
+  if (svc.readings_port() != 0) std::cout << ", F/T readings on UDP port " << svc.readings_port();
   std::cout << (a.mission.dry_run ? " (dry run: nothing is sent to robots)" : "") << std::endl;
   std::cout << "bridge serve: policy " << policy_line(svc) << std::endl;
   svc.serve(stop_flag());
@@ -310,6 +317,11 @@ CLI::App* add_serve_command(CLI::App& bridge) {
                    "came longer ago than this, s")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
+  serve->add_option(
+      "--readings-udp", serve_args->readings_udp,
+      "Take robot B's F/T readings as a UDP stream too: udp://HOST:PORT (0: any free port); "
+      "each datagram one batch, a reading per line as t_s,w_deg,p_deg,r_deg,fx_n,fy_n,fz_n,"
+      "tx_nm,ty_nm,tz_nm (loopback unless --allow-remote)");
   serve->add_option("--learner", serve_args->learner,
                     "Learner request endpoint to pull the newest snapshot from (tcp://HOST:PORT)");
   serve

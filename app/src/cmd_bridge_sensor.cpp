@@ -4,11 +4,13 @@
 #include "bridge_cli.hpp"
 
 #include "freefloat/bridge/ft_readings.hpp"
+#include "freefloat/bridge/readings_stream.hpp"
 #include "freefloat/common/atomic_file.hpp"
 #include "freefloat/common/number_list.hpp"
 
 #include <nlohmann/json.hpp>
 
+#include <chrono>
 #include <cmath>
 #include <iostream>
 #include <memory>
@@ -16,6 +18,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <thread>
 #include <vector>
 
 namespace freefloat::app::bridge_cli {
@@ -101,6 +104,7 @@ void run_disturbance(const DisturbanceArgs& a) {
 
 struct SimulateReadingsArgs {
   std::string out, motion_out;
+  std::string send_to;  // udp://HOST:PORT of a bridge serve --readings-udp ("" = none)
   TargetArgs target;
   std::vector<std::string> pushes;  // START,END,FX,FY,FZ[,MX,MY,MZ]
   double duration = 0.0, rate = 250.0;
@@ -127,7 +131,10 @@ void run_simulate_readings(const SimulateReadingsArgs& a) {
   for (const std::string& p : a.pushes) pushes.push_back(parse_push(p));
   const std::vector<bridge::MotionSample> truth = bridge::scripted_motion(body, pushes, a.duration);
   const std::vector<bridge::TimedReading> readings = bridge::readings_of(truth, payload, a.rate);
-  common::write_file_atomically(a.out, bridge::readings_csv(readings));
+  if (a.out.empty() && a.send_to.empty()) {
+    throw std::invalid_argument("give --out READINGS.csv, --send-to udp://HOST:PORT, or both");
+  }
+  if (!a.out.empty()) common::write_file_atomically(a.out, bridge::readings_csv(readings));
   if (!a.motion_out.empty()) {
     std::vector<bridge::MotionSample> every_4ms;  // the motion file's usual spacing
     for (std::size_t i = 0; i < truth.size(); i += 4) every_4ms.push_back(truth[i]);
@@ -139,12 +146,23 @@ void run_simulate_readings(const SimulateReadingsArgs& a) {
   os.setf(std::ios::fixed);
   os.precision(4);
   os << "readings:  " << readings.size() << " over " << a.duration << " s at " << a.rate << " Hz ("
-     << pushes.size() << " pushes) -> " << a.out << "\n"
+     << pushes.size() << " pushes)" << (a.out.empty() ? "" : " -> " + a.out) << "\n"
      << "scripted:  moved " << (last.position - body.position).norm() << " m, speed "
      << last.velocity.norm() << " m/s, turning "
      << last.angular_velocity.norm() * 180.0 / std::numbers::pi << " deg/s"
      << (a.motion_out.empty() ? "" : " -> " + a.motion_out) << "\n";
   std::cout << os.str() << std::flush;
+  if (!a.send_to.empty()) {
+    const bridge::UdpPeer to = bridge::resolve_udp_peer(a.send_to);
+    std::cout << "sending:   " << readings.size() << " readings to " << to.to_string()
+              << " in real time (" << a.duration << " s)" << std::endl;
+    install_stop_handlers();
+    bridge::ReadingsStreamer streamer(to, readings);
+    while (!streamer.done() && !stop_flag().load())
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    std::cout << "sent:      " << streamer.sent() << " of " << readings.size() << " readings"
+              << std::endl;
+  }
 }
 
 // `freefloat bridge payload-id`.
@@ -212,7 +230,10 @@ CLI::App* add_simulate_readings_command(CLI::App& bridge) {
       ->check(CLI::PositiveNumber);
   simr->add_option("--rate", sim_readings->rate, "Readings per second (default 250)")
       ->check(CLI::Range(0.001, 10000.0));
-  simr->add_option("--out", sim_readings->out, "READINGS.csv to write")->required();
+  simr->add_option("--out", sim_readings->out, "READINGS.csv to write");
+  simr->add_option("--send-to", sim_readings->send_to,
+                   "Also (or instead) send the readings in real time, one datagram each, to a "
+                   "`bridge serve --readings-udp` at udp://HOST:PORT");
   simr->add_option("--motion-out", sim_readings->motion_out,
                    "Also write the scripted (true) motion as MOTION.csv");
   simr->callback([sim_readings] { run_simulate_readings(*sim_readings); });

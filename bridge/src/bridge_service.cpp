@@ -3,6 +3,7 @@
 #include "csv_text.hpp"
 
 #include "freefloat/client/client.hpp"
+#include "freefloat/common/address.hpp"
 #include "freefloat/metrics/metrics.hpp"
 #include "freefloat/policy/snapshot.hpp"
 #include "freefloat/transport/endpoints.hpp"
@@ -10,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <deque>
@@ -61,6 +63,76 @@ transport::SocketOptions socket_options(const BridgeServiceOptions& o) {
   s.allow_remote = o.allow_remote;
   if (o.curve) s.curve_server = transport::CurveServerKeys{*o.curve};
   return s;
+}
+
+// The readings stream's socket: "udp://HOST:PORT", loopback unless allow_remote.
+std::optional<UdpSocket> readings_socket(const BridgeServiceOptions& o) {
+  if (o.readings_udp.empty()) return std::nullopt;
+  constexpr std::string_view kScheme = "udp://";
+  const std::string_view text = o.readings_udp;
+  common::Address address;
+  try {
+    if (text.substr(0, kScheme.size()) != kScheme) throw std::invalid_argument("no udp://");
+    std::string host_port(text.substr(kScheme.size()));
+    // Port 0 (any free one) is "*" in the ZeroMQ form the parser reads.
+    if (host_port.size() > 2 && host_port.ends_with(":0")) host_port.back() = '*';
+    address = common::parse_address("tcp://" + host_port);
+  } catch (const std::invalid_argument&) {
+    throw std::invalid_argument("bridge serve: --readings-udp '" + o.readings_udp +
+                                "' is not udp://HOST:PORT (PORT 0: any free port)");
+  }
+  try {
+    common::require_local_unless_allowed(address, o.allow_remote, "--allow-remote");
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(std::string("bridge serve: --readings-udp: ") + e.what() +
+                                " (the readings stream has no CURVE: a remote sender is "
+                                "trusted by the network)");
+  }
+  return std::optional<UdpSocket>(std::in_place, address.host == "*" ? "0.0.0.0" : address.host,
+                                  address.port);
+}
+
+// One datagram of the readings stream: a reading per line, ten numbers.
+// Throws std::invalid_argument naming the line.
+std::vector<std::array<double, 10>> parse_readings_datagram(std::string_view text) {
+  std::vector<std::array<double, 10>> rows;
+  std::size_t line_no = 0;
+  for (std::size_t start = 0; start < text.size();) {
+    std::size_t end = text.find('\n', start);
+    if (end == std::string_view::npos) end = text.size();
+    std::string line(text.substr(start, end - start));
+    start = end + 1;
+    ++line_no;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.empty()) continue;
+    std::array<double, 10> row{};
+    std::size_t at = 0, column = 0;
+    for (; column < 10 && at <= line.size(); ++column) {
+      std::size_t comma = line.find(',', at);
+      if (comma == std::string::npos) comma = line.size();
+      const std::string cell = line.substr(at, comma - at);
+      std::size_t used = 0;
+      try {
+        row[column] = std::stod(cell, &used);
+      } catch (const std::exception&) {
+        used = 0;
+      }
+      if (used == 0 || used != cell.size()) {
+        throw std::invalid_argument("line " + std::to_string(line_no) + ", field " +
+                                    std::to_string(column + 1) + " ('" + cell.substr(0, 32) +
+                                    "') is not a number");
+      }
+      at = comma + 1;
+    }
+    if (column != 10 || at <= line.size()) {
+      throw std::invalid_argument("line " + std::to_string(line_no) +
+                                  " does not have ten fields (t_s, w_deg, p_deg, r_deg, fx_n, "
+                                  "fy_n, fz_n, tx_nm, ty_nm, tz_nm)");
+    }
+    rows.push_back(row);
+  }
+  if (rows.empty()) throw std::invalid_argument("the datagram holds no reading");
+  return rows;
 }
 
 // Without an allow-list libzmq would admit every client that knows the
@@ -117,6 +189,8 @@ struct BridgeService::Impl {
   transport::Context context;
   std::unique_ptr<transport::ZapHandler> zap;  // before rep: it must serve ZAP before the bind
   transport::ReplyServer rep;
+  std::optional<UdpSocket> readings_udp;
+  std::vector<std::uint8_t> datagram = std::vector<std::uint8_t>(std::size_t{1} << 16);
   metrics::MetricsRegistry metrics;
   std::unique_ptr<metrics::MetricsHttpServer> http;
   std::string policy_dir;  // where load_policy may read ("" = nowhere)
@@ -133,6 +207,8 @@ struct BridgeService::Impl {
   std::string last_result = "null";  // JSON text
   std::string fault;
   std::deque<TimedReading> readings;  // robot B's F/T sensor, oldest first
+  std::string last_readings_refusal;
+  std::uint64_t readings_datagrams = 0;
   Clock::time_point readings_received{};
   std::unique_ptr<MissionRunner> runner;
   std::thread worker;
@@ -143,6 +219,7 @@ struct BridgeService::Impl {
         testbed(load_testbed_config(o.testbed_path)),
         zap(make_zap(context, o)),
         rep(context, o.listen, socket_options(o)),
+        readings_udp(readings_socket(o)),
         policy_dir(!o.policy_dir.empty() ? o.policy_dir
                    : o.policy_path.empty()
                        ? std::string()
@@ -282,39 +359,66 @@ struct BridgeService::Impl {
                  "F/T reading batches received, by result (accepted or why refused).",
                  {{"result", result}})
         .inc();
+    last_readings_refusal = why;
     return error("readings refused (nothing kept): " + why);
   }
 
-  // One batch of robot B's F/T readings, checked whole before any is kept.
+  // One batch of robot B's F/T readings from the socket's op, checked whole
+  // before any is kept.
   json take_readings(const json& req) {
-    if (!o.payload) {
-      return refuse_readings("no_payload",
-                             "this bridge has no payload (start bridge serve with --payload "
-                             "P.json of `bridge payload-id --json`, --mass and --inertia)");
-    }
+    if (!o.payload) return take_reading_rows({});
     if (!req.contains("rows") || !req["rows"].is_array() || req["rows"].empty()) {
       return refuse_readings("malformed",
                              "\"rows\" must be a non-empty array of [t_s, w_deg, p_deg, r_deg, "
                              "fx_n, fy_n, fz_n, tx_nm, ty_nm, tz_nm]");
     }
-    // As CSV through the file parser: one set of checks for files and the socket.
-    std::string csv = "t_s,w_deg,p_deg,r_deg,fx_n,fy_n,fz_n,tx_nm,ty_nm,tz_nm\n";
+    std::vector<std::array<double, 10>> rows;
     for (std::size_t i = 0; i < req["rows"].size(); ++i) {
       const json& row = req["rows"][i];
       if (!row.is_array() || row.size() != 10) {
         return refuse_readings("malformed",
                                "row " + std::to_string(i) + " is not an array of ten numbers");
       }
+      std::array<double, 10>& r = rows.emplace_back();
       for (std::size_t c = 0; c < 10; ++c) {
         if (!row[c].is_number() || !std::isfinite(row[c].get<double>())) {
           return refuse_readings("malformed", "row " + std::to_string(i) + ", column " +
                                                   std::to_string(c) + " is not a finite number");
         }
-        std::ostringstream cell;
-        cell << std::setprecision(17) << row[c].get<double>();
-        csv += (c ? "," : "") + cell.str();
+        r[c] = row[c].get<double>();
       }
-      csv += "\n";
+    }
+    return take_reading_rows(rows);
+  }
+
+  // One datagram of the readings stream (its source is named in the refusal).
+  json take_readings_datagram(std::string_view text, const std::string& from) {
+    if (!o.payload) return take_reading_rows({});
+    std::vector<std::array<double, 10>> rows;
+    try {
+      rows = parse_readings_datagram(text);
+    } catch (const std::invalid_argument& e) {
+      return refuse_readings("malformed", "datagram from " + from + ": " + e.what());
+    }
+    return take_reading_rows(rows);
+  }
+
+  json take_reading_rows(const std::vector<std::array<double, 10>>& rows) {
+    if (!o.payload) {
+      return refuse_readings("no_payload",
+                             "this bridge has no payload (start bridge serve with --payload "
+                             "P.json of `bridge payload-id --json`, --mass and --inertia)");
+    }
+    // As CSV through the file parser: one set of checks for files, the op and the stream.
+    std::string csv = "t_s,w_deg,p_deg,r_deg,fx_n,fy_n,fz_n,tx_nm,ty_nm,tz_nm\n";
+    for (const auto& row : rows) {
+      for (std::size_t c = 0; c < row.size(); ++c) {
+        std::ostringstream cell;
+        cell << std::setprecision(17) << row[c];
+        if (c > 0) csv += ',';
+        csv += cell.str();
+      }
+      csv += '\n';
     }
     std::vector<TimedReading> batch;
     try {
@@ -503,6 +607,13 @@ struct BridgeService::Impl {
                 {"policy_version", policy ? json(policy_version) : json(nullptr)},
                 {"last_result", json::parse(last_result)}};
       if (last_observation) s["last_observation"] = pose_to_json(*last_observation);
+      if (o.payload) {
+        s["readings"] = {
+            {"kept", readings.size()},
+            {"span_s", readings.empty() ? 0.0 : readings.back().t - readings.front().t},
+            {"datagrams", readings_datagrams},
+            {"last_refusal", last_readings_refusal}};
+      }
       if (state == "fault") s["fault"] = fault;
       return reply(true, s);
     }
@@ -558,6 +669,26 @@ struct BridgeService::Impl {
                  "readings)");
   }
 
+  // Every datagram waiting on the readings socket, each one batch.
+  std::size_t take_datagrams() {
+    if (!readings_udp) return 0;
+    std::size_t taken = 0;
+    UdpPeer from;
+    while (const auto n = readings_udp->receive(datagram, std::chrono::microseconds(0), &from)) {
+      ++taken;
+      std::lock_guard lock(mu);
+      ++readings_datagrams;
+      if (*n > datagram.size()) {
+        refuse_readings("malformed", "datagram from " + from.to_string() + " is larger than " +
+                                         std::to_string(datagram.size()) + " bytes");
+        continue;
+      }
+      take_readings_datagram(std::string_view(reinterpret_cast<const char*>(datagram.data()), *n),
+                             from.to_string());
+    }
+    return taken;
+  }
+
   std::string handle_text(const std::string& text, const transport::RequestOrigin& origin) {
     json req;
     try {
@@ -581,6 +712,10 @@ BridgeService::BridgeService(BridgeServiceOptions options)
 BridgeService::~BridgeService() = default;
 
 std::string BridgeService::endpoint() const { return impl_->rep.endpoint(); }
+std::uint16_t BridgeService::readings_port() const {
+  return impl_->readings_udp ? impl_->readings_udp->local_port() : std::uint16_t{0};
+}
+std::size_t BridgeService::take_readings_datagrams() { return impl_->take_datagrams(); }
 std::uint16_t BridgeService::metrics_port() const {
   return impl_->http ? impl_->http->port() : std::uint16_t{0};
 }
@@ -603,7 +738,13 @@ void BridgeService::serve(const std::atomic<bool>& stop) {
       [this](std::string_view req, const transport::RequestOrigin& origin, std::string& out) {
         out = impl_->handle_text(std::string(req), origin);
       };
-  while (!stop.load()) impl_->rep.serve_once(handler, std::chrono::milliseconds(50));
+  // With a readings stream the request poll is short so datagrams wait at
+  // most ~10 ms (a 250 Hz sensor: a few readings) before they are kept.
+  const auto poll = std::chrono::milliseconds(impl_->readings_udp ? 10 : 50);
+  while (!stop.load()) {
+    impl_->take_datagrams();
+    impl_->rep.serve_once(handler, poll);
+  }
   std::unique_lock lock(impl_->mu);
   if (impl_->runner && impl_->busy_locked()) {
     impl_->r_aborted_by_request = true;

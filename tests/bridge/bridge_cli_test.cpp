@@ -14,6 +14,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <array>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -262,6 +263,50 @@ TEST(BridgeCli, AScriptedPushRunsTheSensorLoopFromReadingsToRobotB) {
   const std::string result((std::istreambuf_iterator<char>(json)),
                            std::istreambuf_iterator<char>());
   EXPECT_THAT(result, HasSubstr(R"("target_motion":"disturbance")"));
+}
+
+// The simulated sensor sends its readings as the UDP stream `bridge serve
+// --readings-udp` takes: one datagram per reading, the file's row format.
+TEST(BridgeCli, SimulatedReadingsAreSentAsAUdpStream) {
+  const TempDir dir("bridge-readings-udp");
+  const std::string payload = dir.path + "/payload.json", readings = dir.path + "/push.csv";
+  std::ofstream(payload) << R"({"mass_kg": 4.2, "cog_m": [0.01, -0.02, 0.12],)"
+                         << R"( "bias_force_n": [0.3, -0.1, 0.2], "bias_moment_nm": [0, 0, 0]})";
+  UdpSocket listener("127.0.0.1", 0);
+  const std::string target = " --mass 12 --inertia 0.4,0.5,0.6 --position 1.055,0,1.055";
+  CommandResult r =
+      run_freefloat("bridge simulate-readings --payload " + payload + target +
+                    " --push 0.1,0.2,0,1,0 --duration 0.2 --out " + readings +
+                    " --send-to udp://127.0.0.1:" + std::to_string(listener.local_port()));
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("sent:      51 of 51 readings"));
+  std::string received;
+  std::array<std::uint8_t, 2048> buf{};
+  int datagrams = 0;
+  while (const auto n = listener.receive(buf, std::chrono::milliseconds(200))) {
+    ++datagrams;
+    received.append(reinterpret_cast<const char*>(buf.data()), *n);
+  }
+  EXPECT_EQ(datagrams, 51);
+  // The datagrams, in order, are the file's rows.
+  std::ifstream file(readings);
+  const std::string rows((std::istreambuf_iterator<char>(file)), std::istreambuf_iterator<char>());
+  EXPECT_EQ("t_s,w_deg,p_deg,r_deg,fx_n,fy_n,fz_n,tx_nm,ty_nm,tz_nm\n" + received, rows);
+  r = run_freefloat("bridge simulate-readings --payload " + payload + target +
+                    " --push 0.1,0.2,0,1,0 --duration 0.2");
+  EXPECT_EQ(r.status, 1);
+  EXPECT_THAT(r.output, HasSubstr("give --out READINGS.csv, --send-to udp://HOST:PORT, or both"));
+  // A serve that would take a stream it cannot use is refused with the reason.
+  const std::string policy = write_test_policy(dir.path + "/policy.pb");
+  r = run_freefloat("bridge serve --policy " + policy + " --dry-run --testbed " + testbed_path() +
+                    " --listen tcp://127.0.0.1:* --readings-udp udp://127.0.0.1:0");
+  EXPECT_EQ(r.status, 1);
+  EXPECT_THAT(r.output, HasSubstr("--readings-udp needs the payload"));
+  r = run_freefloat("bridge serve --policy " + policy + " --dry-run --testbed " + testbed_path() +
+                    " --listen tcp://127.0.0.1:* --payload " + payload + target +
+                    " --readings-udp udp://0.0.0.0:0");
+  EXPECT_EQ(r.status, 1);
+  EXPECT_THAT(r.output, HasSubstr("the readings stream has no CURVE"));
 }
 
 // Remote access without CURVE keys is refused unless asked for by name.

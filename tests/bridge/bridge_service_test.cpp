@@ -2,6 +2,7 @@
 // while a mission streams, faults (unreachable robot, controller alarm)
 // reported and kept until reset, abort -> holding, ZeroMQ and /metrics.
 #include "freefloat/bridge/bridge_service.hpp"
+#include "freefloat/bridge/readings_stream.hpp"
 
 #include "bridge_e2e_util.hpp"
 
@@ -15,6 +16,8 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <atomic>
+#include <fstream>
 #include <sstream>
 #include <thread>
 
@@ -463,6 +466,122 @@ TEST(BridgeService, LiveReadingsDriveTheTargetsMotionAndBadBatchesAreRefused) {
       late.handle(
           R"({"op":"mission","target_pose":[1.095,0.151,0.6384,0,0,0],"target_motion":"wind"})"),
       HasSubstr("target_motion must be"));
+}
+
+// The sensor loop over the network: robot B's readings of a scripted push
+// arrive as a UDP stream, in real time, while the bridge serves; bad
+// datagrams are refused and counted; a mission then moves robot B as the
+// push moved the target, streamed to two simulated controllers without an
+// alarm.
+TEST(BridgeService, ReadingsStreamedOverUdpMoveRobotBAsTheScriptedPushDid) {
+  const TempDir dir("svc-readings-udp");
+  const TestbedConfig tb = load_testbed_config(testbed_path());
+  RobotSimOptions sa = sim_options(), sb = sim_options();
+  sa.initial = tb.home_A;
+  sb.initial = tb.home_B;
+  RobotSim a(sa), b(sb);
+  Payload payload;
+  payload.mass = 3.0;
+  payload.cog = Eigen::Vector3d(0.0, 0.0, 0.1);
+  payload.bias_force = Eigen::Vector3d(0.5, -0.2, 1.0);
+  TargetBody body;
+  body.mass = 12.0;
+  body.inertia = Eigen::Vector3d(0.4, 0.5, 0.6).asDiagonal();
+  body.position = Eigen::Vector3d(1.055, 0.0, 1.055);
+  // 2 N along y and a small twist, from 0.1 s to 0.3 s: edges on the 250 Hz
+  // readings' clock, so the reconstruction equals the script to rounding.
+  const std::vector<MotionSample> truth =
+      scripted_motion(body,
+                      {{.start_s = 0.1,
+                        .end_s = 0.3,
+                        .force_lab = Eigen::Vector3d(0.0, 2.0, 0.0),
+                        .moment_body = Eigen::Vector3d(0.0, 0.0, 0.01)}},
+                      1.2);
+  const std::vector<TimedReading> readings = readings_of(truth, payload, 250.0);
+
+  const std::string policy = write_test_policy(dir.path + "/p.pb");
+  BridgeServiceOptions o = service_options(policy, dir.path);
+  o.run.robot_a = a.url();
+  o.run.robot_b = b.url();
+  o.payload = payload;
+  o.target_body = body;
+  o.readings_max_age_s = 30.0;
+  o.readings_udp = "udp://127.0.0.1:0";
+  o.metrics_port = 0;
+  BridgeService svc(o);
+  ASSERT_NE(svc.readings_port(), 0);
+  std::atomic<bool> stop{false};
+  std::thread serving([&] { svc.serve(stop); });
+  const UdpPeer bridge = resolve_udp_peer("udp://127.0.0.1:" + std::to_string(svc.readings_port()));
+
+  // Refused whole and counted, nothing kept: not numbers, nine fields, NaN, a huge force.
+  UdpSocket sender("127.0.0.1", 0);
+  for (const std::string bad : {"hello", "0.001,0,0,0,1,2,3,4,5", "0.001,0,0,0,nan,0,0,0,0,0",
+                                "0.001,0,0,0,5000,0,0,0,0,0"}) {
+    sender.send_to(bridge,
+                   std::span(reinterpret_cast<const std::uint8_t*>(bad.data()), bad.size()));
+  }
+  ASSERT_TRUE(eventually(
+      [&] {
+        const auto st = nlohmann::json::parse(svc.handle(R"({"op":"status"})"));
+        return st["readings"]["datagrams"].get<int>() == 4;
+      },
+      std::chrono::milliseconds(5000)));
+  auto st = nlohmann::json::parse(svc.handle(R"({"op":"status"})"));
+  EXPECT_EQ(st["readings"]["kept"].get<int>(), 0) << st.dump();
+  EXPECT_THAT(st["readings"]["last_refusal"].get<std::string>(), HasSubstr("the most a reading"));
+
+  {
+    ReadingsStreamer stream(bridge, readings);  // real time: 1.2 s
+    stream.wait();
+    EXPECT_EQ(stream.sent(), readings.size());
+  }
+  ASSERT_TRUE(eventually(
+      [&] {
+        st = nlohmann::json::parse(svc.handle(R"({"op":"status"})"));
+        return st["readings"]["kept"].get<std::size_t>() == readings.size();
+      },
+      std::chrono::milliseconds(5000)))
+      << st.dump();
+
+  ASSERT_THAT(
+      svc.handle(
+          R"({"op":"mission","target_pose":[1.095,0.151,0.6384,0,0,0],"target_motion":"readings"})"),
+      HasSubstr(R"("ok":true)"));
+  ASSERT_TRUE(
+      eventually([&] { return svc.state() == "streaming"; }, std::chrono::milliseconds(30000)));
+  ASSERT_TRUE(state_becomes(svc, "idle"));
+  stop = true;
+  serving.join();
+  st = nlohmann::json::parse(svc.handle(R"({"op":"status"})"));
+  EXPECT_TRUE(st["last_result"]["ok"].get<bool>()) << st.dump();
+  EXPECT_EQ(st["last_result"]["target_motion"], "disturbance") << st.dump();
+  EXPECT_TRUE(a.alarms().empty());
+  EXPECT_TRUE(b.alarms().empty());
+  EXPECT_EQ(b.sessions_completed(), 1U);
+
+  // Robot B's target in the planned mission moved as the script did.
+  std::ifstream sim(dir.path + "/mission-1/simulation.csv");
+  ASSERT_TRUE(sim.good()) << "no simulation.csv in " << dir.path << "/mission-1";
+  std::string line;
+  std::getline(sim, line);  // header: step,t_s,ee_x..ee_qz,target_x,...
+  double worst = 0.0, moved = 0.0;
+  Eigen::Vector3d first = Eigen::Vector3d::Zero();
+  for (int k = 0; std::getline(sim, line); ++k) {
+    std::vector<double> cells;
+    std::istringstream in(line);
+    for (std::string c; std::getline(in, c, ',');) cells.push_back(std::stod(c));
+    ASSERT_GE(cells.size(), 12u);
+    const double t = cells[1];
+    const Eigen::Vector3d target(cells[9], cells[10], cells[11]);
+    if (k == 0) first = target;
+    if (t > truth.back().t) break;
+    const Eigen::Vector3d want = motion_pose_at(truth, t).translation() - truth.front().position;
+    worst = std::max(worst, ((target - first) - want).norm());
+    moved = std::max(moved, want.norm());
+  }
+  EXPECT_GT(moved, 0.005);  // 2 N on 12 kg for 0.2 s: ~8 mm by 1.2 s
+  EXPECT_LT(worst, 1e-5) << "the mission's target left the scripted motion by " << worst << " m";
 }
 
 }  // namespace

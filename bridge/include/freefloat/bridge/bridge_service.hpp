@@ -12,6 +12,9 @@
 //                                  robot B's F/T sensor, live (needs `payload`)
 //   {"op":"mission","target_motion":"readings"}   the target moves as the
 //                                  readings received so far push it (disturbance.hpp)
+// The readings may also come as a UDP stream (`readings_udp`): each datagram
+// is one batch, one reading per line as ten comma-separated numbers in the
+// order of the rows above, checked and counted as the op's rows are.
 // Two requests are guarded beyond the socket's own CURVE: load_policy reads
 // only snapshots inside `policy_dir` (so a client cannot make the bridge
 // read any file it can name), and a reset that clears a fault is taken only
@@ -39,6 +42,7 @@
 
 #include "freefloat/bridge/disturbance.hpp"
 #include "freefloat/bridge/mission_runner.hpp"
+#include "freefloat/bridge/udp_socket.hpp"
 #include "freefloat/transport/curve.hpp"
 #include "freefloat/transport/endpoints.hpp"
 
@@ -84,6 +88,10 @@ struct BridgeServiceOptions {
   double readings_max_force_n = 1000.0;
   double readings_max_moment_nm = 200.0;
   double readings_window_s = 60.0;
+  // "udp://HOST:PORT" to take readings datagrams on (port 0: any free one,
+  // readings_port()); "" = none. Loopback only unless allow_remote: the
+  // stream has no CURVE (a remote sender is trusted by the network).
+  std::string readings_udp;
   std::string learner;  // learner request endpoint for pull_policy ("" = none)
   // A CURVE learner (`--learner-curve-client-key` / `--learner-curve-server-key`):
   // this bridge's client key pair and the learner's public key, as an actor
@@ -124,11 +132,16 @@ class BridgeService {
 
   std::string endpoint() const;        // the bound address, e.g. tcp://127.0.0.1:40123
   std::uint16_t metrics_port() const;  // 0 if no metrics server
+  std::uint16_t readings_port() const;  // the readings_udp port, 0 if none
   std::string state() const;           // "idle", "planning", "streaming", "holding", "fault"
 
-  // Answers requests until `stop` is set (polled every 50 ms); on stop, a
-  // running mission is aborted (slowed to rest) and awaited.
+  // Answers requests (and takes readings datagrams) until `stop` is set
+  // (polled every 50 ms, 10 ms with readings_udp); on stop, a running
+  // mission is aborted (slowed to rest) and awaited.
   void serve(const std::atomic<bool>& stop);
+  // Takes the readings datagrams waiting on readings_udp, without blocking
+  // (serve does this; for tests and tools). Returns how many it read.
+  std::size_t take_readings_datagrams();
   // One request -> one reply, as the socket does (for tests and tools); a
   // request without an origin counts as from this machine.
   std::string handle(const std::string& request_json);

@@ -95,10 +95,17 @@ TEST(BridgeServeLearner, PullsFromACurveLearnerWithAListedKeyOnly) {
                 dir.path + "/actor.log");
     ASSERT_TRUE(eventually([&] { return fs::exists(run + "/snapshots/latest"); }, 90000ms))
         << learner.log() << actor.log();
-  }  // no more env steps: the learner's newest snapshot stays the newest
-  std::this_thread::sleep_for(200ms);
-  const std::uint64_t newest =
-      policy::load_snapshot(run + "/snapshots/latest").metadata.policy_version;
+  }  // no more env steps: once the learner has used up what it holds, its newest stays the newest
+  // A slow (sanitizer) build may still be training on frames queued before the
+  // actor left: wait until the newest version holds for a second.
+  std::uint64_t newest = 0;
+  for (int still = 0, i = 0; still < 4 && i < 120; ++i) {
+    std::this_thread::sleep_for(250ms);
+    const std::uint64_t v =
+        policy::load_snapshot(run + "/snapshots/latest").metadata.policy_version;
+    still = v == newest ? still + 1 : 0;
+    newest = v;
+  }
   ASSERT_GT(newest, 0U);
 
   // 1. In process, the listed key: the newest snapshot, its version reported.

@@ -18,6 +18,7 @@
 
 #include <atomic>
 #include <fstream>
+#include <functional>
 #include <sstream>
 #include <thread>
 
@@ -41,6 +42,37 @@ BridgeServiceOptions service_options(const std::string& policy, const std::strin
 bool state_becomes(BridgeService& s, const std::string& want,
                    std::chrono::milliseconds timeout = std::chrono::milliseconds(30000)) {
   return eventually([&] { return s.state() == want; }, timeout);
+}
+
+// Simulated controllers of robots A and B at the testbed's home positions
+// (`adjust_b` changes robot B's before it starts).
+struct HomeRobots {
+  explicit HomeRobots(const std::function<void(RobotSimOptions&)>& adjust_b = {})
+      : tb(load_testbed_config(testbed_path())), a(at(tb.home_A, {})), b(at(tb.home_B, adjust_b)) {}
+  static RobotSimOptions at(const JointVector& home,
+                            const std::function<void(RobotSimOptions&)>& adjust) {
+    RobotSimOptions o = sim_options();
+    o.initial = home;
+    if (adjust) adjust(o);
+    return o;
+  }
+  TestbedConfig tb;
+  RobotSim a, b;
+};
+
+// The live-readings tests' payload on robot B's sensor and the target it carries.
+Payload readings_payload() {
+  Payload payload;
+  payload.mass = 3.0;
+  payload.cog = Eigen::Vector3d(0.0, 0.0, 0.1);
+  payload.bias_force = Eigen::Vector3d(0.5, -0.2, 1.0);
+  return payload;
+}
+TargetBody readings_target() {
+  TargetBody body;
+  body.mass = 12.0;
+  body.inertia = Eigen::Vector3d(0.4, 0.5, 0.6).asDiagonal();
+  return body;
 }
 
 TEST(BridgeService, RequestsAreValidatedAndObservationsKept) {
@@ -89,11 +121,8 @@ TEST(BridgeService, DryRunMissionGoesPlanningToIdleWithAResult) {
 
 TEST(BridgeService, RefusesASecondMissionWhileStreamingThenCompletes) {
   const TempDir dir("svc-stream");
-  const TestbedConfig tb = load_testbed_config(testbed_path());
-  RobotSimOptions sa = sim_options(), sb = sim_options();
-  sa.initial = tb.home_A;
-  sb.initial = tb.home_B;
-  RobotSim a(sa), b(sb);
+  HomeRobots robots;
+  RobotSim &a = robots.a, &b = robots.b;
   const std::string policy = write_test_policy(dir.path + "/p.pb");
   BridgeServiceOptions o = service_options(policy, dir.path);
   o.run.robot_a = a.url();
@@ -240,12 +269,9 @@ TEST(BridgeService, LoadPolicyReadsOnlyInsideItsSnapshotDirectory) {
 
 TEST(BridgeService, ControllerAlarmStopsBothRobotsAsAFault) {
   const TempDir dir("svc-alarm");
-  const TestbedConfig tb = load_testbed_config(testbed_path());
-  RobotSimOptions sa = sim_options(), sb = sim_options();
-  sa.initial = tb.home_A;
-  sb.initial = tb.home_B;
-  sb.limit_scale = 0.001;  // robot B's controller alarms on any real motion...
-  RobotSim a(sa), b(sb);
+  // robot B's controller alarms on any real motion...
+  HomeRobots robots([](RobotSimOptions& b) { b.limit_scale = 0.001; });
+  RobotSim &a = robots.a, &b = robots.b;
   const std::string policy = write_test_policy(dir.path + "/p.pb");
   BridgeServiceOptions o = service_options(policy, dir.path);
   o.run.robot_a = a.url();
@@ -265,11 +291,8 @@ TEST(BridgeService, ControllerAlarmStopsBothRobotsAsAFault) {
 
 TEST(BridgeService, AbortHoldsAndServesOverZeroMq) {
   const TempDir dir("svc-abort");
-  const TestbedConfig tb = load_testbed_config(testbed_path());
-  RobotSimOptions sa = sim_options(), sb = sim_options();
-  sa.initial = tb.home_A;
-  sb.initial = tb.home_B;
-  RobotSim a(sa), b(sb);
+  HomeRobots robots;
+  RobotSim &a = robots.a, &b = robots.b;
   const std::string policy = write_test_policy(dir.path + "/p.pb");
   BridgeServiceOptions o = service_options(policy, dir.path);
   o.run.robot_a = a.url();
@@ -380,13 +403,8 @@ TEST(BridgeService, CurveAdmitsOnlyListedClients) {
 TEST(BridgeService, LiveReadingsDriveTheTargetsMotionAndBadBatchesAreRefused) {
   const TempDir dir("svc-readings");
   const std::string policy = write_test_policy(dir.path + "/p.pb");
-  Payload payload;
-  payload.mass = 3.0;
-  payload.cog = Eigen::Vector3d(0.0, 0.0, 0.1);
-  payload.bias_force = Eigen::Vector3d(0.5, -0.2, 1.0);
-  TargetBody body;
-  body.mass = 12.0;
-  body.inertia = Eigen::Vector3d(0.4, 0.5, 0.6).asDiagonal();
+  const Payload payload = readings_payload();
+  const TargetBody body = readings_target();
   // A 2 N push along x for 0.2 s, read at 250 Hz.
   const std::vector<MotionSample> truth = scripted_motion(
       body, {{.start_s = 0.05, .end_s = 0.25, .force_lab = Eigen::Vector3d(2.0, 0.0, 0.0)}}, 0.5);
@@ -475,18 +493,10 @@ TEST(BridgeService, LiveReadingsDriveTheTargetsMotionAndBadBatchesAreRefused) {
 // alarm.
 TEST(BridgeService, ReadingsStreamedOverUdpMoveRobotBAsTheScriptedPushDid) {
   const TempDir dir("svc-readings-udp");
-  const TestbedConfig tb = load_testbed_config(testbed_path());
-  RobotSimOptions sa = sim_options(), sb = sim_options();
-  sa.initial = tb.home_A;
-  sb.initial = tb.home_B;
-  RobotSim a(sa), b(sb);
-  Payload payload;
-  payload.mass = 3.0;
-  payload.cog = Eigen::Vector3d(0.0, 0.0, 0.1);
-  payload.bias_force = Eigen::Vector3d(0.5, -0.2, 1.0);
-  TargetBody body;
-  body.mass = 12.0;
-  body.inertia = Eigen::Vector3d(0.4, 0.5, 0.6).asDiagonal();
+  HomeRobots robots;
+  RobotSim &a = robots.a, &b = robots.b;
+  const Payload payload = readings_payload();
+  TargetBody body = readings_target();
   body.position = Eigen::Vector3d(1.055, 0.0, 1.055);
   // 2 N along y and a small twist, from 0.1 s to 0.3 s: edges on the 250 Hz
   // readings' clock, so the reconstruction equals the script to rounding.

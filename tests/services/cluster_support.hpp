@@ -155,6 +155,18 @@ inline freefloat::training::CheckpointCounters newest_checkpoint(const fs::path&
   return c.counters;
 }
 
+// An intact TransitionBatch frame of another run (its own run id and hash,
+// 10 observations, 3 actions, 4 transitions): refused by any learner here.
+inline std::string another_runs_batch() {
+  const freefloat::proto::Header header = freefloat::transport::make_header("another-run", 1);
+  freefloat::transport::TransitionBatchBuilder builder(header, 99, 10, 3, 4);
+  const std::vector<float> o(10, 0.5f), act(3, 0.1f);
+  for (int i = 0; i < 4; ++i) builder.add(o, act, 1.0f, o, false, false, 0.99f);
+  std::string frame;
+  builder.finish(frame);
+  return frame;
+}
+
 inline std::string metrics_value_line(const fs::path& run) {
   std::string last;
   std::ifstream metrics(run / "metrics.jsonl");

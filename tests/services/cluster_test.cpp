@@ -295,12 +295,7 @@ TEST(LearnerService, HostileIngestFramesAreRejectedByReasonWhileValidTrafficCont
   freefloat::transport::Context ctx;
   // Hostile in ways that need neither the run's hash nor its dims: random
   // bytes, truncations, bit flips, and intact frames of another run.
-  freefloat::proto::Header header = freefloat::transport::make_header("another-run", 1);
-  freefloat::transport::TransitionBatchBuilder builder(header, 99, 10, 3, 4);
-  std::vector<float> o(10, 0.5f), act(3, 0.1f);
-  for (int i = 0; i < 4; ++i) builder.add(o, act, 1.0f, o, false, false, 0.99f);
-  std::string valid;
-  builder.finish(valid);
+  const std::string valid = another_runs_batch();
 
   freefloat::transport::PushSender push(ctx, ep.addresses.ingest);
   std::mt19937 gen(5);

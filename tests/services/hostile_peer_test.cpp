@@ -95,12 +95,7 @@ TEST(LearnerService, PeersLeavingWithTheirPipeFullRoundAfterRoundNeverStopTheLea
       ep.addresses.requests, [](const auto& st) { return st.transitions_received() > 0; }, 60s);
   ASSERT_GT(s.transitions_received(), 0u) << read_text(dir.path() / "learner.log");
 
-  freefloat::proto::Header header = freefloat::transport::make_header("another-run", 1);
-  freefloat::transport::TransitionBatchBuilder builder(header, 99, 10, 3, 4);
-  std::vector<float> o(10, 0.5f), act(3, 0.1f);
-  for (int i = 0; i < 4; ++i) builder.add(o, act, 1.0f, o, false, false, 0.99f);
-  std::string other_run;
-  builder.finish(other_run);
+  const std::string other_run = another_runs_batch();
   std::mt19937 gen(11);
   std::string big(std::size_t{8} << 20, '\0');
   for (auto& c : big) c = static_cast<char>(gen());

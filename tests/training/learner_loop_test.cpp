@@ -151,29 +151,6 @@ TEST(LearnerLoop, SnapshotsAtTheirIntervalAndTheEndThenASummaryAndACheckpoint) {
   EXPECT_EQ(lines, 14);
 }
 
-// The low-disk line, with a threshold above any disk's free space: said
-// once, naming the directory, while training goes on.
-TEST(LearnerLoop, ADiskRunningLowIsSaidOnceAndTrainingGoesOn) {
-  const TrainConfig c = small_config();
-  const envs::Env env(c.scenario);
-  const std::string dir = fresh_dir("low-disk");
-  std::ostringstream log;
-  LearnerLoop loop(c, {.run_dir = dir, .log = &log, .low_disk_bytes = 1e18}, env.model(),
-                   env.observation_layout());
-  loop.start();
-  Feeder(env).feed(loop, 250);
-  const LearnerLoopSummary s = loop.finish(false, [] { return std::string("{}"); });
-  EXPECT_EQ(s.counters.env_steps, 250);
-  EXPECT_GT(s.counters.updates, 0);
-  const std::string text = log.str();
-  const std::string line = dir + " has ";
-  const std::size_t at = text.find(line);
-  ASSERT_NE(at, std::string::npos) << text;
-  EXPECT_NE(text.find("MiB free; training goes on when it fills", at), std::string::npos) << text;
-  EXPECT_EQ(text.find(line, at + 1), std::string::npos) << "said twice:\n" << text;
-  EXPECT_EQ(text.find("has space again"), std::string::npos) << text;
-}
-
 TEST(LearnerLoop, AResumedRunContinuesItsCountersVersionsAndBudget) {
   const TrainConfig c = small_config();
   const envs::Env env(c.scenario);

@@ -130,10 +130,10 @@ class BridgeService {
   BridgeService(const BridgeService&) = delete;
   BridgeService& operator=(const BridgeService&) = delete;
 
-  std::string endpoint() const;        // the bound address, e.g. tcp://127.0.0.1:40123
-  std::uint16_t metrics_port() const;  // 0 if no metrics server
+  std::string endpoint() const;         // the bound address, e.g. tcp://127.0.0.1:40123
+  std::uint16_t metrics_port() const;   // 0 if no metrics server
   std::uint16_t readings_port() const;  // the readings_udp port, 0 if none
-  std::string state() const;           // "idle", "planning", "streaming", "holding", "fault"
+  std::string state() const;            // "idle", "planning", "streaming", "holding", "fault"
 
   // Answers requests (and takes readings datagrams) until `stop` is set
   // (polled every 50 ms, 10 ms with readings_udp); on stop, a running

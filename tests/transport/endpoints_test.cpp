@@ -141,7 +141,7 @@ TEST(PushPull, AFrameAboveTheLimitClosesItsSendersConnectionAndIsCounted) {
     EXPECT_FALSE(pull.receive(milliseconds(10))) << "the oversized frame was delivered";
     c = pull.connections();
   }
-  EXPECT_EQ(c.accepted, 2u);
+  EXPECT_GE(c.accepted, 2u);  // the closed sender may already have reconnected
   EXPECT_GE(c.closed, 1u);
   // The honest sender's connection is untouched.
   ASSERT_EQ(honest.send("still here", milliseconds(2000)), SendResult::kSent);

@@ -92,49 +92,6 @@ std::optional<UdpSocket> readings_socket(const BridgeServiceOptions& o) {
                                   address.port);
 }
 
-// One datagram of the readings stream: a reading per line, ten numbers.
-// Throws std::invalid_argument naming the line.
-std::vector<std::array<double, 10>> parse_readings_datagram(std::string_view text) {
-  std::vector<std::array<double, 10>> rows;
-  std::size_t line_no = 0;
-  for (std::size_t start = 0; start < text.size();) {
-    std::size_t end = text.find('\n', start);
-    if (end == std::string_view::npos) end = text.size();
-    std::string line(text.substr(start, end - start));
-    start = end + 1;
-    ++line_no;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line.empty()) continue;
-    std::array<double, 10> row{};
-    std::size_t at = 0, column = 0;
-    for (; column < 10 && at <= line.size(); ++column) {
-      std::size_t comma = line.find(',', at);
-      if (comma == std::string::npos) comma = line.size();
-      const std::string cell = line.substr(at, comma - at);
-      std::size_t used = 0;
-      try {
-        row[column] = std::stod(cell, &used);
-      } catch (const std::exception&) {
-        used = 0;
-      }
-      if (used == 0 || used != cell.size()) {
-        throw std::invalid_argument("line " + std::to_string(line_no) + ", field " +
-                                    std::to_string(column + 1) + " ('" + cell.substr(0, 32) +
-                                    "') is not a number");
-      }
-      at = comma + 1;
-    }
-    if (column != 10 || at <= line.size()) {
-      throw std::invalid_argument("line " + std::to_string(line_no) +
-                                  " does not have ten fields (t_s, w_deg, p_deg, r_deg, fx_n, "
-                                  "fy_n, fz_n, tx_nm, ty_nm, tz_nm)");
-    }
-    rows.push_back(row);
-  }
-  if (rows.empty()) throw std::invalid_argument("the datagram holds no reading");
-  return rows;
-}
-
 // Without an allow-list libzmq would admit every client that knows the
 // server's public key; an allow-list without keys would be silently inert.
 std::unique_ptr<transport::ZapHandler> make_zap(transport::Context& context,
@@ -366,7 +323,7 @@ struct BridgeService::Impl {
   // One batch of robot B's F/T readings from the socket's op, checked whole
   // before any is kept.
   json take_readings(const json& req) {
-    if (!o.payload) return take_reading_rows({});
+    if (!o.payload) return keep_readings({});
     if (!req.contains("rows") || !req["rows"].is_array() || req["rows"].empty()) {
       return refuse_readings("malformed",
                              "\"rows\" must be a non-empty array of [t_s, w_deg, p_deg, r_deg, "
@@ -393,24 +350,19 @@ struct BridgeService::Impl {
 
   // One datagram of the readings stream (its source is named in the refusal).
   json take_readings_datagram(std::string_view text, const std::string& from) {
-    if (!o.payload) return take_reading_rows({});
-    std::vector<std::array<double, 10>> rows;
+    if (!o.payload) return keep_readings({});
+    std::vector<TimedReading> batch;
     try {
-      rows = parse_readings_datagram(text);
-    } catch (const std::invalid_argument& e) {
-      return refuse_readings("malformed", "datagram from " + from + ": " + e.what());
+      batch = parse_readings_datagram(text, "datagram from " + from);
+    } catch (const std::exception& e) {
+      return refuse_readings("malformed", e.what());
     }
-    return take_reading_rows(rows);
+    return keep_readings(std::move(batch));
   }
 
+  // As CSV through the file parser: one set of checks for files, the op and the stream.
   json take_reading_rows(const std::vector<std::array<double, 10>>& rows) {
-    if (!o.payload) {
-      return refuse_readings("no_payload",
-                             "this bridge has no payload (start bridge serve with --payload "
-                             "P.json of `bridge payload-id --json`, --mass and --inertia)");
-    }
-    // As CSV through the file parser: one set of checks for files, the op and the stream.
-    std::string csv = "t_s,w_deg,p_deg,r_deg,fx_n,fy_n,fz_n,tx_nm,ty_nm,tz_nm\n";
+    std::string csv = std::string(kStreamHeader) + "\n";
     for (const auto& row : rows) {
       for (std::size_t c = 0; c < row.size(); ++c) {
         std::ostringstream cell;
@@ -425,6 +377,16 @@ struct BridgeService::Impl {
       batch = parse_timed_ft_readings_csv(csv, "readings");
     } catch (const std::exception& e) {
       return refuse_readings("malformed", e.what());
+    }
+    return keep_readings(std::move(batch));
+  }
+
+  // A parsed batch: kept whole, or refused whole.
+  json keep_readings(std::vector<TimedReading> batch) {
+    if (!o.payload) {
+      return refuse_readings("no_payload",
+                             "this bridge has no payload (start bridge serve with --payload "
+                             "P.json of `bridge payload-id --json`, --mass and --inertia)");
     }
     if (!readings.empty() && !(batch.front().t > readings.back().t)) {
       return refuse_readings("out_of_order", "the first row's time " + fmt_number(batch.front().t) +

@@ -47,11 +47,13 @@ Eigen::Matrix3d sensor_from_lab(double w_deg, double p_deg, double r_deg) {
 namespace {
 
 // Every reading of the file, with its time (NaN without a t_s column).
+// `lines_before`: lines of `text` the caller put before the source's own
+// (not counted in the line numbers of messages).
 std::vector<TimedReading> parse_rows(std::string_view text, std::string_view source,
-                                     bool time_required) {
+                                     bool time_required, int lines_before = 0) {
   std::istringstream in{std::string(text)};
   std::string raw;
-  int line_no = 0;
+  int line_no = -lines_before;
   std::vector<int> slot_of_field;  // per field: index into kColumns, -1 for t_s
   std::vector<TimedReading> readings;
   while (std::getline(in, raw)) {
@@ -168,6 +170,10 @@ std::vector<TimedReading> parse_timed_ft_readings_csv(std::string_view text,
 
 std::vector<TimedReading> read_timed_ft_readings_csv(const std::string& path) {
   return parse_timed_ft_readings_csv(read_text(path), path);
+}
+
+std::vector<TimedReading> parse_readings_datagram(std::string_view text, std::string_view source) {
+  return parse_rows(std::string(kStreamHeader) + "\n" + std::string(text), source, true, 1);
 }
 
 }  // namespace freefloat::bridge

@@ -48,6 +48,14 @@ std::vector<TimedReading> parse_timed_ft_readings_csv(std::string_view text,
                                                       std::string_view source);
 std::vector<TimedReading> read_timed_ft_readings_csv(const std::string& path);
 
+// The columns of a readings stream, in this order (READINGS.csv's header).
+inline constexpr std::string_view kStreamHeader =
+    "t_s,w_deg,p_deg,r_deg,fx_n,fy_n,fz_n,tx_nm,ty_nm,tz_nm";
+// One datagram of a readings stream (`bridge serve --readings-udp`): rows
+// in kStreamHeader's order, no header; checked as parse_timed_ft_readings_csv
+// checks a file, the messages naming `source` and the datagram's own lines.
+std::vector<TimedReading> parse_readings_datagram(std::string_view text, std::string_view source);
+
 // R_sensor_from_inertial of FANUC W, P, R angles in degrees (the
 // transpose of Rz(r) Ry(p) Rx(w)).
 Eigen::Matrix3d sensor_from_lab(double w_deg, double p_deg, double r_deg);
